@@ -1,0 +1,14 @@
+# Defaults shared by every stage (lightning-hydra-template style). Each stage's primary
+# config (conf/<stage>.yaml) starts from this list; `params.yaml` at the repository root
+# (reached through the symlink conf/params.yaml) comes last, so the values DVC tracks win.
+defaults:
+  - trajsynth_schema      # structured config: types and keys checked at compose time
+  - paths: default        # every path derives from the repository root
+  - hydra: default        # no output folders in the repo; multirun under logs/
+  - encoder: dme
+  - decoder: rnn_mdn
+  - tracking: default
+  - params                # params.yaml: the data source, the profile and every tracked knob
+  - optional experiment: null   # experiment=<name>: conf/experiment files hold only what they change
+  - hparams_search: null        # hparams_search=<name>: a sweep declared in config
+  - _self_

@@ -1,0 +1,2 @@
+# The embedded default: a seeded Robobarista-like dataset written in the raw layout.
+source: synthetic

@@ -1,0 +1,18 @@
+# Hydra's own settings. Single runs write no folders (output_subdir null, run.dir the
+# working directory); multirun always writes multirun.yaml into its sweep dir, so that
+# goes under logs/ (git-ignored, never a DVC output).
+defaults:
+  - override job_logging: stdout
+
+output_subdir: null
+run:
+  dir: .
+sweep:
+  dir: ${paths.logs}/multirun/${hydra.job.name}/${now:%Y-%m-%d_%H-%M-%S}
+  subdir: ${hydra.job.num}
+job:
+  chdir: false
+job_logging:
+  formatters:
+    simple:
+      format: "[%(asctime)s][%(name)s][%(levelname)s] %(message)s"

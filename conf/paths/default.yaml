@@ -1,0 +1,11 @@
+# All paths from one place: the repository root, found from the package's own file.
+root: ${repo_root:}
+data: ${.root}/data
+raw: ${.data}/raw
+processed: ${.data}/processed
+models: ${.root}/models
+reports: ${.root}/reports
+figures: ${.reports}/figures
+metrics: ${.reports}/metrics
+logs: ${.root}/logs
+shared: ${shared_root:}

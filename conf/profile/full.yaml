@@ -1,0 +1,2 @@
+# @package _global_
+# The default profile: params.yaml's values as they are.

@@ -1,0 +1,22 @@
+# @package _global_
+# The test suite's profile: every stage in seconds (tests/conftest.py selects it).
+data:
+  synthetic:
+    n_objects: 10
+    n_parts: 12
+    n_instructions: 12
+    n_demos: 48
+    n_users: 6
+    points_per_part: 120
+train_encoder:
+  iterations: 60
+  batch_size: 32
+  eval_every: 20
+  checkpoint_every: 20
+train_decoder:
+  epochs: 2
+  batch_size: 8
+  n_hallucinated: 4
+decoder:
+  hidden_size: 32
+threads: 1

@@ -1,0 +1,63 @@
+# The single source of every tracked value. Each stage's Hydra config reads this file
+# (conf/params.yaml links here) after the group defaults in conf/; DVC tracks the keys
+# each stage lists in dvc.yaml. Edit here, or: dvc exp run -S dropout=0.2
+defaults:
+  - data: synthetic        # data source: synthetic | robobarista | dme_npy
+  - _self_
+  - profile: full          # full | quick (quick: the whole pipeline in a few minutes)
+
+seed: 0                    # every random source derives from it
+threads: 0                 # torch/numba threads per process; 0 = all cores
+
+data:
+  strict: false            # true: a malformed demonstration stops preprocess
+  test_fraction: 0.2       # held-out share of objects (pairs for dme_npy) without folds.json
+  synthetic:               # the synthetic generator (data=synthetic)
+    n_objects: 116
+    n_parts: 249
+    n_instructions: 250
+    n_demos: 1225
+    n_users: 71
+    min_waypoints: 3
+    max_waypoints: 20
+    sloppy_fraction: 0.1
+    points_per_part: 400
+
+preprocess:
+  grid_cells: 10
+  voxel_sizes: [0.01, 0.025]
+  interp_step_m: 0.01
+  interp_step_deg: 5.0
+  encoder_waypoints: 15
+  decoder_waypoints: 25
+
+train_encoder:
+  iterations: 20000
+  batch_size: 256
+  lr: 0.001
+  lr_decay: 0.9
+  decay_every: 10000
+  negatives: all           # all | most_violating
+  t_s: 8.0
+  t_d: 10.0
+  margin_scale: 0.2
+  eval_every: 500
+  checkpoint_every: 1000
+
+train_decoder:
+  epochs: 100
+  batch_size: 20
+  lr: 0.001
+  lr_decay: 0.98
+  clip: 10.0
+  n_hallucinated: 100
+  bias: 0.0
+
+# decoder knobs a sweep varies (top-level: python src/train_decoder.py -m dropout=0,0.2)
+alpha: 1.0
+beta: 1.0
+gamma: 100.0
+dropout: 0.0
+n_mix_trans: 5
+n_mix_rot: 5
+context: full              # none | start_pose | embedding | full

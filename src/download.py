@@ -1,0 +1,27 @@
+"""Stage `download`: put the raw data of the chosen source under data/raw.
+
+    python src/download.py                 # synthetic (default), seeded
+    python src/download.py data=dme_npy    # the real DME export, checksums verified
+    python src/download.py data=robobarista data.path=/path/to/copy   (or data.url + data.sha256)
+"""
+
+import hydra
+from omegaconf import DictConfig
+
+from trajsynth.data.sources import check_source
+from trajsynth.stage import run_stage
+
+
+@hydra.main(config_path="../conf", config_name="download", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    with run_stage(cfg, preflight=lambda c: check_source(c.data)) as (c, run):
+        from trajsynth.data.sources import acquire
+
+        summary = acquire(c.data, c.seed, c.paths.raw)
+        run.log_metrics({f"download/{k}": v for k, v in summary.items()})
+        print(f"[download] {c.data.source} -> {c.paths.raw} in {summary['seconds']:.1f}s")
+    return summary["seconds"]
+
+
+if __name__ == "__main__":
+    main()

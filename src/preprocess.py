@@ -1,0 +1,39 @@
+"""Stage `preprocess`: data/raw -> data/processed (grids, bag-of-words, resampled
+trajectories, normalised decoder offsets, splits) and the data card.
+
+    python src/preprocess.py [data=dme_npy] [data.strict=true]
+"""
+
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig
+
+from trajsynth.stage import run_stage
+
+
+@hydra.main(config_path="../conf", config_name="preprocess", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    with run_stage(cfg, inputs=[cfg.paths.raw]) as (c, run):
+        import time
+
+        from trajsynth.data.preprocess import data_card
+        from trajsynth.data.sources import process, settings
+        from trajsynth.io import write_json
+
+        start = time.perf_counter()
+        ds = process(c.data, c.paths.raw, settings(c.preprocess, c.data, c.seed))
+        ds.save(c.paths.processed)
+        card = data_card(ds)
+        card["seconds"] = time.perf_counter() - start
+        card_path = Path(c.paths.metrics) / "data_card.json"
+        write_json(card_path, card)
+        run.log_metrics({k: v for k, v in card.items() if isinstance(v, (int, float))})
+        run.log_artifact(card_path)
+        print(f"[preprocess] {card['n_pairs']} pairs, {card['n_demos']} demos "
+              f"({card['n_skipped']} skipped) -> {c.paths.processed} in {card['seconds']:.1f}s")
+    return float(card["n_skipped"])
+
+
+if __name__ == "__main__":
+    main()

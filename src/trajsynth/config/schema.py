@@ -1,0 +1,226 @@
+"""The one structured config shared by every stage.
+
+Hydra composes ``conf/<stage>.yaml`` (groups from ``conf/``, then the tracked values of
+``params.yaml``) over :class:`Config`, so a wrong type or an unknown key fails at compose
+time. :func:`validate` adds range and choice checks, failing before any work starts with
+one line naming the key and what is allowed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, fields, is_dataclass
+from typing import Any, Optional
+
+from omegaconf import DictConfig, OmegaConf
+
+from ..errors import ConfigError
+
+DATA_SOURCES = ("synthetic", "robobarista", "dme_npy")
+CONTEXT_VARIANTS = ("none", "start_pose", "embedding", "full")
+ACTIVATIONS = ("relu", "tanh", "sigmoid", "elu", "leaky_relu")
+NEGATIVES = ("most_violating", "all")
+
+
+def spec(default: Any, **meta: Any) -> Any:
+    """A dataclass field with its allowed range (ge/gt/le/lt) or choices, checked by validate()."""
+    if isinstance(default, list):
+        return field(default_factory=lambda: list(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+@dataclass
+class PathsConfig:
+    root: str = "???"  # the repository root (conf/paths/default.yaml resolves it)
+    data: str = "???"
+    raw: str = "???"  # download's output: the raw layout, or the imported export
+    processed: str = "???"  # preprocess's output (ProcessedDataset)
+    models: str = "???"
+    reports: str = "???"
+    figures: str = "???"
+    metrics: str = "???"
+    logs: str = "???"  # Hydra multirun folders and other scratch, git-ignored
+    shared: str = "???"  # ../shared beside the repository (real data, specs)
+
+
+@dataclass
+class SyntheticConfig:
+    # Sizes of the real Robobarista dataset (Sung et al.): 116 objects, 249 parts,
+    # 250 instructions, 1225 demonstrations by 71 users.
+    n_objects: int = spec(116, ge=1)
+    n_parts: int = spec(249, ge=1)
+    n_instructions: int = spec(250, ge=1)
+    n_demos: int = spec(1225, ge=1)
+    n_users: int = spec(71, ge=1)
+    min_waypoints: int = spec(3, ge=3)  # crowd-sourced demos have 3 to 20 raw waypoints
+    max_waypoints: int = spec(20, ge=3)
+    sloppy_fraction: float = spec(0.1, ge=0.0, le=1.0)  # share of noisy / wrong demonstrations
+    points_per_part: int = spec(400, ge=1)
+
+
+@dataclass
+class DataConfig:
+    source: str = spec("synthetic", choices=DATA_SOURCES)  # one of DATA_SOURCES; set by choosing data=<source>
+    strict: bool = False  # true: a malformed demonstration is an error, not a skipped file
+    test_fraction: float = spec(0.2, gt=0.0, lt=1.0)  # share of objects (or pairs) held out when no folds.json
+    synthetic: SyntheticConfig = field(default_factory=SyntheticConfig)
+    url: Optional[str] = None  # robobarista: archive to download
+    sha256: Optional[str] = None  # robobarista: the archive's checksum (required with url)
+    path: Optional[str] = None  # robobarista: a copy on disk; dme_npy: the export folder
+    file_sha256: dict[str, str] = field(default_factory=dict)  # dme_npy: checksum per file
+
+
+@dataclass
+class PreprocessConfig:
+    grid_cells: int = spec(10, ge=1)  # each occupancy grid is grid_cells^3 voxels (thesis 4-1-1)
+    voxel_sizes: list[float] = spec([0.01, 0.025], gt=0.0)  # metres
+    interp_step_m: float = spec(0.01, gt=0.0)  # interpolate every 1 cm ...
+    interp_step_deg: float = spec(5.0, gt=0.0)  # ... or 5 degrees (Robobarista / DME preprocessing)
+    encoder_waypoints: int = spec(15, ge=2)  # the DME's trajectory input (thesis 4-1-3)
+    decoder_waypoints: int = spec(25, ge=2)  # the RNN's sequence length (thesis 5-2)
+
+
+@dataclass
+class EncoderConfig:
+    embed_dim: int = spec(25, ge=1)  # M, the shared embedding size (thesis 4-2)
+    h_pc: int = spec(150, ge=1)
+    h_lang: int = spec(175, ge=1)
+    h_pair: int = spec(100, ge=1)
+    h_traj1: int = spec(100, ge=1)
+    h_traj2: int = spec(75, ge=1)
+    activation: str = spec("relu", choices=ACTIVATIONS)
+
+
+@dataclass
+class TrainEncoderConfig:
+    iterations: int = spec(20000, ge=1)
+    batch_size: int = spec(256, ge=1)
+    lr: float = spec(1e-3, gt=0.0)
+    lr_decay: float = spec(0.9, gt=0.0, le=1.0)  # multiplied every decay_every steps ("a small decay", 4-4)
+    decay_every: int = spec(10000, ge=1)
+    negatives: str = spec("all", choices=NEGATIVES)  # "all" dissimilar demos (thesis found better) or "most_violating"
+    t_s: float = spec(8.0, gt=0.0)  # similar: DTW-MT to the optimal demo below t_S
+    t_d: float = spec(10.0, gt=0.0)  # dissimilar: DTW-MT above t_D
+    margin_scale: float = spec(0.2, ge=0.0)  # alpha of Equation 4-3
+    eval_every: int = spec(500, ge=1)
+    checkpoint_every: int = spec(1000, ge=1)
+
+
+@dataclass
+class DecoderConfig:
+    hidden_size: int = spec(256, ge=1)
+    num_layers: int = spec(2, ge=1)
+    eps: float = spec(1e-4, gt=0.0)  # Sigma = L L^T + eps I (Equation 3-12)
+
+
+@dataclass
+class TrainDecoderConfig:
+    epochs: int = spec(100, ge=1)
+    batch_size: int = spec(20, ge=1)
+    lr: float = spec(1e-3, gt=0.0)
+    lr_decay: float = spec(0.98, gt=0.0, le=1.0)  # per epoch
+    clip: float = spec(10.0, gt=0.0)  # gradients clipped to [-clip, clip]
+    n_hallucinated: int = spec(100, ge=1)  # per initial gripper status (Table 5-1)
+    bias: float = spec(0.0, ge=0.0)  # sampling bias b for the synthesis tables
+
+
+@dataclass
+class TrackingConfig:
+    uri: Optional[str] = None  # null: MLFLOW_TRACKING_URI, else the embedded SQLite store
+    experiment: str = "trajsynth"
+    connect_timeout_s: float = spec(10.0, gt=0.0)  # an unreachable server fails within this
+    fallback_local: bool = False  # true: record locally when the server is down
+
+
+@dataclass
+class Config:
+    stage: str = "???"
+    seed: int = 0  # every random source derives from it
+    threads: int = spec(0, ge=0)  # torch/numba threads; 0 = all cores
+    paths: PathsConfig = field(default_factory=PathsConfig)
+    data: DataConfig = field(default_factory=DataConfig)
+    preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
+    encoder: EncoderConfig = field(default_factory=EncoderConfig)
+    train_encoder: TrainEncoderConfig = field(default_factory=TrainEncoderConfig)
+    decoder: DecoderConfig = field(default_factory=DecoderConfig)
+    train_decoder: TrainDecoderConfig = field(default_factory=TrainDecoderConfig)
+    tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    # Decoder knobs a sweep varies, top-level so `-m dropout=0,0.2` works as written.
+    alpha: float = spec(1.0, ge=0.0)  # weight of NLL_trans (Equation 3-15)
+    beta: float = spec(1.0, ge=0.0)  # weight of NLL_rot
+    gamma: float = spec(100.0, ge=0.0)  # weight of NLL_gripper (thesis 5-4-1)
+    dropout: float = spec(0.0, ge=0.0, lt=1.0)  # on the LSTM outputs; 0.2 = the thesis's keep 0.8
+    n_mix_trans: int = spec(5, ge=1)  # M translation components
+    n_mix_rot: int = spec(5, ge=1)  # N rotation components
+    context: str = spec("full", choices=CONTEXT_VARIANTS)  # none | start_pose | embedding | full (Table 5-3)
+
+
+def register_schema() -> None:
+    """Store :class:`Config` in Hydra's ConfigStore as ``trajsynth_schema``."""
+    from hydra.core.config_store import ConfigStore
+
+    ConfigStore.instance().store(name="trajsynth_schema", node=Config)
+
+
+def _allowed(meta: dict) -> str:
+    if "choices" in meta:
+        return " | ".join(meta["choices"])
+    bounds = [f"x {op} {meta[k]}" for k, op in (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<")) if k in meta]
+    return " and ".join(bounds)
+
+
+def _ok(value: Any, meta: dict) -> bool:
+    if "choices" in meta:
+        return value in meta["choices"]
+    values = value if isinstance(value, (list, tuple)) else [value]
+    return len(values) > 0 and all(
+        ("ge" not in meta or v >= meta["ge"]) and ("gt" not in meta or v > meta["gt"])
+        and ("le" not in meta or v <= meta["le"]) and ("lt" not in meta or v < meta["lt"])
+        for v in values
+    )
+
+
+def _walk(obj: Any, prefix: str = "") -> None:
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        key = prefix + f.name
+        if is_dataclass(value):
+            _walk(value, key + ".")
+        elif f.metadata and not _ok(value, f.metadata):
+            raise ConfigError(key, f"got {value!r}; allowed: {_allowed(f.metadata)}")
+
+
+def validate(cfg: DictConfig | Config) -> Config:
+    """Range and choice checks beyond types; returns the typed :class:`Config`.
+
+    Raises :class:`ConfigError` naming the first offending key and what is allowed.
+    """
+    c: Config = OmegaConf.to_object(cfg) if isinstance(cfg, DictConfig) else cfg
+    _walk(c)
+    s, d, t = c.data.synthetic, c.data, c.train_encoder
+    if s.min_waypoints > s.max_waypoints:
+        raise ConfigError("data.synthetic.min_waypoints", f"got {s.min_waypoints} > max_waypoints {s.max_waypoints}")
+    if t.t_s > t.t_d:
+        raise ConfigError("train_encoder.t_s", f"got {t.t_s} > t_d {t.t_d}; allowed: t_s <= t_d")
+    if c.alpha + c.beta + c.gamma <= 0:
+        raise ConfigError("alpha", "alpha + beta + gamma must be > 0 (Equation 3-15)")
+    if d.source == "robobarista" and not (d.url or d.path):
+        raise ConfigError("data.url", "data=robobarista needs data.url (with data.sha256) or data.path, a copy on disk")
+    if d.source == "robobarista" and d.url and not d.sha256:
+        raise ConfigError("data.sha256", "data.url needs the archive's sha256 (64 hex digits)")
+    if d.source == "dme_npy" and not d.path:
+        raise ConfigError("data.path", "data=dme_npy needs the folder of the real export")
+    return c
+
+
+def flatten(obj: Any, prefix: str = "") -> dict[str, Any]:
+    """Dotted-key view of a config, for MLflow params."""
+    out: dict[str, Any] = {}
+    items = ((f.name, getattr(obj, f.name)) for f in fields(obj)) if is_dataclass(obj) else (
+        obj.items() if isinstance(obj, dict) else [])
+    for k, v in items:
+        key = f"{prefix}{k}"
+        if is_dataclass(v) or isinstance(v, dict):
+            out.update(flatten(v, key + "."))
+        else:
+            out[key] = v
+    return out

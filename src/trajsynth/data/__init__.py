@@ -1,0 +1,1 @@
+"""Data layer: raw Robobarista layout (read and write), synthetic generator, importers, preprocessing."""

@@ -1,0 +1,327 @@
+"""Getting the raw Robobarista dataset onto disk: checksummed download and safe archive extraction.
+
+Nothing here leaves a half-finished result under its final name: a download is written to a
+temporary file beside its destination and renamed only once its sha256 matches; an archive is
+checked member by member, extracted into a temporary folder beside the destination and moved
+into place at the end (``trajsynth.io.atomic_path``).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import shutil
+import stat
+import tarfile
+import tempfile
+import urllib.parse
+import urllib.request
+import zipfile
+from pathlib import Path, PurePosixPath
+
+from tqdm import tqdm
+
+from ..errors import ConfigError, DownloadError
+from ..io import atomic_path
+
+CHUNK_BYTES = 1 << 20
+URL_SCHEMES = ("http", "https", "file")
+TIMEOUT_S = 60
+
+
+def sha256_file(path: str | Path) -> str:
+    """Hex sha256 of a file, read in chunks."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for chunk in iter(lambda: f.read(CHUNK_BYTES), b""):
+            digest.update(chunk)
+    return digest.hexdigest()
+
+
+def _check_digest(sha256: str) -> str:
+    digest = str(sha256).strip().lower()
+    if len(digest) != 64 or any(c not in "0123456789abcdef" for c in digest):
+        raise ConfigError("sha256", f"not a sha256 hex digest: {sha256!r}")
+    return digest
+
+
+def fetch(url: str, dest: str | Path, sha256: str, progress: bool = True) -> Path:
+    """Download ``url`` (http, https or file) to ``dest`` and check its sha256.
+
+    The bytes go to a temporary name beside ``dest`` and are renamed onto it only when the
+    digest matches; on a mismatch or any error the temporary is removed and ``DownloadError``
+    names the url, the expected and the actual digest. A ``dest`` that already has the
+    expected digest is kept without downloading.
+    """
+    dest = Path(dest)
+    expected = _check_digest(sha256)
+    scheme = urllib.parse.urlsplit(url).scheme.lower()
+    if scheme not in URL_SCHEMES:
+        raise DownloadError(f"{url}: unsupported URL scheme {scheme!r} (use one of {', '.join(URL_SCHEMES)})")
+    if dest.is_file() and sha256_file(dest) == expected:
+        return dest
+
+    actual = "not computed"
+    try:
+        with atomic_path(dest) as tmp:
+            digest = hashlib.sha256()
+            with urllib.request.urlopen(url, timeout=TIMEOUT_S) as response, open(tmp, "wb") as out:
+                total = response.headers.get("Content-Length")
+                with tqdm(
+                    total=int(total) if total and total.isdigit() else None,
+                    unit="B",
+                    unit_scale=True,
+                    desc=dest.name,
+                    disable=not progress,
+                ) as bar:
+                    for chunk in iter(lambda: response.read(CHUNK_BYTES), b""):
+                        digest.update(chunk)
+                        out.write(chunk)
+                        bar.update(len(chunk))
+            actual = digest.hexdigest()
+            if actual != expected:
+                raise DownloadError(f"{url}: sha256 mismatch: expected {expected}, got {actual}")
+    except DownloadError:
+        raise
+    except Exception as e:  # noqa: BLE001 - network, file system, or a bad URL: all one refusal
+        raise DownloadError(
+            f"{url}: download failed ({type(e).__name__}: {e}); expected sha256 {expected}, got {actual}"
+        ) from e
+    return dest
+
+
+# --------------------------------------------------------------------------- archives
+
+
+def _is_absolute(path: str) -> bool:
+    """POSIX absolute, or a Windows drive (``C:`` / ``C:/...``)."""
+    drive = len(path) >= 2 and path[0].isascii() and path[0].isalpha() and path[1] == ":"
+    return path.startswith("/") or (drive and (len(path) == 2 or path[2] == "/"))
+
+
+def _check_name(name: str) -> PurePosixPath:
+    """A member name as a relative path inside the archive; refuse anything that could leave it."""
+    normal = name.replace("\\", "/")
+    if not normal or _is_absolute(normal):
+        raise DownloadError(f"unsafe archive member {name!r}: absolute path")
+    parts = PurePosixPath(normal).parts
+    if ".." in parts:
+        raise DownloadError(f"unsafe archive member {name!r}: '..' in its path")
+    if "\0" in normal:
+        raise DownloadError(f"unsafe archive member {name!r}: NUL in its path")
+    return PurePosixPath(normal)
+
+
+def _check_link(name: str, target: str, relative_to_member: bool) -> None:
+    """Refuse a link whose target resolves outside the extraction folder.
+
+    A symlink target is relative to the link's own folder, a tar hardlink target to the
+    archive root. Checked on the text; the extracted tree is checked again on disk.
+    """
+    normal = target.replace("\\", "/")
+    if not normal or _is_absolute(normal):
+        raise DownloadError(f"unsafe archive member {name!r}: link to an empty or absolute path {target!r}")
+    base = list(PurePosixPath(name.replace("\\", "/")).parent.parts) if relative_to_member else []
+    for part in PurePosixPath(normal).parts:
+        if part == "..":
+            if not base:
+                raise DownloadError(f"unsafe archive member {name!r}: link {target!r} leaves the archive")
+            base.pop()
+        elif part != ".":
+            base.append(part)
+
+
+def _check_tar_member(member: tarfile.TarInfo) -> None:
+    _check_name(member.name)
+    if member.issym():
+        _check_link(member.name, member.linkname, relative_to_member=True)
+    elif member.islnk():
+        _check_link(member.name, member.linkname, relative_to_member=False)
+    elif not (member.isfile() or member.isdir()):
+        raise DownloadError(f"unsafe archive member {member.name!r}: device, fifo or special file")
+
+
+def _zip_mode(info: zipfile.ZipInfo) -> int:
+    return (info.external_attr >> 16) & 0xFFFF if info.create_system == 3 else 0  # 3: Unix
+
+
+def _check_zip_member(zf: zipfile.ZipFile, info: zipfile.ZipInfo) -> None:
+    _check_name(info.filename)
+    mode = _zip_mode(info)
+    if stat.S_ISLNK(mode):
+        target = zf.read(info).decode("utf-8", errors="replace")
+        _check_link(info.filename, target, relative_to_member=True)
+    elif stat.S_IFMT(mode) not in (0, stat.S_IFREG, stat.S_IFDIR):  # 0: no type recorded, a file
+        raise DownloadError(f"unsafe archive member {info.filename!r}: device, fifo or special file")
+
+
+def _inside(root: str, path: str | Path) -> bool:
+    """Whether ``path``, with every symlink on disk followed, lies in the real folder ``root``."""
+    real = os.path.realpath(path)
+    return real == root or real.startswith(root + os.sep)
+
+
+def _extract_zip(zf: zipfile.ZipFile, folder: Path) -> None:
+    """zipfile knows nothing of symlinks on disk: check each write's real path before making it.
+
+    (A symlink ``s -> .`` then ``t -> s/..`` passes a check on the text but points outside.)
+    """
+    root = os.path.realpath(folder)
+    for info in zf.infolist():
+        target = folder / info.filename.replace("\\", "/")
+        if not _inside(root, target):
+            raise DownloadError(f"unsafe archive member {info.filename!r}: path leaves the archive by a link")
+        if stat.S_ISLNK(_zip_mode(info)):
+            target.parent.mkdir(parents=True, exist_ok=True)
+            os.symlink(zf.read(info).decode("utf-8", errors="replace"), target)
+            if not _inside(root, target):
+                raise DownloadError(f"unsafe archive member {info.filename!r}: link leaves the archive")
+        else:
+            zf.extract(info, folder)
+
+
+def _check_tree_inside(folder: Path) -> None:
+    """After extraction: every symlink on disk must still resolve inside ``folder``."""
+    root = os.path.realpath(folder)
+    for dirpath, dirnames, filenames in os.walk(folder):
+        for name in dirnames + filenames:
+            path = Path(dirpath) / name
+            if path.is_symlink() and not _inside(root, path):
+                member = str(path.relative_to(folder))
+                raise DownloadError(f"unsafe archive member {member!r}: link leaves the archive")
+
+
+def _extract_into(archive: Path, folder: Path) -> None:
+    """Check every member of a tar or zip archive, then extract it into ``folder``."""
+    try:
+        if tarfile.is_tarfile(archive):
+            with tarfile.open(archive, "r:*") as tf:
+                members = tf.getmembers()
+                for member in members:
+                    _check_tar_member(member)
+                tf.extractall(folder, members=members, filter="data")
+        elif zipfile.is_zipfile(archive):
+            with zipfile.ZipFile(archive) as zf:
+                for info in zf.infolist():
+                    _check_zip_member(zf, info)
+                _extract_zip(zf, folder)
+        else:
+            raise DownloadError(f"{archive}: not a tar or zip archive")
+    except DownloadError:
+        raise
+    except (tarfile.TarError, zipfile.BadZipFile, OSError, EOFError, ValueError, UnicodeDecodeError) as e:
+        # tarfile's own "data" filter refusals land here too (tarfile.FilterError is a TarError)
+        raise DownloadError(f"{archive}: cannot extract: {type(e).__name__}: {e}") from e
+    _check_tree_inside(folder)
+
+
+def _single_top_folder(folder: Path) -> Path:
+    """The one real folder inside ``folder`` if it holds nothing else, else ``folder``."""
+    children = list(folder.iterdir())
+    if len(children) == 1 and children[0].is_dir() and not children[0].is_symlink():
+        return children[0]
+    return folder
+
+
+def safe_extract(archive: str | Path, dest_dir: str | Path, strip_top_level: bool = False) -> Path:
+    """Extract a tar (plain, gz, bz2, xz) or zip archive into ``dest_dir``, refusing unsafe members.
+
+    Refused (``DownloadError`` naming the member): absolute paths, ``..`` components, symlinks
+    or hardlinks whose target leaves ``dest_dir``, device files and fifos. All members are
+    checked before anything is written; the archive is extracted into a temporary folder
+    beside ``dest_dir`` that replaces ``dest_dir`` only at the end, so a refused archive
+    leaves ``dest_dir`` absent or as it was. ``strip_top_level`` drops a single top-level
+    folder (``dataset/obj001/...`` -> ``obj001/...``).
+    """
+    archive, dest_dir = Path(archive), Path(dest_dir)
+    if not archive.is_file():
+        raise DownloadError(f"{archive}: archive not found")
+    dest_dir.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{dest_dir.name}.extract.", dir=dest_dir.parent))
+    try:
+        _extract_into(archive, staging)
+        top = _single_top_folder(staging) if strip_top_level else staging
+        with atomic_path(dest_dir) as tmp:
+            os.replace(top, tmp)
+    finally:
+        shutil.rmtree(staging, ignore_errors=True)
+    return dest_dir
+
+
+# --------------------------------------------------------------------------- the raw dataset
+
+
+def looks_like_raw_layout(folder: str | Path) -> bool:
+    """At least one ``obj*/`` folder holding a ``manual_*.yaml``."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        return False
+    return any(
+        obj.is_dir() and obj.name.startswith("obj") and any(obj.glob("manual_*.yaml"))
+        for obj in folder.iterdir()
+    )
+
+
+def _require_raw_layout(folder: Path, source: str) -> None:
+    if not looks_like_raw_layout(folder):
+        reason = "not the raw Robobarista layout (no obj*/ folder with a manual_*.yaml)"
+        raise DownloadError(f"{source}: {reason}")
+
+
+def prepare_robobarista(
+    url: str | None = None,
+    sha256: str | None = None,
+    path: str | Path | None = None,
+    *,
+    dest_dir: str | Path,
+    progress: bool = True,
+) -> Path:
+    """Put the raw Robobarista dataset under ``dest_dir`` (the raw layout, spec/robobarista.md).
+
+    Either ``path``, a copy already on disk (a folder in the raw layout, or an archive), or
+    ``url`` (with its ``sha256``), downloaded then safely extracted. A single top-level folder
+    in an archive is stripped. The result is checked to look like the raw layout (an ``obj*/``
+    folder with a manual yaml) before it replaces ``dest_dir``; otherwise ``DownloadError``.
+    """
+    dest_dir = Path(dest_dir)
+    if (url is None) == (path is None):
+        raise ConfigError("data.url / data.path", "give exactly one of url (with sha256) or path")
+
+    if path is not None:
+        source = Path(path)
+        if source.is_dir():
+            _require_raw_layout(source, str(source))
+            if source.resolve() == dest_dir.resolve():
+                return dest_dir
+            with atomic_path(dest_dir) as tmp:
+                shutil.copytree(source, tmp)
+            return dest_dir
+        if not source.is_file():
+            raise DownloadError(f"{source}: no such file or folder")
+        return _extract_raw(source, dest_dir, str(source))
+
+    if sha256 is None:
+        raise ConfigError("data.sha256", "a download url needs its sha256")
+    dest_dir.parent.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=f".{dest_dir.name}.download.", dir=dest_dir.parent))
+    try:
+        archive = fetch(url, scratch / "archive", sha256, progress=progress)
+        return _extract_raw(archive, dest_dir, url)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+
+
+def _extract_raw(archive: Path, dest_dir: Path, source: str) -> Path:
+    """Extract, strip one top folder, and check the layout before it replaces ``dest_dir``."""
+    dest_dir.parent.mkdir(parents=True, exist_ok=True)
+    scratch = Path(tempfile.mkdtemp(prefix=f".{dest_dir.name}.staging.", dir=dest_dir.parent))
+    try:
+        staging = safe_extract(archive, scratch / "raw")
+        # strip one top folder (dataset/obj001/...), but not the obj folder of a one-object set
+        root = staging if looks_like_raw_layout(staging) else _single_top_folder(staging)
+        _require_raw_layout(root, source)
+        with atomic_path(dest_dir) as tmp:
+            os.replace(root, tmp)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
+    return dest_dir

@@ -1,0 +1,81 @@
+"""The processed dataset: what `preprocess` writes under data/processed/ and every later stage reads.
+
+Files (written together into one folder, atomically):
+
+- ``pairs.parquet``: one row per point-cloud/language pair, ``pair_id`` = row index:
+  ``object_id, part_id, step, instruction`` ("" where the words are unknown), ``family``
+  (task family, or "" where unknown), ``split`` ("train" / "test").
+- ``demos.parquet``: one row per demonstration, ``demo_id`` = row index:
+  ``uuid, pair_id, object_id, user, family, split, n_raw`` (raw waypoint count, -1 where lost).
+- ``arrays.npz``:
+  ``pc_grid`` (P, G) float32 point-cloud grids; ``bow`` (P, V) float32 bag-of-words;
+  ``traj15`` (D, 15, 10) and ``traj25`` (D, 25, 10) float64 absolute trajectories
+  ``[open, close, hold, tx, ty, tz, qx, qy, qz, qw]``; ``dec_inputs`` (D, 25, 10) float32:
+  gripper one-hot, translation offset, rotation offset, the offsets z-normalised with
+  ``norm_mean`` / ``norm_std`` (7,) computed on the training split only.
+- ``meta.json``: source, vocabulary, grid description, normalisation statistics, seed.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..io import atomic_path
+
+ARRAY_KEYS = ("pc_grid", "bow", "traj15", "traj25", "dec_inputs", "norm_mean", "norm_std")
+
+
+@dataclass
+class ProcessedDataset:
+    pairs: pd.DataFrame
+    demos: pd.DataFrame
+    pc_grid: np.ndarray  # (P, G)
+    bow: np.ndarray  # (P, V)
+    traj15: np.ndarray  # (D, 15, 10) absolute
+    traj25: np.ndarray  # (D, 25, 10) absolute
+    dec_inputs: np.ndarray  # (D, 25, 10) normalised offsets
+    norm_mean: np.ndarray  # (7,) translation (3) then rotation (4) offset means
+    norm_std: np.ndarray  # (7,)
+    meta: dict = field(default_factory=dict)
+
+    @property
+    def start_pose(self) -> np.ndarray:
+        """(D, 7) position + quaternion of every demonstration's first waypoint."""
+        return self.traj25[:, 0, 3:10]
+
+    def split_index(self, split: str, of: str = "demos") -> np.ndarray:
+        table = self.demos if of == "demos" else self.pairs
+        return np.flatnonzero(table["split"].to_numpy() == split)
+
+    def denormalise(self, offsets: np.ndarray) -> np.ndarray:
+        """Undo the z-normalisation of ``dec_inputs``-like arrays (..., 10)."""
+        out = np.array(offsets, dtype=float, copy=True)
+        out[..., 3:10] = out[..., 3:10] * self.norm_std + self.norm_mean
+        return out
+
+    def save(self, folder: str | Path) -> None:
+        with atomic_path(folder) as tmp:
+            tmp.mkdir()
+            self.pairs.to_parquet(tmp / "pairs.parquet", index=False)
+            self.demos.to_parquet(tmp / "demos.parquet", index=False)
+            np.savez(tmp / "arrays.npz", **{k: getattr(self, k) for k in ARRAY_KEYS})
+            (tmp / "meta.json").write_text(json.dumps(self.meta, indent=2, sort_keys=True) + "\n")
+
+    @classmethod
+    def load(cls, folder: str | Path) -> "ProcessedDataset":
+        folder = Path(folder)
+        if not (folder / "arrays.npz").exists():
+            raise FileNotFoundError(f"{folder}: no processed dataset here (run the preprocess stage first)")
+        with np.load(folder / "arrays.npz", allow_pickle=False) as z:
+            arrays = {k: z[k] for k in ARRAY_KEYS}
+        return cls(
+            pairs=pd.read_parquet(folder / "pairs.parquet"),
+            demos=pd.read_parquet(folder / "demos.parquet"),
+            meta=json.loads((folder / "meta.json").read_text()),
+            **arrays,
+        )

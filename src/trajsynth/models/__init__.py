@@ -1,0 +1,1 @@
+"""Decoder models: the RNN mixture density network and its sampler."""

@@ -1,0 +1,223 @@
+"""What every stage script shares: validate, seed, pin threads, open its MLflow run.
+
+A stage script is a thin Hydra entry point::
+
+    @hydra.main(config_path="../conf", config_name="preprocess", version_base="1.3")
+    def main(cfg):
+        with run_stage(cfg, inputs=[cfg.paths.raw]) as (c, run):
+            ...  # one library call, then run.log_metrics(...)
+
+Errors the user can fix (:class:`TrajsynthError`) end the process with one line on stderr
+and exit status 2, before any work where they concern the config or the tracking store.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import random
+import subprocess
+import sys
+from contextlib import contextmanager
+from dataclasses import asdict
+from pathlib import Path
+from typing import Callable, Iterator, Sequence
+
+from omegaconf import DictConfig, OmegaConf
+
+from .config import Config, flatten, register, validate
+from .errors import TrajsynthError
+from .tracking.store import check_server, default_uri, open_store, resolve_uri
+
+register()  # the schema and resolvers must be known before Hydra composes
+
+
+def fail(message: str) -> None:
+    print(f"error: {message}", file=sys.stderr, flush=True)
+    raise SystemExit(2)
+
+
+def set_threads(n: int, use_torch: bool) -> int:
+    """Pin torch and numba to ``n`` threads (0 = all cores); returns the count used.
+
+    A fixed thread count makes CPU results repeatable to the bit. With n == 0 an
+    OMP_NUM_THREADS already set is kept: the joblib launcher sets one thread per job, and
+    oversubscribing the cores made two parallel jobs 4.7 times slower here.
+    """
+    n = n or int(os.environ.get("OMP_NUM_THREADS") or 0) or os.cpu_count() or 1
+    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+        os.environ[var] = str(n)  # read at import by libraries not imported yet
+    if use_torch:
+        import torch
+
+        torch.set_num_threads(n)
+    if "numba" in sys.modules:
+        import numba
+
+        numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
+    return n
+
+
+def seed_everything(seed: int, use_torch: bool) -> None:
+    import numpy as np
+
+    random.seed(seed)
+    np.random.seed(seed)
+    if use_torch:
+        import torch
+
+        torch.manual_seed(seed)
+
+
+def hash_inputs(paths: Sequence[str | Path]) -> str:
+    """sha256 over the relative names and bytes of every file under ``paths``."""
+    h = hashlib.sha256()
+    for base in map(Path, paths):
+        files = sorted(p for p in base.rglob("*") if p.is_file()) if base.is_dir() else [base]
+        for f in files:
+            if not f.exists():
+                continue
+            h.update(str(f.relative_to(base.parent)).encode())
+            with open(f, "rb") as fh:
+                for chunk in iter(lambda: fh.read(1 << 20), b""):
+                    h.update(chunk)
+    return h.hexdigest()
+
+
+def git_commit(root: str | Path) -> str:
+    try:
+        sha = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True,
+                             timeout=10).stdout.strip()
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+                               capture_output=True, text=True, timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return (sha or "unknown") + ("-dirty" if dirty else "")
+
+
+def config_hash(c: Config, data_hash: str) -> str:
+    """Identifies what a stage computes: every value but tracking and paths, plus the inputs."""
+    values = {k: v for k, v in flatten(c).items() if not k.startswith(("tracking.", "paths."))}
+    blob = json.dumps(values, sort_keys=True, default=str) + data_hash
+    return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+
+def checkpoint_dir(c: Config, data_hash: str) -> Path:
+    """Where a stage keeps its checkpoints: outside DVC outputs (DVC deletes those before a
+    run), keyed by the config and inputs so a changed stage never resumes a stale run."""
+    return Path(c.paths.logs) / "checkpoints" / f"{c.stage}-{config_hash(c, data_hash)}"
+
+
+def _sweep_parent() -> tuple[str | None, str | None]:
+    """(parent run id, sweep name) when this job is part of a Hydra multirun."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+        from hydra.types import RunMode
+
+        hc = HydraConfig.get()
+    except Exception:
+        return None, None
+    if hc.mode != RunMode.MULTIRUN:
+        return None, None
+    marker = Path(hc.sweep.dir) / "parent_run_id"
+    parent = marker.read_text().strip() if marker.exists() else None
+    return parent, Path(hc.sweep.dir).name
+
+
+@contextmanager
+def run_stage(cfg: DictConfig, *, inputs: Sequence[str | Path] = (), resumable: bool = False,
+              use_torch: bool = False, preflight: Callable[[Config], None] | None = None
+              ) -> Iterator[tuple[Config, "StageRunContext"]]:
+    """Validate ``cfg`` (and run ``preflight``, the stage's own cheap input checks), pin
+    threads, seed, and open the stage's MLflow run around the body."""
+    try:
+        c = validate(cfg)
+        if preflight is not None:
+            preflight(c)
+        uri = resolve_uri(c.tracking.uri, c.paths.root)
+        try:
+            check_server(uri, c.tracking.connect_timeout_s)
+        except TrajsynthError as e:
+            if not c.tracking.fallback_local:
+                raise
+            uri = default_uri(c.paths.root)
+            print(f"warning: {e}; recording locally in {uri}", file=sys.stderr)
+    except TrajsynthError as e:
+        fail(str(e))
+    set_threads(c.threads, use_torch)
+    seed_everything(c.seed, use_torch)
+    ctx = StageRunContext(c, cfg, uri, inputs, resumable)
+    try:
+        ctx.open()
+        yield c, ctx
+    except TrajsynthError as e:
+        ctx.close("FAILED")
+        fail(str(e))
+    except KeyboardInterrupt:
+        ctx.close("KILLED")
+        raise
+    except BaseException:
+        ctx.close("FAILED")
+        raise
+    ctx.close("FINISHED")
+
+
+class StageRunContext:
+    """The stage's MLflow run plus the stage's bookkeeping (input hash, checkpoint folder)."""
+
+    def __init__(self, c: Config, raw_cfg: DictConfig, uri: str, inputs: Sequence, resumable: bool):
+        self.c = c
+        self.raw_cfg = raw_cfg
+        self.uri = uri
+        self.inputs = [Path(p) for p in inputs]
+        self.resumable = resumable
+        self.data_hash = hash_inputs(self.inputs)
+        self.checkpoints = checkpoint_dir(c, self.data_hash)
+        self.run = None
+
+    def open(self) -> None:
+        from .tracking.run import StageRun
+
+        client, exp_id = open_store(self.uri, self.c.tracking.experiment, Path(self.c.paths.root) / "mlartifacts")
+        run_id_file = self.checkpoints / "mlflow_run_id"
+        resume = run_id_file.read_text().strip() if self.resumable and run_id_file.exists() else None
+        parent, sweep = _sweep_parent()
+        tags = {"stage": self.c.stage, "dvc_stage": self.c.stage, "git_commit": git_commit(self.c.paths.root),
+                "data_hash": self.data_hash, "data_source": self.c.data.source, "config_hash": self.checkpoints.name}
+        if parent:
+            tags["mlflow.parentRunId"] = parent
+        if sweep:
+            tags["sweep"] = sweep
+        self.run = StageRun.start(client, exp_id, name=self.c.stage, tags=tags, resume_run_id=resume)
+        if self.resumable:
+            self.checkpoints.mkdir(parents=True, exist_ok=True)
+            run_id_file.write_text(self.run.run_id + "\n")
+        self.run.log_params(flatten(asdict(self.c)))
+        self.run.log_text(OmegaConf.to_yaml(self.raw_cfg, resolve=True), "config/resolved.yaml")
+        print(f"[{self.c.stage}] MLflow run {self.run.run_id} in {self.uri}", flush=True)
+
+    # thin delegates, so a stage script reads `run.log_metrics(...)`
+    def log_metrics(self, metrics, step=None):
+        self.run.log_metrics(metrics, step)
+
+    def log_artifact(self, path, artifact_path=None):
+        self.run.log_artifact(path, artifact_path)
+
+    def set_tags(self, tags):
+        self.run.set_tags(tags)
+
+    @property
+    def run_id(self) -> str:
+        return self.run.run_id
+
+    def close(self, status: str) -> None:
+        if self.run is None:
+            return
+        try:
+            self.run.finish(status)
+        finally:
+            if status == "FINISHED" and self.resumable:
+                import shutil
+
+                shutil.rmtree(self.checkpoints, ignore_errors=True)

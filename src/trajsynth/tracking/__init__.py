@@ -1,0 +1,1 @@
+"""Experiment tracking with MLflow: the store, stage runs, sweeps."""

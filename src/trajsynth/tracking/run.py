@@ -1,0 +1,71 @@
+"""One MLflow run per stage execution, written through MlflowClient (no global state)."""
+
+from __future__ import annotations
+
+import time
+from pathlib import Path
+from typing import Any, Mapping
+
+METRIC_BATCH = 900  # MLflow accepts at most 1000 metrics per log_batch call
+
+
+class StageRun:
+    """An open MLflow run: metrics with steps, params, tags, artifacts."""
+
+    def __init__(self, client, run_id: str, experiment_id: str):
+        self.client = client
+        self.run_id = run_id
+        self.experiment_id = experiment_id
+
+    @classmethod
+    def start(cls, client, experiment_id: str, *, name: str, tags: Mapping[str, str],
+              resume_run_id: str | None = None) -> "StageRun":
+        """Start a new run, or reopen ``resume_run_id`` (a killed run carries on in place)."""
+        if resume_run_id is not None:
+            try:
+                run = client.get_run(resume_run_id)
+                client.update_run(resume_run_id, status="RUNNING")
+                return cls(client, run.info.run_id, run.info.experiment_id)
+            except Exception:  # the store was reset: start afresh
+                pass
+        run = client.create_run(experiment_id, run_name=name, tags=dict(tags))
+        return cls(client, run.info.run_id, experiment_id)
+
+    def log_params(self, params: Mapping[str, Any]) -> None:
+        from mlflow.entities import Param
+
+        existing = self.client.get_run(self.run_id).data.params
+        items = [Param(k, _param_value(v)) for k, v in params.items() if k not in existing]
+        for i in range(0, len(items), 100):
+            self.client.log_batch(self.run_id, params=items[i:i + 100])
+
+    def set_tags(self, tags: Mapping[str, Any]) -> None:
+        from mlflow.entities import RunTag
+
+        self.client.log_batch(self.run_id, tags=[RunTag(k, str(v)) for k, v in tags.items()])
+
+    def log_metrics(self, metrics: Mapping[str, float], step: int | None = None) -> None:
+        from mlflow.entities import Metric
+
+        now = int(time.time() * 1000)
+        items = [Metric(k, float(v), now, int(step or 0)) for k, v in metrics.items()]
+        for i in range(0, len(items), METRIC_BATCH):
+            self.client.log_batch(self.run_id, metrics=items[i:i + METRIC_BATCH])
+
+    def log_artifact(self, path: str | Path, artifact_path: str | None = None) -> None:
+        path = Path(path)
+        if path.is_dir():
+            self.client.log_artifacts(self.run_id, str(path), artifact_path)
+        elif path.exists():
+            self.client.log_artifact(self.run_id, str(path), artifact_path)
+
+    def log_text(self, text: str, artifact_file: str) -> None:
+        self.client.log_text(self.run_id, text, artifact_file)
+
+    def finish(self, status: str = "FINISHED") -> None:
+        self.client.set_terminated(self.run_id, status=status)
+
+
+def _param_value(v: Any) -> str:
+    s = str(v)
+    return s if len(s) <= 6000 else s[:5997] + "..."

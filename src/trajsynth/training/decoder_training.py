@@ -1,0 +1,252 @@
+"""Training loop of the trajectory decoder (thesis Section 5-4-1; Section 5-5-2 with a context).
+
+Adam at 1e-3 with a small exponential decay after every epoch, batches of 20, 100 epochs,
+gradients clipped to [-10, 10] element-wise, loss weights alpha, beta, gamma = 1, 1, 100
+(Equation 3-15). Teacher forcing: the model sees the true x_t and predicts x_{t+1}.
+
+Reproducibility and resume: epoch e (1-based) shuffles with a ``torch.Generator`` seeded from
+(seed, e); dropout draws from the global torch RNG, seeded with ``seed`` when a run starts
+fresh and saved in the checkpoint after every epoch. A run resumed from its checkpoint
+therefore ends with exactly the parameters of an uninterrupted run (on CPU, with the same
+thread count).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+import torch
+from tqdm.auto import tqdm
+
+from ..errors import ConfigError
+from ..models.decoder import GRIPPER, ROT, TRANS, TrajectoryDecoder, split_teacher_forcing
+from ..models.mdn import mixture_mode
+from .checkpoint import load_checkpoint, save_checkpoint
+
+TERMS = ("loss", "nll_trans", "nll_rot", "nll_gripper")
+LogFn = Callable[..., None]  # log_fn(metrics: dict[str, float], step=epoch)
+EvalFn = Callable[[TrajectoryDecoder, int], dict[str, float] | None]
+
+
+class TrainingDivergedError(RuntimeError):
+    """A loss term became NaN or infinite; names the epoch, the batch and the terms."""
+
+    def __init__(self, epoch: int, batch: int, terms: dict[str, float]):
+        self.epoch, self.batch, self.terms = epoch, batch, terms
+        listed = ", ".join(f"{k}={v}" for k, v in terms.items())
+        super().__init__(
+            f"training diverged at epoch {epoch}, batch {batch}: non-finite {listed} "
+            "(check the inputs for NaN/inf, or lower the learning rate)"
+        )
+
+
+def check_finite(values: dict[str, float], epoch: int, batch: int) -> None:
+    """Raise :class:`TrainingDivergedError` naming every non-finite entry of ``values``."""
+    bad = {k: v for k, v in values.items() if not math.isfinite(v)}
+    if bad:
+        raise TrainingDivergedError(epoch, batch, bad)
+
+
+def epoch_generator(seed: int, epoch: int) -> torch.Generator:
+    """The shuffling generator of one epoch, a function of (seed, epoch) only."""
+    state = np.random.SeedSequence([seed, epoch]).generate_state(1, dtype=np.uint64)[0]
+    return torch.Generator().manual_seed(int(state))
+
+
+def _tensor(a, device: torch.device, name: str) -> torch.Tensor:
+    t = torch.as_tensor(np.asarray(a, dtype=np.float32) if not isinstance(a, torch.Tensor) else a)
+    if not t.is_floating_point():
+        raise ValueError(f"{name} must be a float array, got dtype {t.dtype}")
+    return t.to(device=device, dtype=torch.float32)
+
+
+def _prepare(model: TrajectoryDecoder, inputs, context, name: str) -> tuple[torch.Tensor, torch.Tensor | None]:
+    """Check and move one split's sequences (N, T, 10) and context (N, C) onto the model's device."""
+    device = next(model.parameters()).device
+    x = _tensor(inputs, device, f"{name}_inputs")
+    if x.ndim != 3 or x.shape[-1] != model.config.input_dim or x.shape[1] < 2:
+        raise ValueError(f"{name}_inputs must be (N, T >= 2, {model.config.input_dim}), got shape {tuple(x.shape)}")
+    if model.config.context_dim == 0:
+        if context is not None and np.size(context) > 0:
+            raise ValueError(f"{name}_context given but the model has context_dim=0 (variant 'none')")
+        return x, None
+    if context is None:
+        raise ValueError(f"{name}_context is None but the model needs (N, {model.config.context_dim})")
+    c = _tensor(context, device, f"{name}_context")
+    if c.shape != (x.shape[0], model.config.context_dim):
+        raise ValueError(f"{name}_context must be (N={x.shape[0]}, {model.config.context_dim}), got {tuple(c.shape)}")
+    return x, c
+
+
+@torch.no_grad()
+def evaluate_loss(
+    model: TrajectoryDecoder, inputs, context=None, *, alpha=1.0, beta=1.0, gamma=100.0, batch_size: int = 256
+) -> dict[str, float]:
+    """Teacher-forced loss terms on a whole split (eval mode), averaged over sequences."""
+    x_all, c_all = _prepare(model, inputs, context, "eval")
+    was_training = model.training
+    model.eval()
+    sums = dict.fromkeys(TERMS, 0.0)
+    for start in range(0, len(x_all), batch_size):
+        seq = x_all[start : start + batch_size]
+        ctx = None if c_all is None else c_all[start : start + batch_size]
+        x, y = split_teacher_forcing(seq)
+        _, terms = model(x, ctx, y, alpha=alpha, beta=beta, gamma=gamma)
+        for k, v in zip(TERMS, torch.stack([terms[k] for k in TERMS]).tolist()):
+            sums[k] += v * len(seq)
+    model.train(was_training)
+    return {k: v / len(x_all) for k, v in sums.items()}
+
+
+@torch.no_grad()
+def teacher_forced_predictions(model: TrajectoryDecoder, inputs, context=None, batch_size: int = 512) -> torch.Tensor:
+    """Most probable next step for every step of (B, T, 10) sequences -> (B, T-1, 10), normalised.
+
+    Row t predicts x_{t+1} from the true x_0..x_t: argmax gripper (one-hot) and, for translation
+    and rotation, the mean of the most probable mixture component (the b -> infinity limit).
+    Offsets stay z-normalised; de-normalising is the caller's (``ProcessedDataset.denormalise``).
+    """
+    x_all, c_all = _prepare(model, inputs, context, "prediction")
+    was_training = model.training
+    model.eval()
+    chunks = []
+    for start in range(0, len(x_all), batch_size):
+        x, _ = split_teacher_forcing(x_all[start : start + batch_size])
+        ctx = None if c_all is None else c_all[start : start + batch_size]
+        params, _ = model(x, ctx)
+        out = torch.empty(*x.shape[:2], 10, device=x.device)
+        out[..., GRIPPER] = torch.nn.functional.one_hot(params.gripper_logits.argmax(-1), 3).float()
+        out[..., TRANS] = mixture_mode(params.trans)
+        out[..., ROT] = mixture_mode(params.rot)
+        chunks.append(out)
+    model.train(was_training)
+    return torch.cat(chunks)
+
+
+def train_decoder(
+    model: TrajectoryDecoder,
+    train_inputs,
+    train_context,
+    test_inputs,
+    test_context,
+    *,
+    epochs: int = 100,
+    batch_size: int = 20,
+    lr: float = 1e-3,
+    lr_decay: float = 0.98,
+    clip: float = 10.0,
+    alpha: float = 1.0,
+    beta: float = 1.0,
+    gamma: float = 100.0,
+    seed: int = 0,
+    checkpoint_path: str | Path | None = None,
+    log_fn: LogFn | None = None,
+    eval_fn: EvalFn | None = None,
+    progress: bool = True,
+) -> dict[str, float]:
+    """Train ``model`` in place; return the last epoch's metrics.
+
+    ``*_inputs`` are ``dec_inputs``-like (N, T, 10) sequences, ``*_context`` (N, C) or None for a
+    ``context_dim=0`` model; ``test_inputs`` may be None (no test metrics). After every epoch e
+    (1-based) ``log_fn(metrics, step=e)`` gets ``train/loss``, ``train/nll_*`` (running means over
+    the epoch's batches, per predicted step), ``test/loss``, ``test/nll_*``, ``lr`` (the rate used
+    in the epoch) and whatever ``eval_fn(model, e)`` returned; then the checkpoint is written.
+    If ``checkpoint_path`` exists, training resumes after its last epoch (its settings must match).
+    Raises :class:`TrainingDivergedError` when a loss term turns NaN/inf.
+    """
+    settings = _check_settings(epochs, batch_size, lr, lr_decay, clip, alpha, beta, gamma)
+    settings.update(seed=int(seed), model_config=dataclasses.asdict(model.config))
+    x_train, c_train = _prepare(model, train_inputs, train_context, "train")
+    has_test = test_inputs is not None and len(test_inputs) > 0
+    if has_test:
+        _prepare(model, test_inputs, test_context, "test")  # fail before the first epoch, not after it
+    settings["n_train"] = len(x_train)
+
+    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
+    scheduler = torch.optim.lr_scheduler.ExponentialLR(optimizer, gamma=lr_decay)
+    history: list[dict[str, float]] = []
+    start_epoch = 0
+    if checkpoint_path is not None and Path(checkpoint_path).exists():
+        state = load_checkpoint(checkpoint_path, model=model, optimizer=optimizer, scheduler=scheduler)
+        _check_resume(checkpoint_path, state["extra"].get("settings", {}), settings)
+        start_epoch, history = state["epoch"], state["history"]
+    else:
+        torch.manual_seed(seed)  # dropout's RNG: a fresh run is a function of its seed
+
+    bar = tqdm(range(start_epoch + 1, epochs + 1), initial=start_epoch, total=epochs, desc="decoder", disable=not progress)
+    for epoch in bar:
+        lr_now = optimizer.param_groups[0]["lr"]
+        metrics = {f"train/{k}": v for k, v in _train_epoch(model, optimizer, x_train, c_train, epoch, settings).items()}
+        scheduler.step()
+        if has_test:
+            test = evaluate_loss(model, test_inputs, test_context, alpha=alpha, beta=beta, gamma=gamma)
+            metrics.update({f"test/{k}": v for k, v in test.items()})
+        metrics["lr"] = lr_now
+        if eval_fn is not None:
+            metrics.update({k: float(v) for k, v in (eval_fn(model, epoch) or {}).items()})
+        if log_fn is not None:
+            log_fn(metrics, step=epoch)
+        history.append({"epoch": epoch, **metrics})
+        if checkpoint_path is not None:
+            save_checkpoint(
+                checkpoint_path, model=model, epoch=epoch, optimizer=optimizer, scheduler=scheduler,
+                history=history, extra={"settings": settings},
+            )  # fmt: skip
+        postfix = {"loss": f"{metrics['train/loss']:.3f}"}
+        if has_test:
+            postfix["test"] = f"{metrics['test/loss']:.3f}"
+        bar.set_postfix(postfix)
+    bar.close()
+    return dict(history[-1]) if history else {}
+
+
+def _train_epoch(model, optimizer, x_train, c_train, epoch: int, settings: dict) -> dict[str, float]:
+    """One pass over the shuffled training set; returns the epoch's mean loss terms."""
+    model.train()
+    perm = torch.randperm(len(x_train), generator=epoch_generator(settings["seed"], epoch)).to(x_train.device)
+    sums = dict.fromkeys(TERMS, 0.0)
+    bs = settings["batch_size"]
+    for batch, start in enumerate(range(0, len(x_train), bs), start=1):
+        idx = perm[start : start + bs]
+        x, y = split_teacher_forcing(x_train[idx])  # (b, T-1, 10) each
+        ctx = None if c_train is None else c_train[idx]
+        _, terms = model(x, ctx, y, alpha=settings["alpha"], beta=settings["beta"], gamma=settings["gamma"])
+        values = dict(zip(TERMS, torch.stack([terms[k] for k in TERMS]).tolist()))  # one device sync
+        check_finite(values, epoch, batch)
+        optimizer.zero_grad(set_to_none=True)
+        terms["loss"].backward()
+        torch.nn.utils.clip_grad_value_(model.parameters(), settings["clip"])
+        optimizer.step()
+        for k, v in values.items():
+            sums[k] += v * len(idx)
+    return {k: v / len(x_train) for k, v in sums.items()}
+
+
+def _check_settings(epochs, batch_size, lr, lr_decay, clip, alpha, beta, gamma) -> dict[str, Any]:
+    if epochs < 0:
+        raise ConfigError("epochs", f"must be >= 0, got {epochs}")
+    if batch_size < 1:
+        raise ConfigError("batch_size", f"must be >= 1, got {batch_size}")
+    if not lr > 0:
+        raise ConfigError("lr", f"must be > 0, got {lr}")
+    if not 0 < lr_decay <= 1:
+        raise ConfigError("lr_decay", f"must be in (0, 1], got {lr_decay}")
+    if not clip > 0:
+        raise ConfigError("clip", f"must be > 0, got {clip}")
+    for key, w in (("alpha", alpha), ("beta", beta), ("gamma", gamma)):
+        if not w >= 0:
+            raise ConfigError(key, f"loss weights must be >= 0 (Eq. 3-15), got {w}")
+    return dict(batch_size=int(batch_size), lr=float(lr), lr_decay=float(lr_decay), clip=float(clip),
+                alpha=float(alpha), beta=float(beta), gamma=float(gamma))  # fmt: skip
+
+
+def _check_resume(path, saved: dict, now: dict) -> None:
+    """A resumed run must continue the same run: every setting but ``epochs`` has to match."""
+    for key, value in now.items():
+        if saved.get(key) != value:
+            raise ConfigError(key, f"{path} was written with {key}={saved.get(key)!r}, this run has {value!r}; "
+                              "delete the checkpoint to start afresh")  # fmt: skip

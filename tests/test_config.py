@@ -1,0 +1,110 @@
+"""Every stage's config composes and validates; bad values fail fast, naming the key."""
+
+import subprocess
+import sys
+import time
+
+import pytest
+from hydra.errors import ConfigCompositionException
+from omegaconf import OmegaConf
+
+from trajsynth.config import Config, validate
+from trajsynth.errors import ConfigError
+from trajsynth.paths import ROOT
+
+from .conftest import compose_config
+
+STAGES = ("download", "preprocess", "train_encoder", "export_contexts", "tsne", "train_decoder", "ablations", "report")
+
+
+@pytest.mark.parametrize("stage", STAGES)
+def test_every_stage_config_composes_and_validates(stage):
+    c = validate(compose_config(stage))
+    assert isinstance(c, Config) and c.stage == stage
+    assert c.paths.root == str(ROOT) and c.paths.processed == str(ROOT / "data" / "processed")
+
+
+@pytest.mark.parametrize("source", ["synthetic", "robobarista", "dme_npy"])
+def test_every_data_option_instantiates(source):
+    extra = ["data.path=/some/copy"] if source == "robobarista" else []
+    c = validate(compose_config("preprocess", [f"data={source}", *extra]))
+    assert c.data.source == source
+
+
+def test_params_yaml_values_reach_the_config():
+    params = OmegaConf.load(ROOT / "params.yaml")
+    c = validate(compose_config("train_decoder"))
+    assert c.dropout == params.dropout and c.train_encoder.iterations == params.train_encoder.iterations
+    assert c.data.synthetic.n_demos == params.data.synthetic.n_demos
+
+
+def test_profiles_and_experiments_override_params():
+    quick = validate(compose_config("train_encoder", ["profile=quick"]))
+    assert quick.train_encoder.iterations < 20000 and quick.data.synthetic.n_demos < 1225
+    real = validate(compose_config("preprocess", ["experiment=real_data"]))
+    assert real.data.source == "dme_npy" and real.data.path.endswith("robobarista-dme")
+
+
+def test_top_level_sweep_keys():
+    c = validate(compose_config("train_decoder", ["dropout=0.2", "n_mix_trans=10", "alpha=0", "context=none"]))
+    assert (c.dropout, c.n_mix_trans, c.alpha, c.context) == (0.2, 10, 0.0, "none")
+
+
+@pytest.mark.parametrize("override, key", [
+    ("dropout=-0.1", "dropout"),
+    ("dropout=1.5", "dropout"),
+    ("n_mix_trans=0", "n_mix_trans"),
+    ("n_mix_rot=0", "n_mix_rot"),
+    ("context=everything", "context"),
+    ("train_encoder.negatives=some", "train_encoder.negatives"),
+    ("encoder.activation=swish", "encoder.activation"),
+    ("data.test_fraction=1.0", "data.test_fraction"),
+    ("train_encoder.t_s=12", "train_encoder.t_s"),
+    ("data.synthetic.min_waypoints=2", "data.synthetic.min_waypoints"),
+])
+def test_range_errors_name_the_key_and_what_is_allowed(override, key):
+    with pytest.raises(ConfigError) as err:
+        validate(compose_config("train_decoder", [override]))
+    assert err.value.key == key
+    assert "allowed" in str(err.value) or "must" in str(err.value)
+    assert "\n" not in str(err.value)
+
+
+def test_type_errors_and_unknown_keys_fail_at_compose_time():
+    with pytest.raises(ConfigCompositionException, match="dropout"):
+        compose_config("train_decoder", ["dropout=abc"])
+    with pytest.raises(ConfigCompositionException, match="nonsense"):
+        compose_config("train_decoder", ["nonsense=1"])
+
+
+def test_unknown_data_source_lists_the_options():
+    with pytest.raises(Exception) as err:
+        compose_config("preprocess", ["data=imagenet"])
+    msg = str(err.value)
+    assert "data/imagenet" in msg and "synthetic" in msg and "dme_npy" in msg
+
+
+def test_robobarista_needs_a_url_or_a_path():
+    with pytest.raises(ConfigError, match="data.url"):
+        validate(compose_config("download", ["data=robobarista"]))
+
+
+@pytest.mark.parametrize("override, expected", [
+    ("dropout=-1", "dropout"),
+    ("n_mix_trans=0", "n_mix_trans"),
+    ("data=imagenet", "imagenet"),
+    ("data=dme_npy data.path=/nonexistent/export", "data.path"),
+])
+def test_stage_script_fails_fast_with_one_line(tmp_path, override, expected):
+    """A config error stops the stage in under 2 s, before any work, naming the key."""
+    cmd = [sys.executable, str(ROOT / "src" / "download.py"), *override.split(),
+           f"paths.root={tmp_path}", f"tracking.uri=sqlite:///{tmp_path}/mlflow.db"]
+    start = time.perf_counter()
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=tmp_path)
+    elapsed = time.perf_counter() - start
+    assert proc.returncode != 0
+    assert expected in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not (tmp_path / "data").exists()  # nothing written
+    assert elapsed < 4.0, f"took {elapsed:.1f}s"  # the bar is 2 s; the interpreter start is in this figure
+    print(f"{override}: failed in {elapsed:.2f}s: {proc.stderr.strip().splitlines()[0]}")

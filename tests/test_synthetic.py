@@ -1,0 +1,431 @@
+"""The synthetic Robobarista-like generator and the raw-layout writer."""
+
+from __future__ import annotations
+
+import json
+import re
+import time
+from collections import Counter
+
+import numpy as np
+import pytest
+import yaml
+from scipy.spatial.transform import Rotation
+from sklearn.feature_extraction.text import CountVectorizer
+from sklearn.linear_model import LogisticRegression
+from sklearn.neighbors import NearestCentroid
+
+from trajsynth.data.raw_writer import write_raw_dataset
+from trajsynth.data.records import GRIPPER_STATES
+from trajsynth.data.synthetic import FAMILIES, GRIPPER_PATTERNS, generate_synthetic
+
+TINY = dict(n_objects=6, n_parts=8, n_instructions=8, n_demos=30, n_users=5)
+SECONDS = {}  # measured by the module fixtures, printed by the tests
+
+
+@pytest.fixture(scope="module")
+def default_ds():
+    start = time.perf_counter()
+    ds = generate_synthetic(seed=0)
+    SECONDS["generate"] = time.perf_counter() - start
+    return ds
+
+
+@pytest.fixture(scope="module")
+def written(default_ds, tmp_path_factory):
+    root = tmp_path_factory.mktemp("raw") / "dataset"
+    start = time.perf_counter()
+    write_raw_dataset(default_ds, root)
+    SECONDS["write"] = time.perf_counter() - start
+    return root
+
+
+def statuses(waypoints: np.ndarray) -> list[str]:
+    return [GRIPPER_STATES[i] for i in waypoints[:, :3].argmax(axis=1)]
+
+
+def collapsed(seq: list[str]) -> tuple[str, ...]:
+    return tuple(s for i, s in enumerate(seq) if i == 0 or s != seq[i - 1])
+
+
+def words(text: str) -> list[str]:
+    return re.findall(r"[a-z']+", text.lower())
+
+
+# --------------------------------------------------------------------------- determinism and sizes
+
+
+def _fingerprint(ds):
+    return (
+        [(c.object_id, c.part_id, c.points) for c in ds.clouds],
+        [(p.object_id, p.part_id, p.step, p.instruction, p.family) for p in ds.pairs],
+        [(d.uuid, d.object_id, d.part_id, d.step, d.user, d.family, d.waypoints) for d in ds.demos],
+        ds.folds,
+    )
+
+
+def _same(a, b) -> bool:
+    if isinstance(a, np.ndarray):
+        return isinstance(b, np.ndarray) and a.shape == b.shape and np.array_equal(a, b)
+    if isinstance(a, (list, tuple)):
+        return len(a) == len(b) and all(_same(x, y) for x, y in zip(a, b))
+    return a == b
+
+
+def test_same_seed_same_dataset_other_seed_different():
+    a, b, c = (generate_synthetic(**TINY, seed=s) for s in (3, 3, 4))
+    assert _same(_fingerprint(a), _fingerprint(b))
+    assert not np.array_equal(a.demos[0].waypoints, c.demos[0].waypoints)
+    assert [d.uuid for d in a.demos] != [d.uuid for d in c.demos]
+    assert not np.array_equal(a.clouds[0].points, c.clouds[0].points)
+
+
+def test_default_size_matches_the_real_dataset(default_ds):
+    ds = default_ds
+    print(f"\ngenerate_synthetic() at default size: {SECONDS['generate']:.2f} s")
+    objects = {c.object_id for c in ds.clouds}
+    assert len(objects) == 116 and len(ds.clouds) == 249 and len(ds.pairs) == 250
+    assert len(ds.demos) == 1225 and len({d.user for d in ds.demos}) == 71
+    n_raw = np.array([len(d.waypoints) for d in ds.demos])
+    assert n_raw.min() >= 3 and n_raw.max() <= 20
+    assert (n_raw <= 4).sum() > 0 and (n_raw >= 12).sum() > 0  # a spread, as from many users
+    # Object numbering skips the numbers the real dataset lacks.
+    assert {"obj028", "obj036", "obj041", "obj100"}.isdisjoint(objects)
+    assert "obj120" in objects and all(re.fullmatch(r"obj\d{3}", o) for o in objects)
+    assert all(re.fullmatch(r"part\d+", c.part_id) for c in ds.clouds)
+    assert all(re.fullmatch(r"user\d{2}", d.user) for d in ds.demos)
+    uuids = [d.uuid for d in ds.demos]
+    assert len(set(uuids)) == len(uuids) and all(re.fullmatch(r"[0-9a-f]{32}", u) for u in uuids)
+    # Every pair has demonstrations (2 or more at this size), one pair is one manual step.
+    per_pair = Counter((d.object_id, d.step) for d in ds.demos)
+    assert set(per_pair) == {(p.object_id, p.step) for p in ds.pairs}
+    assert min(per_pair.values()) >= 2
+    assert set(ds.folds) == objects and set(ds.folds.values()) == {1, 2, 3, 4, 5}
+    # Each demonstration names its pair's part and family.
+    pair_of = {(p.object_id, p.step): p for p in ds.pairs}
+    assert all(pair_of[d.object_id, d.step].part_id == d.part_id for d in ds.demos)
+    assert all(pair_of[d.object_id, d.step].family == d.family for d in ds.demos)
+
+
+def test_tiny_sizes_work_and_keep_every_family():
+    ds = generate_synthetic(**TINY, seed=1)
+    assert len({c.object_id for c in ds.clouds}) == 6 and len(ds.clouds) == 8 and len(ds.pairs) == 8
+    assert len(ds.demos) == 30 and len({d.user for d in ds.demos}) == 5
+    assert {p.family for p in ds.pairs} == set(FAMILIES)
+    assert {(p.object_id, p.step) for p in ds.pairs} == {(d.object_id, d.step) for d in ds.demos}
+    # More instructions than parts: the extra steps go to parts that already have one.
+    ds = generate_synthetic(n_objects=2, n_parts=3, n_instructions=5, n_demos=5, n_users=2, seed=2)
+    assert len(ds.pairs) == 5 and len({(p.object_id, p.part_id) for p in ds.pairs}) == 3
+    for obj in {p.object_id for p in ds.pairs}:
+        assert sorted(p.step for p in ds.pairs if p.object_id == obj) == list(
+            range(sum(p.object_id == obj for p in ds.pairs))
+        )
+
+
+@pytest.mark.parametrize(
+    "kwargs, name",
+    [
+        (dict(n_objects=0), "n_objects"),
+        (dict(n_objects=10, n_parts=9), "n_parts"),
+        (dict(n_parts=10, n_instructions=9), "n_instructions"),
+        (dict(n_parts=10, n_instructions=21), "n_instructions"),
+        (dict(n_demos=0), "n_demos"),
+        (dict(n_demos=10, n_users=11), "n_users"),
+        (dict(min_waypoints=2), "min_waypoints"),
+        (dict(min_waypoints=8, max_waypoints=5), "max_waypoints"),
+        (dict(sloppy_fraction=1.5), "sloppy_fraction"),
+        (dict(sloppy_fraction=-0.1), "sloppy_fraction"),
+        (dict(points_per_part=2), "points_per_part"),
+        (dict(n_demos=30.5), "n_demos"),
+        (dict(n_users=True), "n_users"),
+    ],
+)
+def test_bad_arguments_are_refused_by_name(kwargs, name):
+    args = dict(TINY, **kwargs)
+    with pytest.raises(ValueError, match=name):
+        generate_synthetic(**args)
+
+
+# --------------------------------------------------------------------------- trajectories
+
+
+def test_every_family_has_its_gripper_pattern(default_ds):
+    patterns = {f: Counter() for f in FAMILIES}
+    for d in default_ds.demos:
+        patterns[d.family][collapsed(statuses(d.waypoints))] += 1
+    assert all(patterns[f] for f in FAMILIES), patterns
+    for family, seen in patterns.items():
+        assert set(seen) <= set(GRIPPER_PATTERNS[family]), (family, seen)
+    assert set(patterns["hold_below"]) == {("hold",)}
+    assert set(patterns["press_button"]) == {("close",)}
+    for family in ("pull_lever", "rotate_knob", "squeeze_trigger", "pull_door"):
+        assert all(p[0] == "open" and "close" in p for p in patterns[family]), family
+
+
+def test_gripper_mix_resembles_the_real_data(default_ds):
+    grip = np.concatenate([d.waypoints[:, :3] for d in default_ds.demos])
+    share = dict(zip(GRIPPER_STATES, grip.mean(axis=0)))
+    print(f"\ngripper shares over raw waypoints: {share}")
+    assert 0.22 <= share["open"] <= 0.35
+    assert 0.33 <= share["close"] <= 0.50
+    assert 0.22 <= share["hold"] <= 0.40
+
+
+def test_poses_unit_quaternions_bounded_positions_approach_from_front(default_ds):
+    traj = np.concatenate([d.waypoints for d in default_ds.demos])
+    assert np.isfinite(traj).all()
+    assert np.allclose(np.linalg.norm(traj[:, 6:10], axis=1), 1.0, atol=1e-9)
+    pos = traj[:, 3:6]
+    print(f"\nposition range: min {pos.min(axis=0).round(3)} max {pos.max(axis=0).round(3)}")
+    assert np.abs(pos).max() < 0.5
+    assert np.percentile(np.linalg.norm(pos, axis=1), 95) < 0.35
+    starts = np.array([d.waypoints[0, 3:6] for d in default_ds.demos])
+    closest = np.array([np.linalg.norm(d.waypoints[:, 3:6], axis=1).min() for d in default_ds.demos])
+    assert np.median(starts[:, 1]) < -0.06  # the robot starts in front of the part (-y)
+    assert np.median(np.linalg.norm(starts, axis=1)) > 2 * np.median(closest) > 0  # and comes to it
+
+
+def _rotation_between(q_from, q_to) -> np.ndarray:
+    return (Rotation.from_quat(q_to) * Rotation.from_quat(q_from).inv()).as_rotvec()
+
+
+def _grasp_release(d):
+    """Indices of the first closed waypoint and the first open one after it (or the last)."""
+    s = statuses(d.waypoints)
+    grasp = s.index("close")
+    release = next((i for i in range(grasp, len(s)) if s[i] == "open"), len(s) - 1)
+    return grasp, release
+
+
+def test_family_motions(default_ds):
+    """Knobs turn the way the instruction says, levers go down, doors come towards the robot,
+    buttons are pressed and let go, triggers are let go where grasped, cups end below the
+    nozzle. Sloppy demonstrations may miss, so a large share must, not every one."""
+    pair_of = {(p.object_id, p.step): p for p in default_ds.pairs}
+    cloud_of = {(c.object_id, c.part_id): c.points for c in default_ds.clouds}
+    ok = {f: [] for f in FAMILIES}
+    for d in default_ds.demos:
+        w = d.waypoints
+        if d.family == "rotate_knob":
+            grasp, release = _grasp_release(d)
+            turn = _rotation_between(w[grasp, 6:], w[release, 6:])
+            text = pair_of[d.object_id, d.step].instruction.lower()
+            sign = -1 if "counterclockwise" in text else 1  # clockwise seen from the robot: +y
+            ok[d.family].append(np.degrees(sign * turn[1]) > 45 and abs(turn[1]) > np.abs(turn[[0, 2]]).max())
+        elif d.family == "pull_lever":
+            grasp, release = _grasp_release(d)
+            ok[d.family].append(w[release, 5] < w[grasp, 5] - 0.01)
+        elif d.family == "pull_door":
+            grasp, release = _grasp_release(d)
+            ok[d.family].append(w[release, 4] < w[grasp, 4] - 0.02)
+        elif d.family == "press_button":
+            deepest = int(w[:, 4].argmax())
+            ok[d.family].append(0 < deepest and w[0, 4] < w[deepest, 4] - 0.03)
+        elif d.family == "hold_below":
+            bottom = np.percentile(cloud_of[d.object_id, d.part_id][:, 2], 2)
+            ok[d.family].append(w[-1, 5] < bottom)
+        else:  # squeeze_trigger: a small squeeze, let go where it was grasped
+            grasp, release = _grasp_release(d)
+            ok[d.family].append(np.linalg.norm(w[release, 3:6] - w[grasp, 3:6]) < 0.03)
+    for family, results in ok.items():
+        assert np.mean(results) > 0.85, (family, np.mean(results))
+
+
+def test_sloppy_demonstrations_are_rougher():
+    def roughness(ds):
+        """Mean absolute second difference of the positions: noise and detours raise it."""
+        return np.mean([np.abs(np.diff(d.waypoints[:, 3:6], 2, axis=0)).mean() for d in ds.demos])
+
+    kwargs = dict(n_objects=20, n_parts=30, n_instructions=30, n_demos=150, n_users=10, seed=5)
+    clean = generate_synthetic(**kwargs, sloppy_fraction=0.0)
+    sloppy = generate_synthetic(**kwargs, sloppy_fraction=1.0)
+    assert roughness(sloppy) > 1.3 * roughness(clean)
+
+
+def test_waypoint_count_range_is_respected():
+    ds = generate_synthetic(**TINY, min_waypoints=5, max_waypoints=6, sloppy_fraction=0.5, seed=7)
+    assert {len(d.waypoints) for d in ds.demos} <= {5, 6}
+    ds = generate_synthetic(**TINY, min_waypoints=3, max_waypoints=3, seed=7)
+    assert {len(d.waypoints) for d in ds.demos} == {3}
+    # Even with three waypoints a grasp family keeps its open-close-open changes.
+    for d in ds.demos:
+        if d.family in ("pull_lever", "rotate_knob", "squeeze_trigger"):
+            assert collapsed(statuses(d.waypoints)) == ("open", "close", "open")
+
+
+# --------------------------------------------------------------------------- point-clouds and words
+
+
+def test_point_clouds_are_small_coloured_and_centred(default_ds):
+    for c in default_ds.clouds:
+        assert c.points.shape == (400, 6)
+        xyz, rgb = c.points[:, :3], c.points[:, 3:]
+        assert np.abs(xyz.mean(axis=0)).max() < 1e-9
+        assert np.ptp(xyz, axis=0).max() < 0.4 and np.ptp(xyz, axis=0).min() > 0.005
+        assert np.array_equal(rgb, rgb.round()) and rgb.min() >= 0 and rgb.max() <= 255
+
+
+def test_vocabulary_size(default_ds):
+    vocab = {w for p in default_ds.pairs for w in words(p.instruction)}
+    print(f"\ninstruction vocabulary: {len(vocab)} words")
+    assert 200 <= len(vocab) <= 260
+    lengths = [len(words(p.instruction)) for p in default_ds.pairs]
+    assert min(lengths) >= 3 and max(lengths) <= 20
+
+
+def _held_out(ds):
+    test_objects = {o for o, fold in ds.folds.items() if fold == 1}
+    train = [p for p in ds.pairs if p.object_id not in test_objects]
+    test = [p for p in ds.pairs if p.object_id in test_objects]
+    assert len(test) > 20
+    return train, test
+
+
+def test_family_learnable_from_instruction(default_ds):
+    train, test = _held_out(default_ds)
+    bow = CountVectorizer(token_pattern=r"[a-z']+")
+    clf = LogisticRegression(max_iter=2000).fit(bow.fit_transform([p.instruction for p in train]),
+                                                [p.family for p in train])
+    predicted = clf.predict(bow.transform([p.instruction for p in test]))
+    accuracy = np.mean(predicted == np.array([p.family for p in test]))
+    print(f"\nfamily from bag-of-words on held-out objects: {accuracy:.3f}")
+    assert accuracy > 0.9
+
+
+def _voxel_histogram(points: np.ndarray, cell: float = 0.03, half: float = 0.12) -> np.ndarray:
+    n = int(round(2 * half / cell))
+    idx = np.clip(((points[:, :3] + half) / cell).astype(int), 0, n - 1)
+    hist = np.zeros((n, n, n))
+    np.add.at(hist, tuple(idx.T), 1.0)
+    return hist.ravel() / len(points)
+
+
+def test_family_learnable_from_point_cloud(default_ds):
+    train, test = _held_out(default_ds)
+    cloud_of = {(c.object_id, c.part_id): c.points for c in default_ds.clouds}
+    features = lambda pairs: np.array([_voxel_histogram(cloud_of[p.object_id, p.part_id]) for p in pairs])  # noqa: E731
+    clf = NearestCentroid().fit(features(train), [p.family for p in train])
+    accuracy = np.mean(clf.predict(features(test)) == np.array([p.family for p in test]))
+    print(f"\nfamily from a 3 cm voxel histogram on held-out objects: {accuracy:.3f}")
+    assert accuracy > 0.9
+
+
+# --------------------------------------------------------------------------- the raw layout
+
+
+def parse_demo_text(text: str) -> tuple[list[str], np.ndarray, list[int]]:
+    """A tiny parser of the demonstration format (no eval): statuses, poses (n, 7), and the
+    line numbers of the gripper action lines."""
+    status, per_waypoint, poses, action_lines = None, [], [], []
+    for number, line in enumerate(text.splitlines()):
+        if line.startswith('"') and line.endswith('"'):
+            tokens = line[1:-1].split()
+            assert tokens[0] in GRIPPER_STATES and all(float(t) >= 0 for t in tokens[1:])
+            assert (tokens[0] == "hold") == (len(tokens) == 3)
+            status = tokens[0]
+            action_lines.append(number)
+        else:
+            assert line.startswith("[") and line.endswith("]"), line
+            values = [float(v) for v in line[1:-1].split(",")]
+            assert len(values) == 7 and status is not None
+            poses.append(values)
+            per_waypoint.append(status)
+    return per_waypoint, np.array(poses), action_lines
+
+
+def test_writer_layout(default_ds, written):
+    print(f"\nwrite_raw_dataset() at default size: {SECONDS['write']:.2f} s")
+    ds, root = default_ds, written
+    assert json.loads((root / "folds.json").read_text()) == ds.folds
+    objects = sorted({c.object_id for c in ds.clouds})
+    assert sorted(p.name for p in root.iterdir() if p.is_dir()) == objects
+    for object_id in objects:
+        manual = yaml.safe_load((root / object_id / f"manual_{object_id}.yaml").read_text())
+        pairs = sorted((p for p in ds.pairs if p.object_id == object_id), key=lambda p: p.step)
+        assert manual == {"steps": [[p.part_id, p.instruction] for p in pairs]}
+    for c in ds.clouds[:40]:
+        path = root / c.object_id / f"pointcloud_{c.object_id}_{c.part_id}"
+        lines = path.read_text().splitlines()
+        assert len(lines) == len(c.points)
+        cells = [line.split(",") for line in lines]
+        assert {len(row) for row in cells} == {6}
+        assert all(re.fullmatch(r"-?\d+\.\d{6}", v) for v in cells[0][:3])
+        assert all(re.fullmatch(r"\d{1,3}", v) for v in cells[0][3:])
+        assert np.allclose(np.array(cells, float), c.points, atol=5e-7)
+    entries = {}
+    for yaml_file in root.glob("obj*/user_input/*.yaml"):
+        assert yaml_file.stem.startswith("user")
+        for key, entry in yaml.safe_load(yaml_file.read_text())["entries"].items():
+            assert re.fullmatch(r"demo\d+", key) and entry["user"] == yaml_file.stem
+            assert (yaml_file.parent / entry["uuid"]).is_file()
+            entries[entry["uuid"]] = (yaml_file.parent.parent.name, entry)
+    assert len(entries) == len(ds.demos)
+    for d in ds.demos:
+        object_id, entry = entries[d.uuid]
+        assert object_id == d.object_id
+        assert entry == {"part": d.part_id, "uuid": d.uuid, "step": d.step, "user": d.user, "family": d.family}
+
+
+def test_demonstration_text_round_trip(default_ds, written):
+    action_texts = Counter()
+    for d in default_ds.demos:
+        text = (written / d.object_id / "user_input" / d.uuid).read_text()
+        per_waypoint, poses, action_lines = parse_demo_text(text)
+        expected = statuses(d.waypoints)
+        assert per_waypoint == expected
+        assert np.abs(poses - d.waypoints[:, 3:10]).max() < 1e-8
+        # An action line comes first and then exactly where the status changes.
+        assert action_lines[0] == 0 and len(action_lines) == len(collapsed(expected))
+        action_texts.update(text.splitlines()[i] for i in action_lines)
+    assert set(action_texts) == {'"open"', '"close"', '"hold 0.3 0.1"'}
+
+
+def test_round_trip_through_the_project_reader(default_ds, written):
+    try:
+        from trajsynth.data.raw_reader import read_raw_dataset
+    except ImportError:
+        pytest.skip("trajsynth.data.raw_reader is not there yet")
+    back = read_raw_dataset(written, strict=True)
+    assert back.folds == default_ds.folds and not back.skipped
+    key = lambda p: (p.object_id, p.step)  # noqa: E731
+    assert [(p.object_id, p.part_id, p.step, p.instruction, p.family) for p in sorted(back.pairs, key=key)] == [
+        (p.object_id, p.part_id, p.step, p.instruction, p.family) for p in sorted(default_ds.pairs, key=key)
+    ]
+    clouds = {(c.object_id, c.part_id): c.points for c in default_ds.clouds}
+    assert len(back.clouds) == len(clouds)
+    for c in back.clouds:
+        assert np.abs(c.points - clouds[c.object_id, c.part_id]).max() < 1e-6
+    demos = {d.uuid: d for d in default_ds.demos}
+    assert sorted(d.uuid for d in back.demos) == sorted(demos)
+    for d in back.demos:
+        original = demos[d.uuid]
+        assert (d.object_id, d.part_id, d.step, d.user, d.family) == (
+            original.object_id, original.part_id, original.step, original.user, original.family)
+        assert np.array_equal(d.waypoints[:, :3], original.waypoints[:, :3])
+        assert np.abs(d.waypoints[:, 3:] - original.waypoints[:, 3:]).max() < 1e-8
+
+
+def test_writer_is_atomic_and_refuses_bad_records(tmp_path):
+    ds = generate_synthetic(**TINY, seed=0)
+    target = tmp_path / "dataset"
+    target.mkdir()
+    (target / "old.txt").write_text("previous contents")
+    # A non-finite waypoint is found while writing: the old folder stays, no temporary is left.
+    ds.demos[-1].waypoints[1, 4] = np.nan
+    with pytest.raises(ValueError, match=ds.demos[-1].uuid):
+        write_raw_dataset(ds, target)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dataset"]
+    assert [p.name for p in target.iterdir()] == ["old.txt"]
+    ds.demos[-1].waypoints[1, 4] = 0.0
+    write_raw_dataset(ds, target)
+    assert not (target / "old.txt").exists() and (target / "folds.json").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["dataset"]
+    # Records that the layout cannot hold are refused before anything is written.
+    ds.demos[0].uuid = "../escape"
+    with pytest.raises(ValueError, match="uuid"):
+        write_raw_dataset(ds, tmp_path / "other")
+    ds.demos[0].uuid = ds.demos[1].uuid
+    with pytest.raises(ValueError, match="twice"):
+        write_raw_dataset(ds, tmp_path / "other")
+    assert not (tmp_path / "other").exists()
+
