@@ -56,7 +56,10 @@ def make_project_copy(dest: Path, profile: str = "tiny") -> Path:
             shutil.copy2(src, dest / name)
     params = dest / "params.yaml"
     params.write_text(params.read_text().replace("- profile: full", f"- profile: {profile}"))
+    git = ["git", "-c", "user.name=trajsynth-tests", "-c", "user.email=tests@trajsynth.invalid"]
     subprocess.run(["git", "init", "-q"], cwd=dest, check=True)
+    subprocess.run([*git, "add", "-A"], cwd=dest, check=True)
+    subprocess.run([*git, "commit", "-qm", "project copy for a test"], cwd=dest, check=True)
     return dest
 
 

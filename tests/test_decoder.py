@@ -45,9 +45,11 @@ def random_sequences(B, T=25, seed=0):
 
 
 def test_default_parameter_count_near_thesis():
-    counts = {v: TrajectoryDecoder(DecoderConfig(context_dim=context_dim_for(v))).num_parameters() for v in ("none", "full")}
+    counts = {
+        v: TrajectoryDecoder(DecoderConfig(context_dim=context_dim_for(v))).num_parameters() for v in ("none", "full")
+    }
     print(f"\ndecoder parameters at the defaults: {counts['full']:,} with context (32), "
-          f"{counts['none']:,} without; thesis: ~{THESIS_PARAMETERS:,}")  # fmt: skip
+          f"{counts['none']:,} without; thesis: ~{THESIS_PARAMETERS:,}")
     assert counts["full"] == TrajectoryDecoder(DecoderConfig()).num_parameters()
     for count in counts.values():
         assert abs(count - THESIS_PARAMETERS) / THESIS_PARAMETERS < 0.10
@@ -141,7 +143,8 @@ def test_loss_is_weighted_mean_per_predicted_step():
     log_p = torch.log_softmax(params.gripper_logits, -1).gather(-1, y[..., :3].argmax(-1, keepdim=True))[..., 0]
     torch.testing.assert_close(loss["nll_trans"], nll_trans.sum(1).mean() / (x.shape[1]))  # Eq. 3-13 / steps
     torch.testing.assert_close(loss["nll_gripper"], -log_p.mean())
-    torch.testing.assert_close(loss["loss"], 2.0 * loss["nll_trans"] + 0.5 * loss["nll_rot"] + 7.0 * loss["nll_gripper"])
+    weighted = 2.0 * loss["nll_trans"] + 0.5 * loss["nll_rot"] + 7.0 * loss["nll_gripper"]
+    torch.testing.assert_close(loss["loss"], weighted)
     # Twice the batch (the same sequences) gives the same means.
     _, doubled = model(torch.cat([x, x]), None, torch.cat([y, y]))
     _, single = model(x, None, y)
@@ -213,12 +216,13 @@ def test_sampled_offsets_integrate_to_the_trajectories():
     n = 5
     pose = start_poses(n, seed=1)
     out = sample_trajectories(model, n, 25, start_pose=pose, first_gripper=np.array([0, 1, 2, 0, 1]),
-                              norm_mean=NORM_MEAN, norm_std=NORM_STD, bias=0.5)  # fmt: skip
+                              norm_mean=NORM_MEAN, norm_std=NORM_STD, bias=0.5)
     real = out["offsets"].copy()
     real[..., 3:] = real[..., 3:] * NORM_STD + NORM_MEAN
     traj = out["trajectories"]
     np.testing.assert_allclose(traj, integrate_offsets(real, pose[:, :3], pose[:, 3:]), atol=1e-9)
-    np.testing.assert_allclose(traj[:, :, 3:6], pose[:, None, :3] + np.cumsum(real[:, :, 3:6] * (np.arange(25) > 0)[:, None], axis=1))
+    steps = real[:, :, 3:6] * (np.arange(25) > 0)[:, None]  # row 0's offset is not applied
+    np.testing.assert_allclose(traj[:, :, 3:6], pose[:, None, :3] + np.cumsum(steps, axis=1))
     np.testing.assert_allclose(np.linalg.norm(traj[:, :, 6:], axis=-1), 1.0, atol=1e-9)
     np.testing.assert_allclose(np.abs(np.sum(traj[:, 0, 6:] * pose[:, 3:], -1)), 1.0, atol=1e-9)  # starts at the pose
     np.testing.assert_array_equal(traj[..., :3], out["offsets"][..., :3])
@@ -232,7 +236,7 @@ def test_greedy_sampling_follows_the_most_probable_mean():
     model = tiny(context_dim=32)
     n = 4
     kw = dict(context=np.random.default_rng(0).normal(size=(n, 32)), start_pose=start_poses(n),
-              first_gripper="open", norm_mean=NORM_MEAN, norm_std=NORM_STD)  # fmt: skip
+              first_gripper="open", norm_mean=NORM_MEAN, norm_std=NORM_STD)
     greedy = sample_trajectories(model, n, 25, bias=math.inf, bias_gripper=True, seed=0, **kw)
     # The next position is the plotted mean of the most probable translation component.
     best = greedy["mean_weights"].argmax(-1)  # (n, 24)
@@ -240,7 +244,8 @@ def test_greedy_sampling_follows_the_most_probable_mean():
     np.testing.assert_allclose(greedy["trajectories"][:, 1:, 3:6], chosen, atol=1e-5)
     np.testing.assert_array_equal(greedy["offsets"][:, 1:, :3].argmax(-1), greedy["gripper_probs"].argmax(-1))
     # Deterministic whatever the seed, and a very large finite bias is nearly the same.
-    np.testing.assert_array_equal(sample_trajectories(model, n, 25, bias=math.inf, bias_gripper=True, seed=9, **kw)["offsets"], greedy["offsets"])
+    other_seed = sample_trajectories(model, n, 25, bias=math.inf, bias_gripper=True, seed=9, **kw)
+    np.testing.assert_array_equal(other_seed["offsets"], greedy["offsets"])
     near = sample_trajectories(model, n, 25, bias=1e6, bias_gripper=True, seed=5, **kw)
     np.testing.assert_allclose(near["offsets"], greedy["offsets"], atol=0.05)
     unbiased = sample_trajectories(model, n, 25, seed=5, **kw)

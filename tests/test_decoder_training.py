@@ -67,7 +67,7 @@ def reproduction_errors(model, traj, x, mean, std):
     """Teacher-forced RMSE (normalised units) and greedy-generation errors against the demo."""
     pred = teacher_forced_predictions(model, x, None).numpy()[0]
     out = sample_trajectories(model, 1, len(traj), start_pose=traj[0, 3:], first_gripper="open",
-                              norm_mean=mean, norm_std=std, bias=math.inf, bias_gripper=True)  # fmt: skip
+                              norm_mean=mean, norm_std=std, bias=math.inf, bias_gripper=True)
     gen = out["trajectories"][0]
     angle = (Rotation.from_quat(gen[:, 6:]) * Rotation.from_quat(traj[:, 6:]).inv()).magnitude()
     return {
@@ -108,7 +108,7 @@ def test_degenerate_data_stays_finite():
     model = tiny()
     history = []
     final = train_decoder(model, x, None, x, None, epochs=25, batch_size=3, lr=2e-2, progress=False,
-                          log_fn=lambda m, step: history.append(m))  # fmt: skip
+                          log_fn=lambda m, step: history.append(m))
     assert len(history) == 25
     assert all(math.isfinite(v) for m in history for v in m.values())
     assert all(torch.isfinite(p).all() for p in model.parameters())
@@ -131,15 +131,16 @@ def test_loss_falls_and_logging(tmp_path):
         return {"test/rmse": 0.5 / epoch}
 
     final = train_decoder(model, x_train, c_train, x_test, c_test, epochs=8, batch_size=4, lr=1e-2, lr_decay=0.9,
-                          log_fn=lambda m, step: logged.append((step, m)), eval_fn=eval_fn, progress=False)  # fmt: skip
+                          log_fn=lambda m, step: logged.append((step, m)), eval_fn=eval_fn, progress=False)
     assert [s for s, _ in logged] == list(range(1, 9)) and [e for e, _ in evals] == list(range(1, 9))
     keys = {"train/loss", "train/nll_trans", "train/nll_rot", "train/nll_gripper",
-            "test/loss", "test/nll_trans", "test/nll_rot", "test/nll_gripper", "lr", "test/rmse"}  # fmt: skip
+            "test/loss", "test/nll_trans", "test/nll_rot", "test/nll_gripper", "lr", "test/rmse"}
     assert all(set(m) == keys for _, m in logged)
     np.testing.assert_allclose([m["lr"] for _, m in logged], 1e-2 * 0.9 ** np.arange(8), rtol=1e-9)
     assert logged[-1][1]["train/loss"] < logged[0][1]["train/loss"]
     for _, m in logged:
-        np.testing.assert_allclose(m["train/loss"], m["train/nll_trans"] + m["train/nll_rot"] + 100 * m["train/nll_gripper"], rtol=1e-5)
+        weighted = m["train/nll_trans"] + m["train/nll_rot"] + 100 * m["train/nll_gripper"]
+        np.testing.assert_allclose(m["train/loss"], weighted, rtol=1e-5)
     assert final == {"epoch": 8, **logged[-1][1]}
 
 
@@ -151,7 +152,7 @@ def test_resume_equals_uninterrupted_run(tmp_path):
     kw = dict(batch_size=3, lr=5e-3, lr_decay=0.9, seed=11, progress=False)  # 7 = 3 + 3 + 1: a partial batch
 
     full = tiny(context_dim=32, dropout=0.3)
-    final_full = train_decoder(full, x_train, c_train, x_test, c_test, epochs=6, checkpoint_path=tmp_path / "a.pt", **kw)
+    final_full = train_decoder(full, x_train, c_train, x_test, c_test, epochs=6, checkpoint_path=tmp_path / "a", **kw)
 
     ckpt = tmp_path / "b.pt"
     first = tiny(context_dim=32, dropout=0.3)
@@ -160,7 +161,7 @@ def test_resume_equals_uninterrupted_run(tmp_path):
     resumed = tiny(context_dim=32, dropout=0.3, seed=99)  # a "new process" with another init
     steps = []
     final_resumed = train_decoder(resumed, x_train, c_train, x_test, c_test, epochs=6, checkpoint_path=ckpt,
-                                  log_fn=lambda m, step: steps.append(step), **kw)  # fmt: skip
+                                  log_fn=lambda m, step: steps.append(step), **kw)
     assert steps == [4, 5, 6]
     assert final_resumed == final_full
     for (name, a), b in zip(full.named_parameters(), resumed.parameters()):
@@ -170,7 +171,7 @@ def test_resume_equals_uninterrupted_run(tmp_path):
     # Done already: nothing more is trained or logged, the last metrics come back.
     again = []
     assert train_decoder(resumed, x_train, c_train, x_test, c_test, epochs=6, checkpoint_path=ckpt,
-                         log_fn=lambda m, step: again.append(step), **kw) == final_full  # fmt: skip
+                         log_fn=lambda m, step: again.append(step), **kw) == final_full
     assert again == []
     # Another seed would not continue the same run.
     with pytest.raises(ConfigError, match="seed"):
@@ -184,7 +185,7 @@ def test_nan_loss_stops_with_a_clear_error(tmp_path):
     position = int(torch.nonzero(torch.randperm(7, generator=epoch_generator(seed, 1)) == 5))
     with pytest.raises(TrainingDivergedError, match=r"epoch 1, batch \d+: non-finite.*nll_trans") as err:
         train_decoder(tiny(), x, None, None, None, epochs=2, batch_size=bs, seed=seed,
-                      checkpoint_path=tmp_path / "c.pt", progress=False)  # fmt: skip
+                      checkpoint_path=tmp_path / "c.pt", progress=False)
     assert err.value.epoch == 1 and err.value.batch == position // bs + 1
     assert "nll_trans" in err.value.terms and "loss" in err.value.terms
     assert not (tmp_path / "c.pt").exists()  # a diverged epoch is never checkpointed
@@ -198,7 +199,7 @@ def test_checkpoint_round_trip(tmp_path):
     opt.step()
     sched.step()
     save_checkpoint(tmp_path / "x.pt", model=model, epoch=4, optimizer=opt, scheduler=sched,
-                    history=[{"epoch": 4, "train/loss": 1.5}], extra={"settings": {"seed": 1}})  # fmt: skip
+                    history=[{"epoch": 4, "train/loss": 1.5}], extra={"settings": {"seed": 1}})
     expected_draw = torch.rand(5)
     other = tiny(seed=7)
     opt2 = torch.optim.Adam(other.parameters(), lr=1e-3)

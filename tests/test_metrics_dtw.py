@@ -207,6 +207,16 @@ def test_rotation_angle_never_nan_and_zero_for_equal_orientations():
 # ----------------------------------------------------------------------------- kernel vs loop
 
 
+def test_inlined_arccos_is_within_one_ulp():
+    from trajsynth.metrics.dtw import _acos_unit
+
+    rng = np.random.default_rng(9)
+    xs = np.concatenate([rng.uniform(0, 1, 20_000), np.linspace(0, 1, 20_001), 1 - np.logspace(-16, 0, 2_000)])
+    mine = np.array([_acos_unit(x) for x in xs])
+    exact = np.arccos(xs)
+    assert np.all(np.abs(mine - exact) <= np.spacing(exact) + 1e-300)
+
+
 def test_compiled_kernel_matches_plain_loop_on_random_trajectories():
     rng = np.random.default_rng(2)
     for k in range(150):

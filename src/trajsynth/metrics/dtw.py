@@ -24,7 +24,9 @@ Three implementations of the one definition live here:
 The compiled kernel does not store ``D``: it fills it row by row and carries, next to each cell,
 the length of the path that the backtrack would take from that cell (1 + the length at the
 predecessor the tie rule picks). Backtracking from the last cell follows exactly those choices,
-so both give the same path length; the agreement tests check it against the reference.
+so both give the same path length; the agreement tests check it against the reference. Its
+arccos is an inlined copy of the C library's method (``_acos_unit``, within 1 ulp), since one
+arccos per cell is most of its time.
 """
 
 from __future__ import annotations
@@ -161,6 +163,11 @@ def _check_params(alpha_t: float, alpha_r: float, beta: float, gamma: float, var
     return float(alpha_t), math.radians(alpha_r), float(beta), float(gamma), variant == "public"
 
 
+def _kernel_params(alpha_t: float, alpha_r_rad: float, beta: float) -> tuple[float, float, float]:
+    """What the kernel multiplies by: 1 / alpha_t, 2 / alpha_r (it works with d_r / 2), 1 + beta."""
+    return 1.0 / alpha_t, 2.0 / alpha_r_rad, 1.0 + beta
+
+
 # ----------------------------------------------------------------------------- reference
 
 
@@ -226,18 +233,46 @@ def dtw_mt_reference(
 
 # ----------------------------------------------------------------------------- compiled kernel
 
+# Coefficients of the rational approximation R(z) of asin(x) = x + x * R(x^2) on |x| <= 0.5,
+# from fdlibm's e_acos.c (the one most C libraries use for acos).
+_PS = (1.66666666666666657415e-01, -3.25565818622400915405e-01, 2.01212532134862925881e-01,
+       -4.00555345006794114027e-02, 7.91534994289814532176e-04, 3.47933107596021167570e-05)  # fmt: skip
+_QS = (-2.40339491173441421878e00, 2.02094576023350569471e00, -6.88283971605453293030e-01, 7.70381505559019352791e-02)
+
+
+@njit(cache=True, inline="always")
+def _asin_ratio(z):
+    p = z * (_PS[0] + z * (_PS[1] + z * (_PS[2] + z * (_PS[3] + z * (_PS[4] + z * _PS[5])))))
+    q = 1.0 + z * (_QS[0] + z * (_QS[1] + z * (_QS[2] + z * _QS[3])))
+    return p / q
+
+
+@njit(cache=True, inline="always")
+def _acos_unit(x):
+    """arccos(x) for x in [0, 1], within 1 ulp of math.acos, about twice as fast (inlined).
+
+    The kernel spends most of its time in arccos (one per cell); this is fdlibm's method:
+    x <= 0.5: pi/2 - asin(x); x > 0.5: 2 * asin(sqrt((1 - x) / 2)), where 1 - x is exact.
+    """
+    if x <= 0.5:
+        return 0.5 * math.pi - (x + x * _asin_ratio(x * x))
+    z = (1.0 - x) * 0.5
+    s = math.sqrt(z)
+    return 2.0 * (s + s * _asin_ratio(z))
+
 
 @njit(cache=True, nogil=True)
 def _pair_kernel(
     grip_a, pos_a, quat_a, weight_a, start_a, n_a,
     grip_b, pos_b, quat_b, weight_b, start_b, n_b,
-    alpha_t, alpha_r, beta, public,
+    per_metre, per_half_radian, mismatch_factor, public,
     acc_prev, acc_cur, len_prev, len_cur,
 ):  # fmt: skip
     """DTW-MT of waypoints [start_a, start_a + n_a) of A against [start_b, start_b + n_b) of B.
 
-    ``acc_*`` (float) and ``len_*`` (int) are scratch rows of at least n_b entries: the
-    accumulated cost and backtracked path length of the previous and the current row.
+    Parameters as ``_kernel_params`` makes them. ``acc_*`` (float) and ``len_*`` (int) are
+    scratch rows of at least n_b entries: the accumulated cost and backtracked path length of
+    the previous and the current row.
     """
     same_dot = 1.0 - SAME_ORIENTATION_TOLERANCE
     first_col_sum = 0.0  # public variant: sum of the accumulated first-column values so far
@@ -252,10 +287,10 @@ def _pair_kernel(
             dx, dy, dz = ax - pos_b[ib, 0], ay - pos_b[ib, 1], az - pos_b[ib, 2]
             d_t = math.sqrt(dx * dx + dy * dy + dz * dz)
             dot = abs(qx * quat_b[ib, 0] + qy * quat_b[ib, 1] + qz * quat_b[ib, 2] + qw * quat_b[ib, 3])
-            d_r = 0.0 if dot >= same_dot else 2.0 * math.acos(dot)
-            d = d_t / alpha_t + d_r / alpha_r
+            half_d_r = 0.0 if dot >= same_dot else _acos_unit(dot)  # d_r / 2
+            d = d_t * per_metre + half_d_r * per_half_radian
             if ga != grip_b[ib]:
-                d = d * (1.0 + beta)
+                d = d * mismatch_factor
             c = wa * weight_b[ib] * d
 
             if i == 0 and j == 0:
@@ -286,14 +321,14 @@ def _pair_kernel(
 
 
 @njit(cache=True, nogil=True)
-def _one_pair(grip_a, pos_a, quat_a, weight_a, grip_b, pos_b, quat_b, weight_b, alpha_t, alpha_r, beta, public):
+def _one_pair(grip_a, pos_a, quat_a, weight_a, grip_b, pos_b, quat_b, weight_b, per_metre, per_half_radian, mismatch_factor, public):
     n_b = grip_b.shape[0]
     acc_prev, acc_cur = np.empty(n_b), np.empty(n_b)
     len_prev, len_cur = np.empty(n_b, dtype=np.int64), np.empty(n_b, dtype=np.int64)
     return _pair_kernel(
         grip_a, pos_a, quat_a, weight_a, 0, grip_a.shape[0],
         grip_b, pos_b, quat_b, weight_b, 0, n_b,
-        alpha_t, alpha_r, beta, public, acc_prev, acc_cur, len_prev, len_cur,
+        per_metre, per_half_radian, mismatch_factor, public, acc_prev, acc_cur, len_prev, len_cur,
     )  # fmt: skip
 
 
@@ -302,7 +337,7 @@ def _many_pairs(
     pair_a, pair_b, out, mirror,
     grip_a, pos_a, quat_a, weight_a, starts_a,
     grip_b, pos_b, quat_b, weight_b, starts_b, max_len_b,
-    alpha_t, alpha_r, beta, public, n_blocks,
+    per_metre, per_half_radian, mismatch_factor, public, n_blocks,
 ):  # fmt: skip
     """out[pair_a[k], pair_b[k]] = DTW-MT for every k (and the mirrored cell when ``mirror``).
 
@@ -319,7 +354,7 @@ def _many_pairs(
             value = _pair_kernel(
                 grip_a, pos_a, quat_a, weight_a, starts_a[ta], starts_a[ta + 1] - starts_a[ta],
                 grip_b, pos_b, quat_b, weight_b, starts_b[tb], starts_b[tb + 1] - starts_b[tb],
-                alpha_t, alpha_r, beta, public, acc_prev, acc_cur, len_prev, len_cur,
+                per_metre, per_half_radian, mismatch_factor, public, acc_prev, acc_cur, len_prev, len_cur,
             )  # fmt: skip
             out[ta, tb] = value
             if mirror:
@@ -429,9 +464,8 @@ def dtw_mt(
     alpha_t, alpha_r_rad, beta, gamma, public = _check_params(alpha_t, alpha_r, beta, gamma, variant)
     pa = _pack(a, np.array([0, len(a)]), gamma)
     pb = _pack(b, np.array([0, len(b)]), gamma)
-    return float(
-        _one_pair(pa.grip, pa.pos, pa.quat, pa.weight, pb.grip, pb.pos, pb.quat, pb.weight, alpha_t, alpha_r_rad, beta, public)
-    )
+    coefficients = _kernel_params(alpha_t, alpha_r_rad, beta)
+    return float(_one_pair(pa.grip, pa.pos, pa.quat, pa.weight, pb.grip, pb.pos, pb.quat, pb.weight, *coefficients, public))
 
 
 def dtw_mt_matrix(
@@ -473,6 +507,7 @@ def dtw_mt_matrix(
     chunk_ends = np.searchsorted(np.cumsum(pairs_per_row), np.arange(pairs_per_chunk, total_pairs, pairs_per_chunk))
     bounds = np.unique(np.concatenate([[0], chunk_ends + 1, [A.count]]))
     n_blocks = 4 * numba.get_num_threads()
+    per_metre, per_half_radian, mismatch_factor = _kernel_params(alpha_t, alpha_r_rad, beta)
 
     bar_options = {"disable": None, "delay": 2.0} if progress is None else {"disable": not progress}
     with tqdm(total=total_pairs, unit="pair", unit_scale=True, desc="DTW-MT", **bar_options) as bar:
@@ -490,7 +525,7 @@ def dtw_mt_matrix(
                 pair_a, pair_b, out, symmetric,
                 A.grip, A.pos, A.quat, A.weight, A.starts,
                 B.grip, B.pos, B.quat, B.weight, B.starts, B.max_length,
-                alpha_t, alpha_r_rad, beta, public, min(n_blocks, n_chunk),
+                per_metre, per_half_radian, mismatch_factor, public, min(n_blocks, n_chunk),
             )  # fmt: skip
             bar.update(n_chunk)
     return out

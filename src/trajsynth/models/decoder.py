@@ -57,7 +57,8 @@ class DecoderConfig:
             if getattr(self, key) < 1:
                 raise ConfigError(key, f"must be >= 1, got {getattr(self, key)}")
         if self.input_dim != 10:
-            raise ConfigError("input_dim", f"the head predicts gripper (3) + translation (3) + rotation (4) = 10, got {self.input_dim}")
+            reason = f"the head predicts gripper 3 + translation 3 + rotation 4 = 10 values, not {self.input_dim}"
+            raise ConfigError("input_dim", reason)
         if self.context_dim < 0:
             raise ConfigError("context_dim", f"must be >= 0, got {self.context_dim}")
         if not self.eps > 0:

@@ -92,7 +92,8 @@ def sample_trajectories(
     if cfg.context_dim > 0:
         if context is None:
             raise ValueError(f"this decoder needs a context of width {cfg.context_dim}, got None")
-        ctx = torch.as_tensor(_broadcast_rows(context, n, cfg.context_dim, "context"), dtype=torch.float32, device=device)
+        ctx = _broadcast_rows(context, n, cfg.context_dim, "context")
+        ctx = torch.as_tensor(ctx, dtype=torch.float32, device=device)  # (n, C)
     elif context is not None and np.size(context) > 0:
         raise ValueError("context given but the model has context_dim=0 (variant 'none')")
 

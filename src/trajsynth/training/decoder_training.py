@@ -162,8 +162,8 @@ def train_decoder(
     settings.update(seed=int(seed), model_config=dataclasses.asdict(model.config))
     x_train, c_train = _prepare(model, train_inputs, train_context, "train")
     has_test = test_inputs is not None and len(test_inputs) > 0
-    if has_test:
-        _prepare(model, test_inputs, test_context, "test")  # fail before the first epoch, not after it
+    if has_test:  # checked and moved once, before the first epoch rather than after it
+        test_inputs, test_context = _prepare(model, test_inputs, test_context, "test")
     settings["n_train"] = len(x_train)
 
     optimizer = torch.optim.Adam(model.parameters(), lr=lr)
@@ -177,10 +177,12 @@ def train_decoder(
     else:
         torch.manual_seed(seed)  # dropout's RNG: a fresh run is a function of its seed
 
-    bar = tqdm(range(start_epoch + 1, epochs + 1), initial=start_epoch, total=epochs, desc="decoder", disable=not progress)
+    epochs_left = range(start_epoch + 1, epochs + 1)
+    bar = tqdm(epochs_left, initial=start_epoch, total=epochs, desc="train_decoder", disable=not progress)
     for epoch in bar:
         lr_now = optimizer.param_groups[0]["lr"]
-        metrics = {f"train/{k}": v for k, v in _train_epoch(model, optimizer, x_train, c_train, epoch, settings).items()}
+        train = _train_epoch(model, optimizer, x_train, c_train, epoch, settings)
+        metrics = {f"train/{k}": v for k, v in train.items()}
         scheduler.step()
         if has_test:
             test = evaluate_loss(model, test_inputs, test_context, alpha=alpha, beta=beta, gamma=gamma)
@@ -195,7 +197,7 @@ def train_decoder(
             save_checkpoint(
                 checkpoint_path, model=model, epoch=epoch, optimizer=optimizer, scheduler=scheduler,
                 history=history, extra={"settings": settings},
-            )  # fmt: skip
+            )
         postfix = {"loss": f"{metrics['train/loss']:.3f}"}
         if has_test:
             postfix["test"] = f"{metrics['test/loss']:.3f}"
@@ -240,13 +242,17 @@ def _check_settings(epochs, batch_size, lr, lr_decay, clip, alpha, beta, gamma) 
     for key, w in (("alpha", alpha), ("beta", beta), ("gamma", gamma)):
         if not w >= 0:
             raise ConfigError(key, f"loss weights must be >= 0 (Eq. 3-15), got {w}")
-    return dict(batch_size=int(batch_size), lr=float(lr), lr_decay=float(lr_decay), clip=float(clip),
-                alpha=float(alpha), beta=float(beta), gamma=float(gamma))  # fmt: skip
+    return {
+        "batch_size": int(batch_size), "lr": float(lr), "lr_decay": float(lr_decay), "clip": float(clip),
+        "alpha": float(alpha), "beta": float(beta), "gamma": float(gamma),
+    }
 
 
 def _check_resume(path, saved: dict, now: dict) -> None:
     """A resumed run must continue the same run: every setting but ``epochs`` has to match."""
     for key, value in now.items():
         if saved.get(key) != value:
-            raise ConfigError(key, f"{path} was written with {key}={saved.get(key)!r}, this run has {value!r}; "
-                              "delete the checkpoint to start afresh")  # fmt: skip
+            raise ConfigError(
+                key, f"{path} was written with {key}={saved.get(key)!r}, this run has {value!r}; "
+                "delete the checkpoint to start afresh",
+            )

@@ -1,0 +1,77 @@
+"""download and preprocess as stage scripts and through `dvc repro`, in a temp copy."""
+
+import json
+
+import numpy as np
+import yaml
+
+from trajsynth.data.processed import ProcessedDataset
+
+from .conftest import DME_EXPORT_DIR, needs_real_data, run_in
+
+
+def test_dvc_repro_preprocess_then_params_change_reruns_exactly_what_changed(project):
+    run_in(project, "dvc", "repro", "preprocess")
+    ds = ProcessedDataset.load(project / "data" / "processed")
+    assert len(ds.demos) == 48 and ds.traj15.shape == (48, 15, 10) and ds.traj25.shape == (48, 25, 10)
+    card = json.loads((project / "reports" / "metrics" / "data_card.json").read_text())
+    assert card["n_demos"] == 48 and card["source"] == "synthetic"
+    # Hydra wrote no folders into the project for single runs
+    assert not (project / "outputs").exists() and not list(project.glob("*.log"))
+
+    # nothing changed: nothing runs
+    out = run_in(project, "dvc", "repro", "preprocess").stdout
+    assert "didn't change, skipping" in out and "Running stage" not in out
+
+    # a preprocess-only param: download is skipped, preprocess reruns with the new value
+    params = yaml.safe_load((project / "params.yaml").read_text())
+    params["preprocess"]["decoder_waypoints"] = 20
+    (project / "params.yaml").write_text(yaml.safe_dump(params, sort_keys=False))
+    out = run_in(project, "dvc", "repro", "preprocess").stdout
+    assert "Running stage 'preprocess'" in out and "Running stage 'download'" not in out
+    assert ProcessedDataset.load(project / "data" / "processed").traj25.shape == (48, 20, 10)
+
+
+def test_dvc_exp_run_set_param_changes_what_the_stage_runs_with(project):
+    run_in(project, "dvc", "exp", "run", "preprocess", "-S", "preprocess.encoder_waypoints=12")
+    ds = ProcessedDataset.load(project / "data" / "processed")
+    assert ds.traj15.shape[1] == 12  # the stage ran with the value DVC recorded
+    params = yaml.safe_load((project / "params.yaml").read_text())
+    assert params["preprocess"]["encoder_waypoints"] == 12
+
+
+def test_stage_scripts_log_one_run_each_with_params_tags_and_metrics(project):
+    run_in(project, "python", "src/download.py")
+    run_in(project, "python", "src/preprocess.py")
+    from mlflow.tracking import MlflowClient
+
+    client = MlflowClient(f"sqlite:///{project}/mlflow.db")
+    exp = client.get_experiment_by_name("trajsynth")
+    runs = {r.data.tags["stage"]: r for r in client.search_runs([exp.experiment_id])}
+    assert set(runs) == {"download", "preprocess"}
+    pre = runs["preprocess"]
+    assert pre.info.status == "FINISHED"
+    assert pre.data.params["preprocess.decoder_waypoints"] == "25" and pre.data.params["data.source"] == "synthetic"
+    assert len(pre.data.tags["git_commit"]) >= 7 and len(pre.data.tags["data_hash"]) == 64
+    assert pre.data.metrics["n_demos"] == 48
+    artifacts = {a.path for a in client.list_artifacts(pre.info.run_id, "config")}
+    assert "config/resolved.yaml" in artifacts
+
+
+@needs_real_data
+def test_dme_npy_through_both_stages(project):
+    extra = ["data=dme_npy", f"data.path={DME_EXPORT_DIR}"]
+    run_in(project, "python", "src/download.py", *extra)
+    run_in(project, "python", "src/preprocess.py", *extra)
+    ds = ProcessedDataset.load(project / "data" / "processed")
+    assert ds.traj15.shape == (1225, 15, 10) and ds.pc_grid.shape == (248, 1000) and ds.bow.shape == (248, 250)
+    # the split groups by pair: no pair in both
+    tr = set(ds.demos.loc[ds.demos.split == "train", "pair_id"])
+    te = set(ds.demos.loc[ds.demos.split == "test", "pair_id"])
+    assert tr.isdisjoint(te) and 0.15 < len(te) / (len(tr) + len(te)) < 0.25
+    # normalisation statistics come from the training split only
+    train = ds.split_index("train")
+    from trajsynth.data.preprocess import decoder_inputs
+
+    _, mean, std = decoder_inputs(ds.traj25, train)
+    assert np.allclose(mean, ds.norm_mean) and np.allclose(std, ds.norm_std)
