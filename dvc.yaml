@@ -51,3 +51,111 @@ stages:
     metrics:
       - reports/metrics/data_card.json:
           cache: false
+
+  train_encoder:
+    cmd: python src/train_encoder.py
+    deps:
+      - data/processed
+      - src/train_encoder.py
+      - src/trajsynth/workflows/encoder.py
+      - src/trajsynth/models/encoder.py
+      - src/trajsynth/training/encoder_training.py
+      - src/trajsynth/training/checkpoint.py
+      - src/trajsynth/evaluation/baselines.py
+      - src/trajsynth/metrics/dtw.py
+      - conf/train_encoder.yaml
+      - conf/encoder
+    params:
+      - defaults
+      - seed
+      - threads
+      - encoder
+      - train_encoder
+    outs:
+      - models/encoder
+      - data/dtw:
+          persist: true  # the DTW-MT matrix: kept between runs, recomputed only when the demonstrations change
+      - reports/figures/encoder
+    metrics:
+      - reports/metrics/encoder.json:
+          cache: false
+    plots:
+      - reports/plots/encoder_curves.json:
+          cache: false
+          x: step
+          y: [train/loss, test/loss, train/constraints_satisfied, test/constraints_satisfied]
+
+  export_contexts:
+    cmd: python src/export_contexts.py
+    deps:
+      - data/processed
+      - data/dtw
+      - models/encoder
+      - src/export_contexts.py
+      - src/trajsynth/workflows/encoder.py
+      - src/trajsynth/data/contexts.py
+    params:
+      - defaults
+      - seed
+    outs:
+      - data/contexts
+
+  tsne:
+    cmd: python src/tsne.py
+    deps:
+      - data/contexts
+      - src/tsne.py
+      - src/trajsynth/workflows/encoder.py
+      - src/trajsynth/plots/embedding.py
+    params:
+      - defaults
+      - seed
+    outs:
+      - reports/figures/tsne
+    plots:
+      - reports/plots/tsne.json:
+          cache: false
+          template: scatter
+          x: x
+          y: y
+
+  train_decoder:
+    cmd: python src/train_decoder.py
+    deps:
+      - data/processed
+      - data/contexts
+      - src/train_decoder.py
+      - src/trajsynth/workflows/decoder.py
+      - src/trajsynth/models/decoder.py
+      - src/trajsynth/models/mdn.py
+      - src/trajsynth/models/sampling.py
+      - src/trajsynth/training/decoder_training.py
+      - src/trajsynth/training/checkpoint.py
+      - src/trajsynth/evaluation/synthesis.py
+      - src/trajsynth/metrics
+      - conf/train_decoder.yaml
+      - conf/decoder
+    params:
+      - defaults
+      - seed
+      - threads
+      - decoder
+      - train_decoder
+      - alpha
+      - beta
+      - gamma
+      - dropout
+      - n_mix_trans
+      - n_mix_rot
+      - context
+    outs:
+      - models/decoder
+      - reports/figures/decoder
+      - reports/tables/decoder
+    metrics:
+      - reports/metrics/decoder.json:
+          cache: false
+    plots:
+      - reports/plots/decoder_curves.json:
+          cache: false
+          x: step

@@ -50,8 +50,11 @@ train_decoder:
   lr: 0.001
   lr_decay: 0.98
   clip: 10.0
-  n_hallucinated: 100
-  bias: 0.0
+  n_hallucinated: 100       # hallucinated trajectories per initial gripper status (Table 5-1)
+  bias: 0.0                 # sampling bias b of the synthesis tables (Equations 3-17, 3-18)
+  n_samples: 10             # generated trajectories per test pair
+  variants: [none, start_pose, embedding, full]   # context variants of Table 5-3
+  n_figures: 6
 
 # decoder knobs a sweep varies (top-level: python src/train_decoder.py -m dropout=0,0.2)
 alpha: 1.0

@@ -174,6 +174,12 @@ def test_path_length_normalisation_up_before_left():
     assert dtw_mt(a, b, **params) == pytest.approx(0.6, rel=1e-12)
     assert dtw_mt_reference(a, b, **params) == pytest.approx(0.6, rel=1e-12)
     assert dtw_mt_matrix([a], [b], **params)[0, 0] == pytest.approx(0.6, rel=1e-12)
+    # Swapped, the grid is transposed and the tie order picks the other step: 3 / 4. So DTW-MT
+    # is not symmetric where such ties decide; the symmetric matrix uses (trajs[i], trajs[j]), i < j.
+    assert dtw_mt(b, a, **params) == pytest.approx(0.75, rel=1e-12)
+    assert dtw_mt_reference(b, a, **params) == pytest.approx(0.75, rel=1e-12)
+    square = dtw_mt_matrix([a, b], **params)
+    assert square[0, 1] == square[1, 0] == pytest.approx(0.6, rel=1e-12)
 
 
 def test_public_variant_accumulates_the_first_row_and_column():

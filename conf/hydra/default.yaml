@@ -16,3 +16,6 @@ job_logging:
   formatters:
     simple:
       format: "[%(asctime)s][%(name)s][%(levelname)s] %(message)s"
+callbacks:
+  mlflow_sweep:  # a parent MLflow run per multirun, a summary table at the end
+    _target_: trajsynth.tracking.sweep.SweepCallback

@@ -3,6 +3,8 @@ root: ${repo_root:}
 data: ${.root}/data
 raw: ${.data}/raw
 processed: ${.data}/processed
+dtw: ${.data}/dtw
+contexts: ${.data}/contexts
 models: ${.root}/models
 reports: ${.root}/reports
 figures: ${.reports}/figures

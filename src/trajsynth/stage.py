@@ -125,6 +125,21 @@ def _sweep_parent() -> tuple[str | None, str | None]:
     return parent, Path(hc.sweep.dir).name
 
 
+def output_root(c: Config) -> Path:
+    """Where a stage writes models and reports: the project root for a single run; for a job of
+    a Hydra multirun its own job folder, so parallel jobs never overwrite each other's files."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+        from hydra.types import RunMode
+
+        hc = HydraConfig.get()
+        if hc.mode == RunMode.MULTIRUN:
+            return Path(hc.runtime.output_dir)
+    except Exception:
+        pass
+    return Path(c.paths.root)
+
+
 @contextmanager
 def run_stage(cfg: DictConfig, *, inputs: Sequence[str | Path] = (), resumable: bool = False,
               use_torch: bool = False, preflight: Callable[[Config], None] | None = None
@@ -206,6 +221,12 @@ class StageRunContext:
 
     def set_tags(self, tags):
         self.run.set_tags(tags)
+
+    def logger(self):
+        """A picklable ``log(metrics, step)`` into this run, for worker processes."""
+        from .tracking.run import MetricLogger
+
+        return MetricLogger(self.uri, self.run.run_id)
 
     @property
     def run_id(self) -> str:

@@ -34,6 +34,8 @@ class PathsConfig:
     data: str = "???"
     raw: str = "???"  # download's output: the raw layout, or the imported export
     processed: str = "???"  # preprocess's output (ProcessedDataset)
+    dtw: str = "???"  # the DTW-MT matrix of all demonstrations (train_encoder, kept between runs)
+    contexts: str = "???"  # export_contexts's output (Contexts)
     models: str = "???"
     reports: str = "???"
     figures: str = "???"
@@ -121,6 +123,10 @@ class TrainDecoderConfig:
     clip: float = spec(10.0, gt=0.0)  # gradients clipped to [-clip, clip]
     n_hallucinated: int = spec(100, ge=1)  # per initial gripper status (Table 5-1)
     bias: float = spec(0.0, ge=0.0)  # sampling bias b for the synthesis tables
+    n_samples: int = spec(10, ge=1)  # generated trajectories per test pair (the tables average them)
+    # context variants trained for Table 5-3 (the main model, `context`, is always trained)
+    variants: list[str] = spec(["none", "start_pose", "embedding", "full"], choices_each=CONTEXT_VARIANTS)
+    n_figures: int = spec(6, ge=0)  # test pairs drawn in the synthesis figure
 
 
 @dataclass
@@ -162,8 +168,8 @@ def register_schema() -> None:
 
 
 def _allowed(meta: dict) -> str:
-    if "choices" in meta:
-        return " | ".join(meta["choices"])
+    if "choices" in meta or "choices_each" in meta:
+        return " | ".join(meta.get("choices", meta.get("choices_each")))
     bounds = [f"x {op} {meta[k]}" for k, op in (("ge", ">="), ("gt", ">"), ("le", "<="), ("lt", "<")) if k in meta]
     return " and ".join(bounds)
 
@@ -171,6 +177,8 @@ def _allowed(meta: dict) -> str:
 def _ok(value: Any, meta: dict) -> bool:
     if "choices" in meta:
         return value in meta["choices"]
+    if "choices_each" in meta:
+        return all(v in meta["choices_each"] for v in value)
     values = value if isinstance(value, (list, tuple)) else [value]
     return len(values) > 0 and all(
         ("ge" not in meta or v >= meta["ge"]) and ("gt" not in meta or v > meta["gt"])

@@ -149,7 +149,9 @@ def rotation_angle(q_a, q_b) -> np.ndarray:
     return np.where(same, 0.0, 2.0 * np.arccos(np.where(same, 1.0, dot)))
 
 
-def _check_params(alpha_t: float, alpha_r: float, beta: float, gamma: float, variant: str) -> tuple[float, float, float, float, bool]:
+def _check_params(
+    alpha_t: float, alpha_r: float, beta: float, gamma: float, variant: str
+) -> tuple[float, float, float, float, bool]:
     """Validated parameters as the kernels take them: alpha_r in radians, variant as a flag."""
     for key, value in (("alpha_t", alpha_t), ("alpha_r", alpha_r), ("beta", beta), ("gamma", gamma)):
         if not math.isfinite(value):
@@ -321,7 +323,9 @@ def _pair_kernel(
 
 
 @njit(cache=True, nogil=True)
-def _one_pair(grip_a, pos_a, quat_a, weight_a, grip_b, pos_b, quat_b, weight_b, per_metre, per_half_radian, mismatch_factor, public):
+def _one_pair(
+    grip_a, pos_a, quat_a, weight_a, grip_b, pos_b, quat_b, weight_b, per_metre, per_half_radian, mismatch_factor, public
+):
     n_b = grip_b.shape[0]
     acc_prev, acc_cur = np.empty(n_b), np.empty(n_b)
     len_prev, len_cur = np.empty(n_b, dtype=np.int64), np.empty(n_b, dtype=np.int64)
@@ -465,7 +469,8 @@ def dtw_mt(
     pa = _pack(a, np.array([0, len(a)]), gamma)
     pb = _pack(b, np.array([0, len(b)]), gamma)
     coefficients = _kernel_params(alpha_t, alpha_r_rad, beta)
-    return float(_one_pair(pa.grip, pa.pos, pa.quat, pa.weight, pb.grip, pb.pos, pb.quat, pb.weight, *coefficients, public))
+    value = _one_pair(pa.grip, pa.pos, pa.quat, pa.weight, pb.grip, pb.pos, pb.quat, pb.weight, *coefficients, public)
+    return float(value)
 
 
 def dtw_mt_matrix(

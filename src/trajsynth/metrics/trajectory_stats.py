@@ -116,7 +116,7 @@ def gripper_share_difference(trajs, experts) -> np.ndarray:
     if not trajs:
         raise ValueError("gripper_share_difference: no trajectories given")
     diffs = [
-        np.abs(np.subtract(_shares_named(t, f"trajectory {k} (trajs[{k}])"), _shares_named(e, f"trajectory {k} (experts[{k}])")))
+        np.abs(_shares_named(t, f"trajectory {k} (trajs[{k}])") - _shares_named(e, f"trajectory {k} (experts[{k}])"))
         for k, (t, e) in enumerate(zip(trajs, experts))
     ]
     return np.mean(diffs, axis=0)

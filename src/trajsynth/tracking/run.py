@@ -69,3 +69,22 @@ class StageRun:
 def _param_value(v: Any) -> str:
     s = str(v)
     return s if len(s) <= 6000 else s[:5997] + "..."
+
+
+class MetricLogger:
+    """A picklable ``log(metrics, step)`` for one run: worker processes open their own client."""
+
+    def __init__(self, uri: str, run_id: str):
+        self.uri = uri
+        self.run_id = run_id
+        self._run: StageRun | None = None
+
+    def __getstate__(self):
+        return {"uri": self.uri, "run_id": self.run_id, "_run": None}
+
+    def __call__(self, metrics: Mapping[str, float], step: int | None = None) -> None:
+        if self._run is None:
+            from mlflow.tracking import MlflowClient
+
+            self._run = StageRun(MlflowClient(self.uri), self.run_id, "")
+        self._run.log_metrics(metrics, step)

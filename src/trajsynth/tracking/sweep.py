@@ -1,0 +1,72 @@
+"""Hydra multirun -> one MLflow parent run with a child run per job, and a summary table.
+
+``SweepCallback`` is registered in conf/hydra/default.yaml. Before the jobs start it opens
+the parent run and writes its id into the sweep folder; each job (see trajsynth.stage) reads
+it and tags its own run ``mlflow.parentRunId``. After the last job it collects the children
+with ``mlflow.search_runs`` into ``summary.csv`` (one row per job: the swept values, the final
+metrics, the run id), logs it to the parent and closes the parent.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+from hydra.experimental.callback import Callback
+from omegaconf import DictConfig
+
+from .store import open_store, resolve_uri
+
+
+def _store(config: DictConfig):
+    uri = resolve_uri(config.tracking.uri, config.paths.root)
+    client, exp_id = open_store(uri, config.tracking.experiment, Path(config.paths.root) / "mlartifacts")
+    return uri, client, exp_id
+
+
+def summarise(runs: pd.DataFrame) -> pd.DataFrame:
+    """One row per child run: params that differ between runs, every final metric, the run id."""
+    if runs.empty:
+        return runs
+    params = [c for c in runs.columns if c.startswith("params.")]
+    varying = [c for c in params if runs[c].nunique(dropna=False) > 1]
+    metrics = sorted(c for c in runs.columns if c.startswith("metrics."))
+    table = runs[varying + metrics + ["run_id", "status"]].copy()
+    table.columns = [c.split(".", 1)[1] if c.startswith(("params.", "metrics.")) else c for c in table.columns]
+    return table.sort_values(varying or ["run_id"]).reset_index(drop=True)
+
+
+def child_runs(config: DictConfig, parent_id: str) -> pd.DataFrame:
+    import mlflow
+
+    uri, client, exp_id = _store(config)
+    mlflow.set_tracking_uri(uri)
+    return mlflow.search_runs(experiment_ids=[exp_id], filter_string=f"tags.mlflow.parentRunId = '{parent_id}'")
+
+
+class SweepCallback(Callback):
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        sweep_dir = Path(config.hydra.sweep.dir)
+        sweep_dir.mkdir(parents=True, exist_ok=True)
+        _, client, exp_id = _store(config)
+        run = client.create_run(exp_id, run_name=f"{config.stage}-sweep",
+                                tags={"stage": str(config.stage), "sweep": sweep_dir.name, "sweep_parent": "true"})
+        (sweep_dir / "parent_run_id").write_text(run.info.run_id + "\n")
+        print(f"[sweep] parent MLflow run {run.info.run_id}; jobs in {sweep_dir}", flush=True)
+
+    def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
+        sweep_dir = Path(config.hydra.sweep.dir)
+        marker = sweep_dir / "parent_run_id"
+        if not marker.exists():
+            return
+        parent = marker.read_text().strip()
+        table = summarise(child_runs(config, parent))
+        summary = sweep_dir / "summary.csv"
+        table.to_csv(summary, index=False)
+        _, client, _ = _store(config)
+        client.log_artifact(parent, str(summary))
+        client.set_tag(parent, "n_jobs", str(len(table)))
+        failed = int((table["status"] != "FINISHED").sum()) if len(table) else 0
+        client.set_terminated(parent, status="FINISHED" if failed == 0 else "FAILED")
+        print(f"[sweep] {len(table)} jobs ({failed} not finished); summary: {summary}", flush=True)

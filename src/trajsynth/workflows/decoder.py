@@ -1,0 +1,223 @@
+"""Stage train_decoder: one RNN-MDN per context variant, then Tables 5-1 to 5-5 and figures."""
+
+from __future__ import annotations
+
+from dataclasses import asdict
+from pathlib import Path
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+import torch
+from scipy.spatial.transform import Rotation
+
+from ..config.schema import Config
+from ..data.contexts import Contexts
+from ..data.processed import ProcessedDataset
+from ..evaluation.synthesis import Generator, hallucination_tables, synthesis_tables
+from ..io import atomic_path, write_json
+from ..metrics import accuracy, dtw_mt, translation_rmse
+from ..models.decoder import DecoderConfig, TrajectoryDecoder, build_context, context_dim_for
+from ..training.decoder_training import teacher_forced_predictions, train_decoder
+
+LogFn = Callable[[dict, int], None]
+
+
+def decoder_config(c: Config, variant: str, embedding_dim: int) -> DecoderConfig:
+    return DecoderConfig(context_dim=context_dim_for(variant, embedding_dim), hidden_size=c.decoder.hidden_size,
+                         num_layers=c.decoder.num_layers, n_mix_trans=c.n_mix_trans, n_mix_rot=c.n_mix_rot,
+                         eps=c.decoder.eps, dropout=c.dropout)
+
+
+def demo_contexts(ctx: Contexts, demo_ids: np.ndarray, variant: str) -> torch.Tensor | None:
+    """(n, C) context of each demonstration: its pair's embedding and its own start pose."""
+    if variant == "none":
+        return None
+    emb, pose = ctx.demo_context(demo_ids)
+    return build_context(torch.as_tensor(emb), torch.as_tensor(pose, dtype=torch.float32), variant,
+                         embedding_dim=emb.shape[1])
+
+
+def teacher_forced_trajectories(pred: np.ndarray, true: np.ndarray) -> np.ndarray:
+    """Absolute trajectories of teacher-forced predictions: waypoint t+1 is the true waypoint t
+    moved by the predicted (de-normalised) offset. pred (B, T-1, 10), true (B, T, 10)."""
+    out = true.copy()
+    out[:, 1:, :3] = pred[..., :3]
+    out[:, 1:, 3:6] = true[:, :-1, 3:6] + pred[..., 3:6]
+    dq = pred[..., 6:10].reshape(-1, 4)
+    norm = np.linalg.norm(dq, axis=1, keepdims=True)
+    dq = np.where(norm > 1e-12, dq / np.maximum(norm, 1e-12), [0, 0, 0, 1.0])
+    q = Rotation.from_quat(dq) * Rotation.from_quat(true[:, :-1, 6:10].reshape(-1, 4))
+    out[:, 1:, 6:10] = q.as_quat().reshape(pred.shape[0], -1, 4)
+    return out
+
+
+def teacher_forced_metrics(model, ds: ProcessedDataset, ctx: Contexts, variant: str, split: str) -> dict:
+    """Translation RMSE (m) and DTW-MT / accuracy (< 2) of teacher-forced predictions."""
+    idx = ds.split_index(split)
+    if len(idx) == 0:
+        return {}
+    pred = ds.denormalise(teacher_forced_predictions(model, ds.dec_inputs[idx], demo_contexts(ctx, idx, variant)).numpy())
+    true_off = ds.denormalise(ds.dec_inputs[idx])[:, 1:]
+    trajs = teacher_forced_trajectories(pred, ds.traj25[idx])
+    d = np.array([dtw_mt(p, t) for p, t in zip(trajs, ds.traj25[idx])])
+    return {f"{split}/rmse_trans": translation_rmse(pred[..., 3:6], true_off[..., 3:6]),
+            f"{split}/dtw_mt_tf": float(d.mean()), f"{split}/accuracy_tf": accuracy(d, 2.0)}
+
+
+def save_model(model: TrajectoryDecoder, path: Path) -> None:
+    with atomic_path(path) as tmp:
+        torch.save({"config": asdict(model.config), "state_dict": model.state_dict()}, tmp)
+
+
+def load_model(path: Path) -> TrajectoryDecoder:
+    blob = torch.load(path, weights_only=True)
+    model = TrajectoryDecoder(DecoderConfig(**blob["config"]))
+    model.load_state_dict(blob["state_dict"])
+    return model.eval()
+
+
+def train_variant(c: Config, ds: ProcessedDataset, ctx: Contexts, variant: str, checkpoint: Path,
+                  log: LogFn | None) -> tuple[TrajectoryDecoder, dict]:
+    """Train the decoder for one context variant, logging every epoch as ``<variant>/<metric>``."""
+    emb_dim = ctx.pair_embedding.shape[1]
+    torch.manual_seed(c.seed)
+    model = TrajectoryDecoder(decoder_config(c, variant, emb_dim))
+    train, test = ds.split_index("train"), ds.split_index("test")
+    print(f"[train_decoder] variant {variant}: {model.num_parameters():,} parameters")
+
+    def eval_fn(m, epoch):
+        return {**teacher_forced_metrics(m, ds, ctx, variant, "train"), **teacher_forced_metrics(m, ds, ctx, variant, "test")}
+
+    def log_fn(metrics, step):
+        if log is not None:
+            log({f"{variant}/{k}": v for k, v in metrics.items()}, step)
+
+    t = c.train_decoder
+    final = train_decoder(model, ds.dec_inputs[train], demo_contexts(ctx, train, variant),
+                          ds.dec_inputs[test] if len(test) else None, demo_contexts(ctx, test, variant) if len(test) else None,
+                          epochs=t.epochs, batch_size=t.batch_size, lr=t.lr, lr_decay=t.lr_decay, clip=t.clip,
+                          alpha=c.alpha, beta=c.beta, gamma=c.gamma, seed=c.seed, checkpoint_path=checkpoint,
+                          log_fn=log_fn, eval_fn=eval_fn)
+    final["parameters"] = model.num_parameters()
+    return model.eval(), final
+
+
+def _train_and_save(c, ds, ctx, variant, checkpoint, model_path, log, threads):
+    torch.set_num_threads(threads)
+    model, final = train_variant(c, ds, ctx, variant, checkpoint, log)
+    save_model(model, model_path)
+    return final
+
+
+def train_variants(c: Config, ds: ProcessedDataset, ctx: Contexts, variants: list[str], *, models_dir: Path,
+                   checkpoints: Path, log: LogFn | None, jobs: int | None = None) -> dict[str, dict]:
+    """Train the variants in parallel processes, one thread each (with two cores, two
+    one-thread jobs beat one two-thread job: LSTM steps this small do not scale across
+    threads). Each variant's result depends only on the config, not on the scheduling."""
+    from joblib import Parallel, delayed
+
+    import os
+
+    cores = int(os.environ.get("OMP_NUM_THREADS") or 0) or os.cpu_count() or 1
+    jobs = jobs or max(1, min(len(variants), cores))
+    threads = max(1, cores // jobs)
+    args = [(c, ds, ctx, v, checkpoints / f"{v}.pt", models_dir / f"{v}.pt", log, threads) for v in variants]
+    if jobs == 1:
+        results = [_train_and_save(*a) for a in args]
+    else:
+        results = Parallel(n_jobs=jobs, backend="loky")(delayed(_train_and_save)(*a) for a in args)
+    return dict(zip(variants, results))
+
+
+def test_pair_arrays(ds: ProcessedDataset, ctx: Contexts, seed: int, draws: int = 10):
+    """Test pairs that have demonstrations: their embeddings, expert / nearest-neighbour /
+    chance demonstrations (chance: ``draws`` seeded random training demonstrations each)."""
+    pairs = ctx.pairs
+    sel = np.flatnonzero((pairs["split"].to_numpy() == "test") & (pairs["expert_demo_id"].to_numpy() >= 0))
+    train_demos = ds.split_index("train")
+    chance = np.random.default_rng(seed).choice(train_demos, size=(len(sel), draws))
+    return (sel, ctx.pair_embedding[sel], pairs["expert_demo_id"].to_numpy()[sel], pairs["nn_demo_id"].to_numpy()[sel],
+            chance)
+
+
+def run(c: Config, ds: ProcessedDataset, ctx: Contexts, *, models_dir: Path, checkpoints: Path, reports: Path,
+        log: LogFn | None = None) -> dict:
+    """Train every variant, evaluate, write models, tables (CSV), figures and metrics."""
+    from ..plots.trajectories import plot_hallucinated, plot_synthesis
+
+    variants = list(dict.fromkeys([*c.train_decoder.variants, c.context]))
+    finals = train_variants(c, ds, ctx, variants, models_dir=Path(models_dir), checkpoints=checkpoints, log=log)
+    generators = {v: Generator(load_model(Path(models_dir) / f"{v}.pt"), v, ds.norm_mean, ds.norm_std,
+                               steps=ds.traj25.shape[1]) for v in variants}
+
+    t = c.train_decoder
+    tables, figures = {}, {}
+    train, test = ds.split_index("train"), ds.split_index("test")
+    if "none" in generators:
+        tables["table_5_1_2"], samples = hallucination_tables(generators["none"], ds.traj25[train], ds.traj25[test],
+                                                              t.n_hallucinated, t.bias, c.seed)
+        figures["hallucinated"] = plot_hallucinated(samples, reports / "figures" / "decoder" / "hallucinated.png")
+    sel, emb, expert, nn, chance = test_pair_arrays(ds, ctx, c.seed)
+    if len(sel):
+        syn = synthesis_tables(generators, c.context, ds.traj25, emb, expert, nn, chance,
+                               n_samples=t.n_samples, bias=t.bias, seed=c.seed)
+        tables.update({k: syn[k] for k in ("table_5_3", "table_5_4", "table_5_5")})
+        figures["synthesis"] = _synthesis_figure(generators[c.context], ds, ctx, sel, emb, expert, nn, t, c.seed,
+                                                 reports / "figures" / "decoder" / "synthesis.png")
+    for name, table in tables.items():
+        _write_csv(table, reports / "tables" / "decoder" / f"{name}.csv")
+    metrics = _summary(finals, tables, c.context)
+    write_json(reports / "metrics" / "decoder.json", metrics)
+    return {"metrics": metrics, "tables": tables, "figures": figures, "finals": finals}
+
+
+def _synthesis_figure(gen: Generator, ds, ctx, sel, emb, expert, nn, t, seed, path):
+    """Figures 5-20 to 5-25: a few test pairs, expert vs generated vs nearest neighbour."""
+    from ..models.sampling import sample_trajectories
+    from ..plots.trajectories import plot_synthesis
+
+    k = min(t.n_figures, len(sel))
+    if k == 0:
+        return None
+    pick = np.linspace(0, len(sel) - 1, k).round().astype(int)
+    exp_traj = ds.traj25[expert[pick]]
+    context = None
+    if gen.variant != "none":
+        context = build_context(torch.as_tensor(emb[pick]), torch.as_tensor(exp_traj[:, 0, 3:10], dtype=torch.float32),
+                                gen.variant, embedding_dim=emb.shape[1]).numpy()
+    first = np.argmax(exp_traj[:, 0, :3], axis=1)
+    out = sample_trajectories(gen.model, k, gen.steps, context=context, start_pose=exp_traj[:, 0, 3:10],
+                              first_gripper=first, norm_mean=ds.norm_mean, norm_std=ds.norm_std, bias=t.bias, seed=seed)
+    panels = []
+    for i, p in enumerate(pick):
+        pair = ctx.pairs.iloc[sel[p]]
+        g = out["trajectories"][i]
+        title = f"{pair['instruction'] or 'pair ' + str(sel[p])}\nDTW-MT generated {dtw_mt(g, exp_traj[i]):.2f}, " \
+                f"NN {dtw_mt(ds.traj25[nn[p]], exp_traj[i]):.2f}"
+        panels.append({"title": title, "expert": exp_traj[i], "generated": g, "nn": ds.traj25[nn[p]],
+                       "means": out["means"][i], "weights": out["mean_weights"][i]})
+    return plot_synthesis(panels, path)
+
+
+def _write_csv(table: pd.DataFrame, path: Path) -> None:
+    with atomic_path(path) as tmp:
+        table.to_csv(tmp, index=not isinstance(table.index, pd.RangeIndex), float_format="%.4f")
+
+
+def _summary(finals: dict, tables: dict, main: str) -> dict:
+    out = {f"{v}/{k}": val for v, f in finals.items() for k, val in f.items() if isinstance(val, (int, float))}
+    for name in ("table_5_3", "table_5_4"):
+        if name in tables:
+            for row in tables[name].itertuples():
+                out[f"{name}/{row.model}/dtw_mt"] = row.dtw_mt
+                out[f"{name}/{row.model}/accuracy"] = row.accuracy
+    if "table_5_5" in tables:
+        for row in tables["table_5_5"].itertuples():
+            for s in ("open", "close", "hold"):
+                out[f"table_5_5/{row.model}/{s}"] = getattr(row, s)
+    if "table_5_4" in tables:
+        t = tables["table_5_4"].set_index("model")
+        out["test/dtw_mt"] = float(t.loc[f"rnn_{main}", "dtw_mt"]) if f"rnn_{main}" in t.index else float("nan")
+        out["test/accuracy"] = float(t.loc[f"rnn_{main}", "accuracy"]) if f"rnn_{main}" in t.index else float("nan")
+    return out
