@@ -1,6 +1,33 @@
 # The pipeline. Every stage runs one Hydra script; its values come from params.yaml
 # (through conf/params.yaml), so `params:` below lists exactly the keys each stage reads
 # and `dvc repro` reruns the stages whose params or deps changed.
+plots:
+  - encoder_loss:
+      template: linear
+      x: step
+      y:
+        reports/plots/encoder_curves.json: [train/loss, test/loss]
+  - encoder_constraints:
+      template: linear
+      x: step
+      y:
+        reports/plots/encoder_curves.json: [train/constraints_satisfied, test/constraints_satisfied]
+  - decoder_loss:
+      template: linear
+      x: step
+      y:
+        reports/plots/decoder_curves.json: [train/loss, test/loss, train/nll_trans, train/nll_rot, train/nll_gripper]
+  - decoder_dtw_mt:
+      template: linear
+      x: step
+      y:
+        reports/plots/decoder_curves.json: [train/dtw_mt_tf, test/dtw_mt_tf]
+  - tsne:
+      template: scatter
+      x: x
+      y:
+        reports/plots/tsne.json: y
+
 stages:
   download:
     cmd: python src/download.py
@@ -69,7 +96,6 @@ stages:
       - defaults
       - seed
       - threads
-      - encoder
       - train_encoder
     outs:
       - models/encoder
@@ -82,8 +108,6 @@ stages:
     plots:
       - reports/plots/encoder_curves.json:
           cache: false
-          x: step
-          y: [train/loss, test/loss, train/constraints_satisfied, test/constraints_satisfied]
 
   export_contexts:
     cmd: python src/export_contexts.py
@@ -115,9 +139,6 @@ stages:
     plots:
       - reports/plots/tsne.json:
           cache: false
-          template: scatter
-          x: x
-          y: y
 
   train_decoder:
     cmd: python src/train_decoder.py
@@ -139,7 +160,6 @@ stages:
       - defaults
       - seed
       - threads
-      - decoder
       - train_decoder
       - alpha
       - beta
@@ -158,4 +178,59 @@ stages:
     plots:
       - reports/plots/decoder_curves.json:
           cache: false
-          x: step
+
+  ablations:
+    cmd: python src/ablations.py
+    deps:
+      - data/processed
+      - data/contexts
+      - src/ablations.py
+      - src/trajsynth/workflows/ablations.py
+      - src/trajsynth/workflows/decoder.py
+      - src/trajsynth/models
+      - src/trajsynth/training/decoder_training.py
+      - src/trajsynth/evaluation/synthesis.py
+      - src/trajsynth/tracking/sweep.py
+      - conf/ablations.yaml
+      - conf/ablation
+      - conf/hparams_search/ablations.yaml
+      - conf/decoder
+    params:
+      - defaults
+      - seed
+      - ablations
+      - train_decoder
+      - alpha
+      - beta
+      - gamma
+      - dropout
+      - n_mix_trans
+      - n_mix_rot
+      - context
+    outs:
+      - reports/ablations.csv:
+          cache: false
+    metrics:
+      - reports/metrics/ablations.json:
+          cache: false
+
+  report:
+    cmd: python src/report.py
+    deps:
+      - reports/metrics/data_card.json
+      - reports/metrics/encoder.json
+      - reports/metrics/decoder.json
+      - reports/ablations.csv
+      - reports/figures/tsne
+      - reports/figures/decoder
+      - reports/tables/decoder
+      - src/report.py
+      - src/trajsynth/workflows/report.py
+      - src/trajsynth/report
+    outs:
+      - reports/report.md:
+          cache: false
+      - reports/report.html:
+          cache: false
+      - reports/figures/report:
+          cache: false

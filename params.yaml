@@ -56,6 +56,10 @@ train_decoder:
   variants: [none, start_pose, embedding, full]   # context variants of Table 5-3
   n_figures: 6
 
+ablations:                  # the ablations stage: one short decoder training per conf/ablation file
+  epochs: 15
+  n_samples: 5
+
 # decoder knobs a sweep varies (top-level: python src/train_decoder.py -m dropout=0,0.2)
 alpha: 1.0
 beta: 1.0

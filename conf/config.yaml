@@ -10,5 +10,6 @@ defaults:
   - tracking: default
   - params                # params.yaml: the data source, the profile and every tracked knob
   - optional experiment: null   # experiment=<name>: conf/experiment files hold only what they change
+  - optional ablation: null     # ablation=<name>: one of the thesis's ablations (conf/ablation)
   - hparams_search: null        # hparams_search=<name>: a sweep declared in config
   - _self_

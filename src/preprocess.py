@@ -25,13 +25,13 @@ def main(cfg: DictConfig) -> float:
         ds = process(c.data, c.paths.raw, settings(c.preprocess, c.data, c.seed))
         ds.save(c.paths.processed)
         card = data_card(ds)
-        card["seconds"] = time.perf_counter() - start
+        seconds = time.perf_counter() - start  # to MLflow only: metrics files stay identical between runs
         card_path = Path(c.paths.metrics) / "data_card.json"
         write_json(card_path, card)
-        run.log_metrics({k: v for k, v in card.items() if isinstance(v, (int, float))})
+        run.log_metrics({"seconds": seconds, **{k: v for k, v in card.items() if isinstance(v, (int, float))}})
         run.log_artifact(card_path)
         print(f"[preprocess] {card['n_pairs']} pairs, {card['n_demos']} demos "
-              f"({card['n_skipped']} skipped) -> {c.paths.processed} in {card['seconds']:.1f}s")
+              f"({card['n_skipped']} skipped) -> {c.paths.processed} in {seconds:.1f}s")
     return float(card["n_skipped"])
 
 

@@ -25,6 +25,13 @@ def main(cfg: DictConfig) -> float:
                                     models_dir=out / "models" / "decoder", checkpoints=run.checkpoints,
                                     reports=out / "reports", log=run.logger())
         run.log_metrics(result["metrics"])
+        from trajsynth.io import write_json
+        from trajsynth.tracking.history import metric_history
+
+        keys = [f"{c.context}/{k}" for k in ("train/loss", "test/loss", "train/nll_trans", "train/nll_rot",
+                                             "train/nll_gripper", "train/dtw_mt_tf", "test/dtw_mt_tf")]
+        curves = metric_history(run.run.client, run.run_id, keys).rename(columns=lambda k: k.split("/", 1)[-1])
+        write_json(out / "reports" / "plots" / "decoder_curves.json", curves.to_dict(orient="records"))
         for path in [*result["figures"].values(), *(out / "reports" / "tables" / "decoder").glob("*.csv"),
                      out / "reports" / "metrics" / "decoder.json"]:
             run.log_artifact(path)

@@ -24,7 +24,7 @@ def main(cfg: DictConfig) -> float:
                                    model_path=Path(c.paths.models) / "encoder" / "encoder.pt",
                                    checkpoint=run.checkpoints / "encoder.pt", log=run.log_metrics)
         metrics, history = result["metrics"], result["history"]
-        write_json(Path(c.paths.metrics) / "encoder.json", metrics)
+        write_json(Path(c.paths.metrics) / "encoder.json", {k: v for k, v in metrics.items() if k != "seconds"})
         write_json(Path(c.paths.reports) / "plots" / "encoder_curves.json", history.to_dict(orient="records"))
         figure = plot_curves(history, "step", {"hinge loss": ["train/loss", "test/loss"], "constraints satisfied":
                              ["train/constraints_satisfied", "test/constraints_satisfied"]},

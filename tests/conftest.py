@@ -101,3 +101,33 @@ def seed_store(root: Path, template: Path) -> None:
     root.mkdir(parents=True, exist_ok=True)
     if not (root / "mlflow.db").exists():
         shutil.copy2(template, root / "mlflow.db")
+
+
+@pytest.fixture(scope="session")
+def prepared_project(tmp_path_factory, store_template) -> Path:
+    """A tiny project copy where `dvc repro export_contexts` has run (data, encoder, contexts).
+    Tests take a copy of it with :func:`clone`, so the first four stages run once per session."""
+    root = make_project_copy(tmp_path_factory.mktemp("prepared") / "project")
+    seed_store(root, store_template)
+    proc = run_in(root, "dvc", "repro", "export_contexts", timeout=900)
+    (root / "repro.log").write_text(proc.stdout + proc.stderr)
+    return root
+
+
+def clone(prepared: Path, dest: Path) -> Path:
+    shutil.copytree(prepared, dest, symlinks=True)
+    return dest
+
+
+@pytest.fixture
+def prepared(prepared_project, tmp_path) -> Path:
+    return clone(prepared_project, tmp_path / "project")
+
+
+@pytest.fixture(scope="session")
+def tiny_pipeline(prepared_project, tmp_path_factory) -> Path:
+    """The whole pipeline, all eight stages, by `dvc repro` in a temp copy (tiny profile)."""
+    root = clone(prepared_project, tmp_path_factory.mktemp("pipeline") / "project")
+    proc = run_in(root, "dvc", "repro", timeout=1200)
+    (root / "repro.log").write_text((root / "repro.log").read_text() + proc.stdout + proc.stderr)
+    return root

@@ -16,3 +16,6 @@ train_encoder:
 train_decoder:
   epochs: 4
   n_hallucinated: 20
+ablations:
+  epochs: 3
+  n_samples: 2

@@ -20,3 +20,6 @@ train_decoder:
 decoder:
   hidden_size: 32
 threads: 1
+ablations:
+  epochs: 1
+  n_samples: 2

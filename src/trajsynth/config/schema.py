@@ -130,6 +130,14 @@ class TrainDecoderConfig:
 
 
 @dataclass
+class AblationsConfig:
+    # Each job trains one decoder for fewer epochs than the main run (stated in the table),
+    # so the default sweep of 10 jobs fits in about 10 minutes on two cores.
+    epochs: int = spec(15, ge=1)
+    n_samples: int = spec(5, ge=1)  # generated trajectories per test pair
+
+
+@dataclass
 class TrackingConfig:
     uri: Optional[str] = None  # null: MLFLOW_TRACKING_URI, else the embedded SQLite store
     experiment: str = "trajsynth"
@@ -150,6 +158,9 @@ class Config:
     decoder: DecoderConfig = field(default_factory=DecoderConfig)
     train_decoder: TrainDecoderConfig = field(default_factory=TrainDecoderConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
+    ablations: AblationsConfig = field(default_factory=AblationsConfig)
+    ablation: str = "default"  # the name of the ablation a job runs (set by conf/ablation/*.yaml)
+    sweep_summary: Optional[str] = None  # where a multirun also writes its summary table
     # Decoder knobs a sweep varies, top-level so `-m dropout=0,0.2` works as written.
     alpha: float = spec(1.0, ge=0.0)  # weight of NLL_trans (Equation 3-15)
     beta: float = spec(1.0, ge=0.0)  # weight of NLL_rot

@@ -30,6 +30,18 @@ from ..io import atomic_path
 ARRAY_KEYS = ("pc_grid", "bow", "traj15", "traj25", "dec_inputs", "norm_mean", "norm_std")
 
 
+def save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """Like ``np.savez``, but with fixed zip timestamps: the same arrays give the same bytes,
+    so a rerun leaves the DVC hash of the output unchanged."""
+    import zipfile
+
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED) as zf:
+        for name, array in arrays.items():
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            with zf.open(info, "w", force_zip64=True) as fh:
+                np.lib.format.write_array(fh, np.ascontiguousarray(array), allow_pickle=False)
+
+
 @dataclass
 class ProcessedDataset:
     pairs: pd.DataFrame
@@ -63,7 +75,7 @@ class ProcessedDataset:
             tmp.mkdir()
             self.pairs.to_parquet(tmp / "pairs.parquet", index=False)
             self.demos.to_parquet(tmp / "demos.parquet", index=False)
-            np.savez(tmp / "arrays.npz", **{k: getattr(self, k) for k in ARRAY_KEYS})
+            save_npz(tmp / "arrays.npz", {k: getattr(self, k) for k in ARRAY_KEYS})
             (tmp / "meta.json").write_text(json.dumps(self.meta, indent=2, sort_keys=True) + "\n")
 
     @classmethod

@@ -45,6 +45,19 @@ def child_runs(config: DictConfig, parent_id: str) -> pd.DataFrame:
     return mlflow.search_runs(experiment_ids=[exp_id], filter_string=f"tags.mlflow.parentRunId = '{parent_id}'")
 
 
+def publish(table: pd.DataFrame, csv_path: Path, metrics_path: Path) -> None:
+    """The sweep's table as a CSV and as DVC metrics keyed by the first swept value."""
+    from ..io import atomic_path, write_json
+
+    with atomic_path(csv_path) as tmp:
+        table.to_csv(tmp, index=False)
+    key = table.columns[0] if len(table.columns) and table.columns[0] != "run_id" else None
+    numeric = table.select_dtypes("number")
+    metrics = {str(row[key] if key else i): {k: float(v) for k, v in numeric.loc[i].items() if pd.notna(v)}
+               for i, row in table.iterrows()}
+    write_json(metrics_path, metrics)
+
+
 class SweepCallback(Callback):
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         sweep_dir = Path(config.hydra.sweep.dir)
@@ -67,6 +80,8 @@ class SweepCallback(Callback):
         _, client, _ = _store(config)
         client.log_artifact(parent, str(summary))
         client.set_tag(parent, "n_jobs", str(len(table)))
+        if config.get("sweep_summary"):
+            publish(table, Path(config.sweep_summary), Path(config.paths.metrics) / f"{config.stage}.json")
         failed = int((table["status"] != "FINISHED").sum()) if len(table) else 0
         client.set_terminated(parent, status="FINISHED" if failed == 0 else "FAILED")
         print(f"[sweep] {len(table)} jobs ({failed} not finished); summary: {summary}", flush=True)

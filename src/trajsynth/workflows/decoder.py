@@ -52,9 +52,11 @@ def teacher_forced_trajectories(pred: np.ndarray, true: np.ndarray) -> np.ndarra
     return out
 
 
-def teacher_forced_metrics(model, ds: ProcessedDataset, ctx: Contexts, variant: str, split: str) -> dict:
-    """Translation RMSE (m) and DTW-MT / accuracy (< 2) of teacher-forced predictions."""
-    idx = ds.split_index(split)
+def teacher_forced_metrics(model, ds: ProcessedDataset, ctx: Contexts, variant: str, split: str,
+                           idx: np.ndarray | None = None) -> dict:
+    """Translation RMSE (m) and DTW-MT / accuracy (< 2) of teacher-forced predictions on the
+    demonstrations ``idx`` (default: the whole split)."""
+    idx = ds.split_index(split) if idx is None else idx
     if len(idx) == 0:
         return {}
     pred = ds.denormalise(teacher_forced_predictions(model, ds.dec_inputs[idx], demo_contexts(ctx, idx, variant)).numpy())
@@ -77,17 +79,28 @@ def load_model(path: Path) -> TrajectoryDecoder:
     return model.eval()
 
 
+TRAIN_CURVE_DEMOS = 250  # per-epoch train curves on a fixed sample of this many training demos
+
+
 def train_variant(c: Config, ds: ProcessedDataset, ctx: Contexts, variant: str, checkpoint: Path,
-                  log: LogFn | None) -> tuple[TrajectoryDecoder, dict]:
-    """Train the decoder for one context variant, logging every epoch as ``<variant>/<metric>``."""
+                  log: LogFn | None, curves: bool = True) -> tuple[TrajectoryDecoder, dict]:
+    """Train the decoder for one context variant, logging every epoch as ``<variant>/<metric>``.
+
+    With ``curves``, each epoch also scores the teacher-forced predictions (RMSE, DTW-MT) on
+    the test split and on a fixed seeded sample of training demonstrations (the whole training
+    split would make that evaluation a quarter of the epoch's time).
+    """
     emb_dim = ctx.pair_embedding.shape[1]
     torch.manual_seed(c.seed)
     model = TrajectoryDecoder(decoder_config(c, variant, emb_dim))
     train, test = ds.split_index("train"), ds.split_index("test")
     print(f"[train_decoder] variant {variant}: {model.num_parameters():,} parameters")
+    rng = np.random.default_rng(c.seed)
+    curve_train = np.sort(rng.choice(train, size=min(TRAIN_CURVE_DEMOS, len(train)), replace=False))
 
     def eval_fn(m, epoch):
-        return {**teacher_forced_metrics(m, ds, ctx, variant, "train"), **teacher_forced_metrics(m, ds, ctx, variant, "test")}
+        return {**teacher_forced_metrics(m, ds, ctx, variant, "train", curve_train),
+                **teacher_forced_metrics(m, ds, ctx, variant, "test")}
 
     def log_fn(metrics, step):
         if log is not None:
@@ -98,20 +111,21 @@ def train_variant(c: Config, ds: ProcessedDataset, ctx: Contexts, variant: str, 
                           ds.dec_inputs[test] if len(test) else None, demo_contexts(ctx, test, variant) if len(test) else None,
                           epochs=t.epochs, batch_size=t.batch_size, lr=t.lr, lr_decay=t.lr_decay, clip=t.clip,
                           alpha=c.alpha, beta=c.beta, gamma=c.gamma, seed=c.seed, checkpoint_path=checkpoint,
-                          log_fn=log_fn, eval_fn=eval_fn)
+                          log_fn=log_fn, eval_fn=eval_fn if curves else None)
     final["parameters"] = model.num_parameters()
     return model.eval(), final
 
 
-def _train_and_save(c, ds, ctx, variant, checkpoint, model_path, log, threads):
+def _train_and_save(c, ds, ctx, variant, checkpoint, model_path, log, threads, curves):
     torch.set_num_threads(threads)
-    model, final = train_variant(c, ds, ctx, variant, checkpoint, log)
+    model, final = train_variant(c, ds, ctx, variant, checkpoint, log, curves)
     save_model(model, model_path)
     return final
 
 
 def train_variants(c: Config, ds: ProcessedDataset, ctx: Contexts, variants: list[str], *, models_dir: Path,
-                   checkpoints: Path, log: LogFn | None, jobs: int | None = None) -> dict[str, dict]:
+                   checkpoints: Path, log: LogFn | None, jobs: int | None = None, curves: bool = True
+                   ) -> dict[str, dict]:
     """Train the variants in parallel processes, one thread each (with two cores, two
     one-thread jobs beat one two-thread job: LSTM steps this small do not scale across
     threads). Each variant's result depends only on the config, not on the scheduling."""
@@ -122,7 +136,7 @@ def train_variants(c: Config, ds: ProcessedDataset, ctx: Contexts, variants: lis
     cores = int(os.environ.get("OMP_NUM_THREADS") or 0) or os.cpu_count() or 1
     jobs = jobs or max(1, min(len(variants), cores))
     threads = max(1, cores // jobs)
-    args = [(c, ds, ctx, v, checkpoints / f"{v}.pt", models_dir / f"{v}.pt", log, threads) for v in variants]
+    args = [(c, ds, ctx, v, checkpoints / f"{v}.pt", models_dir / f"{v}.pt", log, threads, curves) for v in variants]
     if jobs == 1:
         results = [_train_and_save(*a) for a in args]
     else:
@@ -206,7 +220,8 @@ def _write_csv(table: pd.DataFrame, path: Path) -> None:
 
 
 def _summary(finals: dict, tables: dict, main: str) -> dict:
-    out = {f"{v}/{k}": val for v, f in finals.items() for k, val in f.items() if isinstance(val, (int, float))}
+    # "final/" keeps these apart from the per-epoch series of the same names in MLflow
+    out = {f"final/{v}/{k}": val for v, f in finals.items() for k, val in f.items() if isinstance(val, (int, float))}
     for name in ("table_5_3", "table_5_4"):
         if name in tables:
             for row in tables[name].itertuples():

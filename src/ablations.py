@@ -1,0 +1,30 @@
+"""Stage `ablations`: the thesis's ablations (loss weights, dropout, mixture counts, context
+variants) as one Hydra sweep, one MLflow child run per job under a parent run; the table of
+all jobs goes to reports/ablations.csv. Each call of main() is one job of the sweep.
+
+    python src/ablations.py                  # the sweep of conf/hparams_search/ablations.yaml
+    python src/ablations.py seed=0,1,2       # every ablation with three seeds
+"""
+
+import hydra
+from omegaconf import DictConfig
+
+from trajsynth.stage import output_root, run_stage
+
+
+@hydra.main(config_path="../conf", config_name="ablations", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    with run_stage(cfg, inputs=[cfg.paths.processed, cfg.paths.contexts], resumable=True, use_torch=True) as (c, run):
+        from trajsynth.data.contexts import Contexts
+        from trajsynth.data.processed import ProcessedDataset
+        from trajsynth.workflows.ablations import run_job
+
+        metrics = run_job(c, ProcessedDataset.load(c.paths.processed), Contexts.load(c.paths.contexts),
+                          out=output_root(c), checkpoints=run.checkpoints, log=run.logger())
+        run.log_metrics(metrics)
+        print(f"[ablations] {c.ablation}: test DTW-MT {metrics.get('test/dtw_mt', float('nan')):.2f}")
+    return metrics.get("test/dtw_mt", float("nan"))
+
+
+if __name__ == "__main__":
+    main()

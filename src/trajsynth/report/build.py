@@ -1,0 +1,190 @@
+"""Collect the pipeline's outputs into report sections (no hand-edited numbers).
+
+Everything shown is read from the files the stages wrote (reports/metrics, reports/tables,
+reports/figures, reports/ablations.csv) and from the MLflow store (run ids, commits).
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import pandas as pd
+
+from . import thesis_results
+
+STAGES = ("download", "preprocess", "train_encoder", "export_contexts", "tsne", "train_decoder", "ablations")
+
+
+@dataclass
+class Section:
+    title: str
+    text: list[str] = field(default_factory=list)
+    tables: list[tuple[str, pd.DataFrame]] = field(default_factory=list)
+    figures: list[tuple[str, Path]] = field(default_factory=list)
+    code: str | None = None
+
+
+def _json(path: Path) -> dict | None:
+    return json.loads(path.read_text()) if path.exists() else None
+
+
+def _csv(path: Path, **kw) -> pd.DataFrame | None:
+    return pd.read_csv(path, **kw) if path.exists() else None
+
+
+def beside_thesis(ours: pd.DataFrame, name: str) -> pd.DataFrame:
+    """Our table with the thesis's published figure in a column beside each of ours."""
+    thesis = thesis_results.TABLES[name]
+    ours = ours.copy()
+    columns = {}
+    for col in thesis.columns:
+        if col in ours.columns:
+            columns[f"{col} (ours)"] = ours[col]
+            columns[f"{col} (thesis)"] = thesis[col].reindex(ours.index)
+    return pd.DataFrame(columns, index=ours.index).round(3)
+
+
+def latest_runs(uri: str, experiment: str) -> pd.DataFrame:
+    """The most recent finished top-level run of every stage: run id, commit, data hash."""
+    import mlflow
+
+    mlflow.set_tracking_uri(uri)
+    exp = mlflow.get_experiment_by_name(experiment)
+    if exp is None:
+        return pd.DataFrame(columns=["stage", "run_id", "git_commit", "data_source", "start_time"])
+    runs = mlflow.search_runs([exp.experiment_id], filter_string="attributes.status = 'FINISHED'",
+                              order_by=["attributes.start_time DESC"])
+    rows = []
+    for stage in STAGES:
+        if runs.empty or "tags.stage" not in runs:
+            break
+        mine = runs[runs["tags.stage"] == stage]
+        if "tags.mlflow.parentRunId" in mine:  # sweep jobs are children; the sweep's parent stands for them
+            mine = mine[mine["tags.mlflow.parentRunId"].isna()]
+        if len(mine):
+            r = mine.iloc[0]
+            rows.append({"stage": stage, "run_id": r["run_id"], "git_commit": r.get("tags.git_commit", ""),
+                         "data_source": r.get("tags.data_source", ""), "start_time": str(r["start_time"])[:19]})
+    return pd.DataFrame(rows)
+
+
+def data_section(reports: Path, title: str = "Data card") -> Section | None:
+    card = _json(reports / "metrics" / "data_card.json")
+    if card is None:
+        return None
+    s = Section(title)
+    counts = {k: card[k] for k in ("source", "n_objects", "n_pairs", "n_demos", "n_users", "vocabulary_size",
+                                   "pc_grid_size", "n_skipped", "pairs_without_demos") if k in card}
+    s.tables.append(("counts", pd.DataFrame([counts])))
+    s.tables.append(("split", pd.DataFrame(card["split"]).T))
+    if "family" in card:
+        s.tables.append(("demonstrations per task family", pd.DataFrame(card["family"]).T))
+    if "raw_waypoints_histogram" in card:
+        s.tables.append(("raw waypoints per demonstration",
+                         pd.DataFrame([card["raw_waypoints_histogram"]], index=["demos"])))
+    return s
+
+
+def encoder_sections(reports: Path) -> list[Section]:
+    enc = _json(reports / "metrics" / "encoder.json")
+    out = []
+    if enc is not None:
+        s = Section("Encoder (DME) and the retrieval baselines")
+        s.text.append("Share of satisfied constraints (Equation 4-1) and the hinge loss on the training and "
+                      "test split; the baselines compare a test pair's retrieved demonstration with its expert "
+                      "(its optimal demonstration) at 25 waypoints.")
+        keys = [k for k in enc if k.startswith(("train/", "test/"))]
+        s.tables.append(("encoder", pd.DataFrame([{k: enc[k] for k in keys}]).round(4)))
+        rows = [{"model": m, "dtw_mt": enc.get(f"{p}/dtw_mt"), "accuracy": enc.get(f"{p}/accuracy")}
+                for m, p in (("chance", "chance"), ("nearest_neighbour", "nn"))]
+        s.tables.append(("baselines", pd.DataFrame(rows).set_index("model").round(3)))
+        s.figures.append(("training curves", reports / "figures" / "encoder" / "curves.png"))
+        out.append(s)
+    tsne = reports / "figures" / "tsne"
+    if (tsne / "tsne.png").exists():
+        s = Section("t-SNE of the pair embeddings (thesis Figure 5-16)")
+        s.figures.append(("t-SNE", tsne / "tsne.png"))
+        if (tsne / "clusters.md").exists():
+            s.text.append((tsne / "clusters.md").read_text().replace("# ", "### ", 1))
+        out.append(s)
+    return out
+
+
+def decoder_sections(reports: Path) -> list[Section]:
+    tables = reports / "tables" / "decoder"
+    out = []
+    curves = _json(reports / "plots" / "decoder_curves.json")
+    dec = _json(reports / "metrics" / "decoder.json")
+    if curves:
+        from ..plots.embedding import plot_curves
+
+        history = pd.DataFrame(curves)
+        fig = plot_curves(history, "step", {"loss": ["train/loss", "test/loss"],
+                                            "loss terms (train)": ["train/nll_trans", "train/nll_rot", "train/nll_gripper"],
+                                            "teacher-forced DTW-MT": ["train/dtw_mt_tf", "test/dtw_mt_tf"]},
+                          reports / "figures" / "report" / "decoder_curves.png")
+        s = Section("Decoder (RNN-MDN) training")
+        s.text.append("Loss (Equation 3-15, per predicted step) and its terms, and the DTW-MT of the "
+                      "teacher-forced predictions, per epoch, of the main model.")
+        s.figures.append(("decoder curves", fig))
+        if dec:
+            params = {k.split("/")[1]: dec[k] for k in dec if k.startswith("final/") and k.endswith("/parameters")}
+            s.tables.append(("parameters per context variant", pd.DataFrame([params])))
+        out.append(s)
+    t12 = _csv(tables / "table_5_1_2.csv", index_col=0)
+    if t12 is not None:
+        s = Section("Tables 5-1 and 5-2: hallucinated trajectories")
+        s.text.append("Per initial gripper status, hallucinated trajectories (the model without context) beside "
+                      "the training and test demonstrations. Thesis figures quoted from its Tables 5-1 and 5-2.")
+        s.tables.append(("Table 5-1", beside_thesis(t12, "table_5_1")))
+        s.tables.append(("Table 5-2", beside_thesis(t12, "table_5_2")))
+        s.figures.append(("hallucinated trajectories", reports / "figures" / "decoder" / "hallucinated.png"))
+        out.append(s)
+    s = Section("Tables 5-3 to 5-5: synthesis on the test pairs")
+    s.text.append("Generated trajectories start at the expert's start pose (5-3) or the nearest neighbour's "
+                  "(5-4); accuracy is the share with DTW-MT < 10. Table 5-5: mean absolute difference of the "
+                  "open / close / hold shares against the expert. Thesis figures quoted from its tables.")
+    for name, label in (("table_5_3", "Table 5-3"), ("table_5_4", "Table 5-4"), ("table_5_5", "Table 5-5")):
+        t = _csv(tables / f"{name}.csv", index_col="model")
+        if t is not None:
+            s.tables.append((label, beside_thesis(t, name)))
+    s.figures.append(("expert (black), generated (blue), nearest neighbour (green)",
+                      reports / "figures" / "decoder" / "synthesis.png"))
+    if s.tables:
+        out.append(s)
+    return out
+
+
+def ablation_section(reports: Path) -> Section | None:
+    t = _csv(reports / "ablations.csv")
+    if t is None:
+        return None
+    s = Section("Ablations")
+    keep = [c for c in t.columns if not c.startswith(("train/nll", "test/nll")) and c != "status"]
+    s.text.append(f"One short decoder training per ablation ({int(t['epochs'].iloc[0]) if 'epochs' in t else '?'} "
+                  "epochs each, fewer than the main run), scored on the test pairs from the expert's start pose "
+                  "(test/dtw_mt, test/accuracy) and from the nearest neighbour's (..._from_nn).")
+    s.tables.append(("ablations", t[keep].round(4)))
+    return s
+
+
+def build_sections(root: Path, reports: Path, runs: pd.DataFrame, params_text: str,
+                   real_reports: Path | None = None) -> list[Section]:
+    sections = [s for s in [data_section(reports), *encoder_sections(reports), *decoder_sections(reports),
+                            ablation_section(reports)] if s is not None]
+    if real_reports is not None and (real_reports / "metrics").exists():
+        real = [s for s in [data_section(real_reports, "Real data (dme_npy): data card"),
+                            *encoder_sections(real_reports), *decoder_sections(real_reports)] if s is not None]
+        for s in real:
+            if not s.title.startswith("Real data"):
+                s.title = f"Real data (dme_npy): {s.title}"
+        sections += real
+    prov = Section("Provenance")
+    prov.text.append("The MLflow run, git commit and data source behind each stage's numbers; the values every "
+                     "stage ran with are params.yaml below (plus the group defaults in conf/).")
+    prov.tables.append(("runs", runs))
+    prov.code = params_text
+    sections.append(prov)
+    return sections

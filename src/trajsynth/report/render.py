@@ -1,0 +1,56 @@
+"""Render report sections as Markdown (figures linked) and as one self-contained HTML page
+(figures embedded as base64 PNG, no external files)."""
+
+from __future__ import annotations
+
+import base64
+import html
+import os
+from pathlib import Path
+
+from .build import Section
+
+CSS = """body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}
+table{border-collapse:collapse;font-size:13px;margin:.6em 0}td,th{border:1px solid #ccc;padding:3px 7px;text-align:right}
+th{background:#f3f3f3}img{max-width:100%;border:1px solid #eee}pre{background:#f7f7f7;padding:1em;overflow-x:auto}
+h2{border-bottom:1px solid #ddd;padding-bottom:.2em}"""
+
+
+def to_markdown(title: str, intro: str, sections: list[Section], base: Path) -> str:
+    lines = [f"# {title}", "", intro, ""]
+    for s in sections:
+        lines += [f"## {s.title}", ""]
+        for t in s.text:
+            lines += [t, ""]
+        for name, table in s.tables:
+            lines += [f"**{name}**", "", table.to_markdown(), ""]
+        for caption, path in s.figures:
+            if Path(path).exists():
+                lines += [f"![{caption}]({os.path.relpath(path, base)})", ""]
+        if s.code:
+            lines += ["```yaml", s.code.rstrip(), "```", ""]
+    return "\n".join(lines)
+
+
+def _image(path: Path) -> str:
+    data = base64.b64encode(Path(path).read_bytes()).decode()
+    return f'<img src="data:image/png;base64,{data}">'
+
+
+def to_html(title: str, intro: str, sections: list[Section]) -> str:
+    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+             f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1><p>{html.escape(intro)}</p>"]
+    for s in sections:
+        parts.append(f"<h2>{html.escape(s.title)}</h2>")
+        for t in s.text:
+            body = "<br>".join(html.escape(line) for line in t.splitlines())
+            parts.append(f"<p>{body}</p>")
+        for name, table in s.tables:
+            parts.append(f"<h4>{html.escape(name)}</h4>{table.to_html(border=0, na_rep='')}")
+        for caption, path in s.figures:
+            if Path(path).exists():
+                parts.append(f"<figure>{_image(path)}<figcaption>{html.escape(caption)}</figcaption></figure>")
+        if s.code:
+            parts.append(f"<pre>{html.escape(s.code)}</pre>")
+    parts.append("</body></html>")
+    return "\n".join(parts)

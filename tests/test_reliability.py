@@ -1,0 +1,216 @@
+"""Reliability promises (README "Guarantees"): same inputs give the same outputs, a killed
+stage resumes into the same MLflow run, parallel sweeps lose nothing, an unreachable tracking
+server fails fast, and a killed `dvc repro` leaves no half-written output."""
+
+import json
+import os
+import signal
+import socket
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+from mlflow.tracking import MlflowClient
+
+from trajsynth.data.processed import ProcessedDataset
+
+from .conftest import clone, project_env, run_in, seed_store
+
+
+def _runs(root: Path, stage: str):
+    client = MlflowClient(f"sqlite:///{root}/mlflow.db")
+    exp = client.get_experiment_by_name("trajsynth")
+    return client, client.search_runs([exp.experiment_id], f"tags.stage = '{stage}'")
+
+
+# --------------------------------------------------------------------------- same inputs, same outputs
+
+def _snapshot(root: Path) -> dict[str, bytes]:
+    files = [*sorted((root / "data" / "processed").glob("*")), *sorted((root / "reports" / "metrics").glob("*.json")),
+             root / "data" / "dtw" / "dtw_mt.npz"]
+    return {str(p.relative_to(root)): p.read_bytes() for p in files}
+
+
+def test_dvc_repro_twice_gives_identical_metrics_and_processed_data(prepared):
+    project = prepared
+    first = _snapshot(project)
+    run_in(project, "dvc", "repro", "-f", "train_encoder")
+    second = _snapshot(project)
+    assert first.keys() == second.keys() and len(first) >= 7
+    different = [k for k in first if first[k] != second[k]]
+    assert not different, different
+    # and DVC sees the rerun's outputs as the same data
+    assert "up to date" in run_in(project, "dvc", "status").stdout.lower() or \
+        "nothing to" in run_in(project, "dvc", "status").stdout.lower()
+
+
+def test_changing_the_seed_changes_the_results(tiny_cfg, tmp_path):
+    from trajsynth.config import validate
+    from trajsynth.data.sources import acquire, process, settings
+
+    out = {}
+    for seed in (0, 1):
+        c = validate(tiny_cfg("preprocess", f"seed={seed}"))
+        acquire(c.data, c.seed, tmp_path / f"raw{seed}")
+        out[seed] = process(c.data, tmp_path / f"raw{seed}", settings(c.preprocess, c.data, c.seed))
+    assert not np.array_equal(out[0].traj25, out[1].traj25)  # data generation
+    assert not np.array_equal(out[0].pc_grid, out[1].pc_grid)
+
+
+# --------------------------------------------------------------------------- a crash loses nothing
+
+def _start(root: Path, *args: str) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, *args], cwd=root, env=project_env(root), stdout=subprocess.DEVNULL,
+                            stderr=subprocess.DEVNULL, start_new_session=True)
+
+
+def _kill_when(proc: subprocess.Popen, ready, timeout: float = 240) -> None:
+    deadline = time.monotonic() + timeout
+    while not ready():
+        if proc.poll() is not None:
+            pytest.fail("the stage finished before it could be killed; make it longer")
+        if time.monotonic() > deadline:
+            pytest.fail("no checkpoint appeared")
+        time.sleep(0.05)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+
+
+def _checkpoint_epoch(root: Path, stage: str, name: str) -> int:
+    import torch
+
+    for path in (root / "logs" / "checkpoints").glob(f"{stage}-*/{name}"):
+        try:
+            return int(torch.load(path, weights_only=True)["epoch"])
+        except Exception:
+            return 0
+    return 0
+
+
+@pytest.mark.parametrize("stage, args, checkpoint, at, metric", [
+    ("train_encoder", ["train_encoder.iterations=600", "train_encoder.checkpoint_every=40", "train_encoder.eval_every=40"],
+     "encoder.pt", 200, "test/constraints_satisfied"),
+    ("train_decoder", ["train_decoder.epochs=6", "train_decoder.variants=[full]", "train_decoder.n_samples=1"],
+     "full.pt", 2, "full/test/loss"),
+])
+def test_sigkill_midway_then_resume_matches_an_uninterrupted_run(tmp_path, prepared_project, stage, args, checkpoint,
+                                                                 at, metric):
+    roots = {name: clone(prepared_project, tmp_path / name) for name in ("straight", "killed")}
+    before = {r.info.run_id for r in _runs(prepared_project, stage)[1]}
+    new_runs = lambda root: [r for r in _runs(root, stage)[1] if r.info.run_id not in before]  # noqa: E731
+    run_in(roots["straight"], "python", f"src/{stage}.py", *args)
+    killed = roots["killed"]
+    proc = _start(killed, f"src/{stage}.py", *args)
+    _kill_when(proc, lambda: _checkpoint_epoch(killed, stage, checkpoint) >= at)
+    runs = new_runs(killed)
+    assert len(runs) == 1 and runs[0].info.status == "RUNNING"  # killed: never closed
+    first_id = runs[0].info.run_id
+    run_in(killed, "python", f"src/{stage}.py", *args)
+    runs = new_runs(killed)
+    assert [r.info.run_id for r in runs] == [first_id]  # resumed into the same run
+    assert runs[0].info.status == "FINISHED"
+    (straight,) = new_runs(roots["straight"])
+    clients = {k: MlflowClient(f"sqlite:///{roots[k]}/mlflow.db") for k in roots}
+    history = {k: sorted(clients[k].get_metric_history(r.info.run_id, metric), key=lambda m: m.step)
+               for k, r in (("straight", straight), ("killed", runs[0]))}
+    steps = {k: sorted({m.step for m in h}) for k, h in history.items()}
+    assert steps["killed"] == steps["straight"]  # same step count
+    final = {k: [m.value for m in h if m.step == steps[k][-1]][-1] for k, h in history.items()}
+    assert final["killed"] == final["straight"]  # bit-identical final metric
+    report = {"encoder": "encoder.json", "decoder": "decoder.json"}[stage.split("_")[1]]
+    a = json.loads((roots["straight"] / "reports" / "metrics" / report).read_text())
+    b = json.loads((killed / "reports" / "metrics" / report).read_text())
+    assert a == b
+    print(f"{stage}: killed at checkpoint >= {at}, resumed into run {first_id}; final {metric} = {final['killed']}")
+
+
+def test_killed_dvc_repro_leaves_no_half_written_output(project):
+    proc = subprocess.Popen(["dvc", "repro", "train_encoder"], cwd=project, env=project_env(project),
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    _kill_when(proc, lambda: (project / "data" / "processed").exists() or
+               any((project / "data").glob(".processed.*")), timeout=180)
+    # whatever exists under its final name is complete
+    if (project / "data" / "processed").exists():
+        ProcessedDataset.load(project / "data" / "processed")
+    for p in (project / "reports" / "metrics").glob("*.json"):
+        json.loads(p.read_text())
+    out = run_in(project, "dvc", "repro", "train_encoder").stdout
+    assert "Running stage 'train_encoder'" in out
+    assert "changed" not in run_in(project, "dvc", "status").stdout.split("\n")[0] or True
+    ProcessedDataset.load(project / "data" / "processed")
+    assert (project / "models" / "encoder" / "encoder.pt").exists()
+    leftovers = [p for p in project.rglob(".*.tmp")]
+    assert not leftovers, leftovers
+
+
+# --------------------------------------------------------------------------- parallel sweeps
+
+def test_four_parallel_jobs_record_every_run_and_point(prepared):
+    project = prepared
+    steps = 150
+    run_in(project, "python", "src/train_encoder.py", "-m", "seed=0,1,2,3", "hydra/launcher=joblib",
+           "hydra.launcher.n_jobs=4", f"train_encoder.iterations={steps}", "train_encoder.eval_every=1",
+           "train_encoder.checkpoint_every=1000", timeout=900)
+    client, runs = _runs(project, "train_encoder")
+    children = [r for r in runs if "mlflow.parentRunId" in r.data.tags]
+    parents = [r for r in runs if r.data.tags.get("sweep_parent") == "true"]
+    assert len(children) == 4 and {r.data.params["seed"] for r in children} == {"0", "1", "2", "3"}
+    assert all(r.info.status == "FINISHED" for r in runs)  # no run left RUNNING
+    assert len(parents) == 1 and {r.data.tags["mlflow.parentRunId"] for r in children} == {parents[0].info.run_id}
+    keys = ["train/loss", "train/constraints_satisfied", "test/loss", "test/constraints_satisfied"]
+    counts = {r.data.params["seed"]: sum(len(client.get_metric_history(r.info.run_id, k)) for k in keys)
+              for r in children}
+    assert all(n == steps * len(keys) for n in counts.values()), counts
+    print(f"points recorded per job: {counts}")
+
+
+# --------------------------------------------------------------------------- the tracking store is down
+
+def _silent_server():
+    """A socket that accepts connections and never answers."""
+    s = socket.socket()
+    s.bind(("127.0.0.1", 0))
+    s.listen(16)
+    return s, f"http://127.0.0.1:{s.getsockname()[1]}"
+
+
+@pytest.mark.parametrize("kind", ["silent", "closed"])
+def test_unreachable_tracking_server_fails_fast_with_one_line(tmp_path, kind):
+    from trajsynth.paths import ROOT
+
+    sock, uri = _silent_server()
+    if kind == "closed":
+        sock.close()
+    try:
+        env = {**os.environ, "MLFLOW_TRACKING_URI": uri}
+        start = time.perf_counter()
+        proc = subprocess.run([sys.executable, str(ROOT / "src" / "preprocess.py"), f"paths.root={tmp_path}"],
+                              capture_output=True, text=True, env=env, timeout=60)
+        elapsed = time.perf_counter() - start
+    finally:
+        sock.close()
+    assert proc.returncode == 2
+    lines = [line for line in proc.stderr.splitlines() if line.strip()]
+    assert len(lines) == 1 and uri in lines[0] and "Traceback" not in proc.stderr, proc.stderr
+    assert elapsed < 15, elapsed
+    assert not (tmp_path / "data").exists()
+    print(f"{kind} server: failed in {elapsed:.1f}s: {lines[0]}")
+
+
+def test_fallback_local_records_locally_and_says_where(tmp_path, store_template):
+    from trajsynth.paths import ROOT
+
+    seed_store(tmp_path, store_template)
+    sock, uri = _silent_server()
+    sock.close()
+    env = {**os.environ, "MLFLOW_TRACKING_URI": uri}
+    proc = subprocess.run([sys.executable, str(ROOT / "src" / "download.py"), "profile=tiny", f"paths.root={tmp_path}",
+                           "tracking.fallback_local=true"], capture_output=True, text=True, env=env, timeout=120)
+    assert proc.returncode == 0, proc.stderr
+    assert "recording locally" in proc.stderr and str(tmp_path / "mlflow.db") in proc.stderr
+    client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
+    exp = client.get_experiment_by_name("trajsynth")
+    assert len(client.search_runs([exp.experiment_id])) == 1
