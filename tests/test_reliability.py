@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import torch
 from mlflow.tracking import MlflowClient
 
 from trajsynth.data.processed import ProcessedDataset
@@ -36,15 +37,16 @@ def _snapshot(root: Path) -> dict[str, bytes]:
 
 def test_dvc_repro_twice_gives_identical_metrics_and_processed_data(prepared):
     project = prepared
-    first = _snapshot(project)
+    weights = lambda: torch.load(project / "models" / "encoder" / "encoder.pt", weights_only=True)["state_dict"]  # noqa: E731
+    first, first_weights = _snapshot(project), weights()
     run_in(project, "dvc", "repro", "-f", "train_encoder")
-    second = _snapshot(project)
+    second, second_weights = _snapshot(project), weights()
     assert first.keys() == second.keys() and len(first) >= 7
     different = [k for k in first if first[k] != second[k]]
     assert not different, different
-    # and DVC sees the rerun's outputs as the same data
-    assert "up to date" in run_in(project, "dvc", "status").stdout.lower() or \
-        "nothing to" in run_in(project, "dvc", "status").stdout.lower()
+    # the model file's bytes differ (torch.save writes a random serialization id); its weights do not
+    assert first_weights.keys() == second_weights.keys()
+    assert all(torch.equal(first_weights[k], second_weights[k]) for k in first_weights)
 
 
 def test_changing_the_seed_changes_the_results(tiny_cfg, tmp_path):
@@ -161,9 +163,14 @@ def test_four_parallel_jobs_record_every_run_and_point(prepared):
     assert all(r.info.status == "FINISHED" for r in runs)  # no run left RUNNING
     assert len(parents) == 1 and {r.data.tags["mlflow.parentRunId"] for r in children} == {parents[0].info.run_id}
     keys = ["train/loss", "train/constraints_satisfied", "test/loss", "test/constraints_satisfied"]
-    counts = {r.data.params["seed"]: sum(len(client.get_metric_history(r.info.run_id, k)) for k in keys)
-              for r in children}
-    assert all(n == steps * len(keys) for n in counts.values()), counts
+    counts = {}
+    for r in children:
+        for k in keys:
+            points = client.get_metric_history(r.info.run_id, k)
+            # an evaluation before training (step 0), then one after every step
+            assert sorted(p.step for p in points) == list(range(steps + 1)), (r.data.params["seed"], k)
+        counts[r.data.params["seed"]] = sum(len(client.get_metric_history(r.info.run_id, k)) for k in keys)
+    assert all(n == (steps + 1) * len(keys) for n in counts.values()), counts
     print(f"points recorded per job: {counts}")
 
 

@@ -23,6 +23,7 @@ def atomic_path(target: str | Path) -> Iterator[Path]:
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
+    _remove_stale_temporaries(target)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.close(fd)
     tmp = Path(tmp_name)
@@ -44,6 +45,22 @@ def atomic_path(target: str | Path) -> Iterator[Path]:
         elif tmp.exists():
             tmp.unlink()
         raise
+
+
+def _remove_stale_temporaries(target: Path) -> None:
+    """Remove what a killed writer of ``target`` left (its temporaries are dot-names beside it).
+    One stage writes a given target at a time, so none of these is still being written."""
+    for stale in target.parent.glob(f".{glob_escape(target.name)}.*.tmp"):
+        if stale.is_dir() and not stale.is_symlink():
+            shutil.rmtree(stale, ignore_errors=True)
+        else:
+            stale.unlink(missing_ok=True)
+
+
+def glob_escape(name: str) -> str:
+    import glob
+
+    return glob.escape(name)
 
 
 def write_json(target: str | Path, obj: Any) -> None:

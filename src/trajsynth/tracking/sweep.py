@@ -32,9 +32,9 @@ def summarise(runs: pd.DataFrame) -> pd.DataFrame:
     params = [c for c in runs.columns if c.startswith("params.")]
     varying = [c for c in params if runs[c].nunique(dropna=False) > 1]
     metrics = sorted(c for c in runs.columns if c.startswith("metrics."))
-    table = runs[varying + metrics + ["run_id", "status"]].copy()
+    table = runs[varying + metrics + ["run_id", "status"]].sort_values(varying or ["run_id"])
     table.columns = [c.split(".", 1)[1] if c.startswith(("params.", "metrics.")) else c for c in table.columns]
-    return table.sort_values(varying or ["run_id"]).reset_index(drop=True)
+    return table.reset_index(drop=True)
 
 
 def child_runs(config: DictConfig, parent_id: str) -> pd.DataFrame:
@@ -74,14 +74,18 @@ class SweepCallback(Callback):
         if not marker.exists():
             return
         parent = marker.read_text().strip()
-        table = summarise(child_runs(config, parent))
-        summary = sweep_dir / "summary.csv"
-        table.to_csv(summary, index=False)
         _, client, _ = _store(config)
-        client.log_artifact(parent, str(summary))
-        client.set_tag(parent, "n_jobs", str(len(table)))
-        if config.get("sweep_summary"):
-            publish(table, Path(config.sweep_summary), Path(config.paths.metrics) / f"{config.stage}.json")
-        failed = int((table["status"] != "FINISHED").sum()) if len(table) else 0
-        client.set_terminated(parent, status="FINISHED" if failed == 0 else "FAILED")
-        print(f"[sweep] {len(table)} jobs ({failed} not finished); summary: {summary}", flush=True)
+        status = "FAILED"
+        try:
+            table = summarise(child_runs(config, parent))
+            summary = sweep_dir / "summary.csv"
+            table.to_csv(summary, index=False)
+            client.log_artifact(parent, str(summary))
+            client.set_tag(parent, "n_jobs", str(len(table)))
+            if config.get("sweep_summary"):
+                publish(table, Path(config.sweep_summary), Path(config.paths.metrics) / f"{config.stage}.json")
+            failed = int((table["status"] != "FINISHED").sum()) if len(table) else 0
+            status = "FINISHED" if failed == 0 else "FAILED"
+            print(f"[sweep] {len(table)} jobs ({failed} not finished); summary: {summary}", flush=True)
+        finally:  # never leave the parent RUNNING
+            client.set_terminated(parent, status=status)
