@@ -29,8 +29,10 @@ def summarise(runs: pd.DataFrame) -> pd.DataFrame:
     """One row per child run: params that differ between runs, every final metric, the run id."""
     if runs.empty:
         return runs
-    params = [c for c in runs.columns if c.startswith("params.")]
+    params = sorted(c for c in runs.columns if c.startswith("params."))
     varying = [c for c in params if runs[c].nunique(dropna=False) > 1]
+    if "params.ablation" in varying:  # the ablation's name first: it says what the row changed
+        varying.insert(0, varying.pop(varying.index("params.ablation")))
     metrics = sorted(c for c in runs.columns if c.startswith("metrics."))
     table = runs[varying + metrics + ["run_id", "status"]].sort_values(varying or ["run_id"])
     table.columns = [c.split(".", 1)[1] if c.startswith(("params.", "metrics.")) else c for c in table.columns]
@@ -51,7 +53,7 @@ def publish(table: pd.DataFrame, csv_path: Path, metrics_path: Path) -> None:
 
     with atomic_path(csv_path) as tmp:
         table.to_csv(tmp, index=False)
-    key = table.columns[0] if len(table.columns) and table.columns[0] != "run_id" else None
+    key = "ablation" if "ablation" in table else (table.columns[0] if table.columns[0] != "run_id" else None)
     numeric = table.select_dtypes("number")
     metrics = {str(row[key] if key else i): {k: float(v) for k, v in numeric.loc[i].items() if pd.notna(v)}
                for i, row in table.iterrows()}
