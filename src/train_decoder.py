@@ -5,7 +5,6 @@
     python src/train_decoder.py -m dropout=0,0.2     # a sweep: one MLflow child run per job
 """
 
-from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig

@@ -180,6 +180,8 @@ def build_sections(root: Path, reports: Path, runs: pd.DataFrame, params_text: s
         for s in real:
             if not s.title.startswith("Real data"):
                 s.title = f"Real data (dme_npy): {s.title}"
+            # numbers only: figures of the real demonstrations stay out of the repository
+            s.figures = []
         sections += real
     prov = Section("Provenance")
     prov.text.append("The MLflow run, git commit and data source behind each stage's numbers; the values every "

@@ -26,14 +26,15 @@ def _store(config: DictConfig):
 
 
 def summarise(runs: pd.DataFrame) -> pd.DataFrame:
-    """One row per child run: params that differ between runs, every final metric, the run id."""
+    """One row per child run: params that differ between runs, every final metric, the run id.
+    Per-epoch series logged under ``epoch/`` are left out (their last value is not a result)."""
     if runs.empty:
         return runs
     params = sorted(c for c in runs.columns if c.startswith("params."))
     varying = [c for c in params if runs[c].nunique(dropna=False) > 1]
     if "params.ablation" in varying:  # the ablation's name first: it says what the row changed
         varying.insert(0, varying.pop(varying.index("params.ablation")))
-    metrics = sorted(c for c in runs.columns if c.startswith("metrics."))
+    metrics = sorted(c for c in runs.columns if c.startswith("metrics.") and not c.startswith("metrics.epoch/"))
     table = runs[varying + metrics + ["run_id", "status"]].sort_values(varying or ["run_id"])
     table.columns = [c.split(".", 1)[1] if c.startswith(("params.", "metrics.")) else c for c in table.columns]
     return table.reset_index(drop=True)

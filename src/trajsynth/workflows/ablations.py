@@ -18,7 +18,7 @@ def run_job(c: Config, ds: ProcessedDataset, ctx: Contexts, *, out: Path, checkp
             log: Callable | None = None) -> dict:
     short = dataclasses.replace(c, train_decoder=dataclasses.replace(c.train_decoder, epochs=c.ablations.epochs))
     final = train_variants(short, ds, ctx, [c.context], models_dir=out / "models", checkpoints=checkpoints,
-                           log=log, jobs=1, curves=False)[c.context]
+                           log=log, jobs=1, curves=False, prefix="epoch")[c.context]
     metrics = {"epochs": c.ablations.epochs, **{k: v for k, v in final.items() if k.startswith(("train/", "test/"))}}
     sel, emb, expert, nn, chance = test_pair_arrays(ds, ctx, c.seed)
     if len(sel):

@@ -83,8 +83,9 @@ TRAIN_CURVE_DEMOS = 250  # per-epoch train curves on a fixed sample of this many
 
 
 def train_variant(c: Config, ds: ProcessedDataset, ctx: Contexts, variant: str, checkpoint: Path,
-                  log: LogFn | None, curves: bool = True) -> tuple[TrajectoryDecoder, dict]:
-    """Train the decoder for one context variant, logging every epoch as ``<variant>/<metric>``.
+                  log: LogFn | None, curves: bool = True, prefix: str | None = None) -> tuple[TrajectoryDecoder, dict]:
+    """Train the decoder for one context variant, logging every epoch as ``<prefix>/<metric>``
+    (``prefix`` defaults to the variant's name).
 
     With ``curves``, each epoch also scores the teacher-forced predictions (RMSE, DTW-MT) on
     the test split and on a fixed seeded sample of training demonstrations (the whole training
@@ -104,7 +105,7 @@ def train_variant(c: Config, ds: ProcessedDataset, ctx: Contexts, variant: str, 
 
     def log_fn(metrics, step):
         if log is not None:
-            log({f"{variant}/{k}": v for k, v in metrics.items()}, step)
+            log({f"{prefix or variant}/{k}": v for k, v in metrics.items()}, step)
 
     t = c.train_decoder
     final = train_decoder(model, ds.dec_inputs[train], demo_contexts(ctx, train, variant),
@@ -116,16 +117,16 @@ def train_variant(c: Config, ds: ProcessedDataset, ctx: Contexts, variant: str, 
     return model.eval(), final
 
 
-def _train_and_save(c, ds, ctx, variant, checkpoint, model_path, log, threads, curves):
+def _train_and_save(c, ds, ctx, variant, checkpoint, model_path, log, threads, curves, prefix):
     torch.set_num_threads(threads)
-    model, final = train_variant(c, ds, ctx, variant, checkpoint, log, curves)
+    model, final = train_variant(c, ds, ctx, variant, checkpoint, log, curves, prefix)
     save_model(model, model_path)
     return final
 
 
 def train_variants(c: Config, ds: ProcessedDataset, ctx: Contexts, variants: list[str], *, models_dir: Path,
-                   checkpoints: Path, log: LogFn | None, jobs: int | None = None, curves: bool = True
-                   ) -> dict[str, dict]:
+                   checkpoints: Path, log: LogFn | None, jobs: int | None = None, curves: bool = True,
+                   prefix: str | None = None) -> dict[str, dict]:
     """Train the variants in parallel processes, one thread each (with two cores, two
     one-thread jobs beat one two-thread job: LSTM steps this small do not scale across
     threads). Each variant's result depends only on the config, not on the scheduling."""
@@ -136,7 +137,8 @@ def train_variants(c: Config, ds: ProcessedDataset, ctx: Contexts, variants: lis
     cores = int(os.environ.get("OMP_NUM_THREADS") or 0) or os.cpu_count() or 1
     jobs = jobs or max(1, min(len(variants), cores))
     threads = max(1, cores // jobs)
-    args = [(c, ds, ctx, v, checkpoints / f"{v}.pt", models_dir / f"{v}.pt", log, threads, curves) for v in variants]
+    args = [(c, ds, ctx, v, checkpoints / f"{v}.pt", models_dir / f"{v}.pt", log, threads, curves, prefix)
+            for v in variants]
     if jobs == 1:
         results = [_train_and_save(*a) for a in args]
     else:
@@ -158,7 +160,7 @@ def test_pair_arrays(ds: ProcessedDataset, ctx: Contexts, seed: int, draws: int 
 def run(c: Config, ds: ProcessedDataset, ctx: Contexts, *, models_dir: Path, checkpoints: Path, reports: Path,
         log: LogFn | None = None) -> dict:
     """Train every variant, evaluate, write models, tables (CSV), figures and metrics."""
-    from ..plots.trajectories import plot_hallucinated, plot_synthesis
+    from ..plots.trajectories import plot_hallucinated
 
     variants = list(dict.fromkeys([*c.train_decoder.variants, c.context]))
     finals = train_variants(c, ds, ctx, variants, models_dir=Path(models_dir), checkpoints=checkpoints, log=log)
