@@ -9,7 +9,7 @@ all jobs goes to reports/ablations.csv. Each call of main() is one job of the sw
 import hydra
 from omegaconf import DictConfig
 
-from trajsynth.stage import output_root, run_stage
+from trajsynth.stage import output_dirs, run_stage
 
 
 @hydra.main(config_path="../conf", config_name="ablations", version_base="1.3")
@@ -20,7 +20,7 @@ def main(cfg: DictConfig) -> float:
         from trajsynth.workflows.ablations import run_job
 
         metrics = run_job(c, ProcessedDataset.load(c.paths.processed), Contexts.load(c.paths.contexts),
-                          out=output_root(c), checkpoints=run.checkpoints, log=run.logger())
+                          models=output_dirs(c)[0], checkpoints=run.checkpoints, log=run.logger())
         run.log_metrics(metrics)
         print(f"[ablations] {c.ablation}: test DTW-MT {metrics.get('test/dtw_mt', float('nan')):.2f}")
     return metrics.get("test/dtw_mt", float("nan"))

@@ -9,7 +9,7 @@
 import hydra
 from omegaconf import DictConfig
 
-from trajsynth.stage import output_root, run_stage
+from trajsynth.stage import output_dirs, run_stage
 
 
 @hydra.main(config_path="../conf", config_name="train_decoder", version_base="1.3")
@@ -19,10 +19,10 @@ def main(cfg: DictConfig) -> float:
         from trajsynth.data.processed import ProcessedDataset
         from trajsynth.workflows.decoder import run as train_and_evaluate
 
-        out = output_root(c)
+        models, reports = output_dirs(c)
         result = train_and_evaluate(c, ProcessedDataset.load(c.paths.processed), Contexts.load(c.paths.contexts),
-                                    models_dir=out / "models" / "decoder", checkpoints=run.checkpoints,
-                                    reports=out / "reports", log=run.logger())
+                                    models_dir=models / "decoder", checkpoints=run.checkpoints, reports=reports,
+                                    log=run.logger())
         run.log_metrics(result["metrics"])
         from trajsynth.io import write_json
         from trajsynth.tracking.history import metric_history
@@ -30,9 +30,9 @@ def main(cfg: DictConfig) -> float:
         keys = [f"{c.context}/{k}" for k in ("train/loss", "test/loss", "train/nll_trans", "train/nll_rot",
                                              "train/nll_gripper", "train/dtw_mt_tf", "test/dtw_mt_tf")]
         curves = metric_history(run.run.client, run.run_id, keys).rename(columns=lambda k: k.split("/", 1)[-1])
-        write_json(out / "reports" / "plots" / "decoder_curves.json", curves.to_dict(orient="records"))
-        for path in [*result["figures"].values(), *(out / "reports" / "tables" / "decoder").glob("*.csv"),
-                     out / "reports" / "metrics" / "decoder.json"]:
+        write_json(reports / "plots" / "decoder_curves.json", curves.to_dict(orient="records"))
+        for path in [*result["figures"].values(), *(reports / "tables" / "decoder").glob("*.csv"),
+                     reports / "metrics" / "decoder.json"]:
             run.log_artifact(path)
     return result["metrics"].get("test/dtw_mt", float("nan"))
 

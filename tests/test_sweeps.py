@@ -25,3 +25,14 @@ def test_decoder_sweep_runs_two_jobs_under_one_parent_with_a_summary(prepared):
     assert len(list((prepared / "logs" / "multirun").rglob("models/decoder/full.pt"))) == 2
     assert not (prepared / "models" / "decoder").exists()
     assert "summary" in out
+
+
+def test_single_runs_write_to_the_configured_paths(tiny_cfg, tmp_path):
+    """Outside a multirun a stage writes to paths.models / paths.reports (e.g. experiment=real_data
+    moves both), never to folders derived from the project root."""
+    from trajsynth.config import validate
+    from trajsynth.stage import output_dirs
+
+    c = validate(tiny_cfg("train_decoder", "experiment=real_data"))
+    models, reports = output_dirs(c)
+    assert models == tmp_path / "models" / "real" and reports == tmp_path / "reports" / "real"

@@ -125,19 +125,21 @@ def _sweep_parent() -> tuple[str | None, str | None]:
     return parent, Path(hc.sweep.dir).name
 
 
-def output_root(c: Config) -> Path:
-    """Where a stage writes models and reports: the project root for a single run; for a job of
-    a Hydra multirun its own job folder, so parallel jobs never overwrite each other's files."""
+def output_dirs(c: Config) -> tuple[Path, Path]:
+    """(models, reports) folders a stage writes: ``paths.models`` and ``paths.reports`` for a
+    single run; for a job of a Hydra multirun, folders in its own job directory, so parallel
+    jobs never overwrite each other's (or the pipeline's) files."""
     try:
         from hydra.core.hydra_config import HydraConfig
         from hydra.types import RunMode
 
         hc = HydraConfig.get()
         if hc.mode == RunMode.MULTIRUN:
-            return Path(hc.runtime.output_dir)
+            job = Path(hc.runtime.output_dir)
+            return job / "models", job / "reports"
     except Exception:
         pass
-    return Path(c.paths.root)
+    return Path(c.paths.models), Path(c.paths.reports)
 
 
 @contextmanager

@@ -14,15 +14,15 @@ from ..evaluation.synthesis import Generator, synthesis_tables
 from .decoder import load_model, test_pair_arrays, train_variants
 
 
-def run_job(c: Config, ds: ProcessedDataset, ctx: Contexts, *, out: Path, checkpoints: Path,
+def run_job(c: Config, ds: ProcessedDataset, ctx: Contexts, *, models: Path, checkpoints: Path,
             log: Callable | None = None) -> dict:
     short = dataclasses.replace(c, train_decoder=dataclasses.replace(c.train_decoder, epochs=c.ablations.epochs))
-    final = train_variants(short, ds, ctx, [c.context], models_dir=out / "models", checkpoints=checkpoints,
+    final = train_variants(short, ds, ctx, [c.context], models_dir=models, checkpoints=checkpoints,
                            log=log, jobs=1, curves=False, prefix="epoch")[c.context]
     metrics = {"epochs": c.ablations.epochs, **{k: v for k, v in final.items() if k.startswith(("train/", "test/"))}}
     sel, emb, expert, nn, chance = test_pair_arrays(ds, ctx, c.seed)
     if len(sel):
-        gen = Generator(load_model(out / "models" / f"{c.context}.pt"), c.context, ds.norm_mean, ds.norm_std,
+        gen = Generator(load_model(models / f"{c.context}.pt"), c.context, ds.norm_mean, ds.norm_std,
                         steps=ds.traj25.shape[1])
         tables = synthesis_tables({c.context: gen}, c.context, ds.traj25, emb, expert, nn, chance,
                                   n_samples=c.ablations.n_samples, bias=c.train_decoder.bias, seed=c.seed)
