@@ -152,8 +152,9 @@ stages:
       - src/trajsynth/models/sampling.py
       - src/trajsynth/training/decoder_training.py
       - src/trajsynth/training/checkpoint.py
-      - src/trajsynth/evaluation/synthesis.py
+      - src/trajsynth/evaluation
       - src/trajsynth/metrics
+      - src/trajsynth/plots/trajectories.py
       - conf/train_decoder.yaml
       - conf/decoder
     params:
@@ -184,12 +185,16 @@ stages:
     deps:
       - data/processed
       - data/contexts
+      - models/encoder
       - src/ablations.py
       - src/trajsynth/workflows/ablations.py
       - src/trajsynth/workflows/decoder.py
+      - src/trajsynth/workflows/encoder.py
+      - src/trajsynth/data/groups.py
       - src/trajsynth/models
       - src/trajsynth/training/decoder_training.py
-      - src/trajsynth/evaluation/synthesis.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/metrics
       - src/trajsynth/tracking/sweep.py
       - conf/ablations.yaml
       - conf/ablation
@@ -199,6 +204,7 @@ stages:
       - defaults
       - seed
       - ablations
+      - evaluate.val_fraction
       - train_decoder
       - alpha
       - beta

@@ -22,6 +22,11 @@ data:
     max_waypoints: 20
     sloppy_fraction: 0.1
     points_per_part: 400
+    # difficulty (0 everywhere: six cleanly separated families, near-perfect retrieval)
+    family_overlap: 0.3         # share of parts shaped like a look-alike family's, and of levers pushed down like buttons
+    user_style: 1.0             # spread of each user's persistent habits (offsets, start, height, orientation, speed); 0 = all alike
+    instruction_ambiguity: 0.2  # share of manual steps worded vaguely enough to fit several families
+    part_pose_spread: 90.0      # degrees a part may turn about the vertical (parts do not all face the robot)
 
 preprocess:
   grid_cells: 10
@@ -59,6 +64,24 @@ train_decoder:
 ablations:                  # the ablations stage: one short decoder training per conf/ablation file
   epochs: 15
   n_samples: 5
+
+evaluate:                   # the cross-validated evaluation (stages crossval, headline)
+  n_folds: 5                # grouped folds: no object (export: group of pairs) in two folds
+  fold: 0                   # one job's fold; the crossval sweep sets it for every fold
+  val_fraction: 0.15        # validation groups carved out of each fold's training pairs
+  models: [none, full]      # decoder context variants scored beside the baselines
+  encoder_iterations: 8000  # at most; the snapshot with the best validation retrieval is kept
+  max_epochs: 60            # at most; early stopping on the validation loss stops sooner
+  patience: 8
+  bias_grid: [0.0, 1.0, 3.0]   # sampling biases; the validation pairs choose one per model
+  n_samples: 10
+  k: 5                      # neighbours of the k-NN medoid baseline
+  chance_draws: 10
+  bootstrap_resamples: 2000
+  groups:                   # the export has no object ids: how its pairs are grouped
+    adjacent_corr: 0.9      # consecutive rows (sorted by point-cloud file) this alike: one object
+    duplicate_corr: 0.999   # any two grids this alike: one part
+    same_instruction: true  # word-for-word the same instruction: one group
 
 # decoder knobs a sweep varies (top-level: python src/train_decoder.py -m dropout=0,0.2)
 alpha: 1.0

@@ -1,10 +1,13 @@
 """Stage `ablations`: the thesis's ablations (loss weights, dropout, mixture counts, context
 variants) as one Hydra sweep, one MLflow child run per job under a parent run; the table of
-all jobs goes to reports/ablations.csv. Each call of main() is one job of the sweep.
+all jobs goes to reports/ablations.csv, validation scores (val/, where the winner is chosen)
+beside the test scores (test/). Each call of main() is one job of the sweep.
 
     python src/ablations.py                  # the sweep of conf/hparams_search/ablations.yaml
     python src/ablations.py seed=0,1,2       # every ablation with three seeds
 """
+
+from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig
@@ -20,10 +23,13 @@ def main(cfg: DictConfig) -> float:
         from trajsynth.workflows.ablations import run_job
 
         metrics = run_job(c, ProcessedDataset.load(c.paths.processed), Contexts.load(c.paths.contexts),
-                          models=output_dirs(c)[0], checkpoints=run.checkpoints, log=run.logger())
+                          models=output_dirs(c)[0], checkpoints=run.checkpoints, log=run.logger(),
+                          encoder_path=Path(c.paths.models) / "encoder" / "encoder.pt")
         run.log_metrics(metrics)
-        print(f"[ablations] {c.ablation}: test DTW-MT {metrics.get('test/dtw_mt', float('nan')):.2f}")
-    return metrics.get("test/dtw_mt", float("nan"))
+        print(f"[ablations] {c.ablation}: validation DTW-MT {metrics.get('val/dtw_mt_from_nn', float('nan')):.2f} "
+              f"(test {metrics.get('test/dtw_mt_from_nn', float('nan')):.2f})")
+    # a sweeper optimises the validation score, never the test one
+    return metrics.get("val/dtw_mt_from_nn", float("nan"))
 
 
 if __name__ == "__main__":

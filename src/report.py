@@ -17,8 +17,9 @@ def main(cfg: DictConfig) -> float:
         from trajsynth.workflows.report import run_report
 
         reports = Path(c.paths.reports)
+        real = reports / "real" if c.data.source != "dme_npy" else None  # the real pipeline's own report has none
         out = run_report(Path(c.paths.root), reports, run.uri, c.tracking.experiment,
-                         commit=git_commit(c.paths.root), real_reports=reports / "real")
+                         commit=git_commit(c.paths.root), real_reports=real, data_source=c.data.source)
         run.log_artifact(out["markdown"])
         run.log_artifact(out["html"])
         run.log_metrics({"sections": out["sections"], "runs_cited": len(out["run_ids"])})

@@ -93,7 +93,8 @@ def test_robobarista_needs_a_url_or_a_path():
     ("dropout=-1", "dropout"),
     ("n_mix_trans=0", "n_mix_trans"),
     ("data=imagenet", "imagenet"),
-    ("data=dme_npy data.path=/nonexistent/export", "data.path"),
+    ("data=dme_npy data.path=/dev/null", "data.path"),  # a file, not the export's folder
+    ("data=dme_npy data.path=null data.dme_commit=master", "data.dme_commit"),
 ])
 def test_stage_script_fails_fast_with_one_line(tmp_path, override, expected):
     """A config error stops the stage in under 2 s, before any work, naming the key."""

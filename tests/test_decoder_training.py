@@ -14,6 +14,7 @@ from trajsynth.models.mdn import mixture_mode
 from trajsynth.models.sampling import sample_trajectories
 from trajsynth.training.checkpoint import load_checkpoint, save_checkpoint
 from trajsynth.training.decoder_training import (
+    evaluate_loss,
     TrainingDivergedError,
     epoch_generator,
     teacher_forced_predictions,
@@ -142,6 +143,29 @@ def test_loss_falls_and_logging(tmp_path):
         weighted = m["train/nll_trans"] + m["train/nll_rot"] + 100 * m["train/nll_gripper"]
         np.testing.assert_allclose(m["train/loss"], weighted, rtol=1e-5)
     assert final == {"epoch": 8, **logged[-1][1]}
+
+
+def test_early_stopping_keeps_the_best_validation_epoch(tmp_path):
+    """Validation data unlike the training data: its loss rises once the model fits the
+    training set, so training stops ``patience`` epochs after the best epoch and the model
+    holds that epoch's weights; a resumed run stops at the same place."""
+    x_train = np.repeat(random_sequences(1), 8, axis=0)
+    x_val = random_sequences(4, seed=9)
+    kw = dict(epochs=40, batch_size=4, lr=2e-2, lr_decay=1.0, progress=False, patience=3)
+    logged = []
+    model = tiny()
+    final = train_decoder(model, x_train, None, x_val, None, log_fn=lambda m, step: logged.append(m["test/loss"]), **kw)
+    best = int(np.argmin(logged)) + 1
+    assert final["best_epoch"] == best and final["epochs_run"] == len(logged) == best + 3 < 40
+    assert final["test/loss"] == pytest.approx(min(logged))
+    assert evaluate_loss(model, x_val)["loss"] == pytest.approx(min(logged), rel=1e-5)  # the best weights
+    ckpt = tmp_path / "es.pt"
+    train_decoder(tiny(), x_train, None, x_val, None, checkpoint_path=ckpt, **{**kw, "epochs": best + 1})
+    resumed = tiny()
+    again = train_decoder(resumed, x_train, None, x_val, None, checkpoint_path=ckpt, **kw)
+    assert again["best_epoch"] == best and again["epochs_run"] == best + 3
+    with pytest.raises(ValueError, match="validation"):
+        train_decoder(tiny(), x_train, None, None, None, **kw)
 
 
 def test_resume_equals_uninterrupted_run(tmp_path):

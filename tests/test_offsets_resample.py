@@ -5,7 +5,10 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from trajsynth.data.offsets import integrate_offsets, make_sign_continuous, to_offsets
-from trajsynth.data.resample import densify, resample, resample_windows, rotation_angles
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from trajsynth.data.resample import arc_length, densify, resample, resample_arclength, rotation_angles
 
 
 def random_traj(rng, n, gripper=0):
@@ -85,19 +88,76 @@ def test_densify_keeps_gripper_change_as_its_own_waypoint():
     assert dense[:-1, 0].tolist() == [1, 1, 1] and dense[-1, 1] == 1
 
 
-def test_resample_windows_keeps_ends_and_change_and_pads_short():
-    dense = np.zeros((100, 10))
+def _line(n=100, change_at=None):
+    dense = np.zeros((n, 10))
     dense[:, 0] = 1
-    dense[:, 3] = np.arange(100)
+    dense[:, 3] = np.arange(n) * 0.01  # 1 cm apart: arc length 1 step each
     dense[:, 9] = 1
-    changes = np.zeros(100, dtype=bool)
-    changes[50] = True
-    out = resample_windows(dense, changes, 15)
-    assert out[0, 3] == 0 and out[-1, 3] == 99
-    assert 50 in out[:, 3]
+    changes = np.zeros(n, dtype=bool)
+    if change_at is not None:
+        dense[change_at:, 0], dense[change_at:, 1] = 0, 1
+        changes[change_at] = True
+    return dense, changes
+
+
+def test_arc_length_counts_cm_and_degrees_alike():
+    dense, _ = _line(3)
+    dense[2, 3] = dense[1, 3]  # second step: no translation, a 10-degree turn instead
+    dense[2, 6:] = Rotation.from_euler("z", 10, degrees=True).as_quat()
+    assert np.allclose(arc_length(dense), [0.0, 1.0, 3.0])
+
+
+def test_resample_arclength_even_spacing_keeps_ends_and_the_change_in_place():
+    dense, changes = _line(100, change_at=50)
+    out = resample_arclength(dense, changes, 15)
+    assert out[0, 3] == 0 and np.isclose(out[-1, 3], 0.99)
+    k = int(np.flatnonzero(np.isclose(out[:, 3], 0.50))[0])  # the change has a waypoint of its own
+    assert (out[:k, 0] == 1).all() and (out[k:, 1] == 1).all()
     assert (np.diff(out[:, 3]) > 0).all()
-    short = resample_windows(dense[:4], changes[:4], 15)
-    assert len(short) == 15 and (short[:12, 3] == 0).all() and short[-3:, 3].tolist() == [1, 2, 3]
+    # evenly spaced between the anchors (start, change, end)
+    assert np.allclose(np.diff(out[: k + 1, 3]), 0.5 / k) and np.allclose(np.diff(out[k:, 3]), 0.49 / (14 - k))
+
+
+def test_short_path_is_interpolated_not_padded():
+    dense, changes = _line(4)
+    out = resample_arclength(dense, changes, 15)
+    assert len(out) == 15 and np.allclose(out[:, 3], np.linspace(0, 0.03, 15))
+
+
+def test_a_demonstration_that_stands_still_stays_still():
+    dense, changes = _line(5)
+    dense[:, 3] = 0.2
+    out = resample_arclength(dense, changes, 25)
+    assert np.allclose(out[:, 3:], dense[0, 3:]) and (out[:, 0] == 1).all()
+
+
+def test_leading_copies_of_the_export_are_not_kept():
+    """The DME export pads short sequences with copies of the first waypoint: those carry no
+    arc length, so resampling spreads the 25 waypoints over the real motion only."""
+    rng = np.random.default_rng(5)
+    moving = random_traj(rng, 6)
+    padded = np.concatenate([np.repeat(moving[:1], 9, axis=0), moving])
+    assert np.allclose(resample(padded, 25), resample(moving, 25))
+
+
+@settings(max_examples=60, deadline=None)
+@given(seed=st.integers(0, 10_000), m=st.integers(3, 20), n=st.sampled_from([15, 25]),
+       n_changes=st.integers(0, 3))
+def test_property_no_repeated_waypoint_and_gripper_changes_kept(seed, m, n, n_changes):
+    rng = np.random.default_rng(seed)
+    raw = random_traj(rng, m)
+    status = np.zeros(m, dtype=int)
+    for c in np.sort(rng.choice(np.arange(1, m), size=min(n_changes, m - 1), replace=False)):
+        status[c:] = (status[c - 1] + 1) % 3
+    raw[:, :3] = np.eye(3)[status]
+    out = resample(raw, n)
+    assert out.shape == (n, 10)
+    assert (np.linalg.norm(np.diff(out, axis=0), axis=1) > 1e-9).all()  # a moving demo never repeats a waypoint
+    raw_seq = [int(g) for i, g in enumerate(status) if i == 0 or g != status[i - 1]]
+    out_status = np.argmax(out[:, :3], axis=1)
+    out_seq = [int(g) for i, g in enumerate(out_status) if i == 0 or g != out_status[i - 1]]
+    assert out_seq == raw_seq  # every change kept, in order
+    assert np.allclose(out[0, 3:6], raw[0, 3:6]) and np.allclose(out[-1, 3:6], raw[-1, 3:6])
 
 
 def test_resample_real_shape_and_unit_quaternions():

@@ -69,9 +69,12 @@ def test_ablation_table_has_one_row_per_job_under_one_parent(tiny_pipeline):
 def test_decoder_tables_have_the_thesis_rows(tiny_pipeline):
     tables = tiny_pipeline / "reports" / "tables" / "decoder"
     t53 = pd.read_csv(tables / "table_5_3.csv")
-    assert list(t53["model"]) == ["none", "start_pose", "embedding", "full"]
+    assert list(t53["model"]) == ["none", "start_pose", "embedding", "full", "stand_still", "nn_replay"]
     t54 = pd.read_csv(tables / "table_5_4.csv")
-    assert list(t54["model"]) == ["nearest_neighbour", "rnn_none", "rnn_full"]
+    assert list(t54["model"]) == ["nearest_neighbour", "stand_still", "rnn_none", "rnn_full"]
+    for t in (t53, t54):  # every row with its interval and the metric standing still cannot game
+        assert (t.dtw_mt_ci_low <= t.dtw_mt).all() and (t.dtw_mt <= t.dtw_mt_ci_high).all()
+        assert t.interaction_translation_cm.notna().all()
     t55 = pd.read_csv(tables / "table_5_5.csv")
     assert list(t55["model"]) == ["chance", "nearest_neighbour", "rnn_none", "rnn_full"]
     assert ((t55[["open", "close", "hold"]] >= 0) & (t55[["open", "close", "hold"]] <= 1)).all().all()

@@ -36,3 +36,35 @@ def test_single_runs_write_to_the_configured_paths(tiny_cfg, tmp_path):
     c = validate(tiny_cfg("train_decoder", "experiment=real_data"))
     models, reports = output_dirs(c)
     assert models == tmp_path / "models" / "real" and reports == tmp_path / "reports" / "real"
+
+
+def test_crossval_folds_run_as_sweep_jobs_and_the_headline_pools_them(prepared):
+    """`python src/crossval.py` runs one job per fold (children of one parent run), each writes
+    its fold; `python src/headline.py` pools them into headline.csv with every floor and ceiling."""
+    run_in(prepared, "python", "src/crossval.py", "evaluate.fold=0,1", timeout=900)  # the tiny profile has 2 folds
+    client = MlflowClient(f"sqlite:///{prepared}/mlflow.db")
+    exp = client.get_experiment_by_name("trajsynth")
+    runs = client.search_runs([exp.experiment_id], "tags.stage = 'crossval'")
+    parent = [r for r in runs if r.data.tags.get("sweep_parent") == "true"]
+    children = [r for r in runs if "mlflow.parentRunId" in r.data.tags]
+    assert len(parent) == 1 and sorted(r.data.params["evaluate.fold"] for r in children) == ["0", "1"]
+    assert all(r.info.status == "FINISHED" for r in runs)
+    for k in (0, 1):
+        assert (prepared / "reports" / "crossval" / f"fold_{k}" / "scores.csv").exists()
+    run_in(prepared, "python", "src/headline.py", timeout=300)
+    table = pd.read_csv(prepared / "reports" / "headline.csv")
+    assert list(table.columns) == ["method", "protocol", "metric", "mean", "ci_low", "ci_high", "n_folds", "n_pairs"]
+    methods = {"stand_still", "nn_replay", "knn_medoid", "raw_feature_nn", "dme_nn", "chance", "oracle_retrieval",
+               "same_pair", "rnn_mdn_none", "rnn_mdn_full"}
+    assert set(table.method) == methods and set(table.protocol) == {"fair", "thesis"}
+    assert {"dtw_mt", "accuracy", "interaction_translation_cm", "interaction_rotation_deg",
+            "dtw_mt_paired_diff"} <= set(table.metric)
+    assert (table.n_folds == 2).all()
+    assert set(table[table.metric == "dtw_mt_paired_diff"].method) == {"rnn_mdn_none", "rnn_mdn_full"}
+    assert (prepared / "reports" / "figures" / "headline.png").exists()
+
+
+def test_headline_refuses_missing_folds(prepared):
+    proc = run_in(prepared, "python", "src/headline.py", check=False, timeout=300)
+    assert proc.returncode == 2 and "no scores.csv for folds [0, 1]" in proc.stderr
+    assert "Traceback" not in proc.stderr  # one line naming the stage to run

@@ -23,3 +23,13 @@ threads: 1
 ablations:
   epochs: 1
   n_samples: 2
+evaluate:
+  n_folds: 2
+  encoder_iterations: 60
+  max_epochs: 2
+  patience: 1
+  bias_grid: [0.0]
+  n_samples: 2
+  k: 2
+  chance_draws: 2
+  bootstrap_resamples: 200

@@ -35,3 +35,7 @@ class DownloadError(TrajsynthError):
 
 class TrackingError(TrajsynthError):
     """The MLflow tracking store cannot be reached or used."""
+
+
+class MissingStageOutputError(TrajsynthError, FileNotFoundError):
+    """An input another stage writes is missing or incomplete; names it and the stage to run."""

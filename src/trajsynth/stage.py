@@ -85,11 +85,17 @@ def hash_inputs(paths: Sequence[str | Path]) -> str:
     return h.hexdigest()
 
 
+DIRTY_IGNORED = ("dvc.lock", "**/dvc.lock", "reports/**")  # written by the pipeline itself
+
+
 def git_commit(root: str | Path) -> str:
     try:
         head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10)
         sha = head.stdout.strip() if head.returncode == 0 else ""
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], cwd=root,
+        # the pipeline's own outputs (dvc.lock files, reports/) change as it runs: only changed
+        # sources and configs make a commit dirty
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
+                                *(f":(exclude,glob){p}" for p in DIRTY_IGNORED)], cwd=root,
                                capture_output=True, text=True, timeout=10).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown"

@@ -57,6 +57,13 @@ class SyntheticConfig:
     max_waypoints: int = spec(20, ge=3)
     sloppy_fraction: float = spec(0.1, ge=0.0, le=1.0)  # share of noisy / wrong demonstrations
     points_per_part: int = spec(400, ge=1)
+    # Difficulty: without it the six families separate cleanly and retrieval on synthetic data
+    # is near perfect, so synthetic results would predict nothing about real ones. The
+    # defaults bring the DME's nearest-neighbour accuracy close to the real export's.
+    family_overlap: float = spec(0.3, ge=0.0, le=1.0)  # share of look-alike parts / push-down levers: geometry alone does not tell the motion
+    user_style: float = spec(1.0, ge=0.0, le=3.0)  # spread of each user's persistent habits (0: all alike, 1: a real-like crowd): demos of one part differ
+    instruction_ambiguity: float = spec(0.2, ge=0.0, le=1.0)  # share of vague steps whose wording fits several families
+    part_pose_spread: float = spec(90.0, ge=0.0, le=180.0)  # degrees a part may turn about the vertical: parts do not all face the robot
 
 
 @dataclass
@@ -67,8 +74,16 @@ class DataConfig:
     synthetic: SyntheticConfig = field(default_factory=SyntheticConfig)
     url: Optional[str] = None  # robobarista: archive to download
     sha256: Optional[str] = None  # robobarista: the archive's checksum (required with url)
-    path: Optional[str] = None  # robobarista: a copy on disk; dme_npy: the export folder
-    file_sha256: dict[str, str] = field(default_factory=dict)  # dme_npy: checksum per file
+    path: Optional[str] = None  # robobarista: a copy on disk; dme_npy: the export folder (null or missing: download)
+    file_sha256: dict[str, str] = field(default_factory=dict)  # dme_npy: checksum per file, local or downloaded
+    # dme_npy download, used when `path` is null or its folder is not there;
+    # URL = <dme_base_url>/<dme_repo>/<dme_commit>/<dme_dir>/<file>, each file checked by file_sha256
+    dme_repo: Optional[str] = None  # owner/name on GitHub: the export's public home
+    dme_commit: Optional[str] = None  # pinned, 40 hex digits: the same bytes on every machine
+    dme_dir: str = ""  # the four files' folder in that repository ("" = its root)
+    # raw-file host (https://raw.githubusercontent.com); a mirror, GitHub's LFS host
+    # (https://media.githubusercontent.com/media) or a test's local server instead
+    dme_base_url: Optional[str] = None
 
 
 @dataclass
@@ -138,6 +153,37 @@ class AblationsConfig:
 
 
 @dataclass
+class GroupsConfig:
+    # How pairs of the DME export (no object ids) are grouped so no object sits on both sides
+    # of a split (trajsynth.data.groups); data with object ids groups by object.
+    adjacent_corr: float = spec(0.9, ge=-1.0, le=1.0)  # consecutive pair rows this alike are one object
+    duplicate_corr: float = spec(0.999, ge=-1.0, le=1.0)  # any two clouds this alike are one part
+    same_instruction: bool = True  # pairs with word-for-word the same instruction go together
+
+
+@dataclass
+class EvaluateConfig:
+    # The cross-validated evaluation (stages crossval and headline): grouped folds, a
+    # validation split carved out of each fold's training pairs, every choice made on it.
+    n_folds: int = spec(5, ge=2)
+    fold: int = spec(0, ge=0)  # the fold one job scores (the sweep sets it: conf/hparams_search/crossval.yaml)
+    val_fraction: float = spec(0.15, gt=0.0, lt=1.0)  # share of a fold's training groups held for validation
+    models: list[str] = spec(["none", "full"], choices_each=CONTEXT_VARIANTS)  # decoder variants scored
+    # DME steps per fold, at most: the snapshot (every train_encoder.eval_every steps) whose nearest
+    # neighbours are closest to the validation experts is kept. On fold 0 of the real export the
+    # validation NN DTW-MT was 16.0 / 16.5 / 15.9 / 17.4 after 2k / 4k / 8k / 20k steps.
+    encoder_iterations: int = spec(8000, ge=1)
+    max_epochs: int = spec(60, ge=1)  # decoder epochs at most; early stopping on validation loss ends sooner
+    patience: int = spec(8, ge=1)  # epochs without a better validation loss before stopping
+    bias_grid: list[float] = spec([0.0, 1.0, 3.0], ge=0.0)  # sampling biases tried; validation picks one
+    n_samples: int = spec(10, ge=1)  # generated trajectories per pair (scores average them)
+    k: int = spec(5, ge=2)  # neighbours of the k-NN medoid baseline
+    chance_draws: int = spec(10, ge=1)
+    bootstrap_resamples: int = spec(2000, ge=100)  # of the 95% intervals
+    groups: GroupsConfig = field(default_factory=GroupsConfig)
+
+
+@dataclass
 class TrackingConfig:
     uri: Optional[str] = None  # null: MLFLOW_TRACKING_URI, else the embedded SQLite store
     experiment: str = "trajsynth"
@@ -159,6 +205,7 @@ class Config:
     train_decoder: TrainDecoderConfig = field(default_factory=TrainDecoderConfig)
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     ablations: AblationsConfig = field(default_factory=AblationsConfig)
+    evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
     ablation: str = "default"  # the name of the ablation a job runs (set by conf/ablation/*.yaml)
     sweep_summary: Optional[str] = None  # where a multirun also writes its summary table
     # Decoder knobs a sweep varies, top-level so `-m dropout=0,0.2` works as written.
@@ -222,12 +269,17 @@ def validate(cfg: DictConfig | Config) -> Config:
         raise ConfigError("train_encoder.t_s", f"got {t.t_s} > t_d {t.t_d}; allowed: t_s <= t_d")
     if c.alpha + c.beta + c.gamma <= 0:
         raise ConfigError("alpha", "alpha + beta + gamma must be > 0 (Equation 3-15)")
+    if c.evaluate.fold >= c.evaluate.n_folds:
+        raise ConfigError("evaluate.fold", f"got {c.evaluate.fold}; allowed: 0 <= fold < evaluate.n_folds ({c.evaluate.n_folds})")
     if d.source == "robobarista" and not (d.url or d.path):
         raise ConfigError("data.url", "data=robobarista needs data.url (with data.sha256) or data.path, a copy on disk")
     if d.source == "robobarista" and d.url and not d.sha256:
         raise ConfigError("data.sha256", "data.url needs the archive's sha256 (64 hex digits)")
-    if d.source == "dme_npy" and not d.path:
-        raise ConfigError("data.path", "data=dme_npy needs the folder of the real export")
+    if d.source == "dme_npy" and not d.path:  # no local copy: the download settings must be there
+        for key in ("dme_repo", "dme_commit", "dme_base_url", "file_sha256"):
+            if not getattr(d, key):
+                raise ConfigError(f"data.{key}", "data=dme_npy without data.path downloads the export and needs it"
+                                  " (conf/data/dme_npy.yaml sets it)")
     return c
 
 

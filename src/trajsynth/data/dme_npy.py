@@ -5,12 +5,17 @@ instruction, and 248 point-cloud/language pairs (bag-of-words, 10^3 point-cloud 
 pair index was exported; ``load_dme_npy`` recovers it by the README's walk: both files are
 sorted by (point-cloud file, instruction), so trajectory row i belongs to the first pair
 j >= the previous row's pair whose language row equals row i's.
+
+Where no local copy is at hand, ``download_dme_npy`` fetches the four files from the public
+repository they come from, at a pinned commit (conf/data/dme_npy.yaml), each sha256-checked.
 """
 
 from __future__ import annotations
 
 import logging
 import shutil
+import tempfile
+import urllib.parse
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -18,7 +23,7 @@ import numpy as np
 
 from ..errors import DataFormatError, DownloadError
 from ..io import atomic_path
-from .download import sha256_file
+from .download import fetch, sha256_file
 from .records import GRIPPER, N_FEATURES, QUATERNION
 
 log = logging.getLogger(__name__)
@@ -86,6 +91,53 @@ def import_dme_npy(
         for name in DME_FILES.values():
             shutil.copyfile(src_dir / name, tmp / name)
         load_dme_npy(tmp)  # refuse a copy that will not load later
+    return dest_dir
+
+
+def dme_urls(base_url: str, repo: str, commit: str, folder: str = "") -> dict[str, str]:
+    """The URL of each export file: ``<base_url>/<repo>/<commit>/<folder>/<file>``.
+
+    With ``https://raw.githubusercontent.com`` (plain git files) or
+    ``https://media.githubusercontent.com/media`` (Git LFS) this is GitHub's raw file address.
+    """
+    parts = [p.strip("/") for p in (repo, commit, folder) if p and p.strip("/")]
+    prefix = "/".join([base_url.rstrip("/"), *(urllib.parse.quote(p) for p in parts)])
+    return {name: f"{prefix}/{urllib.parse.quote(name)}" for name in DME_FILES.values()}
+
+
+def download_dme_npy(
+    dest_dir: str | Path,
+    urls: dict[str, str],
+    sha256: dict[str, str],
+    progress: bool = True,
+) -> Path:
+    """Download the four export files from ``urls`` (keyed by file name), then import them.
+
+    Each file goes to a temporary name in a scratch folder beside ``dest_dir``, is renamed
+    there once its sha256 equals ``sha256[file name]`` (``download.fetch``), and the four are
+    then imported into ``dest_dir`` by :func:`import_dme_npy` (checked again, loaded, written
+    atomically). A failed request or a checksum mismatch is a ``DownloadError`` naming the
+    file and its URL; the scratch folder is removed whatever happens and ``dest_dir`` is
+    left as it was.
+    """
+    dest_dir = Path(dest_dir)
+    missing = [name for name in DME_FILES.values() if name not in urls or name not in sha256]
+    if missing:
+        raise DownloadError(f"{dest_dir}: no URL or no expected sha256 for {', '.join(missing)}")
+    dest_dir.parent.mkdir(parents=True, exist_ok=True)
+    prefix = f".{dest_dir.name}.dme-download."
+    for stale in dest_dir.parent.glob(f"{prefix}*"):  # what a killed download left
+        shutil.rmtree(stale, ignore_errors=True)
+    scratch = Path(tempfile.mkdtemp(prefix=prefix, dir=dest_dir.parent))
+    try:
+        for name in DME_FILES.values():
+            try:
+                fetch(urls[name], scratch / name, sha256[name], progress=progress)
+            except DownloadError as e:
+                raise DownloadError(f"DME export file {name}: {e}") from e
+        import_dme_npy(scratch, dest_dir, sha256=sha256)
+    finally:
+        shutil.rmtree(scratch, ignore_errors=True)
     return dest_dir
 
 

@@ -67,8 +67,10 @@ def fetch(url: str, dest: str | Path, sha256: str, progress: bool = True) -> Pat
             digest = hashlib.sha256()
             with urllib.request.urlopen(url, timeout=TIMEOUT_S) as response, open(tmp, "wb") as out:
                 total = response.headers.get("Content-Length")
+                total = int(total) if total and total.isdigit() else None
+                received = 0
                 with tqdm(
-                    total=int(total) if total and total.isdigit() else None,
+                    total=total,
                     unit="B",
                     unit_scale=True,
                     desc=dest.name,
@@ -78,6 +80,10 @@ def fetch(url: str, dest: str | Path, sha256: str, progress: bool = True) -> Pat
                         digest.update(chunk)
                         out.write(chunk)
                         bar.update(len(chunk))
+                        received += len(chunk)
+            # http.client's chunked read() ends quietly where a connection broke off early
+            if total is not None and received != total:
+                raise DownloadError(f"{url}: incomplete download: got {received} of {total} bytes")
             actual = digest.hexdigest()
             if actual != expected:
                 raise DownloadError(f"{url}: sha256 mismatch: expected {expected}, got {actual}")

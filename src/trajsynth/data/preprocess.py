@@ -106,7 +106,7 @@ def preprocess_raw(raw: RawDataset, s: PreprocessSettings, source: str) -> Proce
 
 
 def preprocess_dme(export, s: PreprocessSettings) -> ProcessedDataset:
-    """Process the DME export: its trajectories are already at 15 waypoints, its grids and
+    """Process the DME export: its 15-waypoint trajectories are resampled like raw ones, its grids and
     bags-of-words are its own (sizes taken from the data); objects are unknown, so the split
     groups by pair."""
     n_pairs = len(export.pair_pc)
@@ -121,8 +121,9 @@ def preprocess_dme(export, s: PreprocessSettings) -> ProcessedDataset:
         "pair_id": demo_pair, "object_id": pairs["object_id"].to_numpy()[demo_pair],
         "user": "", "family": "", "split": pairs["split"].to_numpy()[demo_pair], "n_raw": -1,
     })
-    traj15 = np.asarray(export.traj, dtype=float)
-    traj25 = np.stack([resample(t, s.decoder_waypoints, s.interp_step_m, s.interp_step_deg) for t in traj15])
+    # The export's 15 waypoints repeat the first one where the sequence was short: resampled
+    # along the arc length, those copies carry no length, so both resolutions are unpadded.
+    traj15, traj25 = _resample_all(np.asarray(export.traj, dtype=float), s)
     meta = {"source": "dme_npy", "vocabulary": [], "seed": s.seed, "skipped": [],
             "pc_grid": "the export's own grid (10^3 blocks of a smeared 100^3 count grid)",
             "split_by": "pair (GroupShuffleSplit; the export has no object ids)"}

@@ -1,10 +1,14 @@
-"""Trajectory interpolation and fixed-length resampling (Robobarista / DME preprocessing).
+"""Trajectory interpolation and fixed-length resampling.
 
-Raw demonstrations have 3 to 20 waypoints. As in the DME reproduction (thesis Sections 4-1-3
-and 5-2): insert waypoints every 1 cm / 5 degrees between consecutive waypoints (linear
-positions, slerp quaternions), keep every gripper change as its own waypoint, then keep one
-waypoint per window of that dense sequence (the gripper change where a window has one), and
-pad sequences shorter than the target by repeating their first waypoint.
+Raw demonstrations have 3 to 20 waypoints. First insert waypoints every 1 cm / 5 degrees
+between consecutive waypoints (linear positions, slerp quaternions), keeping every gripper
+change as its own waypoint (:func:`densify`, as the DME reproduction does, thesis 4-1-3 and
+5-2). Then bring the path to a fixed number of waypoints by interpolating evenly along its arc
+length (:func:`resample_arclength`), with each gripper change on a waypoint of its own at its
+place. Nothing is padded: the DME export (and our first version) repeated the first waypoint
+of short sequences, which left a third of the real 25-waypoint trajectories with about ten
+identical leading copies, a stationary prefix that a model standing still scores well on.
+A demonstration that truly stands still stays still; nothing else gets repeated waypoints.
 """
 
 from __future__ import annotations
@@ -56,25 +60,66 @@ def densify(waypoints: np.ndarray, step_m: float = 0.01, step_deg: float = 5.0) 
     return dense, np.concatenate(changes)
 
 
-def resample_windows(dense: np.ndarray, changes: np.ndarray, n: int) -> np.ndarray:
-    """Keep ``n`` waypoints of a dense (L, 10) trajectory: one per window, gripper changes first.
+def arc_length(dense: np.ndarray, step_m: float = 0.01, step_deg: float = 5.0) -> np.ndarray:
+    """Cumulative arc length (L,) of a (L, 10) path, in steps: 1 cm of translation and 5 degrees
+    of rotation count the same (the densify resolution), combined as sqrt(dp^2 + da^2)."""
+    dp = np.linalg.norm(np.diff(dense[:, POSITION], axis=0), axis=1) / step_m
+    da = rotation_angles(dense[:-1, QUATERNION], dense[1:, QUATERNION]) / np.deg2rad(step_deg)
+    return np.concatenate([[0.0], np.cumsum(np.hypot(dp, da))])
 
-    Each window's waypoint is the one at the evenly spaced position (so the first and last
-    waypoints are kept) unless the window holds a gripper change, which then wins. Shorter
-    sequences are padded at the front by repeating their first waypoint.
+
+def _place_changes(s: np.ndarray, change_idx: np.ndarray, n: int) -> dict[int, int]:
+    """Give every gripper change (dense index) the free sample nearest to it along the path:
+    {sample index: dense index}, in path order. Sample 0 stays the start waypoint."""
+    targets = np.linspace(0.0, s[-1], n)
+    free = np.ones(n, dtype=bool)
+    free[0] = False
+    taken = []
+    for c in change_idx:
+        if not free.any():
+            break  # more changes than samples: the later ones cannot be kept
+        cand = np.flatnonzero(free)
+        i = int(cand[np.argmin(np.abs(targets[cand] - s[c]))])
+        free[i] = False
+        taken.append(i)
+    # nearest-free choices can cross; the changes keep their order along the path
+    return dict(zip(sorted(taken), change_idx[: len(taken)].tolist()))
+
+
+def resample_arclength(dense: np.ndarray, changes: np.ndarray, n: int, step_m: float = 0.01,
+                       step_deg: float = 5.0) -> np.ndarray:
+    """(L, 10) dense path -> (n, 10) waypoints evenly spaced along its arc length.
+
+    The first and last waypoints are the path's ends. Every gripper change gets a waypoint of
+    its own at its place (the nearest sample moves onto it) and the samples between two such
+    anchors are spread evenly between them. Positions are interpolated linearly, orientations
+    by slerp, between the dense points around each sample; a sample's gripper status is the
+    one after the last change at or before it.
     """
-    L = len(dense)
-    if L <= n:
-        return np.concatenate([np.repeat(dense[:1], n - L, axis=0), dense])
-    targets = np.round(np.linspace(0, L - 1, n)).astype(int)
-    keep = np.empty(n, dtype=int)
-    for i, window in enumerate(np.array_split(np.arange(L), n)):
-        in_window = window[changes[window]]
-        keep[i] = in_window[0] if len(in_window) else np.clip(targets[i], window[0], window[-1])
-    return dense[keep]
+    dense = np.asarray(dense, dtype=float)
+    s = arc_length(dense, step_m, step_deg)
+    fixed = _place_changes(s, np.flatnonzero(changes), n)
+    anchors = {0: 0.0, n - 1: s[-1], **{i: s[c] for i, c in fixed.items()}}
+    keys = sorted(anchors)
+    sample_s = np.interp(np.arange(n), keys, [anchors[k] for k in keys])  # (n,) even between anchors
+    grip = np.argmax(dense[:, GRIPPER], axis=1)
+    status = np.full(n, grip[0])
+    for i, c in fixed.items():
+        status[i:] = grip[c]
+    out = np.empty((n, 10))
+    out[:, GRIPPER] = np.eye(3)[status]
+    if s[-1] <= 0:  # the demonstration stands still: so does its resampling
+        out[:, POSITION], out[:, QUATERNION] = dense[0, POSITION], dense[0, QUATERNION]
+        return out
+    # points at the same arc length are the same pose: keep the first, so the keys increase
+    first = np.concatenate([[True], np.diff(s) > 0])
+    s_u, p_u, q_u = s[first], dense[first][:, POSITION], dense[first][:, QUATERNION]
+    out[:, POSITION] = np.stack([np.interp(sample_s, s_u, p_u[:, k]) for k in range(3)], axis=1)
+    out[:, QUATERNION] = make_sign_continuous(Slerp(s_u, Rotation.from_quat(q_u))(sample_s).as_quat())
+    return out
 
 
 def resample(waypoints: np.ndarray, n: int, step_m: float = 0.01, step_deg: float = 5.0) -> np.ndarray:
-    """Raw (m, 10) trajectory -> (n, 10): densify, then one waypoint per window."""
+    """Raw (m, 10) trajectory -> (n, 10): densify, then interpolate evenly along the arc length."""
     dense, changes = densify(waypoints, step_m, step_deg)
-    return resample_windows(dense, changes, n)
+    return resample_arclength(dense, changes, n, step_m, step_deg)

@@ -2,34 +2,72 @@
 
 - ``synthetic``: a seeded Robobarista-like dataset, written in the raw layout;
 - ``robobarista``: the raw dataset, downloaded (sha256 checked, extracted safely) or copied;
-- ``dme_npy``: the real export of a public DME reproduction, checksums verified.
+- ``dme_npy``: the real export of a public DME reproduction, checksums verified: the local
+  copy at ``data.path`` where that folder exists, else downloaded from its public repository
+  at a pinned commit.
 """
 
 from __future__ import annotations
 
+import logging
+import re
 import time
+import urllib.parse
 from dataclasses import asdict
 from pathlib import Path
 
 from typing import TYPE_CHECKING
 
 from ..config.schema import DataConfig, PreprocessConfig
-from ..errors import ConfigError
+from ..errors import ConfigError, DownloadError
 
 if TYPE_CHECKING:  # heavy imports stay out of a stage's start-up, so config errors come fast
     from .preprocess import PreprocessSettings
     from .processed import ProcessedDataset
 
+log = logging.getLogger(__name__)
+DME_REPO = re.compile(r"[A-Za-z0-9_.-]+/[A-Za-z0-9_.-]+")
+HEX40 = re.compile(r"[0-9a-fA-F]{40}")
+HEX64 = re.compile(r"[0-9a-fA-F]{64}")
+
 
 def check_source(data: DataConfig) -> None:
-    """Refuse, before any work, a data path that is not there."""
+    """Refuse, before any work, a data path that is not there, or dme_npy download settings
+    that cannot work (checked without a network call)."""
     if data.source == "robobarista" and data.path and not Path(data.path).exists():
         raise ConfigError("data.path", f"{data.path} does not exist; allowed: a raw-layout folder or an archive")
-    if data.source == "dme_npy" and not Path(data.path).is_dir():
-        raise ConfigError("data.path", f"{data.path} is not a folder; allowed: the folder of the DME export")
+    if data.source == "dme_npy":
+        if data.path and Path(data.path).exists() and not Path(data.path).is_dir():
+            raise ConfigError("data.path", f"{data.path} is not a folder; allowed: the folder of the DME export,"
+                              " or null to download it")
+        if dme_downloads(data):
+            _check_dme_download(data)
 
 
-def acquire(data: DataConfig, seed: int, dest: str | Path) -> dict:
+def dme_downloads(data: DataConfig) -> bool:
+    """Whether ``data=dme_npy`` downloads: no local copy configured, or its folder is not there."""
+    return data.source == "dme_npy" and not (data.path and Path(data.path).exists())
+
+
+def _check_dme_download(data: DataConfig) -> None:
+    """The download settings, checked without any network call."""
+    from .dme_npy import DME_FILES  # numpy: only when a download is due
+
+    if not (data.dme_repo and DME_REPO.fullmatch(data.dme_repo)):
+        raise ConfigError("data.dme_repo", f"got {data.dme_repo!r}; allowed: a GitHub repository, owner/name")
+    if not (data.dme_commit and HEX40.fullmatch(data.dme_commit)):
+        raise ConfigError("data.dme_commit", f"got {data.dme_commit!r}; allowed: a full commit hash, 40 hex digits")
+    scheme = urllib.parse.urlsplit(data.dme_base_url or "").scheme.lower()
+    if scheme not in ("http", "https", "file"):
+        raise ConfigError("data.dme_base_url", f"got {data.dme_base_url!r}; allowed: an http(s) or file URL")
+    for name in DME_FILES.values():
+        digest = (data.file_sha256 or {}).get(name)
+        if not (digest and HEX64.fullmatch(str(digest))):
+            raise ConfigError(f"data.file_sha256.{name}", f"got {digest!r}; allowed: the file's sha256, 64 hex digits"
+                              " (a download is always checked)")
+
+
+def acquire(data: DataConfig, seed: int, dest: str | Path, progress: bool = True) -> dict:
     """Write the raw data of ``data.source`` to ``dest`` (atomically); returns a summary."""
     check_source(data)
     start = time.perf_counter()
@@ -46,12 +84,24 @@ def acquire(data: DataConfig, seed: int, dest: str | Path) -> dict:
 
         prepare_robobarista(url=data.url, sha256=data.sha256, path=data.path, dest_dir=dest)
         summary = {}
+    elif dme_downloads(data):
+        from .dme_npy import dme_urls, download_dme_npy
+
+        urls = dme_urls(data.dme_base_url, data.dme_repo, data.dme_commit, data.dme_dir)
+        where = f"{data.dme_repo} at {data.dme_commit[:12]}"
+        why = f"data.path {data.path} does not exist" if data.path else "data.path is null"
+        log.warning("%s: downloading the DME export from %s", why, where)
+        try:
+            download_dme_npy(dest, urls, dict(data.file_sha256), progress=progress)
+        except DownloadError as e:
+            raise DownloadError(f"{e} ({why}: the export is fetched from {where})") from e
+        summary = {"downloaded": 1}
     else:
         from .dme_npy import import_dme_npy
 
         checksums = {"sha256": dict(data.file_sha256)} if data.file_sha256 else {}
         import_dme_npy(data.path, dest, **checksums)
-        summary = {}
+        summary = {"downloaded": 0}
     summary["seconds"] = time.perf_counter() - start
     return summary
 

@@ -38,7 +38,7 @@ FAMILIES = ("hold_below", "press_button", "pull_lever", "rotate_knob", "squeeze_
 GRIPPER_PATTERNS = {
     "hold_below": (("hold",),),
     "press_button": (("close",),),
-    "pull_lever": (("open", "close", "open"),),
+    "pull_lever": (("open", "close", "open"), ("close",)),  # ("close",): a push-down lever (family_overlap)
     "rotate_knob": (("open", "close", "open"),),
     "squeeze_trigger": (("open", "close", "open"),),
     "pull_door": (("open", "close", "open"), ("open", "close")),  # some users never let go
@@ -53,6 +53,16 @@ FAMILY_SHARES = {
     "rotate_knob": 0.12,
     "squeeze_trigger": 0.08,
     "pull_door": 0.10,
+}
+
+# Default difficulty (generate_synthetic explains each knob; params.yaml's data.synthetic
+# holds the tracked values). Chosen so that the DME's nearest-neighbour retrieval on the
+# synthetic test pairs is about as accurate as on the real export.
+DIFFICULTY = {
+    "family_overlap": 0.0,
+    "user_style": 1.0,
+    "instruction_ambiguity": 0.0,
+    "part_pose_spread": 0.0,
 }
 
 SKIPPED_OBJECT_NUMBERS = (28, 36, 41, 100)  # missing in the real dataset too
@@ -435,7 +445,7 @@ TEMPLATES = {
     "pull_door": _DOOR_TEMPLATES,
 }
 _GENERIC_PURPOSES = {
-    "hold_below": ("fill it",),
+    "hold_below": ("fill it", "get {thing}"),
     "press_button": ("turn it on", "start it"),
     "pull_lever": ("dispense",),
     "rotate_knob": ("the desired setting", "turn on the power"),
@@ -450,6 +460,34 @@ _POSITIONS_BY_COUNT = {
     3: (("left", "center", "right"), ("top", "middle", "bottom")),
 }
 _ORDINALS = ("first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth")
+
+# Vague manual steps (``instruction_ambiguity``): wording that fits several families, as real
+# manuals and crowd workers often write ("Use the handle to get water" may mean a lever, a
+# knob or a door). Only the object noun, the purpose and a shared part word remain as hints.
+_VAGUE_TEMPLATES = (
+    "Use the {object} to {purpose}.",
+    "Operate the {object} to {purpose}.",
+    "Use the {part_word} to {purpose}.",
+    "Use the {position} {part_word} on the {object}.",
+    "Work the {part_word} of the {object}.",
+    "Operate the {colour} {part_word}.",
+    "Activate the {object}.",
+    "Get {thing} from the {object}.",
+    "Move the {part_word} to {purpose}.",
+)
+_PART_WORDS = ("handle", "control", "switch", "part")
+
+# Look-alike part geometry (``family_overlap``): a part of the key family may be shaped like one
+# of the value family (a lever that is a pull bar, a door handle that is a lever, a knob flat as
+# a big button, a button tall as a knob, a trigger that is a short lever), so the point-cloud
+# alone no longer tells the motion.
+LOOKALIKE = {
+    "pull_lever": "pull_door",
+    "pull_door": "pull_lever",
+    "rotate_knob": "press_button",
+    "press_button": "rotate_knob",
+    "squeeze_trigger": "pull_lever",
+}
 
 
 # ----------------------------------------------------------------------------------------
@@ -594,14 +632,27 @@ _GEOMETRY = {
 }
 
 
-def make_part_cloud(rng: np.random.Generator, family: str, n_points: int, colour: str):
+def _missing_anchors(rng, anchors: dict) -> dict:
+    """Anchors a look-alike shape lacks for its family's motion: a lever's pivot behind the
+    grip, a door's hinge to one side of it."""
+    target = anchors["target"]
+    out = dict(anchors)
+    out.setdefault("pivot", target + np.array([0.0, 0.07, 0.0]))
+    side = 1.0 if rng.random() < 0.5 else -1.0
+    out.setdefault("hinge", target + np.array([side * rng.uniform(0.10, 0.15), 0.03, 0.0]))
+    return out
+
+
+def make_part_cloud(rng: np.random.Generator, family: str, n_points: int, colour: str, shape: str | None = None):
     """(n_points, 6) x, y, z, r, g, b of one part, centred on its mean, and its anchors.
 
     Anchors (same frame, after centring) are the points trajectories aim at: ``target``
     always, ``pivot`` for levers and ``hinge`` for doors. Kinect-like noise: 1.5 mm jitter and
-    a few stray points.
+    a few stray points. ``shape`` (a family) draws the geometry of another family, a
+    look-alike part, with the anchors ``family``'s motion needs.
     """
-    xyz, anchors = _GEOMETRY[family](rng, n_points)
+    xyz, anchors = _GEOMETRY[shape or family](rng, n_points)
+    anchors = _missing_anchors(rng, anchors)
     xyz = xyz + rng.normal(0.0, 0.0015, xyz.shape)
     n_stray = int(0.03 * n_points)
     if n_stray:
@@ -628,19 +679,43 @@ class _UserStyle:
     noise_pos: float  # metres
     noise_rot: float  # radians
     lets_go: bool  # releases a door handle at the end
+    approach_height: float = 0.0  # metres: comes in this much above (+) or below the part's level
+    close_lead: float = 0.0  # share of the last approach still to go when the gripper closes
+    retreat: float = 1.0  # how far this user backs off at the end (a multiple of the usual)
 
 
-def _make_user(rng: np.random.Generator) -> _UserStyle:
-    yaw, pitch, roll = rng.uniform(35, 75), rng.normal(0, 10), rng.normal(0, 10)
+# The crowd's typical user, whom ``user_style = 0`` makes everyone: start 8 cm in front,
+# gripper yawed 55 degrees, about 7 clicks per demonstration.
+_TYPICAL_YAW_DEG = 55.0
+_TYPICAL_WAYPOINT_SHARE = 1.3 / 3.3  # the mean of the Beta(1.3, 2.0) draw below
+
+
+def _make_user(rng: np.random.Generator, spread: float = 1.0) -> _UserStyle:
+    """One simulated user's habits, kept across all their demonstrations.
+
+    ``spread`` (``user_style``) scales how far each habit strays from the typical user's: 0
+    makes every user the same, 1 is a crowd like the real one's. The draws do not depend on
+    ``spread``, so one seed gives the same users, more or less alike.
+    """
+    yaw, pitch, roll = rng.uniform(-1.0, 1.0), rng.normal(0.0, 1.0), rng.normal(0.0, 1.0)
+    offset, start = rng.normal(0.0, 1.0, 3), rng.normal(0.0, 1.0, 3)
+    scale, share = rng.uniform(-1.0, 1.0), rng.beta(1.3, 2.0)
+    noise_pos, noise_rot, lets_go = rng.uniform(0.0015, 0.004), rng.uniform(0.3, 1.5), rng.random() < 0.5
+    height, lead, retreat = rng.normal(0.0, 1.0), rng.random(), rng.uniform(-1.0, 1.0)
+    s = float(spread)
     return _UserStyle(
-        offset=rng.normal(0.0, 0.01, 3),
-        scale=float(rng.uniform(0.8, 1.25)),
-        start=np.array([rng.normal(0, 0.05), rng.uniform(0.04, 0.12), rng.normal(0.0, 0.05)]),
-        base_rotation=Rotation.from_euler("ZYX", [yaw, pitch, roll], degrees=True),
-        mean_waypoints=float(3 + 11 * rng.beta(1.3, 2.0)),
-        noise_pos=float(rng.uniform(0.0015, 0.004)),
-        noise_rot=float(np.deg2rad(rng.uniform(0.3, 1.5))),
-        lets_go=bool(rng.random() < 0.5),
+        offset=s * 0.012 * offset,
+        scale=float(max(0.3, 1.0 + s * 0.25 * scale)),
+        start=np.array([s * 0.05 * start[0], max(0.02, 0.08 + s * 0.025 * start[1]), s * 0.05 * start[2]]),
+        base_rotation=Rotation.from_euler(
+            "ZYX", [_TYPICAL_YAW_DEG + s * 20.0 * yaw, s * 12.0 * pitch, s * 12.0 * roll], degrees=True),
+        mean_waypoints=float(3 + 11 * np.clip(_TYPICAL_WAYPOINT_SHARE + s * (share - _TYPICAL_WAYPOINT_SHARE), 0, 1)),
+        noise_pos=float(noise_pos),
+        noise_rot=float(np.deg2rad(noise_rot)),
+        lets_go=bool(lets_go),
+        approach_height=float(s * 0.015 * height),
+        close_lead=float(min(0.9, s * 0.35 * lead)),
+        retreat=float(max(0.2, 1.0 + s * 0.5 * retreat)),
     )
 
 
@@ -673,7 +748,9 @@ def _start_keys(rng, style, near: np.ndarray, rot: Rotation, status: str) -> lis
 
 def _hold_below_keys(rng, style, anchors, task):
     tip = anchors["target"] + style.offset
-    end = tip + np.array([rng.normal(0, 0.005), -rng.uniform(0.02, 0.04), -rng.uniform(0.05, 0.09)])
+    # How far below the nozzle is this user's habit (approach_height), but always below it.
+    depth = np.clip(rng.uniform(0.05, 0.09) - style.approach_height, 0.035, 0.15)
+    end = tip + np.array([rng.normal(0, 0.005), -rng.uniform(0.02, 0.04), -depth])
     start = end + np.array([style.start[0] + rng.normal(0, 0.03),
                             -(style.start[1] * style.scale + rng.uniform(0.0, 0.06)),
                             style.start[2] - rng.uniform(0.0, 0.04)])
@@ -690,10 +767,10 @@ def _hold_below_keys(rng, style, anchors, task):
 def _press_button_keys(rng, style, anchors, task):
     face = anchors["target"] + style.offset
     rot = style.base_rotation * _small_rotation(rng, 0.1)
-    before = face + np.array([0.0, -rng.uniform(0.02, 0.05), 0.0])
+    before = face + np.array([0.0, -rng.uniform(0.02, 0.05), style.approach_height])
     pressed = face + np.array([0.0, rng.uniform(0.005, 0.015) * style.scale, 0.0])
     back = before + rng.normal(0.0, 0.005, 3)
-    away = back + np.array([rng.normal(0, 0.01), -rng.uniform(0.04, 0.1), rng.normal(0, 0.02)])
+    away = back + np.array([rng.normal(0, 0.01), -rng.uniform(0.04, 0.1) * style.retreat, rng.normal(0, 0.02)])
     return _start_keys(rng, style, before, rot, "close") + [
         _Key(before, rot, "close"),
         _Key(pressed, rot, "close"),
@@ -712,14 +789,19 @@ def _arc_keys(rng, centre, axis, grip, rot, angle, n_steps, status, wobble=0.0):
 
 
 def _grasp_keys(rng, style, grip, rot):
-    """Open approach to just in front of ``grip``, then close on it."""
-    before = grip + np.array([0.0, -rng.uniform(0.03, 0.06), rng.uniform(0.0, 0.02)])
-    return _start_keys(rng, style, before, rot, "open") + [_Key(before, rot, "open"), _Key(grip, rot, "close")]
+    """Open approach to just in front of ``grip`` (at the user's height), then close on it; a
+    user with a ``close_lead`` closes the gripper before reaching it."""
+    before = grip + np.array([0.0, -rng.uniform(0.03, 0.06), rng.uniform(0.0, 0.02) + style.approach_height])
+    lead = min(0.9, style.close_lead * rng.uniform(0.5, 1.5))
+    keys = _start_keys(rng, style, before, rot, "open") + [_Key(before, rot, "open")]
+    if lead > 0.05:
+        keys.append(_Key(grip + lead * (before - grip), rot, "close"))
+    return keys + [_Key(grip, rot, "close")]
 
 
-def _release_keys(rng, last: _Key, up: float = 0.03):
+def _release_keys(rng, style, last: _Key, up: float = 0.03):
     """Open at the last pose, then move back towards the robot (and a little up)."""
-    away = last.pos + np.array([rng.normal(0, 0.01), -rng.uniform(0.05, 0.1), rng.uniform(0.0, up)])
+    away = last.pos + np.array([rng.normal(0, 0.01), -rng.uniform(0.05, 0.1) * style.retreat, rng.uniform(0.0, up)])
     return [_Key(last.pos, last.rot, "open"), _Key(away, last.rot, "open", retreat=True)]
 
 
@@ -727,9 +809,21 @@ def _pull_lever_keys(rng, style, anchors, task):
     grip = anchors["target"] + style.offset
     rot = style.base_rotation * _small_rotation(rng, 0.1)
     angle = np.deg2rad(rng.uniform(20, 40)) * style.scale
+    pivot = anchors["pivot"] + style.offset
+    if task.get("push"):
+        # A push-down lever (stapler, pump): pressed from above with the gripper closed, no
+        # grasp, like a button (``family_overlap``).
+        top = grip + np.array([0.0, 0.0, 0.012])
+        above = top + np.array([0.0, -rng.uniform(0.0, 0.02), rng.uniform(0.03, 0.06) + abs(style.approach_height)])
+        # The tip (y < pivot) goes down: a positive rotation about +x.
+        arc = _arc_keys(rng, pivot, [1.0, 0.0, 0.0], top, rot, angle, 3, "close")
+        away = arc[-1].pos + np.array([rng.normal(0, 0.01), -rng.uniform(0.04, 0.08) * style.retreat,
+                                       rng.uniform(0.02, 0.05)])
+        return (_start_keys(rng, style, above, rot, "close") + [_Key(above, rot, "close"), _Key(top, rot, "close")]
+                + arc + [_Key(away, arc[-1].rot, "close", retreat=True)])
     # The tip (y < pivot) goes down: a positive rotation about +x.
-    arc = _arc_keys(rng, anchors["pivot"] + style.offset, [1.0, 0.0, 0.0], grip, rot, angle, 3, "close")
-    return _grasp_keys(rng, style, grip, rot) + arc[:-1] + _release_keys(rng, arc[-1])
+    arc = _arc_keys(rng, pivot, [1.0, 0.0, 0.0], grip, rot, angle, 3, "close")
+    return _grasp_keys(rng, style, grip, rot) + arc[:-1] + _release_keys(rng, style, arc[-1])
 
 
 def _rotate_knob_keys(rng, style, anchors, task):
@@ -739,7 +833,7 @@ def _rotate_knob_keys(rng, style, anchors, task):
     angle = task["direction"] * np.deg2rad(min(170.0, rng.uniform(90, 160) * style.scale))
     steps = int(np.ceil(abs(angle) / np.deg2rad(30)))  # short steps so slerp turns the right way
     arc = _arc_keys(rng, grip, [0.0, 1.0, 0.0], grip, rot, angle, steps, "close", wobble=0.002)
-    return _grasp_keys(rng, style, grip, rot) + arc[:-1] + _release_keys(rng, arc[-1])
+    return _grasp_keys(rng, style, grip, rot) + arc[:-1] + _release_keys(rng, style, arc[-1])
 
 
 def _squeeze_trigger_keys(rng, style, anchors, task):
@@ -751,7 +845,7 @@ def _squeeze_trigger_keys(rng, style, anchors, task):
         squeeze = Rotation.from_rotvec([rng.uniform(0.05, 0.15), 0.0, 0.0]) * rot
         keys += [_Key(grip + [0.0, depth, -0.003], squeeze, "close"),
                  _Key(grip + rng.normal(0, 0.002, 3), rot, "close")]
-    return keys[:-1] + _release_keys(rng, keys[-1])
+    return keys[:-1] + _release_keys(rng, style, keys[-1])
 
 
 def _pull_door_keys(rng, style, anchors, task):
@@ -763,7 +857,7 @@ def _pull_door_keys(rng, style, anchors, task):
     angle = np.deg2rad(rng.uniform(30, 70)) * style.scale
     arc = _arc_keys(rng, hinge, [0.0, 0.0, sign], grip, rot, angle, 3, "close", wobble=0.003)
     keys = _grasp_keys(rng, style, grip, rot) + arc
-    return keys[:-1] + _release_keys(rng, keys[-1]) if style.lets_go else keys
+    return keys[:-1] + _release_keys(rng, style, keys[-1]) if style.lets_go else keys
 
 
 _KEYFRAMES = {
@@ -842,11 +936,14 @@ def make_demonstration(
     n_waypoints: int,
     max_waypoints: int,
     sloppy: str | None = None,
+    pose: Rotation | None = None,
 ) -> np.ndarray:
     """One raw demonstration (n, 10): keyframes of the family, densified, sampled, noised.
 
     ``sloppy`` is None or one of SLOPPY_KINDS: large noise, a wrong detour through a point
-    5-15 cm off the path, or a demonstration that stops before the final retreat.
+    5-15 cm off the path, or a demonstration that stops before the final retreat. ``pose``
+    turns the whole demonstration with its part (``part_pose_spread``): keyframes are made in
+    the part's own frame, facing the robot.
     """
     keys = _KEYFRAMES[family](rng, style, anchors, task)
     if sloppy == "no_retreat":
@@ -875,6 +972,8 @@ def make_demonstration(
                 pos, quat, status = np.delete(pos, j, 0), np.delete(quat, j, 0), np.delete(status, j)
             else:
                 pos, quat, status = np.delete(pos, i, 0), np.delete(quat, i, 0), np.delete(status, i)
+    if pose is not None:
+        pos, quat = pose.apply(pos), (pose * Rotation.from_quat(quat)).as_quat()
     pos = np.clip(pos, -POSITION_LIMIT, POSITION_LIMIT)
     grip = np.stack([gripper_one_hot(s) for s in status])
     return np.concatenate([grip, pos, _sign_continuous(quat)], axis=1)
@@ -894,6 +993,12 @@ def _check_int(name: str, value, minimum: int) -> int:
     if value < minimum:
         raise ValueError(f"{name} must be >= {minimum}, got {value}")
     return value
+
+
+def _check_float(name: str, value, low: float, high: float) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not low <= value <= high:
+        raise ValueError(f"{name} must be a number in [{low:g}, {high:g}], got {value!r}")
+    return float(value)
 
 
 def object_ids(n_objects: int) -> list[str]:
@@ -955,14 +1060,18 @@ def _plan_objects(rng, n_objects: int, n_parts: int) -> list[tuple[ObjectKind, l
     return plans
 
 
-def _instruction(rng, kind: ObjectKind, family: str, slots: dict, second: bool) -> str:
-    templates = _SECOND_STEP_TEMPLATES[family] if second else TEMPLATES[family]
+def _instruction(rng, kind: ObjectKind, family: str, slots: dict, second: bool, vague: bool = False) -> str:
+    """One manual step; ``vague`` takes wording shared by every family (_VAGUE_TEMPLATES)."""
+    templates = _VAGUE_TEMPLATES if vague else _SECOND_STEP_TEMPLATES[family] if second else TEMPLATES[family]
+    if vague and family == "hold_below":  # a cup is held under an outlet, not "worked"
+        templates = [t for t in templates if "{part_word}" not in t]
     if not slots.get("position"):  # no position word for a part that is alone of its family
         templates = [t for t in templates if "{position}" not in t] or templates
     purposes = kind.purposes.get(family, _GENERIC_PURPOSES[family])
     filled = dict(slots)
     filled["purpose"] = purposes[int(rng.integers(len(purposes)))].format(thing=slots["thing"])
     filled["position"] = slots.get("position") or "front"
+    filled["part_word"] = _PART_WORDS[int(rng.integers(len(_PART_WORDS)))]
     return templates[int(rng.integers(len(templates)))].format(**filled)
 
 
@@ -1040,6 +1149,10 @@ def generate_synthetic(
     max_waypoints: int = 20,
     sloppy_fraction: float = 0.1,
     points_per_part: int = 400,
+    family_overlap: float = DIFFICULTY["family_overlap"],
+    user_style: float = DIFFICULTY["user_style"],
+    instruction_ambiguity: float = DIFFICULTY["instruction_ambiguity"],
+    part_pose_spread: float = DIFFICULTY["part_pose_spread"],
     seed: int = 0,
 ) -> RawDataset:
     """A Robobarista-like dataset (thesis Section 5-1) from ``seed``, with folds 1..5.
@@ -1050,22 +1163,52 @@ def generate_synthetic(
     Every pair gets a demonstration when ``n_demos >= n_instructions`` (two when there are
     twice as many), the rest go to randomly popular pairs. Raises ValueError naming the
     argument on bad input.
+
+    Difficulty (all 0 gives six cleanly separated families, every user alike):
+
+    - ``family_overlap`` in [0, 1]: the share of parts shaped like a look-alike family's
+      (LOOKALIKE), and of levers pushed down with a closed gripper like a button;
+    - ``user_style`` in [0, 3]: how far each user's persistent habits (offsets, start,
+      approach height, gripper orientation, speed, when they close the gripper, how far they
+      back off) stray from the typical user's; 1 is a crowd like the real one's;
+    - ``instruction_ambiguity`` in [0, 1]: the share of manual steps in vague wording that
+      fits several families (_VAGUE_TEMPLATES);
+    - ``part_pose_spread`` in [0, 180] degrees: each part (cloud and demonstrations) turns by
+      up to this much about the vertical, so parts no longer all face the robot.
+
+    Each knob draws the same random numbers whatever its value, so with one seed the same
+    objects, pairs and users come out and only what the knob controls changes.
     """
     (n_objects, n_parts, n_instructions, n_demos, n_users, min_waypoints, max_waypoints,
      sloppy_fraction, points_per_part) = _validate(
         n_objects, n_parts, n_instructions, n_demos, n_users, min_waypoints, max_waypoints,
         sloppy_fraction, points_per_part)
+    family_overlap = _check_float("family_overlap", family_overlap, 0.0, 1.0)
+    user_style = _check_float("user_style", user_style, 0.0, 3.0)
+    instruction_ambiguity = _check_float("instruction_ambiguity", instruction_ambiguity, 0.0, 1.0)
+    part_pose_spread = _check_float("part_pose_spread", part_pose_spread, 0.0, 180.0)
     rng = np.random.default_rng(seed)
 
+    def child() -> np.random.Generator:
+        """A generator of its own for one part, step or demonstration: what it draws (which
+        depends on the knobs) leaves the main sequence, and so everything else, unchanged."""
+        return np.random.default_rng(int(rng.integers(2**63)))
+
     # Objects, parts and their point-clouds.
-    clouds, part_info = [], []  # part_info: (object_id, part_id, family, anchors, kind, slots)
+    clouds, part_info = [], []  # part_info: (object_id, part_id, family, anchors, kind, slots, extra)
     for object_id, (kind, families) in zip(object_ids(n_objects), _plan_objects(rng, n_objects, n_parts)):
         thing = kind.things[int(rng.integers(len(kind.things)))]
         # dict.fromkeys, not set: a set's order changes between processes and so would the draws.
         positions = {f: list(_position_words(rng, families.count(f))) for f in dict.fromkeys(families)}
         for j, family in enumerate(families):
             colour = list(COLOURS)[int(rng.integers(len(COLOURS)))]
-            points, anchors = make_part_cloud(rng, family, points_per_part, colour)
+            part_rng = child()
+            lookalike, push, turn = rng.random() < family_overlap, rng.random() < family_overlap, rng.uniform(-1, 1)
+            shape = LOOKALIKE.get(family) if lookalike else None
+            points, anchors = make_part_cloud(part_rng, family, points_per_part, colour, shape=shape)
+            pose = Rotation.from_euler("z", turn * part_pose_spread, degrees=True) if part_pose_spread else None
+            if pose is not None:
+                points[:, :3] = pose.apply(points[:, :3])
             part_id = f"part{j + 1}"
             clouds.append(PartCloud(object_id, part_id, points))
             # Each outlet, button or lever may serve its own drink; the first part names the object's.
@@ -1074,32 +1217,35 @@ def generate_synthetic(
                      "object": kind.noun, "vessel": _VESSELS[int(rng.integers(len(_VESSELS)))],
                      "outlet": _OUTLETS[int(rng.integers(len(_OUTLETS)))],
                      "count": _COUNTS[int(rng.integers(len(_COUNTS)))]}
-            part_info.append((object_id, part_id, family, anchors, kind, slots))
+            extra = {"pose": pose, "push": bool(push and family == "pull_lever")}
+            part_info.append((object_id, part_id, family, anchors, kind, slots, extra))
 
     # Manual steps (pairs): one per part, a second one for some parts.
     second = set(rng.choice(n_parts, n_instructions - n_parts, replace=False).tolist())
-    pairs, tasks, pair_anchors = [], [], []
+    pairs, tasks, pair_anchors, pair_pose = [], [], [], []
     step_of_object: dict[str, int] = {}
-    for i, (object_id, part_id, family, anchors, kind, slots) in enumerate(part_info):
+    for i, (object_id, part_id, family, anchors, kind, slots, extra) in enumerate(part_info):
         direction = 1.0 if rng.random() < 0.5 else -1.0
         for repeat in range(2 if i in second else 1):
             if repeat:
                 direction = -direction  # the second step of a knob turns it back
             step_slots = dict(slots, direction="clockwise" if direction > 0 else "counterclockwise")
-            instruction = _instruction(rng, kind, family, step_slots, second=bool(repeat))
+            step_rng, vague = child(), rng.random() < instruction_ambiguity
+            instruction = _instruction(step_rng, kind, family, step_slots, second=bool(repeat), vague=vague)
             step = step_of_object.get(object_id, 0)
             step_of_object[object_id] = step + 1
             pairs.append(Pair(object_id, part_id, step, instruction, family))
             squeezes = 3 if "three times" in instruction else 2 if "twice" in instruction else 1
-            tasks.append({"direction": direction, "squeezes": squeezes})
+            tasks.append({"direction": direction, "squeezes": squeezes, "push": extra["push"]})
             pair_anchors.append(anchors)
+            pair_pose.append(extra["pose"])
 
     ids = sorted({c.object_id for c in clouds})
     fold_order = rng.permutation(len(ids))
     folds = {ids[j]: int(i % N_FOLDS) + 1 for i, j in enumerate(fold_order)}
 
     # Users and demonstrations.
-    styles = [_make_user(rng) for _ in range(n_users)]
+    styles = [_make_user(rng, user_style) for _ in range(n_users)]
     user_names = [f"user{u + 1:02d}" for u in range(n_users)]
     per_pair = _demos_per_pair(rng, len(pairs), n_demos)
     pair_of_demo = np.repeat(np.arange(len(pairs)), per_pair)
@@ -1109,13 +1255,14 @@ def generate_synthetic(
     sloppy[sloppy_idx] = [SLOPPY_KINDS[k] for k in rng.integers(len(SLOPPY_KINDS), size=len(sloppy_idx))]
     demos, taken = [], set()
     for d in range(n_demos):
-        pair, style = pairs[pair_of_demo[d]], styles[user_of_demo[d]]
+        k = pair_of_demo[d]
+        pair, style, demo_rng = pairs[k], styles[user_of_demo[d]], child()
         kind_of_sloppy = sloppy[d]
         if kind_of_sloppy == "no_retreat" and pair.family == "hold_below":
             kind_of_sloppy = "noisy"  # a hold has no retreat to miss
-        n_wp = int(np.clip(round(rng.normal(style.mean_waypoints, 1.5)), min_waypoints, max_waypoints))
-        waypoints = make_demonstration(rng, pair.family, pair_anchors[pair_of_demo[d]], tasks[pair_of_demo[d]],
-                                       style, n_wp, max_waypoints, kind_of_sloppy)
+        n_wp = int(np.clip(round(demo_rng.normal(style.mean_waypoints, 1.5)), min_waypoints, max_waypoints))
+        waypoints = make_demonstration(demo_rng, pair.family, pair_anchors[k], tasks[k], style, n_wp, max_waypoints,
+                                       kind_of_sloppy, pose=pair_pose[k])
         demos.append(Demonstration(
             uuid=_unique_hex(rng, taken), object_id=pair.object_id, part_id=pair.part_id, step=pair.step,
             waypoints=waypoints, user=user_names[user_of_demo[d]], family=pair.family,

@@ -15,8 +15,8 @@ import pandas as pd
 
 from ..data.records import GRIPPER_STATES
 from ..metrics import accuracy, dtw_mt, trajectory_table
+from .scoring import ACCURACY_THRESHOLD
 
-ACCURACY_THRESHOLD = 10.0  # generated or retrieved trajectories (thesis 5-3)
 
 
 def paired_dtw(generated: np.ndarray, reference: np.ndarray) -> np.ndarray:
@@ -87,10 +87,6 @@ def hallucination_tables(gen: Generator, train: np.ndarray, test: np.ndarray, n:
     return table, samples
 
 
-def first_status(trajs: np.ndarray) -> list[str]:
-    return [GRIPPER_STATES[k] for k in np.argmax(np.asarray(trajs)[:, 0, :3], axis=1)]
-
-
 def score(generated: np.ndarray, expert: np.ndarray) -> tuple[float, float, np.ndarray]:
     """Mean DTW-MT and accuracy (< 10) of (n, S, T, 10) samples against (n, T, 10) experts."""
     n, S = generated.shape[:2]
@@ -107,35 +103,75 @@ def share_difference(trajs: np.ndarray, expert: np.ndarray) -> np.ndarray:
     return np.abs(shares - expert_shares).reshape(-1, 3).mean(axis=0)
 
 
+def summary_row(model: str, candidate_sets, expert: np.ndarray, protocol: str) -> dict:
+    """One row of Tables 5-3 / 5-4: mean DTW-MT with its 95% bootstrap interval over the pairs,
+    accuracy, and the interaction-pose errors that standing still cannot game."""
+    from .scoring import score_method
+    from .statistics import mean_ci
+
+    per = score_method(candidate_sets, expert, range(len(expert)), model, protocol).pivot(
+        index="pair_id", columns="metric", values="value")
+    mean, lo, hi, _ = mean_ci(per["dtw_mt"])
+    return {"model": model, "dtw_mt": mean, "dtw_mt_ci_low": lo, "dtw_mt_ci_high": hi,
+            "accuracy": float(per["accuracy"].mean()),
+            "interaction_translation_cm": float(per["interaction_translation_cm"].mean()),
+            "interaction_rotation_deg": float(per["interaction_rotation_deg"].mean())}
+
+
+def score_generator(gen: Generator, traj25: np.ndarray, embedding: np.ndarray, expert_ids: np.ndarray,
+                    nn_ids: np.ndarray, *, n_samples: int, bias: float, seed: int) -> dict[str, float]:
+    """One generator on n pairs, both ways of Tables 5-3 / 5-4: from the expert's start pose
+    (``dtw_mt``, ``accuracy``) and from the nearest neighbour's (``..._from_nn``)."""
+    from . import methods
+
+    expert, nn = traj25[expert_ids], traj25[nn_ids]
+    out = {}
+    for suffix, start in (("", methods.start_waypoints("thesis", nn, expert)), ("_from_nn", nn[:, 0])):
+        g = gen.generate(embedding, start[:, 3:10], np.argmax(start[:, :3], 1), n_samples=n_samples, bias=bias,
+                         seed=seed)
+        row = summary_row(gen.variant, g, expert, "thesis" if not suffix else "fair")
+        out.update({f"{k}{suffix}": v for k, v in row.items() if k != "model"})
+    return out
+
+
 def synthesis_tables(generators: dict[str, Generator], main: str, traj25: np.ndarray, embedding: np.ndarray,
                      expert_ids: np.ndarray, nn_ids: np.ndarray, chance_ids: np.ndarray, *, n_samples: int,
                      bias: float, seed: int) -> dict:
-    """Tables 5-3, 5-4 and 5-5 on the test pairs.
+    """Tables 5-3, 5-4 and 5-5 on the test pairs, each with its floors.
 
     ``embedding`` (n, M) of the n test pairs; ``expert_ids`` / ``nn_ids`` (n,) demonstration
     indices into ``traj25``; ``chance_ids`` (n, draws) random training demonstrations.
     ``generators`` holds a decoder per context variant; ``main`` names "our RNN model".
+    Table 5-3 is the thesis protocol (the expert's start pose is given: it sees part of the
+    answer); Table 5-4 starts from the nearest neighbour's. In both the first gripper status
+    is the nearest neighbour's, never the expert's, and the floors stand beside the models:
+    the start waypoint held still, and the nearest neighbour replayed from that start.
     """
+    from . import methods
+
     expert, nn = traj25[expert_ids], traj25[nn_ids]
-    start_expert, start_nn = expert[:, 0, 3:10], nn[:, 0, 3:10]
+    T = traj25.shape[1]
+    start_expert = methods.start_waypoints("thesis", nn, expert)
+    start_nn = methods.start_waypoints("fair", nn)
     rows_53, generated = [], {}
     for k, (variant, gen) in enumerate(generators.items()):
-        g = gen.generate(embedding, start_expert, first_status(expert), n_samples=n_samples, bias=bias, seed=seed + k)
-        mean, acc, _ = score(g, expert)
-        rows_53.append({"model": variant, "dtw_mt": mean, "accuracy": acc})
+        g = gen.generate(embedding, start_expert[:, 3:10], np.argmax(start_expert[:, :3], 1), n_samples=n_samples,
+                         bias=bias, seed=seed + k)
+        rows_53.append(summary_row(variant, g, expert, "thesis"))
         generated[variant] = g
+    rows_53.append(summary_row("stand_still", methods.stand_still(start_expert, T), expert, "thesis"))
+    rows_53.append(summary_row("nn_replay", methods.replay(nn, start_expert), expert, "thesis"))
     table_53 = pd.DataFrame(rows_53)
 
-    nn_d = paired_dtw(nn, expert)
-    rows_54 = [{"model": "nearest_neighbour", "dtw_mt": float(nn_d.mean()), "accuracy": accuracy(nn_d, ACCURACY_THRESHOLD)}]
+    rows_54 = [summary_row("nearest_neighbour", nn, expert, "fair"),
+               summary_row("stand_still", methods.stand_still(start_nn, T), expert, "fair")]
     from_nn = {}
     for k, variant in enumerate(dict.fromkeys(["none", main])):
         if variant not in generators:
             continue
-        g = generators[variant].generate(embedding, start_nn, first_status(nn), n_samples=n_samples, bias=bias,
-                                         seed=seed + 100 + k)
-        mean, acc, _ = score(g, expert)
-        rows_54.append({"model": f"rnn_{variant}", "dtw_mt": mean, "accuracy": acc})
+        g = generators[variant].generate(embedding, start_nn[:, 3:10], np.argmax(start_nn[:, :3], 1),
+                                         n_samples=n_samples, bias=bias, seed=seed + 100 + k)
+        rows_54.append(summary_row(f"rnn_{variant}", g, expert, "fair"))
         from_nn[variant] = g
     table_54 = pd.DataFrame(rows_54)
 

@@ -14,7 +14,8 @@ import pandas as pd
 
 from . import thesis_results
 
-STAGES = ("download", "preprocess", "train_encoder", "export_contexts", "tsne", "train_decoder", "ablations")
+STAGES = ("download", "preprocess", "train_encoder", "export_contexts", "tsne", "train_decoder", "ablations",
+          "crossval", "headline")
 
 
 @dataclass
@@ -43,11 +44,15 @@ def beside_thesis(ours: pd.DataFrame, name: str) -> pd.DataFrame:
         if col in ours.columns:
             columns[f"{col} (ours)"] = ours[col]
             columns[f"{col} (thesis)"] = thesis[col].reindex(ours.index)
+    for col in ours.columns:  # our intervals and extra metrics after the side-by-side columns
+        if col not in thesis.columns:
+            columns[col] = ours[col]
     return pd.DataFrame(columns, index=ours.index).round(3)
 
 
-def latest_runs(uri: str, experiment: str) -> pd.DataFrame:
-    """The most recent finished top-level run of every stage: run id, commit, data hash."""
+def latest_runs(uri: str, experiment: str, data_source: str | None = None) -> pd.DataFrame:
+    """The most recent finished top-level run of every stage (of ``data_source`` where given):
+    run id, commit, data hash."""
     import mlflow
 
     mlflow.set_tracking_uri(uri)
@@ -61,6 +66,8 @@ def latest_runs(uri: str, experiment: str) -> pd.DataFrame:
         if runs.empty or "tags.stage" not in runs:
             break
         mine = runs[runs["tags.stage"] == stage]
+        if data_source and "tags.data_source" in mine:
+            mine = mine[mine["tags.data_source"] == data_source]
         if "tags.mlflow.parentRunId" in mine:  # sweep jobs are children; the sweep's parent stands for them
             mine = mine[mine["tags.mlflow.parentRunId"].isna()]
         if len(mine):
@@ -170,17 +177,67 @@ def ablation_section(reports: Path) -> Section | None:
     return s
 
 
+def headline_section(reports: Path, title: str = "Headline: cross-validated evaluation") -> Section | None:
+    """The headline table of the crossval/headline stages, both protocols, with intervals."""
+    from ..evaluation.headline import MODEL_PREFIX, best_retrieval, wide
+
+    table = _csv(reports / "headline.csv")
+    if table is None:
+        return None
+    s = Section(title)
+    n_folds, n_pairs = int(table["n_folds"].max()), int(table[table.metric == "dtw_mt"]["n_pairs"].max())
+    s.text.append(
+        f"Every method on the same {n_pairs} test pairs, pooled over {n_folds} grouped folds (no group of pairs in two "
+        "folds): mean and 95% percentile-bootstrap interval over pairs. **Fair protocol** (the headline): a method "
+        "sees only the test pair's point cloud and instruction and the training data; its start waypoint (pose and "
+        "gripper status) is the retrieved nearest neighbour's. **Thesis protocol** (Table 5-3 as published): the "
+        "expert's start pose is given, which is part of the answer; the first gripper status is still the "
+        "retrieved one. Floors: stand_still (the start waypoint held), chance, nn_replay, knn_medoid, "
+        "raw_feature_nn, dme_nn (the thesis's state of the art); ceilings: oracle_retrieval (the training "
+        "demonstration closest to the expert) and same_pair (the pair's other demonstrations: the human level). "
+        "Interaction-pose error: the waypoint closest to the part, against the expert's, in cm and degrees. "
+        "Early stopping and the sampling bias were chosen on each fold's validation pairs.")
+    for protocol in ("fair", "thesis"):
+        if (table.protocol == protocol).any():
+            s.tables.append((f"{protocol} protocol", wide(table, protocol)))
+            base = best_retrieval(table, protocol)
+            diff = table[(table.protocol == protocol) & (table.metric == "dtw_mt_paired_diff")]
+            if len(diff):
+                d = diff[["method", "mean", "ci_low", "ci_high", "n_pairs"]].set_index("method").round(3)
+                s.tables.append((f"{protocol} protocol: DTW-MT of each model minus {base} (the best retrieval "
+                                 "baseline), per pair; an interval below 0 means the model is better", d))
+    models = sorted(m for m in table.method.unique() if m.startswith(MODEL_PREFIX))
+    val = _csv(reports / "validation.csv")
+    if val is not None:
+        v = val[(val.metric == "dtw_mt") & val.method.isin([*models, "stand_still", "dme_nn", "knn_medoid"])]
+        s.tables.append(("validation pairs (fair protocol, where choices are made): DTW-MT",
+                         v[["method", "mean", "ci_low", "ci_high", "n_pairs"]].set_index("method").round(3)))
+    choices = []
+    for f in sorted((reports / "crossval").glob("fold_*/choices.json")):
+        for model, ch in json.loads(f.read_text()).items():
+            by_bias = ch.get("val_dtw_mt_by_bias") or {}
+            choices.append({"fold": f.parent.name, "model": model,
+                            "kept (decoder epoch / DME step)": ch.get("best_epoch", ch.get("encoder_best_step")),
+                            "epochs run": ch.get("epochs_run"), "bias": ch.get("bias"),
+                            "validation DTW-MT": ch.get("encoder_val_nn_dtw_mt", min(by_bias.values(), default=None))})
+    if choices:
+        s.tables.append(("choices made on validation, per fold", pd.DataFrame(choices).set_index(["fold", "model"])))
+    s.figures.append(("headline, fair protocol", reports / "figures" / "headline.png"))
+    return s
+
+
 def build_sections(root: Path, reports: Path, runs: pd.DataFrame, params_text: str,
                    real_reports: Path | None = None) -> list[Section]:
-    sections = [s for s in [data_section(reports), *encoder_sections(reports), *decoder_sections(reports),
-                            ablation_section(reports)] if s is not None]
+    sections = [s for s in [headline_section(reports), data_section(reports), *encoder_sections(reports),
+                            *decoder_sections(reports), ablation_section(reports)] if s is not None]
     if real_reports is not None and (real_reports / "metrics").exists():
-        real = [s for s in [data_section(real_reports, "Real data (dme_npy): data card"),
+        real = [s for s in [headline_section(real_reports, "Real data (dme_npy): headline, cross-validated"),
+                            data_section(real_reports, "Real data (dme_npy): data card"),
                             *encoder_sections(real_reports), *decoder_sections(real_reports)] if s is not None]
         for s in real:
             if not s.title.startswith("Real data"):
                 s.title = f"Real data (dme_npy): {s.title}"
-            # numbers only: figures of the real demonstrations stay out of the repository
+            # numbers only here: the real pipeline's own report (reports/real/report.md) has its figures
             s.figures = []
         sections += real
     prov = Section("Provenance")

@@ -147,8 +147,9 @@ def train_decoder(
     log_fn: LogFn | None = None,
     eval_fn: EvalFn | None = None,
     progress: bool = True,
+    patience: int | None = None,
 ) -> dict[str, float]:
-    """Train ``model`` in place; return the last epoch's metrics.
+    """Train ``model`` in place; return the last epoch's metrics (with ``patience``: the best epoch's).
 
     ``*_inputs`` are ``dec_inputs``-like (N, T, 10) sequences, ``*_context`` (N, C) or None for a
     ``context_dim=0`` model; ``test_inputs`` may be None (no test metrics). After every epoch e
@@ -156,6 +157,10 @@ def train_decoder(
     the epoch's batches, per predicted step), ``test/loss``, ``test/nll_*``, ``lr`` (the rate used
     in the epoch) and whatever ``eval_fn(model, e)`` returned; then the checkpoint is written.
     If ``checkpoint_path`` exists, training resumes after its last epoch (its settings must match).
+    With ``patience`` (early stopping; ``test_inputs`` are then the validation split) training
+    stops once ``test/loss`` has not improved for ``patience`` epochs, the model is left with
+    the weights of its best epoch, and the result carries ``best_epoch``; the best weights are
+    kept in the checkpoint, so a resumed run stops where an uninterrupted one would.
     Raises :class:`TrainingDivergedError` when a loss term turns NaN/inf.
     """
     settings = _check_settings(epochs, batch_size, lr, lr_decay, clip, alpha, beta, gamma)
@@ -165,19 +170,25 @@ def train_decoder(
     if has_test:  # checked and moved once, before the first epoch rather than after it
         test_inputs, test_context = _prepare(model, test_inputs, test_context, "test")
     settings["n_train"] = len(x_train)
+    if patience is not None and not has_test:
+        raise ValueError("early stopping (patience) needs validation inputs (test_inputs)")
+    settings["patience"] = patience
 
     optimizer = torch.optim.Adam(model.parameters(), lr=lr)
     scheduler = torch.optim.lr_scheduler.ExponentialLR(optimizer, gamma=lr_decay)
     history: list[dict[str, float]] = []
     start_epoch = 0
+    best: dict[str, Any] = {"epoch": 0, "loss": math.inf, "state": None}
     if checkpoint_path is not None and Path(checkpoint_path).exists():
         state = load_checkpoint(checkpoint_path, model=model, optimizer=optimizer, scheduler=scheduler)
         _check_resume(checkpoint_path, state["extra"].get("settings", {}), settings)
         start_epoch, history = state["epoch"], state["history"]
+        best = state["extra"].get("best", best)
     else:
         torch.manual_seed(seed)  # dropout's RNG: a fresh run is a function of its seed
 
-    epochs_left = range(start_epoch + 1, epochs + 1)
+    stopped = patience is not None and best["epoch"] and start_epoch - best["epoch"] >= patience
+    epochs_left = range(start_epoch + 1, epochs + 1) if not stopped else range(0)
     bar = tqdm(epochs_left, initial=start_epoch, total=epochs, desc="train_decoder", disable=not progress)
     for epoch in bar:
         lr_now = optimizer.param_groups[0]["lr"]
@@ -193,16 +204,24 @@ def train_decoder(
         if log_fn is not None:
             log_fn(metrics, step=epoch)
         history.append({"epoch": epoch, **metrics})
+        if patience is not None and metrics["test/loss"] < best["loss"]:
+            best = {"epoch": epoch, "loss": metrics["test/loss"],
+                    "state": {k: v.detach().clone() for k, v in model.state_dict().items()}}
         if checkpoint_path is not None:
             save_checkpoint(
                 checkpoint_path, model=model, epoch=epoch, optimizer=optimizer, scheduler=scheduler,
-                history=history, extra={"settings": settings},
+                history=history, extra={"settings": settings, "best": best},
             )
         postfix = {"loss": f"{metrics['train/loss']:.3f}"}
         if has_test:
             postfix["test"] = f"{metrics['test/loss']:.3f}"
         bar.set_postfix(postfix)
+        if patience is not None and epoch - best["epoch"] >= patience:
+            break  # no better validation loss for `patience` epochs
     bar.close()
+    if patience is not None and best["state"] is not None:
+        model.load_state_dict(best["state"])
+        return {**history[best["epoch"] - 1], "best_epoch": best["epoch"], "epochs_run": len(history)}
     return dict(history[-1]) if history else {}
 
 

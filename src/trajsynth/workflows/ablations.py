@@ -1,5 +1,12 @@
-"""Stage ablations, one job: a short decoder training with one thing changed, scored like
-Table 5-3 (generated from the expert's start pose) and Table 5-4 (from the nearest neighbour's)."""
+"""Stage ablations, one job: a short decoder training with one thing changed.
+
+Choices are made on validation: each job carves validation pairs (by object) out of the
+training pairs, trains on the rest, and scores its generator on the validation pairs and, once,
+on the test pairs (marked test/ in the table), both ways: from the expert's start pose (the
+thesis protocol, Table 5-3) and from the nearest neighbour's (Table 5-4). The first gripper
+status is always the retrieved one. The validation pairs' nearest neighbours are retrieved
+among the remaining training demonstrations with the pipeline's encoder.
+"""
 
 from __future__ import annotations
 
@@ -7,27 +14,52 @@ import dataclasses
 from pathlib import Path
 from typing import Callable
 
+import numpy as np
+import pandas as pd
+
 from ..config.schema import Config
 from ..data.contexts import Contexts
+from ..data.groups import validation_split
 from ..data.processed import ProcessedDataset
-from ..evaluation.synthesis import Generator, synthesis_tables
+from ..evaluation.methods import neighbours
+from ..evaluation.synthesis import Generator, score_generator
 from .decoder import load_model, test_pair_arrays, train_variants
+from .encoder import embed, load_encoder
 
 
-def run_job(c: Config, ds: ProcessedDataset, ctx: Contexts, *, models: Path, checkpoints: Path,
+def with_validation(ds: ProcessedDataset, val_pairs: np.ndarray) -> ProcessedDataset:
+    """A copy of ``ds`` whose pairs ``val_pairs`` (and their demonstrations) are in split "val"."""
+    pairs = ds.pairs.copy()
+    pairs.loc[pairs.index[val_pairs], "split"] = "val"
+    demos = ds.demos.assign(split=pairs["split"].to_numpy()[ds.demos["pair_id"].to_numpy()])
+    return dataclasses.replace(ds, pairs=pairs, demos=demos)
+
+
+def run_job(c: Config, ds: ProcessedDataset, ctx: Contexts, *, models: Path, checkpoints: Path, encoder_path: Path,
             log: Callable | None = None) -> dict:
+    train_pairs = ds.split_index("train", of="pairs")
+    groups = pd.factorize(ds.pairs["object_id"])[0]
+    _, val_pairs = validation_split(train_pairs, groups, c.evaluate.val_fraction, c.seed)
+    fit = with_validation(ds, val_pairs)
     short = dataclasses.replace(c, train_decoder=dataclasses.replace(c.train_decoder, epochs=c.ablations.epochs))
-    final = train_variants(short, ds, ctx, [c.context], models_dir=models, checkpoints=checkpoints,
+    final = train_variants(short, fit, ctx, [c.context], models_dir=models, checkpoints=checkpoints,
                            log=log, jobs=1, curves=False, prefix="epoch")[c.context]
-    metrics = {"epochs": c.ablations.epochs, **{k: v for k, v in final.items() if k.startswith(("train/", "test/"))}}
-    sel, emb, expert, nn, chance = test_pair_arrays(ds, ctx, c.seed)
+    metrics = {"epochs": c.ablations.epochs, **{f"test/{k.split('/', 1)[1]}": v for k, v in final.items()
+                                                 if k.startswith("test/")},
+               **{k: v for k, v in final.items() if k.startswith("train/")}}
+    gen = Generator(load_model(models / f"{c.context}.pt"), c.context, ds.norm_mean, ds.norm_std,
+                    steps=ds.traj25.shape[1])
+    kw = dict(n_samples=c.ablations.n_samples, bias=c.train_decoder.bias, seed=c.seed)
+    # validation: experts are the pairs' optimal demonstrations, neighbours come from the fit demos only
+    expert_all = ctx.pairs["expert_demo_id"].to_numpy()
+    val = val_pairs[expert_all[val_pairs] >= 0]
+    if len(val):
+        pair_emb, demo_emb = embed(load_encoder(encoder_path), ds)
+        fit_demos = fit.split_index("train")
+        nn_val = fit_demos[neighbours(pair_emb[val], demo_emb[fit_demos], 1)[:, 0]]
+        metrics.update({f"val/{k}": v for k, v in score_generator(gen, ds.traj25, ctx.pair_embedding[val],
+                                                                   expert_all[val], nn_val, **kw).items()})
+    sel, emb, expert, nn, _ = test_pair_arrays(ds, ctx, c.seed)
     if len(sel):
-        gen = Generator(load_model(models / f"{c.context}.pt"), c.context, ds.norm_mean, ds.norm_std,
-                        steps=ds.traj25.shape[1])
-        tables = synthesis_tables({c.context: gen}, c.context, ds.traj25, emb, expert, nn, chance,
-                                  n_samples=c.ablations.n_samples, bias=c.train_decoder.bias, seed=c.seed)
-        row = tables["table_5_3"].iloc[0]
-        from_nn = tables["table_5_4"].set_index("model").loc[f"rnn_{c.context}"]
-        metrics.update({"test/dtw_mt": row.dtw_mt, "test/accuracy": row.accuracy,
-                        "test/dtw_mt_from_nn": from_nn.dtw_mt, "test/accuracy_from_nn": from_nn.accuracy})
+        metrics.update({f"test/{k}": v for k, v in score_generator(gen, ds.traj25, emb, expert, nn, **kw).items()})
     return metrics

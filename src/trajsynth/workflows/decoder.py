@@ -202,7 +202,7 @@ def _synthesis_figure(gen: Generator, ds, ctx, sel, emb, expert, nn, t, seed, pa
     if gen.variant != "none":
         context = build_context(torch.as_tensor(emb[pick]), torch.as_tensor(exp_traj[:, 0, 3:10], dtype=torch.float32),
                                 gen.variant, embedding_dim=emb.shape[1]).numpy()
-    first = np.argmax(exp_traj[:, 0, :3], axis=1)
+    first = np.argmax(ds.traj25[nn[pick], 0, :3], axis=1)  # the retrieved status, never the expert's
     out = sample_trajectories(gen.model, k, gen.steps, context=context, start_pose=exp_traj[:, 0, 3:10],
                               first_gripper=first, norm_mean=ds.norm_mean, norm_std=ds.norm_std, bias=t.bias, seed=seed)
     panels = []

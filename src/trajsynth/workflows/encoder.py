@@ -21,9 +21,10 @@ from ..models.encoder import DMEEncoder, EncoderConfig
 from ..training.encoder_training import EncoderData, train_encoder
 
 
-def dtw_matrix(traj15: np.ndarray, path: Path) -> np.ndarray:
+def dtw_matrix(traj15: np.ndarray, path: Path, write: bool = True) -> np.ndarray:
     """The DTW-MT matrix of all demonstrations, computed once and kept at ``path`` while the
-    demonstrations are the same (the file holds a hash of them)."""
+    demonstrations are the same (the file holds a hash of them). ``write=False``: a stage that
+    only reads the matrix recomputes a stale one in memory and leaves the file to its owner."""
     key = hashlib.sha256(np.ascontiguousarray(traj15, dtype=np.float64).tobytes()).hexdigest()
     if path.exists():
         with np.load(path, allow_pickle=False) as z:
@@ -31,6 +32,8 @@ def dtw_matrix(traj15: np.ndarray, path: Path) -> np.ndarray:
                 print(f"[train_encoder] DTW-MT matrix reused from {path}")
                 return z["dtw"]
     dtw = dtw_mt_matrix(list(traj15))
+    if not write:
+        return dtw
     with atomic_path(path) as tmp:
         with open(tmp, "wb") as fh:
             np.savez(fh, dtw=dtw, key=np.array(key))

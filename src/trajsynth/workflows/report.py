@@ -31,8 +31,8 @@ def _gather_figures(sections, folder: Path) -> None:
 
 
 def run_report(root: Path, reports: Path, uri: str, experiment: str, *, commit: str,
-               real_reports: Path | None = None) -> dict:
-    runs = latest_runs(uri, experiment)
+               real_reports: Path | None = None, data_source: str | None = None) -> dict:
+    runs = latest_runs(uri, experiment, data_source)
     params_text = (root / "params.yaml").read_text() if (root / "params.yaml").exists() else ""
     sections = build_sections(root, reports, runs, params_text, real_reports)
     _gather_figures(sections, reports / "figures" / "report")

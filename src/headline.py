@@ -1,0 +1,32 @@
+"""Stage `headline`: the cross-validated folds pooled into the headline table (every method's
+mean and 95% bootstrap interval per protocol and metric, each model's paired difference from
+the best retrieval baseline), its figure, and the validation table the choices were made on.
+
+    python src/headline.py experiment=real_data     # reads <paths.reports>/crossval/fold_*/
+"""
+
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig
+
+from trajsynth.stage import run_stage
+
+
+@hydra.main(config_path="../conf", config_name="headline", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    with run_stage(cfg, inputs=[Path(cfg.paths.reports) / "crossval"]) as (c, run):
+        from trajsynth.workflows.crossval import run_headline
+
+        reports = Path(c.paths.reports)
+        out = run_headline(c, reports / "crossval", reports)
+        run.log_metrics(out["metrics"])
+        for path in (reports / "headline.csv", reports / "validation.csv", out["figure"]):
+            run.log_artifact(path)
+        print(out["wide"]["fair"].to_string())
+    main_model = f"rnn_mdn_{c.evaluate.models[-1]}/dtw_mt_paired_diff"
+    return out["metrics"].get(main_model, float("nan"))
+
+
+if __name__ == "__main__":
+    main()

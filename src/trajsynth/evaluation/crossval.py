@@ -1,0 +1,289 @@
+"""One fold of the cross-validated evaluation: train on the fold's training pairs, choose on its
+validation pairs, score every method on its test pairs under both protocols.
+
+What each step may read (the fair protocol, checked by a test that replaces the test
+demonstrations by NaN): training uses the training pairs' demonstrations, choices (early
+stopping, sampling bias) the validation pairs'; test pairs contribute only their point cloud
+and instruction until :func:`score_fold` compares the answers with their demonstrations.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+import pandas as pd
+import torch
+
+from ..data.preprocess import decoder_inputs
+from ..data.processed import ProcessedDataset
+from ..evaluation.baselines import chance_baseline
+from ..metrics import dtw_mt
+from ..models.decoder import DecoderConfig, TrajectoryDecoder, build_context, context_dim_for
+from ..models.encoder import DMEEncoder, EncoderConfig
+from ..training.decoder_training import train_decoder
+from ..training.encoder_training import EncoderData, optimal_demos, train_encoder
+from . import methods
+from .scoring import score_method
+from .synthesis import Generator
+
+
+@dataclass
+class FoldSplit:
+    fold: int
+    train_pairs: np.ndarray
+    val_pairs: np.ndarray
+    test_pairs: np.ndarray
+
+
+@dataclass
+class FoldSettings:
+    """What a fold trains and how it chooses (the ``evaluate`` section of params.yaml)."""
+
+    encoder: EncoderConfig
+    encoder_training: dict  # keyword arguments of train_encoder
+    decoder: DecoderConfig  # context_dim is set per variant
+    decoder_training: dict  # keyword arguments of train_decoder (epochs = the most it may run)
+    models: list[str] = field(default_factory=lambda: ["full"])  # context variants scored
+    patience: int = 10
+    bias_grid: list[float] = field(default_factory=lambda: [0.0])
+    n_samples: int = 10
+    k: int = 5
+    chance_draws: int = 10
+    seed: int = 0
+
+
+@dataclass
+class FoldResult:
+    scores: pd.DataFrame  # long: pair_id, method, protocol, metric, value
+    choices: dict  # per model: best epoch, chosen bias, validation DTW-MT per bias
+    val_scores: pd.DataFrame  # the same long table on the validation pairs (fair protocol)
+
+
+def _demos_of(demo_pair: np.ndarray, pairs: np.ndarray) -> np.ndarray:
+    return np.flatnonzero(np.isin(demo_pair, pairs))
+
+
+def optimal_among(dtw15: np.ndarray, demo_pair: np.ndarray, pairs: np.ndarray, candidates: np.ndarray) -> np.ndarray:
+    """The optimal demonstration of each pair among ``candidates`` (dataset demo ids), reading
+    only the candidates' block of the DTW-MT matrix."""
+    candidates = np.asarray(candidates)
+    local = optimal_demos(dtw15[np.ix_(candidates, candidates)], demo_pair[candidates], pairs)
+    return np.where(local >= 0, candidates[np.maximum(local, 0)], -1)
+
+
+def train_fold_encoder(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit, s: FoldSettings,
+                       log: Callable | None = None) -> tuple[DMEEncoder, dict]:
+    """The DME trained on the training pairs; of its snapshots (every ``eval_every`` steps) the
+    one whose nearest neighbours are closest to the validation pairs' experts is kept (mean
+    DTW-MT at 25 waypoints). Only training and validation demonstrations enter."""
+    demo_pair = ds.demos["pair_id"].to_numpy()
+    known = _demos_of(demo_pair, np.concatenate([split.train_pairs, split.val_pairs]))
+    local = {d: i for i, d in enumerate(known)}
+    train_demos = _demos_of(demo_pair, split.train_pairs)
+    val_demos = _demos_of(demo_pair, split.val_pairs)
+    data = EncoderData(pc_grid=ds.pc_grid.astype(np.float32), bow=ds.bow.astype(np.float32),
+                       traj15=ds.traj15[known].astype(np.float32), demo_pair=demo_pair[known].astype(np.int64),
+                       train_pairs=np.asarray(split.train_pairs), test_pairs=np.asarray(split.val_pairs),
+                       train_demos=np.array([local[d] for d in train_demos]),
+                       test_demos=np.array([local[d] for d in val_demos]))
+    val_pairs = split.val_pairs[np.isin(split.val_pairs, demo_pair)]
+    val_experts = ds.traj25[optimal_among(dtw15, demo_pair, val_pairs, val_demos)]
+    torch.manual_seed(s.seed)
+    model = DMEEncoder(s.encoder)
+    best = {"val/nn_dtw_mt": math.inf, "step": 0, "state": None}
+
+    def select(metrics: dict, step: int) -> None:
+        if len(val_pairs):
+            was_training = model.training
+            model.eval()
+            with torch.no_grad():
+                pair_emb = model.embed_pairs(torch.as_tensor(ds.pc_grid[val_pairs], dtype=torch.float32),
+                                             torch.as_tensor(ds.bow[val_pairs], dtype=torch.float32)).numpy()
+                demo_emb = model.embed_trajs(torch.as_tensor(ds.traj15[train_demos], dtype=torch.float32)).numpy()
+            model.train(was_training)
+            nn = train_demos[methods.neighbours(pair_emb, demo_emb, 1)[:, 0]]
+            metrics["val/nn_dtw_mt"] = float(np.mean([dtw_mt(a, b) for a, b in zip(ds.traj25[nn], val_experts)]))
+            if metrics["val/nn_dtw_mt"] < best["val/nn_dtw_mt"]:
+                best.update({"val/nn_dtw_mt": metrics["val/nn_dtw_mt"], "step": step,
+                             "state": {k: v.detach().clone() for k, v in model.state_dict().items()}})
+        if log is not None:
+            log(metrics, step)
+
+    train_encoder(model, data, dtw15[np.ix_(known, known)], seed=s.seed, log_fn=select, progress=False,
+                  **s.encoder_training)
+    if best["state"] is not None:
+        model.load_state_dict(best["state"])
+    return model.eval(), {"encoder_best_step": best["step"], "encoder_val_nn_dtw_mt": best["val/nn_dtw_mt"]}
+
+
+def _contexts(emb: np.ndarray, start_pose: np.ndarray, variant: str) -> np.ndarray | None:
+    if variant == "none":
+        return None
+    return build_context(torch.as_tensor(emb), torch.as_tensor(start_pose, dtype=torch.float32), variant,
+                         embedding_dim=emb.shape[1]).numpy()
+
+
+def train_fold_decoder(variant: str, ds: ProcessedDataset, pair_emb: np.ndarray, train_demos: np.ndarray,
+                       val_demos: np.ndarray, s: FoldSettings, log: Callable | None = None) -> tuple[Generator, dict]:
+    """One RNN-MDN on the training demonstrations (offsets normalised with their statistics),
+    early-stopped on the validation demonstrations' loss."""
+    demo_pair = ds.demos["pair_id"].to_numpy()
+    both = np.concatenate([train_demos, val_demos])
+    inputs, mean, std = decoder_inputs(ds.traj25[both], np.arange(len(train_demos)))
+    start = ds.traj25[both, 0, 3:10]
+    ctx = _contexts(pair_emb[demo_pair[both]], start, variant)
+    n = len(train_demos)
+    torch.manual_seed(s.seed)
+    model = TrajectoryDecoder(dataclasses.replace(s.decoder, context_dim=context_dim_for(variant, pair_emb.shape[1])))
+    final = train_decoder(model, inputs[:n], None if ctx is None else ctx[:n], inputs[n:],
+                          None if ctx is None else ctx[n:], seed=s.seed, patience=s.patience, progress=False,
+                          log_fn=log, **s.decoder_training)
+    return Generator(model.eval(), variant, mean, std, steps=ds.traj25.shape[1]), final
+
+
+@dataclass
+class Retrieval:
+    """What retrieval answers for a set of pairs (demo indices into the dataset)."""
+
+    nn: np.ndarray  # (n,) DME nearest neighbour
+    knn_medoid: np.ndarray  # (n,)
+    raw_nn: np.ndarray  # (n,)
+    chance: np.ndarray  # (n, draws)
+
+
+def retrieve(ds: ProcessedDataset, dtw15: np.ndarray, pairs: np.ndarray, pair_emb: np.ndarray, train_demo_emb: np.ndarray,
+             train_demos: np.ndarray, train_pairs: np.ndarray, s: FoldSettings) -> Retrieval:
+    demo_pair = ds.demos["pair_id"].to_numpy()
+    near = train_demos[methods.neighbours(pair_emb[pairs], train_demo_emb, s.k)]  # (n, k) dataset demo ids
+    feats = methods.raw_features(ds.pc_grid, ds.bow)
+    train_pairs = train_pairs[np.isin(train_pairs, demo_pair[train_demos])]  # pairs with demonstrations
+    nearest_pair = train_pairs[methods.raw_feature_nn(feats[pairs], feats[train_pairs])]
+    raw_nn = optimal_among(dtw15, demo_pair, nearest_pair, train_demos)
+    chance = train_demos[chance_baseline(len(pairs), len(train_demos), n_draws=s.chance_draws, seed=s.seed).T]
+    return Retrieval(nn=near[:, 0], knn_medoid=methods.medoid(near, dtw15), raw_nn=raw_nn, chance=chance)
+
+
+def answers(ds: ProcessedDataset, r: Retrieval, pair_emb: np.ndarray, generators: dict[str, Generator],
+            bias: dict[str, float], s: FoldSettings, protocol: str, expert_traj: np.ndarray | None = None,
+            seed: int = 0) -> dict[str, np.ndarray]:
+    """Every method's trajectories for n pairs under ``protocol``; reads demonstrations of the
+    pairs themselves only for the ``thesis`` protocol's start pose (``expert_traj``)."""
+    t25 = ds.traj25
+    nn = t25[r.nn]
+    start = methods.start_waypoints(protocol, nn, expert_traj)
+    out = {"stand_still": methods.stand_still(start, t25.shape[1]), "nn_replay": methods.replay(nn, start),
+           "dme_nn": nn, "knn_medoid": t25[r.knn_medoid], "raw_feature_nn": t25[r.raw_nn], "chance": t25[r.chance]}
+    first = np.argmax(start[:, :3], axis=1)
+    for k, (variant, gen) in enumerate(generators.items()):
+        out[f"rnn_mdn_{variant}"] = gen.generate(pair_emb, start[:, 3:10], first, n_samples=s.n_samples,
+                                                 bias=bias[variant], seed=seed + k)
+    return out
+
+
+def choose_bias(gen: Generator, ds: ProcessedDataset, r: Retrieval, pair_emb: np.ndarray, experts: np.ndarray,
+                s: FoldSettings) -> tuple[float, dict]:
+    """The sampling bias with the lowest mean DTW-MT on the validation pairs (fair protocol)."""
+    nn = ds.traj25[r.nn]
+    start = methods.start_waypoints("fair", nn)
+    first = np.argmax(start[:, :3], axis=1)
+    val = {}
+    for b in s.bias_grid:
+        g = gen.generate(pair_emb, start[:, 3:10], first, n_samples=s.n_samples, bias=b, seed=s.seed)
+        val[float(b)] = float(score_method(g, ds.traj25[experts], range(len(experts)), "m", "fair")
+                              .query("metric == 'dtw_mt'")["value"].mean())
+    return min(val, key=val.get), val
+
+
+def score_fold(ds: ProcessedDataset, answers_by_protocol: dict[str, dict[str, np.ndarray]], pairs: np.ndarray,
+               experts: np.ndarray, oracle_pool: np.ndarray) -> pd.DataFrame:
+    """The long score table of every method on ``pairs`` (their experts ``experts``), plus the
+    two ceilings, which read the pairs' demonstrations by definition."""
+    t25, demo_pair = ds.traj25, ds.demos["pair_id"].to_numpy()
+    expert_traj = t25[experts]
+    frames = [score_method(trajs, expert_traj, pairs, method, protocol)
+              for protocol, by_method in answers_by_protocol.items() for method, trajs in by_method.items()]
+    oracle = t25[oracle_pool[methods.oracle(expert_traj, t25[oracle_pool])]]
+    others = [t25[np.setdiff1d(np.flatnonzero(demo_pair == p), [e])] for p, e in zip(pairs, experts)]
+    for protocol in answers_by_protocol:
+        frames.append(score_method(oracle, expert_traj, pairs, "oracle_retrieval", protocol))
+        frames.append(score_method(others, expert_traj, pairs, "same_pair", protocol))
+    return pd.concat(frames, ignore_index=True)
+
+
+@dataclass
+class FittedFold:
+    """What a fold learned and chose, from its training and validation pairs only."""
+
+    pair_emb: np.ndarray  # (P, M) every pair's embedding (from its point cloud and instruction)
+    train_emb: np.ndarray  # (D_train, M) the training demonstrations' embeddings
+    train_demos: np.ndarray
+    generators: dict[str, Generator]
+    bias: dict[str, float]
+    choices: dict
+    val_pairs: np.ndarray
+    val_scores: pd.DataFrame  # every method on the validation pairs (fair protocol)
+
+
+def fit_fold(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit, s: FoldSettings,
+             log: Callable | None = None) -> FittedFold:
+    """Train the encoder and the decoders on the training pairs; early stopping, the sampling
+    bias and the validation scores of every method on the validation pairs."""
+    demo_pair = ds.demos["pair_id"].to_numpy()
+    train_demos = _demos_of(demo_pair, split.train_pairs)
+    val_demos = _demos_of(demo_pair, split.val_pairs)
+    encoder, encoder_choice = train_fold_encoder(ds, dtw15, split, s, log=_prefixed(log, "encoder"))
+    with torch.no_grad():
+        pair_emb = encoder.embed_pairs(torch.as_tensor(ds.pc_grid, dtype=torch.float32),
+                                       torch.as_tensor(ds.bow, dtype=torch.float32)).numpy()
+        train_emb = encoder.embed_trajs(torch.as_tensor(ds.traj15[train_demos], dtype=torch.float32)).numpy()
+    val_pairs = split.val_pairs[np.isin(split.val_pairs, demo_pair)]
+    generators, bias, choices = {}, {}, {"dme": encoder_choice}
+    val_r = retrieve(ds, dtw15, val_pairs, pair_emb, train_emb, train_demos, split.train_pairs, s)
+    val_experts = optimal_among(dtw15, demo_pair, val_pairs, val_demos)
+    for variant in s.models:
+        gen, final = train_fold_decoder(variant, ds, pair_emb, train_demos, val_demos, s,
+                                        log=_prefixed(log, f"rnn_mdn_{variant}"))
+        bias[variant], per_bias = choose_bias(gen, ds, val_r, pair_emb[val_pairs], val_experts, s)
+        generators[variant] = gen
+        choices[f"rnn_mdn_{variant}"] = {"best_epoch": final.get("best_epoch"), "epochs_run": final.get("epochs_run"),
+                                         "val_loss": final.get("test/loss"), "bias": bias[variant],
+                                         "val_dtw_mt_by_bias": per_bias}
+    val_answers = answers(ds, val_r, pair_emb[val_pairs], generators, bias, s, "fair", seed=s.seed)
+    val_scores = score_fold(ds, {"fair": val_answers}, val_pairs, val_experts, train_demos)
+    return FittedFold(pair_emb=pair_emb, train_emb=train_emb, train_demos=train_demos, generators=generators,
+                      bias=bias, choices=choices, val_pairs=val_pairs, val_scores=val_scores)
+
+
+def fair_answers(ds: ProcessedDataset, dtw15: np.ndarray, fitted: FittedFold, split: FoldSplit, pairs: np.ndarray,
+                 s: FoldSettings) -> tuple[Retrieval, dict[str, np.ndarray]]:
+    """Every method's answer for ``pairs`` under the fair protocol: from their point clouds and
+    instructions and the training data only."""
+    r = retrieve(ds, dtw15, pairs, fitted.pair_emb, fitted.train_emb, fitted.train_demos, split.train_pairs, s)
+    return r, answers(ds, r, fitted.pair_emb[pairs], fitted.generators, fitted.bias, s, "fair", seed=s.seed + 1000)
+
+
+def run_fold(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit, s: FoldSettings,
+             log: Callable | None = None) -> FoldResult:
+    """Train, choose on validation, answer and score the test pairs of one fold."""
+    demo_pair = ds.demos["pair_id"].to_numpy()
+    fitted = fit_fold(ds, dtw15, split, s, log)
+    test_pairs = split.test_pairs[np.isin(split.test_pairs, demo_pair)]
+    r, fair = fair_answers(ds, dtw15, fitted, split, test_pairs, s)
+    experts = optimal_demos(dtw15, demo_pair, test_pairs)  # the test demonstrations are read from here on
+    thesis = answers(ds, r, fitted.pair_emb[test_pairs], fitted.generators, fitted.bias, s, "thesis",
+                     ds.traj25[experts], seed=s.seed + 2000)
+    scores = score_fold(ds, {"fair": fair, "thesis": thesis}, test_pairs, experts, fitted.train_demos)
+    scores.insert(0, "fold", split.fold)
+    val_scores = fitted.val_scores.copy()
+    val_scores.insert(0, "fold", split.fold)
+    return FoldResult(scores=scores, choices=fitted.choices, val_scores=val_scores)
+
+
+def _prefixed(log: Callable | None, prefix: str) -> Callable | None:
+    if log is None:
+        return None
+    return lambda metrics, step: log({f"{prefix}/{k}": v for k, v in metrics.items()}, step)
