@@ -23,9 +23,9 @@ data:
     sloppy_fraction: 0.1
     points_per_part: 400
     # difficulty (0 everywhere: six cleanly separated families, near-perfect retrieval)
-    family_overlap: 0.3         # share of parts shaped like a look-alike family's, and of levers pushed down like buttons
+    family_overlap: 0.4         # share of parts shaped like a look-alike family's (half as many levers pushed down like buttons)
     user_style: 1.0             # spread of each user's persistent habits (offsets, start, height, orientation, speed); 0 = all alike
-    instruction_ambiguity: 0.2  # share of manual steps worded vaguely enough to fit several families
+    instruction_ambiguity: 0.3  # share of manual steps worded vaguely enough to fit several families
     part_pose_spread: 90.0      # degrees a part may turn about the vertical (parts do not all face the robot)
 
 preprocess:

@@ -1,8 +1,7 @@
 #!/usr/bin/env bash
-# The pipeline on the real Robobarista export (data=dme_npy), into data/real, models/real and
-# reports/real, beside the synthetic run. The report stage adds a section for it.
+# The pipeline on the real Robobarista export (data=dme_npy) into data/real, models/real and
+# reports/real: a DVC pipeline of its own (pipelines/real/dvc.yaml, with its own dvc.lock),
+# including the cross-validated evaluation (crossval, headline) and its report.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-for stage in download preprocess train_encoder export_contexts tsne train_decoder; do
-  python "src/$stage.py" experiment=real_data "$@"
-done
+dvc repro pipelines/real/dvc.yaml "$@"

@@ -141,7 +141,8 @@ def test_killed_dvc_repro_leaves_no_half_written_output(project):
         json.loads(p.read_text())
     out = run_in(project, "dvc", "repro", "train_encoder").stdout
     assert "Running stage 'train_encoder'" in out
-    assert "changed" not in run_in(project, "dvc", "status").stdout.split("\n")[0] or True
+    status = run_in(project, "dvc", "status", "train_encoder").stdout  # the stage and everything upstream
+    assert "up to date" in status, status
     ProcessedDataset.load(project / "data" / "processed")
     assert (project / "models" / "encoder" / "encoder.pt").exists()
     leftovers = [p for p in project.rglob(".*.tmp")]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import re
 import time
@@ -17,9 +18,11 @@ from sklearn.neighbors import NearestCentroid
 
 from trajsynth.data.raw_writer import write_raw_dataset
 from trajsynth.data.records import GRIPPER_STATES
-from trajsynth.data.synthetic import FAMILIES, GRIPPER_PATTERNS, generate_synthetic
+from trajsynth.data.synthetic import DIFFICULTY, FAMILIES, GRIPPER_PATTERNS, POSITION_LIMIT, generate_synthetic
 
 TINY = dict(n_objects=6, n_parts=8, n_instructions=8, n_demos=30, n_users=5)
+EASY = dict(family_overlap=0.0, user_style=0.0, instruction_ambiguity=0.0, part_pose_spread=0.0)  # no difficulty
+MID = dict(n_objects=40, n_parts=80, n_instructions=80, n_demos=400, n_users=20)  # big enough for statistics
 SECONDS = {}  # measured by the module fixtures, printed by the tests
 
 
@@ -29,6 +32,19 @@ def default_ds():
     ds = generate_synthetic(seed=0)
     SECONDS["generate"] = time.perf_counter() - start
     return ds
+
+
+@pytest.fixture(scope="module")
+def canonical_ds():
+    """The default dataset with every part facing the robot: family motions are defined in the
+    part's own frame, and this is it."""
+    return generate_synthetic(seed=0, part_pose_spread=0.0)
+
+
+@pytest.fixture(scope="module")
+def easy_ds():
+    """The default size without any of the difficulty knobs."""
+    return generate_synthetic(seed=0, **EASY)
 
 
 @pytest.fixture(scope="module")
@@ -75,6 +91,9 @@ def _same(a, b) -> bool:
 def test_same_seed_same_dataset_other_seed_different():
     a, b, c = (generate_synthetic(**TINY, seed=s) for s in (3, 3, 4))
     assert _same(_fingerprint(a), _fingerprint(b))
+    hard = dict(family_overlap=0.8, user_style=2.5, instruction_ambiguity=0.7, part_pose_spread=150.0)
+    assert _same(_fingerprint(generate_synthetic(**MID, **hard, seed=3)),
+                 _fingerprint(generate_synthetic(**MID, **hard, seed=3)))
     assert not np.array_equal(a.demos[0].waypoints, c.demos[0].waypoints)
     assert [d.uuid for d in a.demos] != [d.uuid for d in c.demos]
     assert not np.array_equal(a.clouds[0].points, c.clouds[0].points)
@@ -138,6 +157,12 @@ def test_tiny_sizes_work_and_keep_every_family():
         (dict(points_per_part=2), "points_per_part"),
         (dict(n_demos=30.5), "n_demos"),
         (dict(n_users=True), "n_users"),
+        (dict(family_overlap=1.5), "family_overlap"),
+        (dict(user_style=-0.1), "user_style"),
+        (dict(user_style=3.5), "user_style"),
+        (dict(instruction_ambiguity=2), "instruction_ambiguity"),
+        (dict(part_pose_spread=200.0), "part_pose_spread"),
+        (dict(part_pose_spread="90"), "part_pose_spread"),
     ],
 )
 def test_bad_arguments_are_refused_by_name(kwargs, name):
@@ -159,7 +184,9 @@ def test_every_family_has_its_gripper_pattern(default_ds):
     assert set(patterns["hold_below"]) == {("hold",)}
     assert set(patterns["press_button"]) == {("close",)}
     for family in ("pull_lever", "rotate_knob", "squeeze_trigger", "pull_door"):
-        assert all(p[0] == "open" and "close" in p for p in patterns[family]), family
+        grasps = [p for p in patterns[family] if p != ("close",)]  # ("close",): a pushed lever
+        assert all(p[0] == "open" and "close" in p for p in grasps), family
+    assert set(patterns["pull_lever"]) == {("open", "close", "open"), ("close",)}  # family_overlap > 0
 
 
 def test_gripper_mix_resembles_the_real_data(default_ds):
@@ -197,16 +224,19 @@ def _grasp_release(d):
     return grasp, release
 
 
-def test_family_motions(default_ds):
+def test_family_motions(canonical_ds):
     """Knobs turn the way the instruction says, levers go down, doors come towards the robot,
     buttons are pressed and let go, triggers are let go where grasped, cups end below the
-    nozzle. Sloppy demonstrations may miss, so a large share must, not every one."""
-    pair_of = {(p.object_id, p.step): p for p in default_ds.pairs}
-    cloud_of = {(c.object_id, c.part_id): c.points for c in default_ds.clouds}
+    nozzle, in the part's frame (parts facing the robot). Sloppy demonstrations may miss, so a
+    large share must, not every one."""
+    pair_of = {(p.object_id, p.step): p for p in canonical_ds.pairs}
+    cloud_of = {(c.object_id, c.part_id): c.points for c in canonical_ds.clouds}
     ok = {f: [] for f in FAMILIES}
-    for d in default_ds.demos:
+    for d in canonical_ds.demos:
         w = d.waypoints
-        if d.family == "rotate_knob":
+        if d.family == "pull_lever" and collapsed(statuses(w)) == ("close",):
+            ok[d.family].append(w[:, 5].min() < w[:, 5].max() - 0.03)  # pushed down from above
+        elif d.family == "rotate_knob":
             grasp, release = _grasp_release(d)
             turn = _rotation_between(w[grasp, 6:], w[release, 6:])
             text = pair_of[d.object_id, d.step].instruction.lower()
@@ -281,15 +311,22 @@ def _held_out(ds):
     return train, test
 
 
-def test_family_learnable_from_instruction(default_ds):
-    train, test = _held_out(default_ds)
+def _family_from_instruction(ds) -> float:
+    train, test = _held_out(ds)
     bow = CountVectorizer(token_pattern=r"[a-z']+")
     clf = LogisticRegression(max_iter=2000).fit(bow.fit_transform([p.instruction for p in train]),
                                                 [p.family for p in train])
     predicted = clf.predict(bow.transform([p.instruction for p in test]))
-    accuracy = np.mean(predicted == np.array([p.family for p in test]))
-    print(f"\nfamily from bag-of-words on held-out objects: {accuracy:.3f}")
-    assert accuracy > 0.9
+    return float(np.mean(predicted == np.array([p.family for p in test])))
+
+
+def test_family_learnable_from_instruction(default_ds, easy_ds):
+    """Without ambiguity the words tell the family; vague steps (instruction_ambiguity) blur it,
+    yet it stays far above the one-in-six of a guess."""
+    easy, hard = _family_from_instruction(easy_ds), _family_from_instruction(default_ds)
+    print(f"\nfamily from bag-of-words on held-out objects: {easy:.3f} without difficulty, {hard:.3f} at default")
+    assert easy > 0.9
+    assert 0.4 < hard < easy - 0.1
 
 
 def _voxel_histogram(points: np.ndarray, cell: float = 0.03, half: float = 0.12) -> np.ndarray:
@@ -300,14 +337,172 @@ def _voxel_histogram(points: np.ndarray, cell: float = 0.03, half: float = 0.12)
     return hist.ravel() / len(points)
 
 
-def test_family_learnable_from_point_cloud(default_ds):
-    train, test = _held_out(default_ds)
-    cloud_of = {(c.object_id, c.part_id): c.points for c in default_ds.clouds}
+def _family_from_point_cloud(ds) -> float:
+    train, test = _held_out(ds)
+    cloud_of = {(c.object_id, c.part_id): c.points for c in ds.clouds}
     features = lambda pairs: np.array([_voxel_histogram(cloud_of[p.object_id, p.part_id]) for p in pairs])  # noqa: E731
     clf = NearestCentroid().fit(features(train), [p.family for p in train])
-    accuracy = np.mean(clf.predict(features(test)) == np.array([p.family for p in test]))
-    print(f"\nfamily from a 3 cm voxel histogram on held-out objects: {accuracy:.3f}")
-    assert accuracy > 0.9
+    return float(np.mean(clf.predict(features(test)) == np.array([p.family for p in test])))
+
+
+def test_family_learnable_from_point_cloud(default_ds, easy_ds):
+    """Without difficulty each family has its own shape; look-alike parts (family_overlap) and
+    turned parts (part_pose_spread) make the shape a weaker hint."""
+    easy, hard = _family_from_point_cloud(easy_ds), _family_from_point_cloud(default_ds)
+    print(f"\nfamily from a 3 cm voxel histogram on held-out objects: {easy:.3f} without difficulty, {hard:.3f} at default")
+    assert easy > 0.9
+    assert 0.3 < hard < easy - 0.1
+
+
+# --------------------------------------------------------------------------- difficulty knobs
+# Each knob draws the same random numbers whatever its value, so two datasets of one seed that
+# differ in one knob differ only in what that knob controls.
+
+
+def test_defaults_are_the_config_defaults():
+    from trajsynth.config.schema import SyntheticConfig
+
+    config = SyntheticConfig()
+    assert {k: getattr(config, k) for k in DIFFICULTY} == DIFFICULTY
+
+
+def _by_pair(ds) -> dict:
+    out = {}
+    for d in ds.demos:
+        out.setdefault((d.object_id, d.step), []).append(d)
+    return out
+
+
+def _angle_deg(q_a: np.ndarray, q_b: np.ndarray) -> float:
+    return float(np.degrees(2 * np.arccos(np.clip(abs(float(np.dot(q_a, q_b))), 0.0, 1.0))))
+
+
+def _same_clouds(a, b) -> bool:
+    return all(np.array_equal(x.points, y.points) for x, y in zip(a.clouds, b.clouds)) and len(a.clouds) == len(b.clouds)
+
+
+def test_user_style_makes_users_differ_and_habits_persist():
+    """user_style 0: every user is the typical one, so two users' demonstrations of one pair
+    differ only by per-demonstration noise; on, they start and hold the gripper differently.
+    The habits persist: one user's holds agree in orientation more than two users' do."""
+    kw = dict(MID, family_overlap=0.0, instruction_ambiguity=0.0, part_pose_spread=0.0, sloppy_fraction=0.0, seed=11)
+    off, on = generate_synthetic(**kw, user_style=0.0), generate_synthetic(**kw, user_style=1.0)
+
+    def between_users(ds):
+        starts, angles = [], []
+        for demos in _by_pair(ds).values():
+            for a, b in itertools.combinations(demos, 2):
+                if a.user != b.user:
+                    starts.append(np.linalg.norm(a.waypoints[0, 3:6] - b.waypoints[0, 3:6]))
+                    angles.append(_angle_deg(a.waypoints[-1, 6:], b.waypoints[-1, 6:]))
+        return np.mean(starts), np.mean(angles)
+
+    (start_off, angle_off), (start_on, angle_on) = between_users(off), between_users(on)
+    print(f"\nbetween users of one pair: start {start_off:.3f} -> {start_on:.3f} m, "
+          f"final orientation {angle_off:.1f} -> {angle_on:.1f} degrees")
+    assert start_on > 1.3 * start_off and angle_on > 1.5 * angle_off
+    # Persistence: the final orientation of a hold is the user's own (plus a few degrees).
+    holds = [d for d in on.demos if d.family == "hold_below"]
+    same, other = [], []
+    for a, b in itertools.combinations(holds, 2):
+        (same if a.user == b.user else other).append(_angle_deg(a.waypoints[-1, 6:], b.waypoints[-1, 6:]))
+    assert len(same) > 20 and np.mean(same) < 0.5 * np.mean(other)
+    # Nothing else changes: the same parts and the same words.
+    assert _same_clouds(off, on) and [p.instruction for p in off.pairs] == [p.instruction for p in on.pairs]
+    assert [d.user for d in off.demos] == [d.user for d in on.demos]
+
+
+def _extent(points: np.ndarray, axis: int) -> float:
+    """The 2nd-98th percentile range of a cloud along an axis (stray points left out)."""
+    return float(np.subtract(*np.percentile(points[:, axis], [98, 2])))
+
+
+def test_family_overlap_shares_shapes_and_gripper_patterns():
+    """family_overlap 1: every lever is shaped like a door handle (a wide panel) and half of
+    them are pushed down with a closed gripper like a button; every button is shaped like a
+    knob (deep along y); 0: none of it."""
+    kw = dict(MID, instruction_ambiguity=0.0, part_pose_spread=0.0, seed=12)
+    none, full = generate_synthetic(**kw, family_overlap=0.0), generate_synthetic(**kw, family_overlap=1.0)
+    family_of = {(p.object_id, p.part_id): p.family for p in none.pairs}
+
+    def shapes(ds, family, axis):
+        return np.array([_extent(c.points, axis) for c in ds.clouds if family_of[c.object_id, c.part_id] == family])
+
+    assert shapes(none, "pull_lever", 0).max() < 0.08 < 0.18 < shapes(full, "pull_lever", 0).min()
+    assert shapes(none, "press_button", 1).max() < 0.015 < 0.02 < shapes(full, "press_button", 1).min()
+
+    def lever_patterns(ds):
+        return Counter(collapsed(statuses(d.waypoints)) for d in ds.demos if d.family == "pull_lever")
+
+    assert set(lever_patterns(none)) == {("open", "close", "open")}
+    full_patterns = lever_patterns(full)
+    assert set(full_patterns) == {("open", "close", "open"), ("close",)}
+    assert 0.25 < full_patterns[("close",)] / sum(full_patterns.values()) < 0.75
+    # The words and the users stay; a look-alike part is still its family's in the records.
+    assert [p.instruction for p in none.pairs] == [p.instruction for p in full.pairs]
+    assert [(d.user, d.family) for d in none.demos] == [(d.user, d.family) for d in full.demos]
+
+
+_VAGUE_START = ("Use the", "Operate the", "Work the", "Activate the", "Get ", "Move the")
+
+
+def test_instruction_ambiguity_words_steps_vaguely():
+    """instruction_ambiguity is the share of steps in vague wording that no family owns; the
+    clouds and (but for a trigger's squeeze count) the demonstrations stay."""
+    kw = dict(MID, seed=13)
+    clear, half, vague = (generate_synthetic(**kw, instruction_ambiguity=a) for a in (0.0, 0.5, 1.0))
+    share = lambda ds: np.mean([p.instruction.startswith(_VAGUE_START) for p in ds.pairs])  # noqa: E731
+    assert share(clear) == 0.0 and share(vague) == 1.0 and 0.35 < share(half) < 0.65
+    family_words = {"button", "lever", "knob", "dial", "trigger", "nozzle", "spout", "cup"}
+    named = lambda ds: np.mean([bool(family_words & set(words(p.instruction))) for p in ds.pairs])  # noqa: E731
+    print(f"\nsteps naming a family's part: {named(clear):.2f} clear, {named(vague):.2f} vague")
+    assert named(clear) > 0.6 and named(vague) < 0.1
+    assert _same_clouds(clear, vague)
+
+
+def test_part_pose_spread_turns_each_part_and_its_demonstrations_about_the_vertical():
+    kw = dict(MID, seed=14)
+    flat, turned = generate_synthetic(**kw, part_pose_spread=0.0), generate_synthetic(**kw, part_pose_spread=90.0)
+    turn_of = {}
+    for a, b in zip(flat.clouds, turned.clouds):
+        assert np.array_equal(a.points[:, 3:], b.points[:, 3:])  # colour unchanged
+        assert np.allclose(a.points[:, 2], b.points[:, 2], rtol=0, atol=1e-12)  # and height
+        za, zb = a.points[:, 0] + 1j * a.points[:, 1], b.points[:, 0] + 1j * b.points[:, 1]
+        turn = float(np.angle(np.sum(zb * np.conj(za))))
+        assert np.allclose(zb, za * np.exp(1j * turn), atol=1e-9)  # a pure turn about z
+        turn_of[a.object_id, a.part_id] = turn
+    degrees = np.degrees(list(turn_of.values()))
+    assert np.abs(degrees).max() <= 90.0 + 1e-9 and np.abs(degrees).max() > 70 and degrees.std() > 30
+    checked = 0
+    for a, b in zip(flat.demos, turned.demos):
+        if max(np.abs(a.waypoints[:, 3:6]).max(), np.abs(b.waypoints[:, 3:6]).max()) > POSITION_LIMIT - 0.01:
+            continue  # clipped at the position limit
+        turn = Rotation.from_euler("z", turn_of[a.object_id, a.part_id])
+        assert np.array_equal(a.waypoints[:, :3], b.waypoints[:, :3])
+        assert np.allclose(turn.apply(a.waypoints[:, 3:6]), b.waypoints[:, 3:6], atol=1e-9)
+        diff = (turn * Rotation.from_quat(a.waypoints[:, 6:])) * Rotation.from_quat(b.waypoints[:, 6:]).inv()
+        assert diff.magnitude().max() < 1e-6
+        checked += 1
+    assert checked > 0.95 * len(flat.demos)
+
+
+def test_difficulty_makes_nearest_pairs_less_alike():
+    """All knobs on, the demonstrations of a pair's nearest other pair of the same family are
+    further from its own than without difficulty: retrieval by family alone stops working."""
+    def distance_to_family(ds):
+        by_pair = _by_pair(ds)
+        first = {k: np.mean([d.waypoints[-1, 3:6] for d in v], axis=0) for k, v in by_pair.items()}
+        family = {k: v[0].family for k, v in by_pair.items()}
+        keys = list(first)
+        out = []
+        for k in keys:
+            others = [first[j] for j in keys if j != k and family[j] == family[k]]
+            out.append(min(np.linalg.norm(first[k] - o) for o in others))
+        return np.mean(out)
+
+    kw = dict(MID, seed=15)
+    easy, hard = generate_synthetic(**kw, **EASY), generate_synthetic(**kw)
+    assert distance_to_family(hard) > 1.5 * distance_to_family(easy)
 
 
 # --------------------------------------------------------------------------- the raw layout

@@ -60,9 +60,9 @@ class SyntheticConfig:
     # Difficulty: without it the six families separate cleanly and retrieval on synthetic data
     # is near perfect, so synthetic results would predict nothing about real ones. The
     # defaults bring the DME's nearest-neighbour accuracy close to the real export's.
-    family_overlap: float = spec(0.3, ge=0.0, le=1.0)  # share of look-alike parts / push-down levers: geometry alone does not tell the motion
+    family_overlap: float = spec(0.4, ge=0.0, le=1.0)  # share of look-alike parts (half that of push-down levers): geometry alone does not tell the motion
     user_style: float = spec(1.0, ge=0.0, le=3.0)  # spread of each user's persistent habits (0: all alike, 1: a real-like crowd): demos of one part differ
-    instruction_ambiguity: float = spec(0.2, ge=0.0, le=1.0)  # share of vague steps whose wording fits several families
+    instruction_ambiguity: float = spec(0.3, ge=0.0, le=1.0)  # share of vague steps whose wording fits several families
     part_pose_spread: float = spec(90.0, ge=0.0, le=180.0)  # degrees a part may turn about the vertical: parts do not all face the robot
 
 

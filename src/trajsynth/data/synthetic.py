@@ -19,7 +19,17 @@ Everything lives in the object-part frame (metres): -z along gravity, the robot 
 the part approaches it along +y from negative y. "Clockwise" is as the robot sees the part,
 looking along +y, which is a positive rotation about +y.
 
-One ``np.random.default_rng(seed)`` drives all of it, so a seed fixes the dataset.
+Clean families alone are far too easy (the DME retrieved a good demonstration for 98-100% of
+the synthetic test pairs, 65% on the real export), so four knobs make the data as hard as the
+real one (``generate_synthetic`` and ``params.yaml`` say what each does): ``family_overlap``
+(look-alike parts, push-down levers), ``user_style`` (each user's own persistent habits),
+``instruction_ambiguity`` (vague steps that fit several families) and ``part_pose_spread``
+(parts turned about the vertical, so they do not all face the robot). Motions are made in the
+part's own frame, facing the robot, and turned with the part.
+
+One ``np.random.default_rng(seed)`` drives all of it, so a seed fixes the dataset; a part, a
+step and a demonstration each draw from a generator of their own seeded from it, so changing
+one knob changes only what that knob controls.
 """
 
 from __future__ import annotations
@@ -59,10 +69,10 @@ FAMILY_SHARES = {
 # holds the tracked values). Chosen so that the DME's nearest-neighbour retrieval on the
 # synthetic test pairs is about as accurate as on the real export.
 DIFFICULTY = {
-    "family_overlap": 0.0,
+    "family_overlap": 0.4,
     "user_style": 1.0,
-    "instruction_ambiguity": 0.0,
-    "part_pose_spread": 0.0,
+    "instruction_ambiguity": 0.3,
+    "part_pose_spread": 90.0,
 }
 
 SKIPPED_OBJECT_NUMBERS = (28, 36, 41, 100)  # missing in the real dataset too
@@ -1167,7 +1177,8 @@ def generate_synthetic(
     Difficulty (all 0 gives six cleanly separated families, every user alike):
 
     - ``family_overlap`` in [0, 1]: the share of parts shaped like a look-alike family's
-      (LOOKALIKE), and of levers pushed down with a closed gripper like a button;
+      (LOOKALIKE), and half that share of levers are pushed down with a closed gripper like
+      a button (gripper pattern ("close",) instead of open-close-open);
     - ``user_style`` in [0, 3]: how far each user's persistent habits (offsets, start,
       approach height, gripper orientation, speed, when they close the gripper, how far they
       back off) stray from the typical user's; 1 is a crowd like the real one's;
@@ -1203,7 +1214,8 @@ def generate_synthetic(
         for j, family in enumerate(families):
             colour = list(COLOURS)[int(rng.integers(len(COLOURS)))]
             part_rng = child()
-            lookalike, push, turn = rng.random() < family_overlap, rng.random() < family_overlap, rng.uniform(-1, 1)
+            # Half as many push-down levers as look-alike parts: the gripper mix stays near the real one.
+            lookalike, push, turn = rng.random() < family_overlap, rng.random() < family_overlap / 2, rng.uniform(-1, 1)
             shape = LOOKALIKE.get(family) if lookalike else None
             points, anchors = make_part_cloud(part_rng, family, points_per_part, colour, shape=shape)
             pose = Rotation.from_euler("z", turn * part_pose_spread, degrees=True) if part_pose_spread else None

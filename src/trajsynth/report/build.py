@@ -171,9 +171,18 @@ def ablation_section(reports: Path) -> Section | None:
     s = Section("Ablations")
     keep = [c for c in t.columns if not c.startswith(("train/nll", "test/nll")) and c != "status"]
     s.text.append(f"One short decoder training per ablation ({int(t['epochs'].iloc[0]) if 'epochs' in t else '?'} "
-                  "epochs each, fewer than the main run), scored on the test pairs from the expert's start pose "
-                  "(test/dtw_mt, test/accuracy) and from the nearest neighbour's (..._from_nn).")
-    s.tables.append(("ablations", t[keep].round(4)))
+                  "epochs each, fewer than the main run) on the training pairs less a validation share (by "
+                  "object), scored on the validation pairs (val/, where the choice is made) and, marked test/, "
+                  "on the test pairs: from the expert's start pose (dtw_mt) and from the nearest neighbour's "
+                  "(dtw_mt_from_nn), the first gripper status always the neighbour's.")
+    if "val/dtw_mt_from_nn" in t and t["val/dtw_mt_from_nn"].notna().any():
+        best = t.loc[t["val/dtw_mt_from_nn"].idxmin()]
+        s.text.append(f"Chosen on validation (lowest val/dtw_mt_from_nn): **{best.get('ablation', '?')}** "
+                      f"(validation {best['val/dtw_mt_from_nn']:.2f}; its test score, "
+                      f"{best.get('test/dtw_mt_from_nn', float('nan')):.2f}, is reported, not used).")
+    first = [c for c in ("ablation", "val/dtw_mt_from_nn", "val/dtw_mt", "test/dtw_mt_from_nn", "test/dtw_mt")
+             if c in keep]
+    s.tables.append(("ablations", t[first + [c for c in keep if c not in first]].round(4)))
     return s
 
 
