@@ -58,6 +58,7 @@ stages:
       - src/trajsynth/data/raw_reader.py
       - src/trajsynth/data/dme_npy.py
       - src/trajsynth/data/preprocess.py
+      - src/trajsynth/data/difficulty.py
       - src/trajsynth/data/resample.py
       - src/trajsynth/data/features.py
       - src/trajsynth/data/offsets.py

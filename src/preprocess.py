@@ -17,6 +17,7 @@ def main(cfg: DictConfig) -> float:
     with run_stage(cfg, inputs=[cfg.paths.raw]) as (c, run):
         import time
 
+        from trajsynth.data.difficulty import difficulty
         from trajsynth.data.preprocess import data_card
         from trajsynth.data.sources import process, settings
         from trajsynth.io import write_json
@@ -24,7 +25,7 @@ def main(cfg: DictConfig) -> float:
         start = time.perf_counter()
         ds = process(c.data, c.paths.raw, settings(c.preprocess, c.data, c.seed))
         ds.save(c.paths.processed)
-        card = data_card(ds)
+        card = {**data_card(ds), "difficulty": difficulty(ds)}
         seconds = time.perf_counter() - start  # to MLflow only: metrics files stay identical between runs
         card_path = Path(c.paths.metrics) / "data_card.json"
         write_json(card_path, card)

@@ -304,3 +304,19 @@ def test_run_fold_scores_every_method_under_both_protocols():
     assert set(res.val_scores.pair_id) == set(split.val_pairs)
     for model in ("rnn_mdn_none", "rnn_mdn_full"):
         assert res.choices[model]["bias"] in (0.0, 1.0) and 1 <= res.choices[model]["best_epoch"] <= 3
+
+
+def test_difficulty_of_a_dataset_whose_inputs_give_the_family_away():
+    from trajsynth.data.difficulty import difficulty
+
+    ds = tiny_dataset()
+    kind = np.arange(len(ds.pairs)) % 4
+    ds.pairs["family"] = [f"f{k}" for k in kind]
+    d = difficulty(ds)
+    # words and grids name the kind: every pair's nearest other pair is of its family
+    assert d["nearest_pair_same_family_words"] == 1.0 and d["nearest_pair_same_family_shape"] == 1.0
+    # demonstrations of one pair are noisy copies of one line: far closer than two pairs' (mostly other kinds)
+    assert 0 < d["spread_ratio_m"] < 0.5
+    ds.pairs["family"] = ""
+    assert set(difficulty(ds)) == {"within_pair_m", "between_pairs_m", "within_pair_deg", "between_pairs_deg",
+                                   "spread_ratio_m"}

@@ -29,6 +29,7 @@ stages:
       - src/trajsynth/data/sources.py
       - src/trajsynth/data/dme_npy.py
       - src/trajsynth/data/preprocess.py
+      - src/trajsynth/data/difficulty.py
       - src/trajsynth/data/resample.py
       - src/trajsynth/data/offsets.py
       - src/trajsynth/data/splits.py

@@ -153,37 +153,4 @@ def data_card(ds: ProcessedDataset) -> dict:
                           for f in sorted(set(d["family"]) - {""})}
     if (d["n_raw"] > 0).any():
         card["raw_waypoints_histogram"] = {int(k): int(v) for k, v in sorted(Counter(d["n_raw"]).items())}
-
-    # How hard retrieval is, cheaply, for synthetic and real data alike: how far apart the
-    # demonstrations of one pair are (per waypoint at 25 waypoints) against those of two
-    # different pairs (a seeded sample), and where families are known, how often a pair's
-    # nearest other pair by words or by shape is of its own family. Near-0 spread ratios and
-    # near-1 family shares: retrieval is easy (the synthetic difficulty knobs raise the one
-    # and lower the others).
-    pos, quat = ds.traj25[..., 3:6], ds.traj25[..., 6:10]
-
-    def spread(a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
-        metres = np.linalg.norm(pos[a] - pos[b], axis=-1).mean()
-        dot = np.clip(np.abs(np.sum(quat[a] * quat[b], axis=-1)), 0.0, 1.0)
-        return float(metres), float(np.degrees(2 * np.arccos(dot)).mean())
-
-    demo_pair = d["pair_id"].to_numpy()
-    same = [(i, j) for members in pd.Series(np.arange(len(d))).groupby(demo_pair).agg(list)
-            for k, i in enumerate(members) for j in members[k + 1:]]
-    rng = np.random.default_rng(0)
-    a, b = rng.integers(len(d), size=(2, 4000)) if len(d) else (np.zeros(0, int),) * 2
-    other = demo_pair[a] != demo_pair[b]
-    difficulty = {}
-    if same and other.any():
-        (w_m, w_deg), (b_m, b_deg) = spread(*map(np.array, zip(*same))), spread(a[other], b[other])
-        difficulty.update({"within_pair_m": w_m, "between_pairs_m": b_m, "within_pair_deg": w_deg,
-                           "between_pairs_deg": b_deg, "spread_ratio_m": w_m / b_m if b_m else None})
-    families = p["family"].to_numpy()
-    if (families != "").all() and len(p) > 1:
-        for name, features in (("words", ds.bow), ("shape", ds.pc_grid)):
-            x = np.asarray(features, dtype=np.float64)
-            dist = np.sum(x**2, 1)[:, None] + np.sum(x**2, 1)[None, :] - 2 * x @ x.T
-            np.fill_diagonal(dist, np.inf)
-            difficulty[f"nearest_pair_same_family_{name}"] = float(np.mean(families[dist.argmin(1)] == families))
-    card["difficulty"] = difficulty
     return card
