@@ -208,6 +208,11 @@ def test_headline_table_means_counts_and_paired_difference():
     row = t[(t.method == "knn_medoid") & (t.metric == "dtw_mt")].iloc[0]
     assert row["mean"] == pytest.approx(8.5) and row.n_folds == 2 and row.n_pairs == 20
     assert best_retrieval(t, "fair") == "knn_medoid"  # not the lowest non-retrieval row
+    replayed = _scores()
+    replayed.loc[(replayed.method == "stand_still") & (replayed.metric == "dtw_mt"), "method"] = "nn_replay"
+    replayed = replayed[replayed.method != "stand_still"]
+    replayed.loc[replayed.method == "nn_replay", "value"] = 8.0
+    assert best_retrieval(headline_table(replayed, n_resamples=200), "fair") == "nn_replay"  # a retrieval too
     diff = t[t.metric == "dtw_mt_paired_diff"]
     assert diff.method.tolist() == ["rnn_mdn_full"]
     assert diff["mean"].iloc[0] == pytest.approx(7.0 - 8.5) and diff.ci_high.iloc[0] < 0

@@ -9,7 +9,10 @@ import pandas as pd
 from .statistics import mean_ci, paired_difference_ci
 
 COLUMNS = ["method", "protocol", "metric", "mean", "ci_low", "ci_high", "n_folds", "n_pairs"]
-RETRIEVAL = ("dme_nn", "knn_medoid", "raw_feature_nn")  # the learned and unlearned retrieval baselines
+# The retrieval baselines a generator must beat: the learned and the unlearned ones, and the
+# neighbour replayed from the protocol's start pose (the fair match for a generator given a start
+# pose; under the fair protocol it is the neighbour itself).
+RETRIEVAL = ("dme_nn", "nn_replay", "knn_medoid", "raw_feature_nn")
 MODEL_PREFIX = "rnn_mdn_"
 
 

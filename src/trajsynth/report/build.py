@@ -188,7 +188,7 @@ def ablation_section(reports: Path) -> Section | None:
 
 def headline_section(reports: Path, title: str = "Headline: cross-validated evaluation") -> Section | None:
     """The headline table of the crossval/headline stages, both protocols, with intervals."""
-    from ..evaluation.headline import MODEL_PREFIX, best_retrieval, wide
+    from ..evaluation.headline import best_retrieval, wide
 
     table = _csv(reports / "headline.csv")
     if table is None:
@@ -215,10 +215,9 @@ def headline_section(reports: Path, title: str = "Headline: cross-validated eval
                 d = diff[["method", "mean", "ci_low", "ci_high", "n_pairs"]].set_index("method").round(3)
                 s.tables.append((f"{protocol} protocol: DTW-MT of each model minus {base} (the best retrieval "
                                  "baseline), per pair; an interval below 0 means the model is better", d))
-    models = sorted(m for m in table.method.unique() if m.startswith(MODEL_PREFIX))
     val = _csv(reports / "validation.csv")
     if val is not None:
-        v = val[(val.metric == "dtw_mt") & val.method.isin([*models, "stand_still", "dme_nn", "knn_medoid"])]
+        v = val[val.metric == "dtw_mt"].sort_values("mean")
         s.tables.append(("validation pairs (fair protocol, where choices are made): DTW-MT",
                          v[["method", "mean", "ci_low", "ci_high", "n_pairs"]].set_index("method").round(3)))
     choices = []
