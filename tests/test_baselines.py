@@ -12,11 +12,7 @@ from trajsynth.evaluation.baselines import (
     nearest_neighbour,
     retrieval_distances,
 )
-
-try:
-    from trajsynth.metrics import dtw_mt
-except ImportError:  # the metrics package is written in parallel
-    dtw_mt = None
+from trajsynth.metrics import dtw_mt
 
 
 def mean_abs_distance(a: np.ndarray, b: np.ndarray) -> float:
@@ -95,7 +91,6 @@ def test_evaluate_retrieval_with_a_stand_in_distance():
         evaluate_retrieval(retrieved[:3], experts, distance=mean_abs_distance)
 
 
-@pytest.mark.skipif(dtw_mt is None, reason="trajsynth.metrics is not available yet")
 def test_baselines_end_to_end_with_dtw_mt():
     """Two task kinds; the nearest neighbour in a made-up embedding retrieves the right kind, chance does not."""
     rng = np.random.default_rng(0)

@@ -1,5 +1,6 @@
 """The DME export reader: the README's pair walk on fabricated files, every refusal, the real
-export's counts and checksums (skipped when absent), and fuzzing of the .npy bytes."""
+export's counts and checksums (skipped when absent) and their twin on a fabricated export
+written like it (tests/helpers/dme_export.py), and fuzzing of the .npy bytes."""
 
 from __future__ import annotations
 
@@ -12,9 +13,10 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 
 from trajsynth.data.dme_npy import DME_FILES, DME_SHA256, import_dme_npy, load_dme_npy
-from trajsynth.data.download import sha256_file
 from trajsynth.errors import DataFormatError, DownloadError
 from trajsynth.paths import DME_EXPORT_DIR
+
+from .helpers.dme_export import export_checksums, fabricate_export, random_trajectories, save_export
 
 V, G = 6, 8
 # five instructions as bag-of-words rows
@@ -24,25 +26,12 @@ DEMO_LANG = np.stack([A, A, B, B, B, C, A, A])
 EXPECTED_PAIR = [0, 0, 1, 1, 1, 3, 5, 5]  # the walk: first pair >= the previous one with equal words
 
 
-def _trajectories(n: int, rng: np.random.Generator) -> np.ndarray:
-    traj = np.zeros((n, 15, 10))
-    traj[np.arange(n)[:, None], np.arange(15)[None], rng.integers(0, 3, (n, 15))] = 1.0
-    traj[..., 3:6] = rng.uniform(-0.4, 0.4, (n, 15, 3))
-    q = rng.normal(size=(n, 15, 4))
-    traj[..., 6:] = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    return traj
-
-
 def write_export(folder, traj=None, demo_lang=DEMO_LANG, pair_lang=PAIR_LANG, pair_pc=None, flat=True):
-    folder.mkdir(parents=True, exist_ok=True)
+    """The small export above (8 demonstrations, 6 pairs) in ``folder``; (folder, traj)."""
     rng = np.random.default_rng(0)
-    traj = _trajectories(len(demo_lang), rng) if traj is None else traj
+    traj = random_trajectories(len(demo_lang), rng) if traj is None else traj
     pair_pc = rng.uniform(0, 2, (len(pair_lang), G)) if pair_pc is None else pair_pc
-    arrays = {"traj": traj.reshape(len(traj), -1) if flat else traj, "traj_lang": demo_lang,
-              "pair_lang": pair_lang, "pair_pc": pair_pc}
-    for key, array in arrays.items():
-        np.save(folder / DME_FILES[key], array)
-    return folder, traj
+    return save_export(folder, traj, demo_lang, pair_lang, pair_pc, flat=flat), traj
 
 
 def test_walk_assigns_demos_to_pairs(tmp_path):
@@ -71,7 +60,7 @@ def test_demo_without_a_pair_names_its_row(tmp_path):
 
 
 def test_quaternions_normalised_within_tolerance_refused_beyond(tmp_path):
-    traj = _trajectories(8, np.random.default_rng(1))
+    traj = random_trajectories(8, np.random.default_rng(1))
     traj[3, 7, 6:] *= 1.005
     folder, _ = write_export(tmp_path / "ok", traj=traj)
     np.testing.assert_allclose(np.linalg.norm(load_dme_npy(folder).traj[..., 6:], axis=-1), 1.0)
@@ -84,7 +73,7 @@ def test_quaternions_normalised_within_tolerance_refused_beyond(tmp_path):
 
 @pytest.mark.parametrize("gripper", [[0, 0, 0], [1, 1, 0], [0.5, 0.5, 0]])
 def test_gripper_must_be_one_hot(tmp_path, gripper):
-    traj = _trajectories(8, np.random.default_rng(2))
+    traj = random_trajectories(8, np.random.default_rng(2))
     traj[5, 2, :3] = gripper
     folder, _ = write_export(tmp_path / "dme", traj=traj)
     with pytest.raises(DataFormatError, match="row 5, waypoint 2: gripper"):
@@ -137,21 +126,17 @@ def test_missing_file(tmp_path):
     assert info.value.path == str(folder / "pc_data_248.npy")
 
 
-def _checksums(folder):
-    return {name: sha256_file(folder / name) for name in DME_FILES.values()}
-
-
 def test_import_copies_checked_files(tmp_path):
     src, _ = write_export(tmp_path / "src")
-    dest = import_dme_npy(src, tmp_path / "dest", sha256=_checksums(src))
+    dest = import_dme_npy(src, tmp_path / "dest", sha256=export_checksums(src))
     assert sorted(p.name for p in dest.iterdir()) == sorted(DME_FILES.values())
-    assert _checksums(dest) == _checksums(src)
+    assert export_checksums(dest) == export_checksums(src)
     np.testing.assert_array_equal(load_dme_npy(dest).demo_pair, EXPECTED_PAIR)
 
 
 def test_import_refuses_checksum_mismatch_and_missing_files(tmp_path):
     src, _ = write_export(tmp_path / "src")
-    wrong = _checksums(src) | {"l_data_248.npy": "0" * 64}
+    wrong = export_checksums(src) | {"l_data_248.npy": "0" * 64}
     with pytest.raises(DownloadError, match="l_data_248.npy: sha256 mismatch"):
         import_dme_npy(src, tmp_path / "dest", sha256=wrong)
     with pytest.raises(DownloadError, match="traj_data_1225.npy"):  # fabricated files vs the real checksums
@@ -172,7 +157,7 @@ def test_import_refuses_files_that_do_not_load(tmp_path):
 @pytest.mark.real_data
 @pytest.mark.skipif(not DME_EXPORT_DIR.exists(), reason="real DME export not available")
 def test_real_export(tmp_path):
-    assert _checksums(DME_EXPORT_DIR) == DME_SHA256
+    assert export_checksums(DME_EXPORT_DIR) == DME_SHA256
     export = load_dme_npy(DME_EXPORT_DIR)
     counts = export.demos_per_pair
     assert export.traj.shape == (1225, 15, 10) and export.pair_lang.shape == (248, 250)
@@ -185,7 +170,36 @@ def test_real_export(tmp_path):
         np.testing.assert_array_equal(export.pair_lang[first], export.pair_lang[second])
         assert counts[first] > 0 and counts[second] == 0
     dest = import_dme_npy(DME_EXPORT_DIR, tmp_path / "dme")
-    assert _checksums(dest) == DME_SHA256
+    assert export_checksums(dest) == DME_SHA256
+
+
+def test_export_like_fabricated_export(tmp_path):
+    """test_real_export's checks on a fabricated export written like the real one: files named
+    traj_data_1225.npy etc. whatever their row counts, (D, 150) float64 trajectories, pairs that
+    share their neighbour's instruction, pairs without demonstrations; then imported with its
+    own checksums (the real ones would refuse it)."""
+    per_pair = [2, 3, 0, 4, 2, 5, 0, 2, 3, 2, 2, 0]
+    repeats = (4, 10)  # pair 4 repeats pair 3's instruction, pair 10 pair 9's
+    fab = fabricate_export(tmp_path / "fab", per_pair, repeats_previous=repeats, vocabulary=9, grid=27, seed=3)
+    assert export_checksums(fab.folder) == fab.checksums != DME_SHA256
+    export = load_dme_npy(fab.folder)
+    n_demos = sum(per_pair)
+    assert export.traj.shape == (n_demos, 15, 10) and export.pair_lang.shape == (12, 9)
+    assert export.pair_pc.shape == (12, 27)
+    np.testing.assert_allclose(export.traj, fab.traj, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(export.demo_pair, fab.demo_pair)
+    counts = export.demos_per_pair
+    np.testing.assert_array_equal(counts, [2, 3, 0, 6, 0, 5, 0, 2, 3, 4, 0, 0])
+    np.testing.assert_array_equal(export.pairs_without_demos, [2, 4, 6, 10, 11])
+    assert np.all(np.diff(export.demo_pair) >= 0)
+    for first, second in [(3, 4), (9, 10)]:
+        np.testing.assert_array_equal(export.pair_lang[first], export.pair_lang[second])
+        assert counts[first] > 0 and counts[second] == 0
+    with pytest.raises(DownloadError, match="traj_data_1225.npy: sha256 mismatch"):
+        import_dme_npy(fab.folder, tmp_path / "refused")  # the pinned real checksums
+    dest = import_dme_npy(fab.folder, tmp_path / "dme", sha256=fab.checksums)
+    assert export_checksums(dest) == fab.checksums
+    np.testing.assert_array_equal(load_dme_npy(dest).demo_pair, fab.demo_pair)
 
 
 # --------------------------------------------------------------------------- fuzzing

@@ -19,6 +19,7 @@ from trajsynth.metrics import (
     rotation_angle,
     validate_trajectory,
 )
+from trajsynth.metrics.dtw import SAME_ORIENTATION_TOLERANCE, unit_quaternions
 from trajsynth.paths import DME_EXPORT_DIR
 
 IDENTITY = (0.0, 0.0, 0.0, 1.0)
@@ -295,6 +296,98 @@ def test_matrix_matches_plain_loop_on_real_export():
         fast = dtw_mt_matrix(sample, variant=variant)[upper]
         slow = np.array([dtw_mt_reference(sample[i], sample[j], variant=variant) for i, j in zip(*upper)])
         np.testing.assert_allclose(fast, slow, rtol=1e-9, atol=1e-12)
+
+
+def unit(q: np.ndarray) -> np.ndarray:
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def kernel_dots(set_a: np.ndarray, set_b: np.ndarray) -> np.ndarray:
+    """|q_a . q_b| of every waypoint pair (K_a, K_b, n, m) as the kernel sees them: after its
+    own normalisation (unit_quaternions), summed in its order."""
+    ua, ub = unit_quaternions(set_a[..., 6:10]), unit_quaternions(set_b[..., 6:10])
+    dot = sum(ua[:, None, :, None, c] * ub[None, :, None, :, c] for c in range(4))
+    return np.abs(dot)
+
+
+def near_identity(dots: np.ndarray) -> np.ndarray:
+    """The dots the near-identity branch reads as angle 0 although they are not exactly 1."""
+    return (dots > 1.0 - SAME_ORIENTATION_TOLERANCE) & (dots < 1.0)
+
+
+def export_like_set(rng: np.random.Generator, k: int, n_copies: int = 2) -> np.ndarray:
+    """(k + n_copies, 15, 10) trajectories built like the DME export's: one-hot grippers, positions
+    within 0.45 m of the part, orientations drawn from a few shared ones and held for three
+    waypoints at a time, each stored either normalised once (from another scale), normalised
+    twice, or perturbed by ~1e-16 and normalised again; so the same orientation recurs a few
+    ulps apart within and across trajectories. The last ``n_copies`` rows repeat the first
+    rows with their quaternions scaled to a norm up to 1e-7 off 1 (as the export's are)."""
+    traj = np.zeros((k, 15, 10))
+    traj[np.arange(k)[:, None], np.arange(15)[None], rng.integers(0, 3, (k, 15))] = 1.0
+    direction = unit(rng.normal(size=(k, 15, 3)))
+    traj[..., 3:6] = direction * rng.uniform(0.0, 0.45, (k, 15, 1))
+    shared = rng.normal(size=(5, 4)) * rng.uniform(0.5, 2.0, (5, 1))
+    q = shared[np.repeat(rng.integers(0, 5, (k, 5)), 3, axis=1)]  # (k, 15, 4), runs of 3
+    once = unit(q * rng.uniform(0.5, 2.0, (k, 15, 1)))
+    twice = unit(unit(q))
+    perturbed = unit(unit(q) + rng.normal(scale=1e-16, size=q.shape))
+    kind = rng.integers(0, 3, (k, 15, 1))
+    traj[..., 6:10] = np.where(kind == 0, once, np.where(kind == 1, twice, perturbed))
+    copies = traj[:n_copies].copy()
+    copies[..., 6:10] *= 1.0 + rng.uniform(-1e-7, 1e-7, (n_copies, 15, 1))
+    return np.concatenate([traj, copies])
+
+
+def test_matrix_matches_plain_loop_on_fabricated_export_like_data():
+    # The twin of the real-export test: same comparison, on data that reaches the same branch.
+    sample = export_like_set(np.random.default_rng(7), 8)  # 10 trajectories, 45 pairs
+    upper = np.triu_indices(len(sample), 1)
+    dots = kernel_dots(sample, sample)[upper]  # (45, 15, 15): the waypoint pairs the matrix compares
+    assert near_identity(dots).sum() >= 50, "the near-identity branch must be exercised"
+    assert (dots == 1.0).any() and (dots > 1.0).any()  # dots at, and rounded above, 1 too
+    copy_pairs = [(0, 8), (1, 9)]
+    assert all(near_identity(kernel_dots(sample[[i]], sample[[j]])).any() for i, j in copy_pairs)
+    for variant in ("clean", "public"):
+        matrix = dtw_mt_matrix(sample, variant=variant)
+        fast = matrix[upper]
+        slow = np.array([dtw_mt_reference(sample[i], sample[j], variant=variant) for i, j in zip(*upper)])
+        np.testing.assert_allclose(fast, slow, rtol=1e-9, atol=1e-12)
+        assert np.all(np.isfinite(fast)) and fast.min() >= 0.0
+        for i, j in copy_pairs:  # a trajectory and its renormalised copy: exactly 0 in both
+            assert matrix[i, j] == matrix[j, i] == 0.0
+            assert dtw_mt_reference(sample[i], sample[j], variant=variant) == 0.0
+        others = np.ones(len(fast), dtype=bool)
+        others[[np.flatnonzero((upper[0] == i) & (upper[1] == j))[0] for i, j in copy_pairs]] = False
+        assert fast[others].min() > 1.0  # the rest are different trajectories
+
+
+@pytest.mark.parametrize("how", ["normalised_twice", "perturbed", "norm_off_by_1e-7"])
+def test_copy_with_quaternions_a_few_ulps_off_is_exactly_zero(how):
+    # The same orientations stored a few ulps apart (normalised twice, nudged by 1e-16, or
+    # renormalised from a norm 1e-7 off): the dots fall a few ulps below 1 (or round above it)
+    # and are read as angle 0, so the distance is exactly 0 in all three implementations.
+    # Without the tolerance a cell whose dot is 1 - 2e-16 would cost 2 * acos(1 - 2e-16) / ALPHA_R
+    # ~ 4e-7, and a dot above 1 would make the compiled arccos NaN.
+    rng = np.random.default_rng(11)
+    a = random_traj(rng, 30)  # quaternions of norm 0.5 to 2
+    b = a.copy()
+    if how == "normalised_twice":
+        b[:, 6:10] = unit(unit(a[:, 6:10]))
+    elif how == "perturbed":
+        b[:, 6:10] = unit(unit(a[:, 6:10]) + rng.normal(scale=1e-16, size=(30, 4)))
+    else:
+        b[:, 6:10] = unit(unit(a[:, 6:10]) * (1.0 + rng.uniform(-1e-7, 1e-7, (30, 1))))
+    diagonal = np.diagonal(kernel_dots(a[None], b[None])[0, 0])  # the cells of the diagonal path
+    assert near_identity(diagonal).any(), "the near-identity branch must be reached"
+    assert 2.0 * math.acos(diagonal[near_identity(diagonal)].min()) > 1e-8  # the angle it throws away
+    for variant in ("clean", "public"):
+        assert dtw_mt(a, b, variant=variant) == 0.0
+        assert dtw_mt(b, a, variant=variant) == 0.0
+        assert dtw_mt_reference(a, b, variant=variant) == 0.0
+        assert dtw_mt_reference(b, a, variant=variant) == 0.0
+        assert dtw_mt_matrix([a], [b], variant=variant)[0, 0] == 0.0
+        assert dtw_mt_matrix(np.stack([a, b]), variant=variant)[0, 1] == 0.0
+    np.testing.assert_array_equal(rotation_angle(a[:, 6:10], b[:, 6:10]), 0.0)
 
 
 # ----------------------------------------------------------------------------- properties

@@ -186,3 +186,34 @@ def test_trajectory_table_on_real_export():
     counts = table[["pct_open", "pct_close", "pct_hold"]].sum(axis=0).to_numpy() * 15 / 100
     np.testing.assert_allclose(counts, [4631, 7999, 5745])
     assert (table["translation_m"] >= 0).all() and np.isfinite(table["rotation_rad"]).all()
+
+
+def test_trajectory_table_on_fabricated_export_like_data(tmp_path):
+    # The twin of the real-export test: three 15-waypoint demonstrations with counted gripper
+    # statuses, written as the export's (D, 150) float64 file and read back the same way.
+    statuses = [
+        ["open"] * 4 + ["close"] * 6 + ["hold"] * 5,  # 4 open, 6 close, 5 hold
+        ["open"] * 4 + ["close"] * 11,  # a short sequence padded by repeating its first waypoint
+        ["close"] * 2 + ["hold"] * 9 + ["open"] * 4,
+    ]
+    rng = np.random.default_rng(4)
+    trajs = []
+    for k, grippers in enumerate(statuses):
+        positions = np.clip(np.cumsum(rng.normal(scale=0.03, size=(15, 3)), axis=0), -0.46, 0.38)
+        quats = (Rotation.random(rng=rng) * Rotation.from_rotvec(rng.normal(scale=0.05, size=(15, 3)))).as_quat()
+        traj = make_traj(grippers, positions, quats / np.linalg.norm(quats, axis=1, keepdims=True))
+        if k == 1:
+            traj[:3] = traj[3]  # padded as the export pads: its first waypoint (open) repeated
+        trajs.append(traj)
+    np.save(tmp_path / "traj_data_1225.npy", np.stack(trajs).reshape(3, 150))
+    trajs = np.load(tmp_path / "traj_data_1225.npy").reshape(-1, 15, 10)
+    table = trajectory_table(trajs)
+    assert len(table) == len(trajs) == 3
+    np.testing.assert_allclose(table[["pct_open", "pct_close", "pct_hold"]].sum(axis=1), 100.0)
+    counts = table[["pct_open", "pct_close", "pct_hold"]].sum(axis=0).to_numpy() * 15 / 100
+    np.testing.assert_allclose(counts, [4 + 4 + 4, 6 + 11 + 2, 5 + 0 + 9])
+    np.testing.assert_allclose(table[["pct_open", "pct_close", "pct_hold"]].iloc[1], [400 / 15, 1100 / 15, 0.0])
+    assert list(table["initial_gripper"]) == ["open", "open", "close"]
+    assert list(table["transitions"]) == [2, 1, 2]
+    assert (table["translation_m"] >= 0).all() and np.isfinite(table["rotation_rad"]).all()
+    assert (table["translation_m"] > 0).all() and (table["rotation_rad"] > 0).all()

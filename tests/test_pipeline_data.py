@@ -8,6 +8,7 @@ import yaml
 from trajsynth.data.processed import ProcessedDataset
 
 from .conftest import DME_EXPORT_DIR, needs_real_data, run_in
+from .helpers.dme_export import fabricate_export, sha256_override
 
 
 def test_dvc_repro_preprocess_then_params_change_reruns_exactly_what_changed(project):
@@ -75,3 +76,41 @@ def test_dme_npy_through_both_stages(project):
 
     _, mean, std = decoder_inputs(ds.traj25, train)
     assert np.allclose(mean, ds.norm_mean) and np.allclose(std, ds.norm_std)
+
+
+def test_fabricated_dme_export_through_both_stages(project, tmp_path):
+    """The twin of test_dme_npy_through_both_stages on a small export written in the real one's
+    format (the same four file names, (D, 150) float64 trajectories, bag-of-words rows in pair
+    order, a pair that repeats its neighbour's instruction, pairs without demonstrations).
+    A local copy is always sha256-checked: ``data.file_sha256`` (all four files) replaces the
+    pinned real checksums, which would refuse it."""
+    per_pair = [3, 2, 4, 0, 2, 3, 2, 5, 2, 0, 3, 2, 4, 2, 3, 2, 0, 2, 3, 2]
+    fab = fabricate_export(tmp_path / "dme", per_pair, repeats_previous=(5,), vocabulary=14, grid=27, seed=1)
+    n_demos, n_pairs = sum(per_pair), len(per_pair)
+    extra = ["data=dme_npy", f"data.path={fab.folder}", sha256_override(fab.checksums)]
+    refused = run_in(project, "python", "src/download.py", "data=dme_npy", f"data.path={fab.folder}", check=False)
+    assert refused.returncode != 0 and "sha256 mismatch" in refused.stdout + refused.stderr
+    run_in(project, "python", "src/download.py", *extra)
+    run_in(project, "python", "src/preprocess.py", *extra)
+    ds = ProcessedDataset.load(project / "data" / "processed")
+    assert ds.traj15.shape == (n_demos, 15, 10) and ds.traj25.shape == (n_demos, 25, 10)
+    assert ds.pc_grid.shape == (n_pairs, 27) and ds.bow.shape == (n_pairs, 14)  # sizes from the data
+    assert len(ds.pairs) == n_pairs and len(ds.demos) == n_demos
+    np.testing.assert_array_equal(ds.demos["pair_id"], fab.demo_pair)  # pair 5's demos went to pair 4
+    card = json.loads((project / "reports" / "metrics" / "data_card.json").read_text())
+    assert card["source"] == "dme_npy" and card["n_demos"] == n_demos and card["pairs_without_demos"] == 4
+    # the split groups by pair: no pair in both, every demo in its pair's split
+    tr = set(ds.demos.loc[ds.demos.split == "train", "pair_id"])
+    te = set(ds.demos.loc[ds.demos.split == "test", "pair_id"])
+    assert tr and te and tr.isdisjoint(te)
+    assert (ds.pairs.split == "test").sum() == 4  # GroupShuffleSplit: ceil(0.2 * 20) pairs held out
+    np.testing.assert_array_equal(ds.demos["split"], ds.pairs["split"].to_numpy()[ds.demos["pair_id"]])
+    # normalisation statistics come from the training split only
+    train = ds.split_index("train")
+    assert 0 < len(train) < n_demos
+    from trajsynth.data.preprocess import decoder_inputs
+
+    _, mean, std = decoder_inputs(ds.traj25, train)
+    assert np.allclose(mean, ds.norm_mean) and np.allclose(std, ds.norm_std)
+    _, mean_all, std_all = decoder_inputs(ds.traj25, np.arange(n_demos))
+    assert not np.allclose(mean_all, ds.norm_mean) and not np.allclose(std_all, ds.norm_std)

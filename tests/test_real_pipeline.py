@@ -1,6 +1,7 @@
 """The committed results of the real-data pipeline (pipelines/real/dvc.yaml): the report
 exists, names a clean commit of this history, and leads with the cross-validated headline.
-Skipped without ../shared (no real data: the pipeline cannot have produced its results)."""
+They read only files committed to git (reports/real/, pipelines/real/dvc.lock) and the git
+history, never ../shared, so they run in every clone, with or without the real data."""
 
 import re
 import subprocess
@@ -10,12 +11,9 @@ import pandas as pd
 from trajsynth.evaluation.methods import CEILINGS, FLOORS
 from trajsynth.paths import ROOT
 
-from .conftest import needs_real_data
-
 REAL = ROOT / "reports" / "real"
 
 
-@needs_real_data
 def test_real_report_names_a_clean_commit_of_this_history():
     md = (REAL / "report.md").read_text()
     m = re.search(r"at git commit ([0-9a-f]{40})(-dirty)?", md)
@@ -27,7 +25,6 @@ def test_real_report_names_a_clean_commit_of_this_history():
     assert (ROOT / "pipelines" / "real" / "dvc.lock").exists()
 
 
-@needs_real_data
 def test_real_headline_has_every_floor_and_ceiling_from_five_folds_under_both_protocols():
     t = pd.read_csv(REAL / "headline.csv")
     for protocol in ("fair", "thesis"):

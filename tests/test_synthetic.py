@@ -16,6 +16,7 @@ from sklearn.feature_extraction.text import CountVectorizer
 from sklearn.linear_model import LogisticRegression
 from sklearn.neighbors import NearestCentroid
 
+from trajsynth.data.raw_reader import read_raw_dataset
 from trajsynth.data.raw_writer import write_raw_dataset
 from trajsynth.data.records import GRIPPER_STATES
 from trajsynth.data.synthetic import DIFFICULTY, FAMILIES, GRIPPER_PATTERNS, POSITION_LIMIT, generate_synthetic
@@ -576,10 +577,6 @@ def test_demonstration_text_round_trip(default_ds, written):
 
 
 def test_round_trip_through_the_project_reader(default_ds, written):
-    try:
-        from trajsynth.data.raw_reader import read_raw_dataset
-    except ImportError:
-        pytest.skip("trajsynth.data.raw_reader is not there yet")
     back = read_raw_dataset(written, strict=True)
     assert back.folds == default_ds.folds and not back.skipped
     key = lambda p: (p.object_id, p.step)  # noqa: E731

@@ -16,6 +16,7 @@ N_FEATURES = 10
 GRIPPER = slice(0, 3)
 POSITION = slice(3, 6)
 QUATERNION = slice(6, 10)
+POSE = slice(3, 10)  # position then quaternion: what a start pose is
 
 
 @dataclass

@@ -18,9 +18,9 @@ from typing import Callable
 import numpy as np
 import torch
 
+from ..metrics import ACCURACY_THRESHOLD_GENERATED, dtw_mt
 from ..training.encoder_training import optimal_demos
 
-RETRIEVAL_THRESHOLD = 10.0  # DTW-MT below which a retrieved trajectory counts as right ([3], thesis 5-3)
 
 
 def expert_demos(dtw: np.ndarray, demo_pair: np.ndarray, pair_idx: np.ndarray) -> np.ndarray:
@@ -77,10 +77,7 @@ def retrieval_distances(
     ``retrieved_trajs`` may carry a leading draws axis, (n_draws, n, T, 10) -> (n_draws, n).
     ``distance`` defaults to :func:`trajsynth.metrics.dtw_mt`.
     """
-    if distance is None:
-        from ..metrics import dtw_mt  # imported here so this module loads without the metrics package
-
-        distance = dtw_mt
+    distance = dtw_mt if distance is None else distance
     retrieved = np.asarray(retrieved_trajs, dtype=np.float64)
     expert = np.asarray(expert_trajs, dtype=np.float64)
     if expert.ndim != 3 or retrieved.ndim not in (3, 4) or retrieved.shape[-3] != expert.shape[0]:
@@ -97,7 +94,7 @@ def retrieval_distances(
 def evaluate_retrieval(
     retrieved_trajs: np.ndarray,
     expert_trajs: np.ndarray,
-    threshold: float = RETRIEVAL_THRESHOLD,
+    threshold: float = ACCURACY_THRESHOLD_GENERATED,
     distance: Callable[[np.ndarray, np.ndarray], float] | None = None,
 ) -> dict[str, float]:
     """Mean DTW-MT to the experts and accuracy, the share with DTW-MT < ``threshold`` (Table 5-4).

@@ -20,6 +20,7 @@ import torch
 
 from ..data.preprocess import decoder_inputs
 from ..data.processed import ProcessedDataset
+from ..data.records import GRIPPER, POSE
 from ..evaluation.baselines import chance_baseline
 from ..metrics import dtw_mt
 from ..models.decoder import DecoderConfig, TrajectoryDecoder, build_context, context_dim_for
@@ -134,7 +135,7 @@ def train_fold_decoder(variant: str, ds: ProcessedDataset, pair_emb: np.ndarray,
     demo_pair = ds.demos["pair_id"].to_numpy()
     both = np.concatenate([train_demos, val_demos])
     inputs, mean, std = decoder_inputs(ds.traj25[both], np.arange(len(train_demos)))
-    start = ds.traj25[both, 0, 3:10]
+    start = ds.traj25[both, 0, POSE]
     ctx = _contexts(pair_emb[demo_pair[both]], start, variant)
     n = len(train_demos)
     torch.manual_seed(s.seed)
@@ -177,9 +178,9 @@ def answers(ds: ProcessedDataset, r: Retrieval, pair_emb: np.ndarray, generators
     start = methods.start_waypoints(protocol, nn, expert_traj)
     out = {"stand_still": methods.stand_still(start, t25.shape[1]), "nn_replay": methods.replay(nn, start),
            "dme_nn": nn, "knn_medoid": t25[r.knn_medoid], "raw_feature_nn": t25[r.raw_nn], "chance": t25[r.chance]}
-    first = np.argmax(start[:, :3], axis=1)
+    first = np.argmax(start[:, GRIPPER], axis=1)
     for k, (variant, gen) in enumerate(generators.items()):
-        out[f"rnn_mdn_{variant}"] = gen.generate(pair_emb, start[:, 3:10], first, n_samples=s.n_samples,
+        out[f"rnn_mdn_{variant}"] = gen.generate(pair_emb, start[:, POSE], first, n_samples=s.n_samples,
                                                  bias=bias[variant], seed=seed + k)
     return out
 
@@ -189,10 +190,10 @@ def choose_bias(gen: Generator, ds: ProcessedDataset, r: Retrieval, pair_emb: np
     """The sampling bias with the lowest mean DTW-MT on the validation pairs (fair protocol)."""
     nn = ds.traj25[r.nn]
     start = methods.start_waypoints("fair", nn)
-    first = np.argmax(start[:, :3], axis=1)
+    first = np.argmax(start[:, GRIPPER], axis=1)
     val = {}
     for b in s.bias_grid:
-        g = gen.generate(pair_emb, start[:, 3:10], first, n_samples=s.n_samples, bias=b, seed=s.seed)
+        g = gen.generate(pair_emb, start[:, POSE], first, n_samples=s.n_samples, bias=b, seed=s.seed)
         val[float(b)] = float(score_method(g, ds.traj25[experts], range(len(experts)), "m", "fair")
                               .query("metric == 'dtw_mt'")["value"].mean())
     return min(val, key=val.get), val

@@ -32,6 +32,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..data.offsets import integrate_offsets, to_offsets
+from ..data.records import POSE, POSITION, QUATERNION
 from ..metrics import dtw_mt_matrix
 
 PROTOCOLS = ("fair", "thesis")
@@ -78,7 +79,7 @@ def start_waypoints(protocol: str, retrieved: np.ndarray, expert: np.ndarray | N
         raise ValueError(f"unknown protocol {protocol!r}; choose one of {PROTOCOLS}")
     start = np.array(retrieved[:, 0], dtype=float, copy=True)
     if protocol == "thesis":
-        start[:, 3:10] = expert[:, 0, 3:10]
+        start[:, POSE] = expert[:, 0, POSE]
     return start
 
 
@@ -91,7 +92,7 @@ def replay(source: np.ndarray, start: np.ndarray) -> np.ndarray:
     """The offsets of ``source`` (n, T, 10) applied from ``start`` (n, 10)'s pose; gripper
     statuses are the source's."""
     offsets = np.stack([to_offsets(t) for t in source])
-    return integrate_offsets(offsets, start[:, 3:6], start[:, 6:10])
+    return integrate_offsets(offsets, start[:, POSITION], start[:, QUATERNION])
 
 
 def oracle(expert: np.ndarray, train_traj: np.ndarray) -> np.ndarray:

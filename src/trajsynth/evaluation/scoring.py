@@ -9,13 +9,14 @@ from __future__ import annotations
 
 from typing import Sequence
 
+import math
+
 import numpy as np
 import pandas as pd
 
-from ..metrics import dtw_mt
+from ..metrics import ACCURACY_THRESHOLD_GENERATED, dtw_mt
 from ..metrics.interaction import gripper_agreement, interaction_error
 
-ACCURACY_THRESHOLD = 10.0  # DTW-MT below which a trajectory counts as right (Sung et al.; thesis 5-3)
 METRICS = ("dtw_mt", "accuracy", "interaction_translation_cm", "interaction_rotation_deg", "gripper_agreement")
 
 
@@ -23,10 +24,10 @@ def score_set(candidates: np.ndarray, expert: np.ndarray) -> dict[str, float]:
     """The metrics of one pair: ``candidates`` (k, T, 10) against ``expert`` (T, 10); NaN for k = 0."""
     candidates = np.asarray(candidates, dtype=float)
     if len(candidates) == 0:
-        return dict.fromkeys(METRICS, float("nan"))
+        return dict.fromkeys(METRICS, math.nan)
     d = np.array([dtw_mt(c, expert) for c in candidates])
     trans, rot = interaction_error(candidates[None], expert[None])
-    return {"dtw_mt": float(d.mean()), "accuracy": float((d < ACCURACY_THRESHOLD).mean()),
+    return {"dtw_mt": float(d.mean()), "accuracy": float((d < ACCURACY_THRESHOLD_GENERATED).mean()),
             "interaction_translation_cm": float(trans.mean()), "interaction_rotation_deg": float(rot.mean()),
             "gripper_agreement": float(gripper_agreement(candidates[None], expert[None]).mean())}
 

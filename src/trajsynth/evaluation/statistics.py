@@ -8,6 +8,8 @@ bootstrap of the mean per-pair difference (paired: both scored on the same pairs
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from scipy.stats import bootstrap
 
@@ -24,13 +26,13 @@ def mean_ci(values, *, confidence: float = CONFIDENCE, n_resamples: int = 2000, 
     x = np.asarray(values, dtype=float).ravel()
     x = x[np.isfinite(x)]
     if len(x) == 0:
-        return float("nan"), float("nan"), float("nan"), 0
-    if len(x) < 2 or np.all(x == x[0]):
-        m = float(x.mean())
-        return m, (m if len(x) >= 2 else float("nan")), (m if len(x) >= 2 else float("nan")), len(x)
+        return math.nan, math.nan, math.nan, 0
+    m = float(x.mean())
+    if len(x) == 1:
+        return m, math.nan, math.nan, 1
     res = bootstrap((x,), np.mean, confidence_level=confidence, n_resamples=n_resamples, method="percentile",
-                    random_state=np.random.default_rng(seed), vectorized=True)
-    return float(x.mean()), float(res.confidence_interval.low), float(res.confidence_interval.high), len(x)
+                    random_state=np.random.default_rng(seed))
+    return m, float(res.confidence_interval.low), float(res.confidence_interval.high), len(x)
 
 
 def paired_difference_ci(a, b, **kwargs) -> tuple[float, float, float, int]:

@@ -13,28 +13,16 @@ from dataclasses import dataclass
 import numpy as np
 import pandas as pd
 
-from ..data.records import GRIPPER_STATES
-from ..metrics import accuracy, dtw_mt, trajectory_table
-from .scoring import ACCURACY_THRESHOLD
-
-
-
-def paired_dtw(generated: np.ndarray, reference: np.ndarray) -> np.ndarray:
-    """DTW-MT of generated[i] against reference[i], (n,)."""
-    return np.array([dtw_mt(g, r) for g, r in zip(generated, reference)])
-
-
-def gripper_share(trajs: np.ndarray) -> np.ndarray:
-    """(n, 3) open / close / hold fraction of each (T, 10) trajectory."""
-    status = np.argmax(np.asarray(trajs)[..., :3], axis=-1)
-    return np.stack([(status == k).mean(axis=-1) for k in range(3)], axis=-1)
+from ..data.records import GRIPPER, GRIPPER_STATES, POSE
+from ..metrics import gripper_share_difference, trajectory_table
 
 
 def statistics_rows(trajs: np.ndarray, source: str) -> pd.DataFrame:
     """Tables 5-1 and 5-2: per initial gripper status, mean percentages, transitions, motion."""
     table = trajectory_table(trajs)
-    rows = table.groupby("initial_gripper").mean(numeric_only=True).reindex(GRIPPER_STATES).dropna(how="all")
-    rows.insert(0, "n", table.groupby("initial_gripper").size().reindex(rows.index))
+    groups = table.groupby("initial_gripper")
+    rows = groups.mean().reindex(GRIPPER_STATES).dropna(how="all")  # the thesis's row order
+    rows.insert(0, "n", groups.size())  # aligned on the status
     rows.index = [f"{status} ({source})" for status in rows.index]
     return rows
 
@@ -87,30 +75,26 @@ def hallucination_tables(gen: Generator, train: np.ndarray, test: np.ndarray, n:
     return table, samples
 
 
-def score(generated: np.ndarray, expert: np.ndarray) -> tuple[float, float, np.ndarray]:
-    """Mean DTW-MT and accuracy (< 10) of (n, S, T, 10) samples against (n, T, 10) experts."""
-    n, S = generated.shape[:2]
-    d = paired_dtw(generated.reshape(n * S, *generated.shape[2:]), np.repeat(expert, S, axis=0)).reshape(n, S)
-    return float(d.mean()), float(accuracy(d, ACCURACY_THRESHOLD)), d
-
-
 def share_difference(trajs: np.ndarray, expert: np.ndarray) -> np.ndarray:
-    """Table 5-5: mean |share - expert share| per gripper status; trajs (n, [S,] T, 10)."""
-    shares = gripper_share(trajs)
-    expert_shares = gripper_share(expert)
-    if shares.ndim == 3:  # (n, S, 3): several samples per pair
-        expert_shares = expert_shares[:, None, :]
-    return np.abs(shares - expert_shares).reshape(-1, 3).mean(axis=0)
+    """Table 5-5: mean |share - expert share| per gripper status (open, close, hold) over every
+    (trajectory, its pair's expert) case; trajs (n, [S,] T, 10), expert (n, T, 10)."""
+    trajs, expert = np.asarray(trajs), np.asarray(expert)
+    if trajs.ndim == 4:  # (n, S, T, 10): each of a pair's S samples is compared with its expert
+        expert = np.repeat(expert, trajs.shape[1], axis=0)
+        trajs = np.concatenate(list(trajs))  # (n * S, T, 10), pair-major like the repeated experts
+    return gripper_share_difference(trajs, expert)
 
 
-def summary_row(model: str, candidate_sets, expert: np.ndarray, protocol: str) -> dict:
+def summary_row(model: str, candidate_sets, expert: np.ndarray) -> dict:
     """One row of Tables 5-3 / 5-4: mean DTW-MT with its 95% bootstrap interval over the pairs,
-    accuracy, and the interaction-pose errors that standing still cannot game."""
-    from .scoring import score_method
+    accuracy, and the interaction-pose errors that standing still cannot game.
+    ``candidate_sets``: (n, T, 10) one trajectory per pair or (n, S, T, 10) samples."""
+    from .scoring import score_set
     from .statistics import mean_ci
 
-    per = score_method(candidate_sets, expert, range(len(expert)), model, protocol).pivot(
-        index="pair_id", columns="metric", values="value")
+    sets = np.asarray(candidate_sets)
+    sets = sets[:, None] if sets.ndim == 3 else sets  # (n, S, T, 10)
+    per = pd.DataFrame([score_set(c, e) for c, e in zip(sets, expert)])  # one row per pair
     mean, lo, hi, _ = mean_ci(per["dtw_mt"])
     return {"model": model, "dtw_mt": mean, "dtw_mt_ci_low": lo, "dtw_mt_ci_high": hi,
             "accuracy": float(per["accuracy"].mean()),
@@ -127,9 +111,9 @@ def score_generator(gen: Generator, traj25: np.ndarray, embedding: np.ndarray, e
     expert, nn = traj25[expert_ids], traj25[nn_ids]
     out = {}
     for suffix, start in (("", methods.start_waypoints("thesis", nn, expert)), ("_from_nn", nn[:, 0])):
-        g = gen.generate(embedding, start[:, 3:10], np.argmax(start[:, :3], 1), n_samples=n_samples, bias=bias,
+        g = gen.generate(embedding, start[:, POSE], np.argmax(start[:, GRIPPER], 1), n_samples=n_samples, bias=bias,
                          seed=seed)
-        row = summary_row(gen.variant, g, expert, "thesis" if not suffix else "fair")
+        row = summary_row(gen.variant, g, expert)
         out.update({f"{k}{suffix}": v for k, v in row.items() if k != "model"})
     return out
 
@@ -155,23 +139,23 @@ def synthesis_tables(generators: dict[str, Generator], main: str, traj25: np.nda
     start_nn = methods.start_waypoints("fair", nn)
     rows_53, generated = [], {}
     for k, (variant, gen) in enumerate(generators.items()):
-        g = gen.generate(embedding, start_expert[:, 3:10], np.argmax(start_expert[:, :3], 1), n_samples=n_samples,
+        g = gen.generate(embedding, start_expert[:, POSE], np.argmax(start_expert[:, GRIPPER], 1), n_samples=n_samples,
                          bias=bias, seed=seed + k)
-        rows_53.append(summary_row(variant, g, expert, "thesis"))
+        rows_53.append(summary_row(variant, g, expert))
         generated[variant] = g
-    rows_53.append(summary_row("stand_still", methods.stand_still(start_expert, T), expert, "thesis"))
-    rows_53.append(summary_row("nn_replay", methods.replay(nn, start_expert), expert, "thesis"))
+    rows_53.append(summary_row("stand_still", methods.stand_still(start_expert, T), expert))
+    rows_53.append(summary_row("nn_replay", methods.replay(nn, start_expert), expert))
     table_53 = pd.DataFrame(rows_53)
 
-    rows_54 = [summary_row("nearest_neighbour", nn, expert, "fair"),
-               summary_row("stand_still", methods.stand_still(start_nn, T), expert, "fair")]
+    rows_54 = [summary_row("nearest_neighbour", nn, expert),
+               summary_row("stand_still", methods.stand_still(start_nn, T), expert)]
     from_nn = {}
     for k, variant in enumerate(dict.fromkeys(["none", main])):
         if variant not in generators:
             continue
-        g = generators[variant].generate(embedding, start_nn[:, 3:10], np.argmax(start_nn[:, :3], 1),
+        g = generators[variant].generate(embedding, start_nn[:, POSE], np.argmax(start_nn[:, GRIPPER], 1),
                                          n_samples=n_samples, bias=bias, seed=seed + 100 + k)
-        rows_54.append(summary_row(f"rnn_{variant}", g, expert, "fair"))
+        rows_54.append(summary_row(f"rnn_{variant}", g, expert))
         from_nn[variant] = g
     table_54 = pd.DataFrame(rows_54)
 

@@ -173,6 +173,8 @@ def _kernel_params(alpha_t: float, alpha_r_rad: float, beta: float) -> tuple[flo
 # ----------------------------------------------------------------------------- reference
 
 
+# Out of the mutation run: the reference is the tests' oracle for the compiled kernel (mutating it
+# tests the tests against themselves), and its mutants loop for minutes in the property tests.
 def dtw_mt_reference(
     a,
     b,
@@ -182,7 +184,7 @@ def dtw_mt_reference(
     beta: float = BETA,
     gamma: float = GAMMA,
     variant: str = "clean",
-) -> float:
+) -> float:  # pragma: no mutate block
     """DTW-MT of two trajectories as a plain double loop over waypoints (slow; for checking).
 
     Same definition, arguments and result as ``dtw_mt``; see the module docstring.

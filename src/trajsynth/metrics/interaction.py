@@ -13,19 +13,20 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..data.records import GRIPPER, POSE, POSITION
 from .dtw import rotation_angle
 
 
 def interaction_index(trajs: np.ndarray) -> np.ndarray:
     """Index of the waypoint closest to the part frame's origin: (..., T, 10) -> (...,)."""
-    return np.argmin(np.linalg.norm(np.asarray(trajs)[..., 3:6], axis=-1), axis=-1)
+    return np.argmin(np.linalg.norm(np.asarray(trajs)[..., POSITION], axis=-1), axis=-1)
 
 
 def interaction_pose(trajs: np.ndarray) -> np.ndarray:
     """The interaction waypoint's pose (..., 7): position then quaternion."""
     trajs = np.asarray(trajs, dtype=float)
     idx = interaction_index(trajs)[..., None, None]  # (..., 1, 1)
-    return np.take_along_axis(trajs, idx, axis=-2)[..., 0, 3:10]
+    return np.take_along_axis(trajs, idx, axis=-2)[..., 0, POSE]
 
 
 def interaction_error(trajs: np.ndarray, experts: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -44,8 +45,8 @@ def interaction_error(trajs: np.ndarray, experts: np.ndarray) -> tuple[np.ndarra
 def gripper_agreement(trajs: np.ndarray, experts: np.ndarray) -> np.ndarray:
     """Share of waypoints with the expert's gripper status: trajs (n, [S,] T, 10) and experts
     (n, T, 10) of the same length T -> (n, [S])."""
-    g = np.argmax(np.asarray(trajs)[..., :3], axis=-1)  # (n, [S,] T)
-    e = np.argmax(np.asarray(experts)[..., :3], axis=-1)  # (n, T)
+    g = np.argmax(np.asarray(trajs)[..., GRIPPER], axis=-1)  # (n, [S,] T)
+    e = np.argmax(np.asarray(experts)[..., GRIPPER], axis=-1)  # (n, T)
     if g.shape[-1] != e.shape[-1]:
         raise ValueError(f"gripper_agreement: need trajectories of one length, got {g.shape[-1]} and {e.shape[-1]}")
     if g.ndim == 3:

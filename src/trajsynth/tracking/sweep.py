@@ -88,7 +88,8 @@ class SweepCallback(Callback):
             if config.get("sweep_summary"):
                 publish(table, Path(config.sweep_summary), Path(config.paths.metrics) / f"{config.stage}.json")
             failed = int((table["status"] != "FINISHED").sum()) if len(table) else 0
-            status = "FINISHED" if failed == 0 else "FAILED"
+            # A sweep none of whose jobs recorded a run did not finish either.
+            status = "FINISHED" if len(table) and failed == 0 else "FAILED"
             print(f"[sweep] {len(table)} jobs ({failed} not finished); summary: {summary}", flush=True)
         finally:  # never leave the parent RUNNING
             client.set_terminated(parent, status=status)

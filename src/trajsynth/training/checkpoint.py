@@ -13,6 +13,7 @@ from typing import Any
 
 import torch
 
+from ..errors import ConfigError
 from ..io import atomic_path
 
 FORMAT_VERSION = 1
@@ -21,14 +22,14 @@ FORMAT_VERSION = 1
 def capture_rng_state() -> dict[str, Any]:
     """The global torch RNG states (CPU, and every CUDA device when present): dropout draws from them."""
     state: dict[str, Any] = {"cpu": torch.get_rng_state()}
-    if torch.cuda.is_available():
+    if torch.cuda.is_available():  # pragma: no mutate block (CUDA only: not reachable on the CPU test machine)
         state["cuda"] = torch.cuda.get_rng_state_all()
     return state
 
 
 def restore_rng_state(state: dict[str, Any]) -> None:
     torch.set_rng_state(state["cpu"])
-    if "cuda" in state and torch.cuda.is_available():
+    if "cuda" in state and torch.cuda.is_available():  # pragma: no mutate block (CUDA only, as above)
         torch.cuda.set_rng_state_all(state["cuda"])
 
 
@@ -95,3 +96,15 @@ def load_checkpoint(
         rng = {k: (v.cpu() if isinstance(v, torch.Tensor) else [t.cpu() for t in v]) for k, v in payload["rng"].items()}
         restore_rng_state(rng)
     return {"epoch": payload["epoch"], "history": payload["history"], "extra": payload["extra"]}
+
+
+def check_resume(path: str | Path, saved: dict[str, Any], now: dict[str, Any]) -> None:
+    """A resumed run must continue the run that wrote ``path``: every setting in ``now`` (the
+    caller leaves out what may change on resume, such as the number of epochs) must equal the
+    one the checkpoint recorded. Raises ConfigError naming the first setting that differs."""
+    for key, value in now.items():
+        if key not in saved or saved[key] != value:
+            raise ConfigError(
+                key, f"{path} was written with {key}={saved.get(key)!r}, this run has {value!r}; "
+                "delete the checkpoint to start afresh, or resume with its settings",
+            )

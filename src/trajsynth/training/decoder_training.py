@@ -25,7 +25,7 @@ from tqdm.auto import tqdm
 from ..errors import ConfigError
 from ..models.decoder import GRIPPER, ROT, TRANS, TrajectoryDecoder, split_teacher_forcing
 from ..models.mdn import mixture_mode
-from .checkpoint import load_checkpoint, save_checkpoint
+from .checkpoint import check_resume, load_checkpoint, save_checkpoint
 
 TERMS = ("loss", "nll_trans", "nll_rot", "nll_gripper")
 LogFn = Callable[..., None]  # log_fn(metrics: dict[str, float], step=epoch)
@@ -127,6 +127,8 @@ def teacher_forced_predictions(model: TrajectoryDecoder, inputs, context=None, b
     return torch.cat(chunks)
 
 
+# Out of the mutation run (pyproject [tool.mutmut]): the training loop; the tests that guard it train models
+# (loss falls, resume equals an uninterrupted run), too slow to repeat for every mutant.
 def train_decoder(
     model: TrajectoryDecoder,
     train_inputs,
@@ -148,7 +150,7 @@ def train_decoder(
     eval_fn: EvalFn | None = None,
     progress: bool = True,
     patience: int | None = None,
-) -> dict[str, float]:
+) -> dict[str, float]:  # pragma: no mutate block
     """Train ``model`` in place; return the last epoch's metrics (with ``patience``: the best epoch's).
 
     ``*_inputs`` are ``dec_inputs``-like (N, T, 10) sequences, ``*_context`` (N, C) or None for a
@@ -181,7 +183,7 @@ def train_decoder(
     best: dict[str, Any] = {"epoch": 0, "loss": math.inf, "state": None}
     if checkpoint_path is not None and Path(checkpoint_path).exists():
         state = load_checkpoint(checkpoint_path, model=model, optimizer=optimizer, scheduler=scheduler)
-        _check_resume(checkpoint_path, state["extra"].get("settings", {}), settings)
+        check_resume(checkpoint_path, state["extra"].get("settings", {}), settings)
         start_epoch, history = state["epoch"], state["history"]
         best = state["extra"].get("best", best)
     else:
@@ -225,7 +227,11 @@ def train_decoder(
     return dict(history[-1]) if history else {}
 
 
-def _train_epoch(model, optimizer, x_train, c_train, epoch: int, settings: dict) -> dict[str, float]:
+# Out of the mutation run (pyproject [tool.mutmut]): the epoch loop; the tests that guard it train models
+# (loss falls, resume equals an uninterrupted run), too slow to repeat for every mutant.
+def _train_epoch(
+    model, optimizer, x_train, c_train, epoch: int, settings: dict
+) -> dict[str, float]:  # pragma: no mutate block
     """One pass over the shuffled training set; returns the epoch's mean loss terms."""
     model.train()
     perm = torch.randperm(len(x_train), generator=epoch_generator(settings["seed"], epoch)).to(x_train.device)
@@ -265,13 +271,3 @@ def _check_settings(epochs, batch_size, lr, lr_decay, clip, alpha, beta, gamma) 
         "batch_size": int(batch_size), "lr": float(lr), "lr_decay": float(lr_decay), "clip": float(clip),
         "alpha": float(alpha), "beta": float(beta), "gamma": float(gamma),
     }
-
-
-def _check_resume(path, saved: dict, now: dict) -> None:
-    """A resumed run must continue the same run: every setting but ``epochs`` has to match."""
-    for key, value in now.items():
-        if saved.get(key) != value:
-            raise ConfigError(
-                key, f"{path} was written with {key}={saved.get(key)!r}, this run has {value!r}; "
-                "delete the checkpoint to start afresh",
-            )

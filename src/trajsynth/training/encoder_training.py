@@ -31,7 +31,7 @@ from tqdm.auto import tqdm
 
 from ..errors import ConfigError
 from ..models.encoder import DMEEncoder
-from .checkpoint import load_checkpoint, save_checkpoint
+from .checkpoint import check_resume, load_checkpoint, save_checkpoint
 
 NEGATIVES = ("most_violating", "all")
 
@@ -357,7 +357,7 @@ def constraints_satisfied(pair_emb: torch.Tensor, traj_emb: torch.Tensor, constr
         negatives=None, margin_scale=0.0, chunk_size=chunk_size,
     )
     total = constraints.n_triples
-    return satisfied / total if total else float("nan")
+    return satisfied / total if total else math.nan
 
 
 @torch.no_grad()
@@ -380,8 +380,8 @@ def evaluate_encoder(
                                   negatives=negatives, margin_scale=margin_scale, chunk_size=chunk_size)
     n, total = len(split.pos_rows), constraints.n_triples
     return {
-        "loss": loss / n if n else float("nan"),
-        "constraints_satisfied": satisfied / total if total else float("nan"),
+        "loss": loss / n if n else math.nan,
+        "constraints_satisfied": satisfied / total if total else math.nan,
     }
 
 
@@ -408,6 +408,8 @@ def _batch_indices(seed: int, step: int, n: int, batch_size: int) -> np.ndarray:
     return np.random.default_rng([seed, step]).integers(0, n, size=batch_size)
 
 
+# Out of the mutation run (pyproject [tool.mutmut]): the training loop; the tests that guard it train models
+# (loss falls, resume equals an uninterrupted run), too slow to repeat for every mutant.
 def train_encoder(
     model: DMEEncoder,
     data: EncoderData | Any,
@@ -428,7 +430,7 @@ def train_encoder(
     checkpoint_every: int = 1000,
     log_fn: Callable[[dict[str, float], int], None] | None = None,
     progress: bool = True,
-) -> dict:
+) -> dict:  # pragma: no mutate block
     """Train ``model`` in place on the training split (Section 4-4); returns the run's record.
 
     ``data``: an :class:`EncoderData` or a ProcessedDataset(-like) object; ``dtw`` (D, D)
@@ -515,11 +517,7 @@ def train_encoder(
     with torch.random.fork_rng(devices=rng_devices):
         torch.manual_seed(seed)
         if checkpoint_path is not None and checkpoint_path.exists():
-            saved = _checkpoint_run(checkpoint_path)
-            for key, value in run.items():
-                if saved.get(key) != value:
-                    raise ConfigError(key, f"checkpoint {checkpoint_path} was written with {saved.get(key)!r}, "
-                                           f"this run has {value!r}; delete the checkpoint or use its settings")
+            check_resume(checkpoint_path, _checkpoint_run(checkpoint_path), run)
             state = load_checkpoint(checkpoint_path, model=model, optimizer=optimizer, scheduler=scheduler)
             start, history = int(state["epoch"]), list(state["history"])
 

@@ -1,0 +1,18 @@
+#!/usr/bin/env bash
+# Mutation testing of the code that makes published numbers (README "Mutation testing").
+# Scope and test selection live in pyproject.toml [tool.mutmut]. From a clean clone:
+#   bash scripts/mutation.sh            # set up, run every mutant, print the summary
+# The run takes about 30 minutes on the project's 2-core machine; results stay in mutants/
+# (ignored by git): `mutmut results` lists survivors, `mutmut show <name>` shows one.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+[ -x .venv/bin/python ] || bash scripts/setup.sh
+.venv/bin/python -m pip install --quiet --disable-pip-version-check -e '.[dev,mutation]'
+source .venv/bin/activate
+rm -rf mutants
+# One thread per worker: two workers on two cores, no oversubscription.
+export OMP_NUM_THREADS=1 NUMBA_NUM_THREADS=1
+start=$(date +%s)
+mutmut run --max-children "${MUTMUT_CHILDREN:-2}" > mutants.log 2>&1 || true
+python scripts/mutation_summary.py
+echo "wall time: $(( $(date +%s) - start )) s"

@@ -1,0 +1,74 @@
+"""Reintroduce the bugs the test audit found (issue "tests that guard every number we publish")
+one at a time in a copy of the project, and check that the test suite's relevant files fail.
+
+    python scripts/reintroduce_bugs.py          # prints one line per bug; exit 1 if a bug passes
+
+Each bug is a text replacement in one source file; the copy leaves this checkout untouched.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+IGNORE = shutil.ignore_patterns(".venv", ".git", "data", "models", "mutants", "mlartifacts", "mlflow.db*", "logs",
+                                "__pycache__", ".hypothesis", ".pytest_cache", "reports")
+
+# (name, file, [(old, new), ...], test files that must fail)
+BUGS = [
+    ("Table 5-5's gripper-share columns permuted", "src/trajsynth/evaluation/synthesis.py",
+     [('"close": d[1], "hold": d[2]', '"close": d[2], "hold": d[1]')], ["tests/test_published_numbers.py"]),
+    ("the sweep summary drops unfinished jobs", "src/trajsynth/tracking/sweep.py",
+     [("    if runs.empty:\n        return runs\n",
+       "    if runs.empty:\n        return runs\n    runs = runs[runs.status == \"FINISHED\"]\n")],
+     ["tests/test_sweep_summary.py"]),
+    ("the logged encoder loss not averaged like hinge_loss", "src/trajsynth/training/encoder_training.py",
+     [("loss += float(((torch.relu(excess) * mask).sum(1) / n_dissimilar.clamp_min(1)).sum())",
+       "loss += float((torch.relu(excess) * mask).sum(1).sum())")], ["tests/test_training_numbers.py"]),
+    ("rotation offsets in the other convention, in both directions", "src/trajsynth/data/offsets.py",
+     [("(Rotation.from_quat(q[1:]) * Rotation.from_quat(q[:-1]).inv())",
+       "(Rotation.from_quat(q[:-1]).inv() * Rotation.from_quat(q[1:]))"),
+      ("q = Rotation.from_quat(dq) * q", "q = q * Rotation.from_quat(dq)")], ["tests/test_training_numbers.py"]),
+    ("the resume guard compares only the seed", "src/trajsynth/training/checkpoint.py",
+     [("    for key, value in now.items():\n        if key not in saved",
+       "    for key, value in {\"seed\": now.get(\"seed\")}.items():\n        if key not in saved")],
+     ["tests/test_training_numbers.py"]),
+    ("a paired difference taken b - a", "src/trajsynth/evaluation/statistics.py",
+     [("np.asarray(a, dtype=float) - np.asarray(b, dtype=float)", "np.asarray(b, dtype=float) - np.asarray(a, dtype=float)")],
+     ["tests/test_published_numbers.py", "tests/test_evaluation.py"]),
+]
+
+
+def check(name: str, file: str, edits: list[tuple[str, str]], tests: list[str]) -> bool:
+    with tempfile.TemporaryDirectory() as tmp:
+        copy = Path(tmp) / "project"
+        shutil.copytree(ROOT, copy, ignore=IGNORE)
+        path = copy / file
+        text = path.read_text()
+        for old, new in edits:
+            if old not in text:
+                raise SystemExit(f"{file}: the text to break is gone; update {Path(__file__).name}: {old!r}")
+            text = text.replace(old, new)
+        path.write_text(text)
+        env = {**os.environ, "PYTHONPATH": str(copy / "src"), "OMP_NUM_THREADS": "1"}
+        run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests],
+                             cwd=copy, env=env, capture_output=True, text=True)
+    caught = run.returncode == 1
+    print(f"{'caught' if caught else 'MISSED'}: {name} ({' '.join(tests)}, pytest exit {run.returncode})", flush=True)
+    return caught
+
+
+def main() -> int:
+    results = [check(*bug) for bug in BUGS]
+    leftover = subprocess.run(["grep", "-rn", "or True", "tests/"], cwd=ROOT, capture_output=True, text=True).stdout
+    print("caught: no test asserts '... or True'" if not leftover else f"MISSED: 'or True' in tests:\n{leftover}")
+    return 0 if all(results) and not leftover else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

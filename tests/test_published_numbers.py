@@ -1,0 +1,570 @@
+"""Every function that makes a published number, on hand-made inputs with hand-computed values.
+
+The trajectories come from ``tests/helpers/trajectories.py``: still trajectories at the part
+frame's origin, whose DTW-MT is (yaw difference / 3.75 degrees) x (2 if the gripper differs),
+so each expected number below can be checked with pencil and paper. The tests pin order,
+pairing and column meaning: a table whose rows or columns are swapped fails here.
+"""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+import numpy as np
+import pandas as pd
+import pytest
+from scipy.spatial.transform import Rotation
+
+from trajsynth.evaluation import crossval, methods
+from trajsynth.evaluation.baselines import evaluate_retrieval, retrieval_distances
+from trajsynth.evaluation.headline import COLUMNS, best_retrieval, headline_table, wide
+from trajsynth.evaluation.scoring import METRICS, score_method, score_set
+from trajsynth.evaluation.statistics import mean_ci, paired_difference_ci
+from trajsynth.evaluation.synthesis import (
+    hallucination_tables,
+    score_generator,
+    share_difference,
+    statistics_rows,
+    summary_row,
+    synthesis_tables,
+)
+from trajsynth.metrics import dtw_mt
+
+from .helpers.trajectories import GRIPPER, path, quat_z, still, with_statuses
+
+T = 5
+
+
+class FakeGenerator:
+    """Stands in for a trained decoder: sample s of a pair stands still at the start position
+    it is given, turned by 7.5 * (s + 1) degrees about z from the start orientation, with the
+    first gripper status it is given. Records every call."""
+
+    def __init__(self, variant: str, steps: int = T):
+        self.variant, self.steps, self.calls = variant, steps, []
+
+    def generate(self, embedding, start_pose, first_gripper, *, n_samples, bias, seed):
+        start_pose, first_gripper = np.asarray(start_pose, float), np.asarray(first_gripper)
+        self.calls.append({"start_pose": start_pose.copy(), "first_gripper": first_gripper.copy(),
+                           "n_samples": n_samples, "bias": bias, "seed": seed, "embedding": np.asarray(embedding)})
+        out = np.zeros((len(start_pose), n_samples, self.steps, 10))
+        for i, (pose, g) in enumerate(zip(start_pose, first_gripper)):
+            for s in range(n_samples):
+                turned = (Rotation.from_euler("z", 7.5 * (s + 1), degrees=True) * Rotation.from_quat(pose[3:])).as_quat()
+                out[i, s, :, int(g)] = 1.0
+                out[i, s, :, 3:6] = pose[:3]
+                out[i, s, :, 6:] = turned
+        return out
+
+    def hallucinate(self, n, status, *, bias, seed):
+        self.calls.append({"status": status, "n": n, "bias": bias, "seed": seed})
+        return np.stack([with_statuses([status] * 2 + ["hold"] * 2) for _ in range(n)])
+
+
+def test_the_helpers_distances_are_what_the_docstring_says():
+    assert dtw_mt(still(7.5), still(0)) == pytest.approx(2.0)
+    assert dtw_mt(still(45), still(0)) == pytest.approx(12.0)
+    assert dtw_mt(still(30, gripper="close"), still(0)) == pytest.approx(16.0)
+    assert dtw_mt(still(15, steps=3), still(0, steps=7)) == pytest.approx(4.0)
+
+
+# ----------------------------------------------------------------------------- scoring
+
+
+def test_score_set_pins_every_metric():
+    expert = still(0)
+    cands = np.stack([still(7.5, gripper="close"), still(45)])  # DTW-MT 4 and 12
+    s = score_set(cands, expert)
+    assert list(s) == list(METRICS)
+    assert s["dtw_mt"] == pytest.approx(8.0)
+    assert s["accuracy"] == 0.5  # 4 < 10, 12 is not
+    assert s["interaction_translation_cm"] == pytest.approx(0.0)
+    assert s["interaction_rotation_deg"] == pytest.approx((7.5 + 45) / 2)
+    assert s["gripper_agreement"] == pytest.approx(0.5)
+
+
+def test_score_set_accuracy_is_strictly_below_ten():
+    s = score_set(np.stack([still(37.5 - 1e-6), still(37.5 + 1e-6)]), still(0))
+    assert s["accuracy"] == 0.5
+
+
+def test_score_set_interaction_translation_by_hand():
+    expert = path([(0.3, 0, 0), (0.1, 0, 0), (0.2, 0, 0)])  # interaction waypoint (0.1, 0, 0)
+    cand = path([(0.3, 0, 0), (0.2, 0.05, 0), (0.15, 0, 0)])  # interaction waypoint (0.15, 0, 0)
+    assert score_set(cand[None], expert)["interaction_translation_cm"] == pytest.approx(5.0)
+
+
+def test_score_method_pairs_each_set_with_its_own_expert():
+    experts = np.stack([still(0), still(15)])
+    one_each = np.stack([still(7.5), still(15)])  # DTW-MT 2 and 0 to their own experts (2 and 4 swapped)
+    t = score_method(one_each, experts, [7, 3], "m", "fair")
+    assert list(t.columns) == ["pair_id", "method", "protocol", "metric", "value"]
+    d = t[t.metric == "dtw_mt"]
+    assert d.pair_id.tolist() == [7, 3] and d.value.tolist() == pytest.approx([2.0, 0.0])
+    ragged = [np.stack([still(7.5), still(45)]), still(45)[None]]  # k = 2 then k = 1
+    d = score_method(ragged, experts, [0, 1], "m", "thesis").query("metric == 'dtw_mt'")
+    assert d.value.tolist() == pytest.approx([7.0, 8.0]) and set(d.protocol) == {"thesis"}
+
+
+# ----------------------------------------------------------------------------- intervals
+
+
+def test_mean_ci_is_a_95_percent_interval_of_the_right_width():
+    x = np.array([0.0] * 50 + [1.0] * 50)  # mean 0.5, standard error 0.05
+    m, lo, hi, n = mean_ci(x, n_resamples=4000)
+    assert (m, n) == (0.5, 100)
+    assert lo == pytest.approx(0.5 - 1.96 * 0.05, abs=0.02) and hi == pytest.approx(0.5 + 1.96 * 0.05, abs=0.02)
+    m90, lo90, hi90, _ = mean_ci(x, confidence=0.90, n_resamples=4000)
+    assert hi90 - lo90 == pytest.approx(2 * 1.645 * 0.05, abs=0.02)
+
+
+def test_mean_ci_is_the_seeded_percentile_bootstrap_of_the_mean():
+    from scipy.stats import bootstrap
+
+    x = np.array([1.0, 2.0, 2.5, 7.0, 9.0, 30.0])  # skewed: percentile and BCa intervals differ
+    want = bootstrap((x,), np.mean, confidence_level=0.95, n_resamples=2000, method="percentile",
+                     random_state=np.random.default_rng(3)).confidence_interval
+    assert mean_ci(x, seed=3) == (pytest.approx(x.mean()), pytest.approx(want.low), pytest.approx(want.high), 6)
+    assert mean_ci(x, seed=3) == mean_ci(x, seed=3) != mean_ci(x, seed=4)
+    assert mean_ci(x, n_resamples=500, seed=3)[1] != mean_ci(x, seed=3)[1]
+    m, lo, hi, n = mean_ci([1.0, 3.0])
+    assert (m, lo, hi, n) == (2.0, 1.0, 3.0, 2)  # two values: resample means are 1, 2 or 3
+
+
+def test_mean_ci_degenerate_inputs():
+    import warnings
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # no "mean of empty slice" or degenerate-bootstrap warning on the way
+        assert mean_ci([4.0])[0] == 4.0 and np.isnan(mean_ci([4.0])[1]) and np.isnan(mean_ci([4.0])[2])
+        assert mean_ci([4.0])[3] == 1
+        assert mean_ci([3.0, 3.0, np.nan]) == (3.0, 3.0, 3.0, 2)
+        m, lo, hi, n = mean_ci([np.nan, np.inf])
+        assert n == 0 and np.isnan(m) and np.isnan(lo) and np.isnan(hi)
+
+
+def test_mean_ci_reads_missing_entries_as_nan():
+    assert mean_ci([1.0, None, 3.0], n_resamples=100)[::3] == (2.0, 2)
+    m, lo, hi, n = paired_difference_ci([1.0, None, 4.0], [0.0, 0.0, None])
+    assert (m, n) == (1.0, 1) and np.isnan(lo) and np.isnan(hi)
+
+
+def test_paired_difference_passes_its_settings_on():
+    a, b = np.array([3.0, 5.0, 4.0, 9.0, 1.0]), np.array([1.0, 1.0, 2.0, 2.0, 0.5])
+    for kwargs in ({"seed": 5}, {"n_resamples": 300, "seed": 1}, {"confidence": 0.5}):
+        assert paired_difference_ci(a, b, **kwargs) == mean_ci(a - b, **kwargs)
+    assert paired_difference_ci(a, b, confidence=0.5)[1] > paired_difference_ci(a, b)[1]
+
+
+def test_paired_difference_is_a_minus_b_over_pairs_both_scored():
+    m, lo, hi, n = paired_difference_ci([3.0, 5.0, np.nan, 7.0], [1.0, 1.0, 1.0, 1.0], n_resamples=500)
+    assert (m, n) == (4.0, 3) and 2.0 <= lo <= m <= hi <= 6.0
+
+
+# ----------------------------------------------------------------------------- headline
+
+
+def _long(rows):
+    return pd.DataFrame(rows, columns=["fold", "pair_id", "method", "protocol", "metric", "value"])
+
+
+def test_headline_paired_difference_aligns_pairs_not_rows():
+    base = [10.0, 20.0, 30.0, 40.0]
+    rows = [(p // 2, p, "raw_feature_nn", "fair", "dtw_mt", v) for p, v in enumerate(base)]
+    model = [9.0, 18.0, 27.0, 36.0]  # 1, 2, 3, 4 below the baseline on each pair
+    rows += [(p // 2, p, "rnn_mdn_full", "fair", "dtw_mt", v) for p, v in reversed(list(enumerate(model)))]
+    rows += [(p // 2, p, "stand_still", "fair", "dtw_mt", 1.0) for p in range(4)]  # not a retrieval
+    t = headline_table(_long(rows), n_resamples=1000)
+    assert list(t.columns) == COLUMNS
+    diff = t[t.metric == "dtw_mt_paired_diff"].iloc[0]
+    assert diff.method == "rnn_mdn_full" and diff.protocol == "fair"
+    assert diff["mean"] == pytest.approx(-2.5) and -4.0 <= diff.ci_low < diff.ci_high <= -1.0
+    assert (diff.n_folds, diff.n_pairs) == (2, 4)
+    base_row = t[(t.method == "raw_feature_nn") & (t.metric == "dtw_mt")].iloc[0]
+    assert base_row["mean"] == 25.0 and base_row.ci_low >= 10.0 and base_row.ci_high <= 40.0
+
+
+def test_headline_rows_keep_first_appearance_order_and_are_reproducible():
+    rows = [(0, p, m, "fair", k, float(p * len(m) % 7)) for m in ("stand_still", "dme_nn", "rnn_mdn_full")
+            for k in ("dtw_mt", "accuracy") for p in range(6)]
+    scores = _long(rows)
+    t = headline_table(scores, n_resamples=300, seed=2)
+    assert t.method.tolist()[:6] == ["stand_still", "stand_still", "dme_nn", "dme_nn", "rnn_mdn_full", "rnn_mdn_full"]
+    assert t.metric.tolist()[:2] == ["dtw_mt", "accuracy"] and t.index.tolist() == list(range(len(t)))
+    pd.testing.assert_frame_equal(t, headline_table(scores, n_resamples=300, seed=2))
+    values = scores[(scores.method == "dme_nn") & (scores.metric == "dtw_mt")].value
+    row = t[(t.method == "dme_nn") & (t.metric == "dtw_mt")].iloc[0]
+    assert (row.ci_low, row.ci_high) == mean_ci(values, n_resamples=300, seed=2)[1:3]
+    diff = t[t.metric == "dtw_mt_paired_diff"].iloc[0]
+    model = scores[(scores.method == "rnn_mdn_full") & (scores.metric == "dtw_mt")].value.to_numpy()
+    assert (diff.ci_low, diff.ci_high) == paired_difference_ci(model, values.to_numpy(), n_resamples=300, seed=2)[1:3]
+    assert diff.ci_low < diff.ci_high  # the differences vary, so the seed and resample count matter
+
+
+def test_best_retrieval_reads_only_its_protocol_and_dtw_rows():
+    rows = [("dme_nn", "fair", "dtw_mt", 5.0), ("raw_feature_nn", "fair", "dtw_mt", 6.0),
+            ("raw_feature_nn", "fair", "accuracy", 0.1), ("knn_medoid", "thesis", "dtw_mt", 1.0),
+            ("nn_replay", "thesis", "dtw_mt", 2.0), ("oracle_retrieval", "fair", "dtw_mt", 0.5)]
+    t = pd.DataFrame([(m, p, k, v, v, v, 1, 1) for m, p, k, v in rows], columns=COLUMNS)
+    assert best_retrieval(t, "fair") == "dme_nn"
+    assert best_retrieval(t, "thesis") == "knn_medoid"
+
+
+def test_wide_formats_mean_and_interval_and_sorts_by_dtw():
+    t = pd.DataFrame([("a", "fair", "dtw_mt", 9.0, 8.0, 10.0, 1, 4), ("b", "fair", "dtw_mt", 3.0, np.nan, np.nan, 1, 1),
+                      ("a", "fair", "accuracy", 0.25, 0.0, 0.5, 1, 4), ("b", "fair", "accuracy", 1.0, 1.0, 1.0, 1, 1),
+                      ("c", "thesis", "dtw_mt", 1.0, 1.0, 1.0, 1, 1)], columns=COLUMNS)
+    w = wide(t, "fair", metrics=("dtw_mt", "accuracy"))
+    assert w.index.tolist() == ["b", "a"] and w.columns.tolist() == ["dtw_mt", "accuracy"]
+    assert w.loc["a", "dtw_mt"] == "9.00 [8.00, 10.00]" and w.loc["b", "dtw_mt"] == "3.00"
+    assert w.loc["a", "accuracy"] == "0.25 [0.00, 0.50]"
+
+
+# ----------------------------------------------------------------------------- retrieval methods
+
+
+def test_raw_feature_nn_is_cosine_not_dot_product():
+    train = np.array([[10.0, 0.0], [1.0, 1.0]])
+    assert methods.raw_feature_nn(np.array([[1.0, 0.9]]), train).tolist() == [1]  # dot would pick row 0
+
+
+def test_raw_features_normalise_each_half():
+    f = methods.raw_features(np.array([[0.0, 2.0], [0.0, 0.0]]), np.array([[3.0, 4.0], [1.0, 0.0]]))
+    np.testing.assert_allclose(f, [[0.6, 0.8, 0.0, 1.0], [1.0, 0.0, 0.0, 0.0]])
+
+
+def test_neighbours_and_medoid_break_ties_towards_the_first():
+    assert methods.neighbours(np.array([[1.0, 0.0]]), np.array([[1.0, 0.0], [1.0, 0.0], [2.0, 0.0]]), 3).tolist() == [[2, 0, 1]]
+    dtw = np.array([[0, 1, 1], [1, 0, 1], [1, 1, 0.0]])  # every candidate equally central
+    assert methods.medoid(np.array([[2, 0, 1]]), dtw).tolist() == [2]
+    dtw = np.array([[0, 1, 5], [1, 0, 1], [5, 1, 0.0]])  # 1 is the middle one
+    assert methods.medoid(np.array([[0, 2, 1], [0, 2, 1]]), dtw).tolist() == [1, 1]
+
+
+def test_stand_still_and_replay_by_hand():
+    start = still(30, steps=1, gripper="hold", position=(0.1, 0.2, 0.3))[0]
+    held = methods.stand_still(start[None], 4)
+    assert held.shape == (1, 4, 10) and (held[0] == start).all()
+    src = path([(0, 0, 0), (0.1, 0, 0), (0.1, 0.2, 0)], yaw_deg=10.0, gripper="close")
+    src[1:, 6:] = quat_z(25.0)  # turns 15 degrees after the first waypoint
+    out = methods.replay(src[None], start[None])[0]
+    np.testing.assert_allclose(out[:, 3:6], [[0.1, 0.2, 0.3], [0.2, 0.2, 0.3], [0.2, 0.4, 0.3]], atol=1e-12)
+    np.testing.assert_allclose(np.abs(out[:, 6:] @ quat_z(45.0))[1:], 1.0, atol=1e-12)  # 30 + 15 degrees
+    assert (out[:, GRIPPER["close"]] == 1).all()
+
+
+# ----------------------------------------------------------------------------- baselines
+
+
+def test_retrieval_distances_pair_draws_with_the_experts():
+    experts = np.stack([still(0), still(15)])
+    draws = np.stack([np.stack([still(7.5), still(15)]), np.stack([still(45), still(0)])])  # (2 draws, 2 pairs)
+    np.testing.assert_allclose(retrieval_distances(draws, experts), [[2.0, 0.0], [12.0, 4.0]])
+    r = evaluate_retrieval(draws, experts)
+    assert r == {"dtw_mt_mean": pytest.approx(4.5), "accuracy": 0.75}
+
+
+def test_expert_of_demo_zero_is_an_expert():
+    from trajsynth.evaluation.baselines import expert_demos
+
+    dtw = np.array([[0.0, 1.0, 9.0], [1.0, 0.0, 9.0], [9.0, 9.0, 0.0]])
+    assert expert_demos(dtw, np.array([0, 0, 1]), np.array([0, 1])).tolist() == [0, 2]
+
+
+def test_nearest_neighbour_shapes():
+    from trajsynth.evaluation.baselines import nearest_neighbour
+
+    assert nearest_neighbour(np.array([[1.0, 2.0]]), np.array([[3.0, 0.0]])).tolist() == [0]  # one demo is enough
+    for bad in (np.array([1.0, 2.0]), np.ones((1, 3))):
+        with pytest.raises(ValueError, match=r"\(P, M\) and \(D, M\)"):
+            nearest_neighbour(bad, np.ones((2, 2)))
+    with pytest.raises(ValueError, match=r"\(P, M\) and \(D, M\)"):
+        nearest_neighbour(np.ones((1, 2)), np.ones(2))
+    with pytest.raises(ValueError, match="no training demonstration"):
+        nearest_neighbour(np.ones((1, 2)), np.ones((0, 2)))
+
+
+def test_retrieval_of_one_pair_and_refused_shapes():
+    assert evaluate_retrieval(still(7.5)[None], still(0)[None]) == {"dtw_mt_mean": pytest.approx(2.0), "accuracy": 1.0}
+    with pytest.raises(ValueError, match="same n"):
+        retrieval_distances(np.stack([still(0)] * 2), still(0))  # experts not (n, T, 10)
+    with pytest.raises(ValueError, match="same n"):
+        retrieval_distances(still(0), still(0)[None])  # retrieved not (n, T, 10)
+    with pytest.raises(ValueError, match="nothing to evaluate"):
+        evaluate_retrieval(np.zeros((0, T, 10)), np.zeros((0, T, 10)))
+
+
+# ----------------------------------------------------------------------------- the synthesis tables
+
+
+def test_share_difference_pairs_samples_with_their_expert_and_keeps_column_order():
+    experts = np.stack([with_statuses(["open"] * 4), with_statuses(["close"] * 4)])
+    one = np.stack([with_statuses(["open", "open", "close", "hold"]), with_statuses(["close"] * 4)])
+    np.testing.assert_allclose(share_difference(one, experts), [0.25, 0.125, 0.125])  # pair 0: .5 .25 .25
+    samples = np.stack([np.stack([with_statuses(["close"] * 4), with_statuses(["open"] * 4)]),
+                        np.stack([with_statuses(["hold"] * 4), with_statuses(["close"] * 4)])])  # (2, 2, 4, 10)
+    # cases: (close vs open) 1 1 0, (open vs open) 0 0 0, (hold vs close) 0 1 1, (close vs close) 0 0 0
+    np.testing.assert_allclose(share_difference(samples, experts), [0.25, 0.5, 0.25])
+
+
+def test_statistics_rows_group_by_initial_status():
+    trajs = np.stack([with_statuses(["open", "open", "close", "close"]), with_statuses(["open", "hold", "hold", "hold"]),
+                      with_statuses(["close", "close", "close", "close"])])
+    rows = statistics_rows(trajs, "train")
+    assert rows.index.tolist() == ["open (train)", "close (train)"]  # no trajectory starts with hold
+    assert rows.columns.tolist() == ["n", "pct_open", "pct_close", "pct_hold", "transitions", "translation_m",
+                                     "rotation_rad"]
+    assert rows.loc["open (train)", "n"] == 2 and rows.loc["close (train)", "n"] == 1
+    assert rows.loc["open (train)", ["pct_open", "pct_close", "pct_hold"]].tolist() == [37.5, 25.0, 37.5]
+    assert rows.loc["open (train)", "transitions"] == 1.0 and rows.loc["close (train)", "transitions"] == 0.0
+
+
+def test_hallucination_tables_ask_for_every_status_with_its_own_seed():
+    gen = FakeGenerator("none")
+    train = np.stack([with_statuses(["hold"] * 4)])
+    test = np.stack([with_statuses(["close"] * 4)])
+    table, samples = hallucination_tables(gen, train, test, n=3, bias=2.0, seed=10)
+    assert [c["status"] for c in gen.calls] == ["open", "close", "hold"]
+    assert [c["seed"] for c in gen.calls] == [10, 11, 12] and {c["bias"] for c in gen.calls} == {2.0}
+    assert list(samples) == ["open", "close", "hold"] and samples["close"].shape == (3, 4, 10)
+    assert table.index.tolist() == ["open (sampled)", "close (sampled)", "hold (sampled)", "hold (train)", "close (test)"]
+    assert table.loc["close (sampled)", "n"] == 3 and table.loc["close (sampled)", "pct_hold"] == 50.0
+
+
+def test_summary_row_by_hand():
+    experts = np.stack([still(0), still(15)])
+    sets = np.stack([np.stack([still(7.5), still(45)]), np.stack([still(15), still(15)])])  # pair means 7 and 0
+    row = summary_row("m", sets, experts)
+    assert list(row) == ["model", "dtw_mt", "dtw_mt_ci_low", "dtw_mt_ci_high", "accuracy",
+                         "interaction_translation_cm", "interaction_rotation_deg"]
+    assert row["model"] == "m" and row["dtw_mt"] == pytest.approx(3.5)
+    assert 0.0 <= row["dtw_mt_ci_low"] <= 3.5 <= row["dtw_mt_ci_high"] <= 7.0
+    assert row["accuracy"] == pytest.approx((0.5 + 1.0) / 2)
+    assert row["interaction_rotation_deg"] == pytest.approx(((7.5 + 45) / 2 + 0) / 2)
+
+
+def _synthesis_inputs():
+    # demo 0, 1: the experts (open, yaw 0 and 15); demo 2: the neighbour of both (closed, yaw 45);
+    # demo 3: the chance draw (hold, yaw 30)
+    traj25 = np.stack([still(0), still(15), still(45, gripper="close"), still(30, gripper="hold")])
+    return traj25, np.zeros((2, 3)), np.array([0, 1]), np.array([2, 2]), np.array([[3, 3], [3, 3]])
+
+
+def test_synthesis_tables_by_hand():
+    traj25, emb, expert_ids, nn_ids, chance_ids = _synthesis_inputs()
+    gens = {"none": FakeGenerator("none"), "full": FakeGenerator("full")}
+    out = synthesis_tables(gens, "full", traj25, emb, expert_ids, nn_ids, chance_ids, n_samples=2, bias=1.0, seed=5)
+
+    t53 = out["table_5_3"].set_index("model")
+    assert t53.index.tolist() == ["none", "full", "stand_still", "nn_replay"]
+    # from the expert's pose with the neighbour's (closed) gripper: samples 7.5 and 15 degrees off, doubled
+    assert t53.loc["full", "dtw_mt"] == pytest.approx(6.0) and t53.loc["full", "accuracy"] == 1.0
+    assert t53.loc["stand_still", "dtw_mt"] == pytest.approx(0.0)  # the expert's pose held: zero cost
+    assert t53.loc["nn_replay", "dtw_mt"] == pytest.approx(0.0)  # the neighbour does not move either
+    thesis_call = gens["full"].calls[0]
+    np.testing.assert_allclose(thesis_call["start_pose"], traj25[expert_ids, 0, 3:10])
+    assert thesis_call["first_gripper"].tolist() == [1, 1] and thesis_call["seed"] == 6 and thesis_call["bias"] == 1.0
+
+    t54 = out["table_5_4"].set_index("model")
+    assert t54.index.tolist() == ["nearest_neighbour", "stand_still", "rnn_none", "rnn_full"]
+    assert t54.loc["nearest_neighbour", "dtw_mt"] == pytest.approx((24.0 + 16.0) / 2)  # 45 and 30 degrees, doubled
+    assert t54.loc["stand_still", "dtw_mt"] == pytest.approx(20.0)
+    # from the neighbour's pose (45 degrees): 52.5, 60 against 0 and 37.5, 45 against 15, doubled
+    assert t54.loc["rnn_full", "dtw_mt"] == pytest.approx(((28 + 32) / 2 + (20 + 24) / 2) / 2)
+    assert t54.loc["rnn_full", "accuracy"] == 0.0
+    fair_call = gens["full"].calls[1]
+    np.testing.assert_allclose(fair_call["start_pose"], traj25[nn_ids, 0, 3:10])
+    assert fair_call["seed"] == 5 + 100 + 1 and gens["none"].calls[1]["seed"] == 5 + 100
+
+    t55 = out["table_5_5"].set_index("model")
+    assert t55.index.tolist() == ["chance", "nearest_neighbour", "rnn_none", "rnn_full"]
+    assert t55.columns.tolist() == ["open", "close", "hold"]
+    assert t55.loc["chance"].tolist() == [1.0, 0.0, 1.0]  # hold instead of open
+    assert t55.loc["nearest_neighbour"].tolist() == [1.0, 1.0, 0.0]  # closed instead of open
+    assert t55.loc["rnn_full"].tolist() == [1.0, 1.0, 0.0]  # starts from the neighbour's closed gripper
+    assert out["expert"].shape == (2, T, 10) and (out["nn"] == traj25[nn_ids]).all()
+    assert out["generated"]["full"].shape == (2, 2, T, 10) and out["from_nn"]["none"].shape == (2, 2, T, 10)
+    assert all(c["bias"] == 1.0 and c["embedding"] is not None and c["embedding"].shape == (2, 3)
+               for g in gens.values() for c in g.calls)
+
+
+def test_synthesis_tables_without_the_unconditioned_model_still_score_the_main_one():
+    traj25, emb, expert_ids, nn_ids, chance_ids = _synthesis_inputs()
+    out = synthesis_tables({"full": FakeGenerator("full")}, "full", traj25, emb, expert_ids, nn_ids, chance_ids,
+                           n_samples=1, bias=0.0, seed=0)
+    assert out["table_5_4"].model.tolist() == ["nearest_neighbour", "stand_still", "rnn_full"]
+    assert out["table_5_5"].model.tolist() == ["chance", "nearest_neighbour", "rnn_full"]
+
+
+def test_score_generator_both_ways():
+    traj25, emb, expert_ids, nn_ids, _ = _synthesis_inputs()
+    traj25[2, 1:] = still(60, steps=T - 1, gripper="open")  # only the neighbour's first waypoint is its start
+    gen = FakeGenerator("full")
+    out = score_generator(gen, traj25, emb, expert_ids, nn_ids, n_samples=2, bias=0.5, seed=1)
+    assert out["dtw_mt"] == pytest.approx(6.0) and out["accuracy"] == 1.0
+    assert out["dtw_mt_from_nn"] == pytest.approx(26.0) and out["accuracy_from_nn"] == 0.0
+    assert "model" not in out and "model_from_nn" not in out
+    assert {c["bias"] for c in gen.calls} == {0.5} and [c["seed"] for c in gen.calls] == [1, 1]
+    assert all(c["embedding"] is emb for c in gen.calls)
+    assert [c["first_gripper"].tolist() for c in gen.calls] == [[1, 1], [1, 1]]  # the neighbour's, both ways
+
+
+# ----------------------------------------------------------------------------- one fold's pieces
+
+
+def _fold_dataset():
+    # pairs 0, 1 train (demos 0-2 and 3-4), pair 2 test (demos 5, 6)
+    traj = np.stack([still(0), still(7.5), still(60), still(30, gripper="hold"), still(37.5, gripper="hold"),
+                     still(5), still(50)])
+    demos = pd.DataFrame({"pair_id": [0, 0, 0, 1, 1, 2, 2]})
+    dtw = np.array([[dtw_mt(a, b) for b in traj] for a in traj])
+    ds = SimpleNamespace(traj25=traj, traj15=traj, demos=demos,
+                         pc_grid=np.array([[1.0, 0.0], [0.0, 1.0], [0.1, 1.0]]), bow=np.array([[1.0], [1.0], [1.0]]))
+    return ds, dtw
+
+
+def test_optimal_among_reads_only_the_candidates():
+    ds, dtw = _fold_dataset()
+    demo_pair = ds.demos.pair_id.to_numpy()
+    # pair 0 among all its demos: demo 1 (7.5) is closest on average to 0 and 60
+    assert crossval.optimal_among(dtw, demo_pair, np.array([0, 1]), np.arange(5)).tolist() == [1, 3]
+    # with demo 1 not a candidate, pair 0's optimal is demo 0; pair 2 has no candidate: -1
+    assert crossval.optimal_among(dtw, demo_pair, np.array([0, 2]), np.array([0, 2, 3, 4])).tolist() == [0, -1]
+
+
+def test_retrieve_maps_every_answer_to_dataset_demos():
+    ds, dtw = _fold_dataset()
+    s = crossval.FoldSettings(encoder=None, encoder_training={}, decoder=None, decoder_training={}, k=2,
+                              chance_draws=3, seed=0)
+    train_demos = np.arange(5)
+    train_emb = np.array([[0.0, 1.0], [0.0, 2.0], [0.0, 0.5], [1.0, 0.0], [3.0, 0.0]])
+    pair_emb = np.array([[9.0, 9.0], [9.0, 9.0], [1.0, 0.1]])  # pair 2 looks like demos 4 then 3
+    r = crossval.retrieve(ds, dtw, np.array([2]), pair_emb, train_emb, train_demos, np.array([0, 1]), s)
+    assert r.nn.tolist() == [4] and r.knn_medoid.tolist() == [4]  # k=2: medoid of (4, 3) on ties is the first
+    # raw features: pair 2's grid is closest to pair 1's, whose optimal demo (of two) is the first, demo 3
+    assert r.raw_nn.tolist() == [3]
+    assert r.chance.shape == (1, 3) and set(r.chance.ravel()) <= set(train_demos)
+
+
+def test_answers_give_each_method_its_own_trajectories():
+    ds, _ = _fold_dataset()
+    r = crossval.Retrieval(nn=np.array([3]), knn_medoid=np.array([1]), raw_nn=np.array([2]), chance=np.array([[0, 4]]))
+    s = crossval.FoldSettings(encoder=None, encoder_training={}, decoder=None, decoder_training={}, n_samples=2)
+    gens = {"none": FakeGenerator("none"), "full": FakeGenerator("full")}
+    out = crossval.answers(ds, r, np.zeros((1, 2)), gens, {"none": 0.0, "full": 3.0}, s, "fair", seed=7)
+    assert list(out) == ["stand_still", "nn_replay", "dme_nn", "knn_medoid", "raw_feature_nn", "chance",
+                         "rnn_mdn_none", "rnn_mdn_full"]
+    assert (out["dme_nn"] == ds.traj25[[3]]).all() and (out["knn_medoid"] == ds.traj25[[1]]).all()
+    assert (out["raw_feature_nn"] == ds.traj25[[2]]).all() and (out["chance"] == ds.traj25[[[0, 4]]]).all()
+    assert (out["stand_still"] == ds.traj25[3][:1]).all()
+    assert [c["bias"] for c in gens["none"].calls + gens["full"].calls] == [0.0, 3.0]
+    assert [c["seed"] for c in gens["none"].calls + gens["full"].calls] == [7, 8]
+    assert gens["full"].calls[0]["first_gripper"].tolist() == [GRIPPER["hold"]]
+    thesis = crossval.answers(ds, r, np.zeros((1, 2)), gens, {"none": 0.0, "full": 3.0}, s, "thesis",
+                              expert_traj=ds.traj25[[5]], seed=0)
+    np.testing.assert_allclose(thesis["stand_still"][0, :, 3:10], np.repeat(ds.traj25[5, :1, 3:10], T, axis=0))
+    assert (thesis["stand_still"][0, :, GRIPPER["hold"]] == 1).all()  # the retrieved gripper, never the expert's
+
+
+class BiasedGenerator(FakeGenerator):
+    """Worse the further the bias is from 2: sample yaw grows with |bias - 2|."""
+
+    def generate(self, embedding, start_pose, first_gripper, *, n_samples, bias, seed):
+        out = super().generate(embedding, start_pose, first_gripper, n_samples=n_samples, bias=bias, seed=seed)
+        out[..., 6:] = quat_z(7.5 * abs(bias - 2.0))
+        return out
+
+
+def test_choose_bias_takes_the_lowest_validation_score():
+    ds, _ = _fold_dataset()
+    r = crossval.Retrieval(nn=np.array([0]), knn_medoid=np.array([0]), raw_nn=np.array([0]), chance=np.array([[0]]))
+    s = crossval.FoldSettings(encoder=None, encoder_training={}, decoder=None, decoder_training={},
+                              bias_grid=[0.0, 1.0, 2.0, 3.0], n_samples=2, seed=4)
+    bias, per = crossval.choose_bias(BiasedGenerator("full"), ds, r, np.zeros((1, 2)), np.array([0]), s)
+    assert bias == 2.0
+    assert per == pytest.approx({0.0: 4.0, 1.0: 2.0, 2.0: 0.0, 3.0: 2.0})
+
+
+def test_score_fold_adds_the_two_ceilings():
+    ds, _ = _fold_dataset()
+    answers = {"fair": {"dme_nn": ds.traj25[[3]]}, "thesis": {"dme_nn": ds.traj25[[3]]}}
+    t = crossval.score_fold(ds, answers, np.array([2]), np.array([5]), oracle_pool=np.arange(5))
+    dtw = t[t.metric == "dtw_mt"].set_index(["protocol", "method"])["value"]
+    assert sorted(dtw.index) == sorted((p, m) for p in ("fair", "thesis")
+                                       for m in ("dme_nn", "oracle_retrieval", "same_pair"))
+    assert dtw[("fair", "dme_nn")] == pytest.approx(2 * 25 / 3.75)  # hold vs open, 25 degrees
+    assert dtw[("fair", "oracle_retrieval")] == pytest.approx(2.5 / 3.75)  # demo 1: 2.5 degrees off
+    assert dtw[("thesis", "same_pair")] == pytest.approx(45 / 3.75)  # the pair's other demo: 50 vs 5
+    assert set(t.pair_id) == {2}
+
+
+# ----------------------------------------------------------------------------- the real generator
+
+
+def _tiny_generator(variant: str):
+    import torch
+
+    from trajsynth.evaluation.synthesis import Generator
+    from trajsynth.models.decoder import DecoderConfig, TrajectoryDecoder, context_dim_for
+
+    torch.manual_seed(0)
+    model = TrajectoryDecoder(DecoderConfig(hidden_size=8, num_layers=1, n_mix_trans=2, n_mix_rot=2,
+                                            context_dim=context_dim_for(variant, 3)))
+    return Generator(model.eval(), variant, np.zeros(7), np.full(7, 0.01), steps=4)
+
+
+def test_generator_starts_every_sample_at_its_start_pose_with_its_first_status():
+    gen = _tiny_generator("full")
+    start = np.stack([still(30, steps=1, position=(0.1, 0, 0))[0, 3:10], still(0, steps=1)[0, 3:10]])
+    out = gen.generate(np.ones((2, 3)), start, ["close", 2], n_samples=3, bias=1.0, seed=0)
+    assert out.shape == (2, 3, 4, 10)
+    np.testing.assert_allclose(out[:, :, 0, 3:10], np.repeat(start[:, None], 3, axis=1), atol=1e-6)
+    assert (out[0, :, 0, GRIPPER["close"]] == 1).all() and (out[1, :, 0, GRIPPER["hold"]] == 1).all()
+    again = gen.generate(np.ones((2, 3)), start, ["close", 2], n_samples=3, bias=1.0, seed=0)
+    np.testing.assert_array_equal(out, again)
+    other = gen.generate(np.zeros((2, 3)), start, ["close", 2], n_samples=3, bias=1.0, seed=0)
+    assert not np.allclose(out, other)  # the embedding is read
+
+
+def test_hallucination_starts_at_the_identity_pose_and_needs_the_unconditioned_model():
+    gen = _tiny_generator("none")
+    out = gen.hallucinate(2, "hold", bias=0.5, seed=3)
+    assert out.shape == (2, 4, 10)
+    direct = gen.generate(np.zeros((2, 0)), np.tile([0, 0, 0, 0, 0, 0, 1.0], (2, 1)), ["hold"] * 2, n_samples=1,
+                          bias=0.5, seed=3)[:, 0]
+    np.testing.assert_array_equal(out, direct)
+    np.testing.assert_allclose(out[:, 0, 3:10], np.tile([0, 0, 0, 0, 0, 0, 1.0], (2, 1)), atol=1e-6)
+    assert (out[:, 0, GRIPPER["hold"]] == 1).all()
+    with pytest.raises(ValueError, match="variant 'none'"):
+        _tiny_generator("full").hallucinate(2, "open", bias=0.0, seed=0)
+
+
+# ----------------------------------------------------------------------------- metrics refusals and edges
+
+
+def test_metrics_name_the_bad_trajectory_and_handle_edges():
+    from trajsynth.metrics import gripper_share_difference, gripper_shares, trajectory_table, translation_rmse
+
+    bad = still(0)
+    bad[1, :3] = 0.0
+    with pytest.raises(ValueError, match=r"^trajectory: waypoint 1"):
+        gripper_shares(bad)
+    with pytest.raises(ValueError, match=r"^trajectory 1 \(trajs\[1\]\): waypoint 1"):
+        gripper_share_difference([still(0), bad], [still(0), still(0)])
+    empty = trajectory_table([])
+    assert len(empty) == 0 and empty.columns.tolist() == ["initial_gripper", "pct_open", "pct_close", "pct_hold",
+                                                         "transitions", "translation_m", "rotation_rad"]
+    assert translation_rmse(np.array([0.0, 3.0, 4.0]), np.zeros(3)) == pytest.approx(5.0)  # one step, (3,)
+
+
+def test_encoder_data_refuses_a_pair_index_past_the_end():
+    from trajsynth.training.encoder_training import EncoderData
+
+    ds = SimpleNamespace(pairs=pd.DataFrame({"split": ["train", "test"]}),
+                         demos=pd.DataFrame({"pair_id": [0, 2], "split": ["train", "test"]}),
+                         pc_grid=np.ones((2, 3)), bow=np.ones((2, 2)), traj15=np.stack([still(0, 15)] * 2))
+    with pytest.raises(ValueError, match=r"pair_id must lie in \[0, 2\)"):
+        EncoderData.from_processed(ds)
+    ds.demos["pair_id"] = [0, 1]
+    data = EncoderData.from_processed(ds)
+    assert data.train_demos.tolist() == [0] and data.test_pairs.tolist() == [1] and data.pc_grid.dtype == np.float32
