@@ -16,8 +16,14 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-IGNORE = shutil.ignore_patterns(".venv", ".git", "data", "models", "mutants", "mlartifacts", "mlflow.db*", "logs",
-                                "__pycache__", ".hypothesis", ".pytest_cache", "reports")
+TOP_LEVEL_SKIP = {".venv", ".git", "data", "models", "mutants", "mlartifacts", "mlflow.db", "logs", "reports",
+                  ".hypothesis", ".pytest_cache", ".dvc"}
+
+
+def IGNORE(folder: str, names: list[str]) -> set[str]:
+    """Leave out the environment, the pipeline's data and results (top level only) and caches."""
+    top = TOP_LEVEL_SKIP if Path(folder) == ROOT else set()
+    return {n for n in names if n in top or n == "__pycache__" or n.startswith("mlflow.db")}
 
 # (name, file, [(old, new), ...], test files that must fail)
 BUGS = [
@@ -58,13 +64,17 @@ def check(name: str, file: str, edits: list[tuple[str, str]], tests: list[str]) 
         env = {**os.environ, "PYTHONPATH": str(copy / "src"), "OMP_NUM_THREADS": "1"}
         run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests],
                              cwd=copy, env=env, capture_output=True, text=True)
+    if not edits:  # the control: the unbroken copy must pass, or a "caught" above means nothing
+        print(f"control, no bug: pytest exit {run.returncode} ({' '.join(tests)})", flush=True)
+        return run.returncode == 0
     caught = run.returncode == 1
     print(f"{'caught' if caught else 'MISSED'}: {name} ({' '.join(tests)}, pytest exit {run.returncode})", flush=True)
     return caught
 
 
 def main() -> int:
-    results = [check(*bug) for bug in BUGS]
+    files = sorted({t for *_, tests in BUGS for t in tests})
+    results = [check("control", BUGS[0][1], [], files)] + [check(*bug) for bug in BUGS]
     leftover = subprocess.run(["grep", "-rn", "or True", "tests/"], cwd=ROOT, capture_output=True, text=True).stdout
     print("caught: no test asserts '... or True'" if not leftover else f"MISSED: 'or True' in tests:\n{leftover}")
     return 0 if all(results) and not leftover else 1

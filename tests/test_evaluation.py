@@ -281,8 +281,18 @@ def test_run_fold_scores_every_method_under_both_protocols():
     # fair: replaying the neighbour from its own start is the neighbour
     assert dtw.loc["nn_replay", "fair"] == pytest.approx(dtw.loc["dme_nn", "fair"])
     assert set(res.val_scores.pair_id) == set(split.val_pairs)
+    assert set(res.choices) == {"dme", "rnn_mdn_none", "rnn_mdn_full"}
+    assert set(res.choices["dme"]) == {"encoder_best_step", "encoder_val_nn_dtw_mt"}
     for model in ("rnn_mdn_none", "rnn_mdn_full"):
-        assert res.choices[model]["bias"] in (0.0, 1.0) and 1 <= res.choices[model]["best_epoch"] <= 3
+        c = res.choices[model]
+        assert set(c) == {"best_epoch", "epochs_run", "val_loss", "bias", "val_dtw_mt_by_bias"}
+        assert c["bias"] in (0.0, 1.0) and 1 <= c["best_epoch"] <= c["epochs_run"] <= 3
+        assert np.isfinite(c["val_loss"]) and set(c["val_dtw_mt_by_bias"]) == {0.0, 1.0}
+        assert c["val_dtw_mt_by_bias"][c["bias"]] == min(c["val_dtw_mt_by_bias"].values())
+    assert set(sc.method) - {"oracle_retrieval", "same_pair"} == set(res.val_scores.method) - {"oracle_retrieval",
+                                                                                               "same_pair"}
+    assert set(res.val_scores.protocol) == {"fair"}
+    assert any(k.startswith("rnn_mdn_none/") for k in logged_keys)
 
 
 def test_difficulty_of_a_dataset_whose_inputs_give_the_family_away():

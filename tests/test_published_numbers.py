@@ -229,8 +229,30 @@ def test_raw_feature_nn_is_cosine_not_dot_product():
 
 
 def test_raw_features_normalise_each_half():
-    f = methods.raw_features(np.array([[0.0, 2.0], [0.0, 0.0]]), np.array([[3.0, 4.0], [1.0, 0.0]]))
-    np.testing.assert_allclose(f, [[0.6, 0.8, 0.0, 1.0], [1.0, 0.0, 0.0, 0.0]])
+    f = methods.raw_features(np.array([[0.0, 2.0], [0.0, 0.0], [0.0, 0.5]]),
+                             np.array([[3.0, 4.0], [1.0, 0.0], [0.3, 0.4]]))
+    np.testing.assert_allclose(f, [[0.6, 0.8, 0.0, 1.0], [1.0, 0.0, 0.0, 0.0], [0.6, 0.8, 0.0, 1.0]])
+    short = np.array([[0.3, 0.0], [0.0, 0.5]])  # training rows shorter than 1 are normalised too
+    assert methods.raw_feature_nn(np.array([[1.0, 1.1]]), short).tolist() == [1]
+
+
+def test_neighbours_keep_the_order_of_equals():
+    sims = np.random.default_rng(0).integers(0, 3, size=200).astype(float)  # many ties
+    train = np.stack([sims, np.zeros(200)], axis=1)
+    got = methods.neighbours(np.array([[1.0, 0.0]]), train, 200)[0]
+    want = [i for v in (2.0, 1.0, 0.0) for i in np.flatnonzero(sims == v)]  # by value, then by row
+    assert got.tolist() == want
+
+
+def test_chance_draws_edges():
+    from trajsynth.evaluation.baselines import chance_baseline
+
+    assert chance_baseline(3, 1, n_draws=1, seed=0).tolist() == [[0, 0, 0]]  # one demonstration, one draw
+    assert chance_baseline(0, 4, n_draws=2).shape == (2, 0)
+    with pytest.raises(ValueError, match="n_queries >= 0"):
+        chance_baseline(-1, 4, n_draws=2)
+    with pytest.raises(ValueError, match="no training demonstration"):
+        chance_baseline(3, 0)
 
 
 def test_neighbours_and_medoid_break_ties_towards_the_first():
@@ -435,7 +457,7 @@ def test_optimal_among_reads_only_the_candidates():
 def test_retrieve_maps_every_answer_to_dataset_demos():
     ds, dtw = _fold_dataset()
     s = crossval.FoldSettings(encoder=None, encoder_training={}, decoder=None, decoder_training={}, k=2,
-                              chance_draws=3, seed=0)
+                              chance_draws=3, seed=5)
     train_demos = np.arange(5)
     train_emb = np.array([[0.0, 1.0], [0.0, 2.0], [0.0, 0.5], [1.0, 0.0], [3.0, 0.0]])
     pair_emb = np.array([[9.0, 9.0], [9.0, 9.0], [1.0, 0.1]])  # pair 2 looks like demos 4 then 3
@@ -443,7 +465,9 @@ def test_retrieve_maps_every_answer_to_dataset_demos():
     assert r.nn.tolist() == [4] and r.knn_medoid.tolist() == [4]  # k=2: medoid of (4, 3) on ties is the first
     # raw features: pair 2's grid is closest to pair 1's, whose optimal demo (of two) is the first, demo 3
     assert r.raw_nn.tolist() == [3]
-    assert r.chance.shape == (1, 3) and set(r.chance.ravel()) <= set(train_demos)
+    from trajsynth.evaluation.baselines import chance_baseline
+
+    assert r.chance.tolist() == train_demos[chance_baseline(1, 5, n_draws=3, seed=5).T].tolist()  # the fold's seed
 
 
 def test_answers_give_each_method_its_own_trajectories():
@@ -568,3 +592,96 @@ def test_encoder_data_refuses_a_pair_index_past_the_end():
     ds.demos["pair_id"] = [0, 1]
     data = EncoderData.from_processed(ds)
     assert data.train_demos.tolist() == [0] and data.test_pairs.tolist() == [1] and data.pc_grid.dtype == np.float32
+
+
+# ----------------------------------------------------------------------------- what a fold trains and keeps
+
+
+def test_fold_encoder_keeps_the_snapshot_with_the_best_validation_neighbours():
+    import torch
+
+    from trajsynth.metrics import dtw_mt_matrix
+
+    from .helpers.fold_data import tiny_dataset, tiny_settings
+
+    torch.set_num_threads(1)
+    ds = tiny_dataset(2)
+    split = crossval.FoldSplit(fold=0, train_pairs=np.arange(0, 10), val_pairs=np.arange(10, 13),
+                               test_pairs=np.arange(13, 16))
+    s = tiny_settings(ds)
+    s.encoder_training = {**s.encoder_training, "iterations": 20, "eval_every": 5}
+    logged = []
+    model, choice = crossval.train_fold_encoder(ds, dtw_mt_matrix(list(ds.traj15), progress=False), split, s,
+                                                log=lambda metrics, step: logged.append((step, dict(metrics))))
+    by_step = {step: m["val/nn_dtw_mt"] for step, m in logged}
+    assert sorted(by_step) == [0, 5, 10, 15, 20] and all("train/loss" in m for _, m in logged)
+    best = min(by_step, key=lambda k: (by_step[k], k))  # the first of equals: a later one must be better
+    assert choice == {"encoder_best_step": best, "encoder_val_nn_dtw_mt": by_step[best]}
+    assert not model.training
+    # the model handed back is that snapshot: its validation neighbours score what was logged
+    demo_pair = ds.demos.pair_id.to_numpy()
+    train_demos = np.flatnonzero(np.isin(demo_pair, split.train_pairs))
+    val_demos = np.flatnonzero(np.isin(demo_pair, split.val_pairs))
+    with torch.no_grad():
+        pe = model.embed_pairs(torch.as_tensor(ds.pc_grid[split.val_pairs]), torch.as_tensor(ds.bow[split.val_pairs]))
+        de = model.embed_trajs(torch.as_tensor(ds.traj15[train_demos], dtype=torch.float32))
+    nn = train_demos[methods.neighbours(pe.numpy(), de.numpy(), 1)[:, 0]]
+    dtw15 = dtw_mt_matrix(list(ds.traj15), progress=False)
+    experts = ds.traj25[crossval.optimal_among(dtw15, demo_pair, split.val_pairs, val_demos)]
+    assert np.mean([dtw_mt(a, b) for a, b in zip(ds.traj25[nn], experts)]) == pytest.approx(by_step[best])
+
+
+def test_fold_decoder_normalises_with_the_training_demonstrations_only():
+    import torch
+
+    from trajsynth.data.preprocess import decoder_inputs
+
+    from .helpers.fold_data import tiny_dataset, tiny_settings
+
+    torch.set_num_threads(1)
+    ds = tiny_dataset(3)
+    ds = type(ds)(**{**ds.__dict__, "traj25": ds.traj25[:, :20]})  # 20 waypoints: the generator keeps them
+    s = tiny_settings(ds)
+    train, val = np.arange(0, 30), np.arange(30, 36)
+    emb = np.random.default_rng(0).normal(size=(len(ds.pairs), 4)).astype(np.float32)
+    logged = []
+    gen, final = crossval.train_fold_decoder("full", ds, emb, train, val, s, log=lambda m, step: logged.append(step))
+    _, mean, std = decoder_inputs(ds.traj25[train], np.arange(len(train)))
+    np.testing.assert_allclose(gen.norm_mean, mean)
+    np.testing.assert_allclose(gen.norm_std, std)
+    assert gen.steps == 20 and gen.variant == "full" and not gen.model.training
+    assert logged and 1 <= final["best_epoch"] <= final["epochs_run"] <= 3
+    again, _ = crossval.train_fold_decoder("full", ds, emb, train, val, s)
+    for a, b in zip(gen.model.parameters(), again.model.parameters()):
+        assert torch.equal(a, b)  # a function of the fold's seed
+
+
+# ----------------------------------------------------------------------------- boundaries
+
+
+def test_a_dtw_mt_of_exactly_ten_is_not_accurate():
+    assert dtw_mt(still(37.5), still(0)) == 10.0
+    assert score_set(still(37.5)[None], still(0))["accuracy"] == 0.0
+
+
+def test_equal_thresholds_are_allowed_and_every_sample_can_be_drawn():
+    from trajsynth.training.encoder_training import _batch_indices, build_constraints
+
+    dtw = np.array([[0.0, 9.0], [9.0, 0.0]])
+    c = build_constraints(dtw, np.array([0, 1]), np.array([0, 1]), np.array([0, 1]), t_s=9.0, t_d=9.0)
+    assert c.n_triples == 0  # 9 is neither below t_s nor above t_d
+    drawn = np.concatenate([_batch_indices(0, step, 3, 8) for step in range(20)])
+    assert set(drawn.tolist()) == {0, 1, 2}
+
+
+def test_per_sample_metrics_keep_pairs_and_samples_apart():
+    from trajsynth.metrics.interaction import gripper_agreement, interaction_error
+
+    experts = np.stack([with_statuses(["open"] * 4), with_statuses(["close"] * 4)])
+    single = np.stack([with_statuses(["open", "open", "close", "close"]), with_statuses(["close"] * 4)])
+    assert gripper_agreement(single, experts).tolist() == [0.5, 1.0]
+    samples = np.stack([np.stack([still(0, 4), still(30, 4), still(60, 4)]),
+                        np.stack([still(10, 4), still(10, 4), still(10, 4)])])  # (2 pairs, 3 samples)
+    trans, rot = interaction_error(samples, np.stack([still(0, 4), still(10, 4)]))
+    assert trans.shape == rot.shape == (2, 3)
+    np.testing.assert_allclose(rot, [[0, 30, 60], [0, 0, 0]], atol=1e-6)

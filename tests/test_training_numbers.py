@@ -782,3 +782,59 @@ def test_restore_rng_false_leaves_the_rng_alone(tmp_path):
     assert torch.equal(torch.get_rng_state(), state)
     load_checkpoint(path, model=model)  # restores the state saved with the checkpoint
     assert not torch.equal(torch.get_rng_state(), state)
+
+
+# ----------------------------------------------------------------------------- the boundaries of the input checks
+
+
+def test_decoder_settings_boundaries():
+    from trajsynth.training.decoder_training import _check_settings
+
+    ok = dict(epochs=0, batch_size=1, lr=1e-9, lr_decay=1.0, clip=0.5, alpha=0.0, beta=0.0, gamma=0.0)
+    assert _check_settings(**ok) == {"batch_size": 1, "lr": 1e-9, "lr_decay": 1.0, "clip": 0.5, "alpha": 0.0,
+                                     "beta": 0.0, "gamma": 0.0}
+    for key, bad in (("epochs", -1), ("batch_size", 0), ("lr", 0.0), ("lr_decay", 0.0), ("lr_decay", 1.01),
+                     ("clip", 0.0), ("alpha", -0.1), ("beta", -0.1), ("gamma", -0.1)):
+        with pytest.raises(ConfigError) as err:
+            _check_settings(**{**ok, key: bad})
+        assert err.value.key == key
+
+
+def test_decoder_inputs_shapes_are_checked_against_the_model():
+    from trajsynth.models.decoder import DecoderConfig, TrajectoryDecoder
+    from trajsynth.training.decoder_training import _prepare
+
+    plain = TrajectoryDecoder(DecoderConfig(hidden_size=4, num_layers=1, n_mix_trans=1, n_mix_rot=1, context_dim=0))
+    x, c = _prepare(plain, np.zeros((3, 2, 10)), None, "train")  # T = 2 is the shortest usable
+    assert x.dtype == torch.float32 and x.shape == (3, 2, 10) and c is None
+    assert _prepare(plain, np.zeros((3, 2, 10)), np.zeros((3, 0)), "train")[1] is None  # an empty context is none
+    for bad in (np.zeros((3, 1, 10)), np.zeros((3, 2, 9)), np.zeros((2, 10))):
+        with pytest.raises(ValueError, match=r"train_inputs must be \(N, T >= 2, 10\)"):
+            _prepare(plain, bad, None, "train")
+    with pytest.raises(ValueError, match="train_inputs must be a float array"):
+        _prepare(plain, torch.zeros(3, 2, 10, dtype=torch.int64), None, "train")
+    with pytest.raises(ValueError, match="context_dim=0"):
+        _prepare(plain, np.zeros((3, 2, 10)), np.zeros((3, 2)), "train")
+    ctx = TrajectoryDecoder(DecoderConfig(hidden_size=4, num_layers=1, n_mix_trans=1, n_mix_rot=1, context_dim=2))
+    x, c = _prepare(ctx, torch.zeros(3, 2, 10, dtype=torch.float64), np.ones((3, 2)), "val")
+    assert x.dtype == c.dtype == torch.float32 and c.shape == (3, 2)
+    with pytest.raises(ValueError, match=r"val_context is None"):
+        _prepare(ctx, np.zeros((3, 2, 10)), None, "val")
+    for bad in (np.ones((2, 2)), np.ones((3, 3))):
+        with pytest.raises(ValueError, match=r"val_context must be \(N=3, 2\)"):
+            _prepare(ctx, np.zeros((3, 2, 10)), bad, "val")
+
+
+def test_dtw_sets_are_checked():
+    from trajsynth.metrics import dtw_mt_matrix
+
+    from .helpers.trajectories import still
+
+    np.testing.assert_allclose(dtw_mt_matrix(np.stack([still(0), still(7.5)]), progress=False), [[0, 2], [2, 0]])
+    np.testing.assert_allclose(dtw_mt_matrix((t for t in [still(0), still(7.5, steps=3)]), progress=False),
+                               [[0, 2], [2, 0]])  # any iterable of trajectories
+    for bad, match in ((np.zeros((2, 3, 9)), r"shape \(K, n, 10\)"), (np.zeros((2, 0, 10)), r"n >= 1"),
+                       (np.zeros((1, 2, 3, 10)), "wrap a single trajectory"), (still(0), "wrap a single trajectory")):
+        with pytest.raises(ValueError, match=match):
+            dtw_mt_matrix(bad, progress=False)
+    assert dtw_mt_matrix([], progress=False).shape == (0, 0)

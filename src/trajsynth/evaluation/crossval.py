@@ -169,8 +169,8 @@ def retrieve(ds: ProcessedDataset, dtw15: np.ndarray, pairs: np.ndarray, pair_em
 
 
 def answers(ds: ProcessedDataset, r: Retrieval, pair_emb: np.ndarray, generators: dict[str, Generator],
-            bias: dict[str, float], s: FoldSettings, protocol: str, expert_traj: np.ndarray | None = None,
-            seed: int = 0) -> dict[str, np.ndarray]:
+            bias: dict[str, float], s: FoldSettings, protocol: str, expert_traj: np.ndarray | None = None, *,
+            seed: int) -> dict[str, np.ndarray]:
     """Every method's trajectories for n pairs under ``protocol``; reads demonstrations of the
     pairs themselves only for the ``thesis`` protocol's start pose (``expert_traj``)."""
     t25 = ds.traj25
@@ -225,7 +225,6 @@ class FittedFold:
     generators: dict[str, Generator]
     bias: dict[str, float]
     choices: dict
-    val_pairs: np.ndarray
     val_scores: pd.DataFrame  # every method on the validation pairs (fair protocol)
 
 
@@ -256,7 +255,7 @@ def fit_fold(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit, s: FoldS
     val_answers = answers(ds, val_r, pair_emb[val_pairs], generators, bias, s, "fair", seed=s.seed)
     val_scores = score_fold(ds, {"fair": val_answers}, val_pairs, val_experts, train_demos)
     return FittedFold(pair_emb=pair_emb, train_emb=train_emb, train_demos=train_demos, generators=generators,
-                      bias=bias, choices=choices, val_pairs=val_pairs, val_scores=val_scores)
+                      bias=bias, choices=choices, val_scores=val_scores)
 
 
 def fair_answers(ds: ProcessedDataset, dtw15: np.ndarray, fitted: FittedFold, split: FoldSplit, pairs: np.ndarray,

@@ -66,10 +66,10 @@ def raw_features(pc_grid: np.ndarray, bow: np.ndarray) -> np.ndarray:
 
 
 def raw_feature_nn(test_features: np.ndarray, train_features: np.ndarray) -> np.ndarray:
-    """(n,) row of the most cosine-similar training pair for each test pair."""
-    a = test_features / np.maximum(np.linalg.norm(test_features, axis=1, keepdims=True), 1e-12)
+    """(n,) row of the most cosine-similar training pair for each test pair (a query's own norm
+    scales its whole row of similarities, so only the training rows are normalised)."""
     b = train_features / np.maximum(np.linalg.norm(train_features, axis=1, keepdims=True), 1e-12)
-    return np.argmax(a @ b.T, axis=1)
+    return np.argmax(test_features @ b.T, axis=1)
 
 
 def start_waypoints(protocol: str, retrieved: np.ndarray, expert: np.ndarray | None = None) -> np.ndarray:
