@@ -131,3 +131,15 @@ def tiny_pipeline(prepared_project, tmp_path_factory) -> Path:
     proc = run_in(root, "dvc", "repro", timeout=1200)
     (root / "repro.log").write_text((root / "repro.log").read_text() + proc.stdout + proc.stderr)
     return root
+
+
+@pytest.fixture
+def one_thread():
+    """Exact reproducibility on CPU needs a fixed thread count, and tiny models only lose time to
+    threads on a shared machine."""
+    import torch
+
+    before = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(before)

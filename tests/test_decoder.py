@@ -23,13 +23,7 @@ from trajsynth.models.sampling import sample_trajectories
 THESIS_PARAMETERS = 830_000
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    """Tiny models only lose time to threads on a shared machine."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 def tiny(context_dim=0, **kw):

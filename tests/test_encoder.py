@@ -23,13 +23,6 @@ from trajsynth.training.encoder_training import (
 )
 
 
-@pytest.fixture
-def one_thread():
-    """Exact reproducibility on CPU needs a fixed thread count."""
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
 
 
 # --------------------------------------------------------------------------- a toy dataset

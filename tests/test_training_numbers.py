@@ -43,12 +43,7 @@ SIN10, COS10 = 0.17364817766693033, 0.984807753012208  # sin / cos of 10 degrees
 ROOT_HALF = 0.7071067811865476  # sin 45 = cos 45
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    before = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(before)
+pytestmark = pytest.mark.usefixtures("one_thread")
 
 
 # =========================================================================== hinge loss (Eq. 4-3, 4-4)
