@@ -77,6 +77,19 @@ evaluate:                   # the cross-validated evaluation (stages crossval, h
   n_samples: 10
   k: 5                      # neighbours of the k-NN medoid baseline
   chance_draws: 10
+  # The retrieved pool: the demonstrations of the pool_pairs raw-feature nearest training pairs,
+  # each weighted exp((cosine - best cosine) / pool_temperature). Chosen on the validation pairs of
+  # the real export's folds (mean over the 5 folds: pool medoid 10.6 vs raw_feature_nn 12.7).
+  pool_pairs: 5
+  pool_temperature: 0.035
+  # How else each decoder variant answers (trajsynth.evaluation.decoding): rows rnn_mdn_<variant>_<name>,
+  # each with its bias chosen on validation. n_candidates from fold 0's validation pairs (pool selection,
+  # full model: 10.1 / 8.9 / 9.2 DTW-MT with 30 / 100 / 300 samples).
+  decodings:
+    - {name: mbr, start: nn, selection: self, n_candidates: 30}            # the medoid of 30 samples
+    - {name: rstart, start: pool, selection: none, n_candidates: 10}       # started from the pool's pick
+    - {name: rstart_mbr, start: pool, selection: self, n_candidates: 30}
+    - {name: rstart_rmbr, start: pool, selection: pool, n_candidates: 100} # the sample the pool agrees with
   bootstrap_resamples: 2000
   groups:                   # the export has no object ids: how its pairs are grouped
     adjacent_corr: 0.9      # consecutive rows (sorted by point-cloud file) this alike: one object

@@ -33,7 +33,7 @@ def main(cfg: DictConfig) -> float:
         run.log_artifact(out / f"fold_{c.evaluate.fold}")
         main_model = f"fair/rnn_mdn_{c.evaluate.models[-1]}/dtw_mt"
         print(f"[crossval] fold {c.evaluate.fold}: " + ", ".join(
-            f"{m} {fair.get((m, 'dtw_mt'), float('nan')):.2f}" for m in ("stand_still", "dme_nn", *(
+            f"{m} {fair.get((m, 'dtw_mt'), float('nan')):.2f}" for m in ("stand_still", "dme_nn", "raw_feature_nn", "raw_pool_mbr", *(
                 f"rnn_mdn_{v}" for v in c.evaluate.models))))
     return metrics.get(main_model, float("nan"))
 

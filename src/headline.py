@@ -21,11 +21,19 @@ def main(cfg: DictConfig) -> float:
         reports = Path(c.paths.reports)
         out = run_headline(c, reports / "crossval", reports)
         run.log_metrics(out["metrics"])
-        for path in (reports / "headline.csv", reports / "validation.csv", out["figure"]):
+        for path in (reports / "headline.csv", reports / "validation.csv", reports / "target.json", out["figure"]):
             run.log_artifact(path)
         print(out["wide"]["fair"].to_string())
-    main_model = f"rnn_mdn_{c.evaluate.models[-1]}/dtw_mt_paired_diff"
-    return out["metrics"].get(main_model, float("nan"))
+        if out["target"]:
+            t = out["target"]
+            for metric in ("dtw_mt_paired_diff_nn", "dtw_mt_paired_diff"):
+                v = t[metric]
+                print(f"[headline] {t['model']} (chosen on validation) vs {v['baseline']}: {v['dtw_mt']:.2f} vs "
+                      f"{v['baseline_dtw_mt']:.2f} ({100 * v['reduction']:.1f}% lower), paired diff "
+                      f"{v['paired_diff']:.2f} [{v['paired_ci'][0]:.2f}, {v['paired_ci'][1]:.2f}], accuracy "
+                      f"{100 * v['accuracy_gain']:+.1f} pts, target {'met' if v['met'] else 'not met'}")
+    model = out["target"]["model"] if out["target"] else f"rnn_mdn_{c.evaluate.models[-1]}"
+    return out["metrics"].get(f"{model}/dtw_mt_paired_diff", float("nan"))
 
 
 if __name__ == "__main__":

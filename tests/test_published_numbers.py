@@ -16,6 +16,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from trajsynth.evaluation import crossval, methods
+from trajsynth.evaluation.decoding import Decoding
 from trajsynth.evaluation.baselines import evaluate_retrieval, retrieval_distances
 from trajsynth.evaluation.headline import COLUMNS, best_retrieval, headline_table, wide
 from trajsynth.evaluation.scoring import METRICS, score_method, score_set
@@ -468,24 +469,64 @@ def test_retrieve_maps_every_answer_to_dataset_demos():
     from trajsynth.evaluation.baselines import chance_baseline
 
     assert r.chance.tolist() == train_demos[chance_baseline(1, 5, n_draws=3, seed=5).T].tolist()  # the fold's seed
+    # the pool: every demonstration of both training pairs, each with its pair's weight
+    assert [p.tolist() for p in r.pool] == [[0, 1, 2, 3, 4]]
+    cos0, cos1 = (1 + 0.1 / np.hypot(0.1, 1)) / 2, (1 + 1 / np.hypot(0.1, 1)) / 2  # pair 2 against pairs 0 and 1
+    w = r.pool_weights[0]
+    assert w.sum() == pytest.approx(1.0) and w[0] / w[3] == pytest.approx(np.exp(-(cos1 - cos0) / s.pool_temperature))
+
+
+@pytest.mark.parametrize("temperature, pick", [(1e6, 1), (0.1, 3)])
+def test_pool_pick_is_the_weighted_medoid(temperature, pick):
+    # yaws 0, 7.5, 60 (open) and 30, 37.5 (hold): summed DTW-MT 54, 44, 58, 46, 50, so demo 1 when both
+    # pairs weigh alike; when pair 1 (demos 3, 4) dominates, demos 3 and 4 tie at 2 + w0 * (44 vs 48): demo 3
+    ds, dtw = _fold_dataset()
+    s = crossval.FoldSettings(encoder=None, encoder_training={}, decoder=None, decoder_training={}, k=2,
+                              pool_pairs=2, pool_temperature=temperature)
+    r = crossval.retrieve(ds, dtw, np.array([2]), np.ones((3, 2)), np.ones((5, 2)), np.arange(5), np.array([0, 1]), s)
+    assert r.pool_mbr.tolist() == [pick]
+    one = crossval.FoldSettings(encoder=None, encoder_training={}, decoder=None, decoder_training={}, k=2,
+                                pool_pairs=1, pool_temperature=temperature)
+    r1 = crossval.retrieve(ds, dtw, np.array([2]), np.ones((3, 2)), np.ones((5, 2)), np.arange(5), np.array([0, 1]), one)
+    assert r1.pool[0].tolist() == [3, 4] and r1.pool_weights[0].tolist() == [0.5, 0.5]  # the nearest pair alone
 
 
 def test_answers_give_each_method_its_own_trajectories():
     ds, _ = _fold_dataset()
-    r = crossval.Retrieval(nn=np.array([3]), knn_medoid=np.array([1]), raw_nn=np.array([2]), chance=np.array([[0, 4]]))
-    s = crossval.FoldSettings(encoder=None, encoder_training={}, decoder=None, decoder_training={}, n_samples=2)
+    r = crossval.Retrieval(nn=np.array([3]), knn_medoid=np.array([1]), raw_nn=np.array([2]), chance=np.array([[0, 4]]),
+                           pool=[np.array([0, 1])], pool_weights=[np.array([0.5, 0.5])], pool_mbr=np.array([0]))
+    s = crossval.FoldSettings(encoder=None, encoder_training={}, decoder=None, decoder_training={}, n_samples=2,
+                              decodings=[Decoding("rmbr", start="pool", selection="pool", n_candidates=2),
+                                         Decoding("mbr", start="nn", selection="self", n_candidates=3)])
     gens = {"none": FakeGenerator("none"), "full": FakeGenerator("full")}
-    out = crossval.answers(ds, r, np.zeros((1, 2)), gens, {"none": 0.0, "full": 3.0}, s, "fair", seed=7)
-    assert list(out) == ["stand_still", "nn_replay", "dme_nn", "knn_medoid", "raw_feature_nn", "chance",
-                         "rnn_mdn_none", "rnn_mdn_full"]
+    bias = {"none": 0.0, "full": 3.0, "none_rmbr": 0.5, "none_mbr": 1.5, "full_rmbr": 2.5, "full_mbr": 3.5}
+    out = crossval.answers(ds, r, np.zeros((1, 2)), gens, bias, s, "fair", seed=7)
+    assert list(out) == ["stand_still", "nn_replay", "dme_nn", "knn_medoid", "raw_feature_nn", "raw_pool_mbr",
+                         "chance", "rnn_mdn_none", "rnn_mdn_full", "rnn_mdn_none_rmbr", "rnn_mdn_none_mbr",
+                         "rnn_mdn_full_rmbr", "rnn_mdn_full_mbr"]
     assert (out["dme_nn"] == ds.traj25[[3]]).all() and (out["knn_medoid"] == ds.traj25[[1]]).all()
     assert (out["raw_feature_nn"] == ds.traj25[[2]]).all() and (out["chance"] == ds.traj25[[[0, 4]]]).all()
+    assert (out["raw_pool_mbr"] == ds.traj25[[0]]).all()
     assert (out["stand_still"] == ds.traj25[3][:1]).all()
-    assert [c["bias"] for c in gens["none"].calls + gens["full"].calls] == [0.0, 3.0]
-    assert [c["seed"] for c in gens["none"].calls + gens["full"].calls] == [7, 8]
+    calls = gens["none"].calls[:1] + gens["full"].calls[:1]
+    assert [c["bias"] for c in calls] == [0.0, 3.0] and [c["seed"] for c in calls] == [7, 8]
     assert gens["full"].calls[0]["first_gripper"].tolist() == [GRIPPER["hold"]]
-    thesis = crossval.answers(ds, r, np.zeros((1, 2)), gens, {"none": 0.0, "full": 3.0}, s, "thesis",
-                              expert_traj=ds.traj25[[5]], seed=0)
+    # decodings: each its own bias and seed (seed + 100 * (j + 1) + k), start and number of samples
+    rmbr, mbr = gens["full"].calls[1:]
+    assert (rmbr["bias"], rmbr["seed"], rmbr["n_samples"]) == (2.5, 7 + 100 + 1, 2)
+    assert (mbr["bias"], mbr["seed"], mbr["n_samples"]) == (3.5, 7 + 200 + 1, 3)
+    assert [c["seed"] for c in gens["none"].calls[1:]] == [107, 207]
+    np.testing.assert_allclose(rmbr["start_pose"], ds.traj25[[0], 0, 3:10])  # the pool pick's start (yaw 0, open)
+    assert rmbr["first_gripper"].tolist() == [GRIPPER["open"]]
+    np.testing.assert_allclose(mbr["start_pose"], ds.traj25[[3], 0, 3:10])  # the neighbour's (yaw 30, hold)
+    # pool selection: samples at yaw 7.5 and 15 against the pool (yaw 0, 7.5): 1.0 vs 3.0, the first
+    np.testing.assert_allclose(out["rnn_mdn_full_rmbr"], still(7.5, steps=T)[None], atol=1e-12)
+    # self selection: samples at yaw 37.5, 45, 52.5 (hold): the middle one is their medoid
+    np.testing.assert_allclose(out["rnn_mdn_full_mbr"], still(45, steps=T, gripper="hold")[None], atol=1e-12)
+    thesis = crossval.answers(ds, r, np.zeros((1, 2)), gens, bias, s, "thesis", expert_traj=ds.traj25[[5]], seed=0)
+    # under the thesis protocol the pool decoding starts from the expert's pose with the pick's gripper
+    np.testing.assert_allclose(gens["full"].calls[-2]["start_pose"], ds.traj25[[5], 0, 3:10])
+    assert gens["full"].calls[-2]["first_gripper"].tolist() == [GRIPPER["open"]]
     np.testing.assert_allclose(thesis["stand_still"][0, :, 3:10], np.repeat(ds.traj25[5, :1, 3:10], T, axis=0))
     assert (thesis["stand_still"][0, :, GRIPPER["hold"]] == 1).all()  # the retrieved gripper, never the expert's
 
@@ -501,12 +542,21 @@ class BiasedGenerator(FakeGenerator):
 
 def test_choose_bias_takes_the_lowest_validation_score():
     ds, _ = _fold_dataset()
-    r = crossval.Retrieval(nn=np.array([0]), knn_medoid=np.array([0]), raw_nn=np.array([0]), chance=np.array([[0]]))
+    r = crossval.Retrieval(nn=np.array([0]), knn_medoid=np.array([0]), raw_nn=np.array([0]), chance=np.array([[0]]),
+                           pool=[np.array([3])], pool_weights=[np.array([1.0])], pool_mbr=np.array([3]))
     s = crossval.FoldSettings(encoder=None, encoder_training={}, decoder=None, decoder_training={},
                               bias_grid=[0.0, 1.0, 2.0, 3.0], n_samples=2, seed=4)
-    bias, per = crossval.choose_bias(BiasedGenerator("full"), ds, r, np.zeros((1, 2)), np.array([0]), s)
+    gen = BiasedGenerator("full")
+    bias, per = crossval.choose_bias(gen, ds, r, np.zeros((1, 2)), np.array([0]), s)
     assert bias == 2.0
     assert per == pytest.approx({0.0: 4.0, 1.0: 2.0, 2.0: 0.0, 3.0: 2.0})
+    assert {c["n_samples"] for c in gen.calls} == {2} and {c["seed"] for c in gen.calls} == {4}
+    # a decoding is chosen the same way, from its own start (the pool pick, demo 3: hold) with its own samples
+    gen = BiasedGenerator("full")
+    bias, per = crossval.choose_bias(gen, ds, r, np.zeros((1, 2)), np.array([0]), s,
+                                     decoding=Decoding("d", start="pool", selection="self", n_candidates=3))
+    assert bias == 2.0 and per[0.0] == pytest.approx(8.0)  # yaw 15 off (4) and hold against open (x 2)
+    assert {c["n_samples"] for c in gen.calls} == {3} and gen.calls[0]["first_gripper"].tolist() == [GRIPPER["hold"]]
 
 
 def test_score_fold_adds_the_two_ceilings():

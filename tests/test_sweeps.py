@@ -1,5 +1,7 @@
 """The sweep command works as written: `python src/train_decoder.py -m dropout=0,0.2`."""
 
+import json
+
 import pandas as pd
 from mlflow.tracking import MlflowClient
 
@@ -54,14 +56,21 @@ def test_crossval_folds_run_as_sweep_jobs_and_the_headline_pools_them(prepared):
     run_in(prepared, "python", "src/headline.py", timeout=300)
     table = pd.read_csv(prepared / "reports" / "headline.csv")
     assert list(table.columns) == ["method", "protocol", "metric", "mean", "ci_low", "ci_high", "n_folds", "n_pairs"]
-    methods = {"stand_still", "nn_replay", "knn_medoid", "raw_feature_nn", "dme_nn", "chance", "oracle_retrieval",
-               "same_pair", "rnn_mdn_none", "rnn_mdn_full"}
+    models = {f"rnn_mdn_{v}{d}" for v in ("none", "full") for d in ("", "_mbr", "_rstart_rmbr")}  # tiny profile
+    methods = {"stand_still", "nn_replay", "knn_medoid", "raw_feature_nn", "raw_pool_mbr", "dme_nn", "chance",
+               "oracle_retrieval", "same_pair"} | models
     assert set(table.method) == methods and set(table.protocol) == {"fair", "thesis"}
     assert {"dtw_mt", "accuracy", "interaction_translation_cm", "interaction_rotation_deg",
-            "dtw_mt_paired_diff"} <= set(table.metric)
+            "dtw_mt_paired_diff", "dtw_mt_paired_diff_nn"} <= set(table.metric)
     assert (table.n_folds == 2).all()
-    assert set(table[table.metric == "dtw_mt_paired_diff"].method) == {"rnn_mdn_none", "rnn_mdn_full"}
+    assert set(table[table.metric == "dtw_mt_paired_diff"].method) == models
+    assert set(table[table.metric == "dtw_mt_paired_diff_nn"].method) == models
     assert (prepared / "reports" / "figures" / "headline.png").exists()
+    target = json.loads((prepared / "reports" / "target.json").read_text())
+    val = pd.read_csv(prepared / "reports" / "validation.csv")
+    val = val[(val.metric == "dtw_mt") & val.method.isin(models)]
+    assert target["model"] == val.sort_values("mean", kind="stable").method.iloc[0]  # chosen on validation
+    assert set(target) == {"model", "protocol", "dtw_mt_paired_diff", "dtw_mt_paired_diff_nn"}
 
 
 def test_headline_refuses_missing_folds(prepared):

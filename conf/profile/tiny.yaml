@@ -32,4 +32,8 @@ evaluate:
   n_samples: 2
   k: 2
   chance_draws: 2
+  pool_pairs: 2
+  decodings:
+    - {name: mbr, start: nn, selection: self, n_candidates: 3}
+    - {name: rstart_rmbr, start: pool, selection: pool, n_candidates: 3}
   bootstrap_resamples: 200

@@ -185,6 +185,8 @@ stages:
           cache: false
       - reports/real/validation.csv:
           cache: false
+      - reports/real/target.json:
+          cache: false
       - reports/real/figures/headline.png:
           cache: false
     metrics:

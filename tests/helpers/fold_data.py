@@ -6,6 +6,7 @@ import numpy as np
 import pandas as pd
 
 from trajsynth.data.processed import ProcessedDataset
+from trajsynth.evaluation.decoding import Decoding
 from trajsynth.evaluation.crossval import FoldSettings
 from trajsynth.models.decoder import DecoderConfig
 from trajsynth.models.encoder import EncoderConfig
@@ -54,4 +55,6 @@ def tiny_settings(ds):
         encoder_training={"iterations": 10, "batch_size": 8, "eval_every": 5, "t_s": 5.0, "t_d": 8.0},
         decoder=DecoderConfig(hidden_size=8, num_layers=1, n_mix_trans=2, n_mix_rot=2),
         decoder_training={"epochs": 3, "batch_size": 8}, models=["none", "full"], patience=2,
-        bias_grid=[0.0, 1.0], n_samples=2, k=3, chance_draws=2, seed=0)
+        bias_grid=[0.0, 1.0], n_samples=2, k=3, chance_draws=2, pool_pairs=2,
+        decodings=[Decoding("mbr", start="nn", selection="self", n_candidates=3),
+                   Decoding("rstart_rmbr", start="pool", selection="pool", n_candidates=3)], seed=0)

@@ -162,6 +162,16 @@ class GroupsConfig:
 
 
 @dataclass
+class DecodingConfig:
+    # One way the trained decoder answers (trajsynth.evaluation.decoding): a row
+    # rnn_mdn_<variant>_<name> of the headline table, its sampling bias chosen on validation.
+    name: str = "???"
+    start: str = spec("nn", choices=("nn", "pool"))  # the DME neighbour's first waypoint, or the pool pick's
+    selection: str = spec("none", choices=("none", "self", "pool"))  # all samples, or MBR against them / the pool
+    n_candidates: int = spec(10, ge=1)  # samples drawn per pair
+
+
+@dataclass
 class EvaluateConfig:
     # The cross-validated evaluation (stages crossval and headline): grouped folds, a
     # validation split carved out of each fold's training pairs, every choice made on it.
@@ -179,6 +189,11 @@ class EvaluateConfig:
     n_samples: int = spec(10, ge=1)  # generated trajectories per pair (scores average them)
     k: int = spec(5, ge=2)  # neighbours of the k-NN medoid baseline
     chance_draws: int = spec(10, ge=1)
+    # The retrieved pool (baseline raw_pool_mbr and the pool decodings): the demonstrations of the
+    # pool_pairs raw-feature nearest training pairs, each weighted exp((cos - best cos) / temperature).
+    pool_pairs: int = spec(5, ge=1)
+    pool_temperature: float = spec(0.035, gt=0.0)
+    decodings: list[DecodingConfig] = field(default_factory=list)
     bootstrap_resamples: int = spec(2000, ge=100)  # of the 95% intervals
     groups: GroupsConfig = field(default_factory=GroupsConfig)
 
@@ -251,6 +266,9 @@ def _walk(obj: Any, prefix: str = "") -> None:
         key = prefix + f.name
         if is_dataclass(value):
             _walk(value, key + ".")
+        elif isinstance(value, list) and value and all(is_dataclass(v) for v in value):
+            for i, v in enumerate(value):
+                _walk(v, f"{key}[{i}].")
         elif f.metadata and not _ok(value, f.metadata):
             raise ConfigError(key, f"got {value!r}; allowed: {_allowed(f.metadata)}")
 
@@ -271,6 +289,9 @@ def validate(cfg: DictConfig | Config) -> Config:
         raise ConfigError("alpha", "alpha + beta + gamma must be > 0 (Equation 3-15)")
     if c.evaluate.fold >= c.evaluate.n_folds:
         raise ConfigError("evaluate.fold", f"got {c.evaluate.fold}; allowed: 0 <= fold < evaluate.n_folds ({c.evaluate.n_folds})")
+    names = [x.name for x in c.evaluate.decodings]
+    if len(set(names)) != len(names):
+        raise ConfigError("evaluate.decodings", f"names must be unique, got {names}")
     if d.source == "robobarista" and not (d.url or d.path):
         raise ConfigError("data.url", "data=robobarista needs data.url (with data.sha256) or data.path, a copy on disk")
     if d.source == "robobarista" and d.url and not d.sha256:

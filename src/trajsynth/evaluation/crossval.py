@@ -28,6 +28,7 @@ from ..models.encoder import DMEEncoder, EncoderConfig
 from ..training.decoder_training import train_decoder
 from ..training.encoder_training import EncoderData, optimal_demos, train_encoder
 from . import methods
+from .decoding import Decoding, decode
 from .scoring import score_method
 from .synthesis import Generator
 
@@ -54,6 +55,9 @@ class FoldSettings:
     n_samples: int = 10
     k: int = 5
     chance_draws: int = 10
+    pool_pairs: int = 5  # raw-feature nearest training pairs whose demonstrations form the retrieved pool
+    pool_temperature: float = 0.035  # pair weight exp((cosine - best cosine) / temperature)
+    decodings: list[Decoding] = field(default_factory=list)  # extra answers of every decoder variant
     seed: int = 0
 
 
@@ -154,6 +158,9 @@ class Retrieval:
     knn_medoid: np.ndarray  # (n,)
     raw_nn: np.ndarray  # (n,)
     chance: np.ndarray  # (n, draws)
+    pool: list[np.ndarray]  # n arrays of demo ids: the retrieved pool
+    pool_weights: list[np.ndarray]  # n arrays, each summing to 1
+    pool_mbr: np.ndarray  # (n,) the pool's weighted medoid
 
 
 def retrieve(ds: ProcessedDataset, dtw15: np.ndarray, pairs: np.ndarray, pair_emb: np.ndarray, train_demo_emb: np.ndarray,
@@ -165,7 +172,16 @@ def retrieve(ds: ProcessedDataset, dtw15: np.ndarray, pairs: np.ndarray, pair_em
     nearest_pair = train_pairs[methods.raw_feature_nn(feats[pairs], feats[train_pairs])]
     raw_nn = optimal_among(dtw15, demo_pair, nearest_pair, train_demos)
     chance = train_demos[chance_baseline(len(pairs), len(train_demos), n_draws=s.chance_draws, seed=s.seed).T]
-    return Retrieval(nn=near[:, 0], knn_medoid=methods.medoid(near, dtw15), raw_nn=raw_nn, chance=chance)
+    rows, pair_w = methods.raw_feature_neighbours(feats[pairs], feats[train_pairs], s.pool_pairs, s.pool_temperature)
+    pool, pool_w = [], []
+    for near_pairs, w in zip(train_pairs[rows], pair_w):
+        members = train_demos[np.isin(demo_pair[train_demos], near_pairs)]
+        weight = np.array([w[list(near_pairs).index(p)] for p in demo_pair[members]])  # each demo its pair's weight
+        pool.append(members)
+        pool_w.append(weight / weight.sum())
+    pool_mbr = np.array([methods.pool_medoid(p, w, dtw15) for p, w in zip(pool, pool_w)], dtype=int)
+    return Retrieval(nn=near[:, 0], knn_medoid=methods.medoid(near, dtw15), raw_nn=raw_nn, chance=chance,
+                     pool=pool, pool_weights=pool_w, pool_mbr=pool_mbr)
 
 
 def answers(ds: ProcessedDataset, r: Retrieval, pair_emb: np.ndarray, generators: dict[str, Generator],
@@ -177,23 +193,33 @@ def answers(ds: ProcessedDataset, r: Retrieval, pair_emb: np.ndarray, generators
     nn = t25[r.nn]
     start = methods.start_waypoints(protocol, nn, expert_traj)
     out = {"stand_still": methods.stand_still(start, t25.shape[1]), "nn_replay": methods.replay(nn, start),
-           "dme_nn": nn, "knn_medoid": t25[r.knn_medoid], "raw_feature_nn": t25[r.raw_nn], "chance": t25[r.chance]}
+           "dme_nn": nn, "knn_medoid": t25[r.knn_medoid], "raw_feature_nn": t25[r.raw_nn],
+           "raw_pool_mbr": t25[r.pool_mbr], "chance": t25[r.chance]}
     first = np.argmax(start[:, GRIPPER], axis=1)
     for k, (variant, gen) in enumerate(generators.items()):
         out[f"rnn_mdn_{variant}"] = gen.generate(pair_emb, start[:, POSE], first, n_samples=s.n_samples,
                                                  bias=bias[variant], seed=seed + k)
+    if s.decodings:
+        starts = {"nn": start, "pool": methods.start_waypoints(protocol, t25[r.pool_mbr], expert_traj)}
+        pool_trajs = [t25[p] for p in r.pool]
+        for k, (variant, gen) in enumerate(generators.items()):
+            for j, d in enumerate(s.decodings):
+                name = f"{variant}_{d.name}"
+                out[f"rnn_mdn_{name}"] = decode(gen, d, pair_emb, starts[d.start], pool_trajs, r.pool_weights,
+                                                bias=bias[name], seed=seed + 100 * (j + 1) + k)
     return out
 
 
 def choose_bias(gen: Generator, ds: ProcessedDataset, r: Retrieval, pair_emb: np.ndarray, experts: np.ndarray,
-                s: FoldSettings) -> tuple[float, dict]:
-    """The sampling bias with the lowest mean DTW-MT on the validation pairs (fair protocol)."""
-    nn = ds.traj25[r.nn]
-    start = methods.start_waypoints("fair", nn)
-    first = np.argmax(start[:, GRIPPER], axis=1)
+                s: FoldSettings, decoding: Decoding | None = None) -> tuple[float, dict]:
+    """The sampling bias with the lowest mean DTW-MT on the validation pairs (fair protocol),
+    for ``decoding`` (default: all ``n_samples`` samples from the nearest neighbour's start)."""
+    d = decoding or Decoding("samples", n_candidates=s.n_samples)
+    start = methods.start_waypoints("fair", ds.traj25[r.pool_mbr if d.start == "pool" else r.nn])
+    pool_trajs = [ds.traj25[p] for p in r.pool]
     val = {}
     for b in s.bias_grid:
-        g = gen.generate(pair_emb, start[:, POSE], first, n_samples=s.n_samples, bias=b, seed=s.seed)
+        g = decode(gen, d, pair_emb, start, pool_trajs, r.pool_weights, bias=b, seed=s.seed)
         val[float(b)] = float(score_method(g, ds.traj25[experts], range(len(experts)), "m", "fair")
                               .query("metric == 'dtw_mt'")["value"].mean())
     return min(val, key=val.get), val
@@ -252,6 +278,10 @@ def fit_fold(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit, s: FoldS
         choices[f"rnn_mdn_{variant}"] = {"best_epoch": final.get("best_epoch"), "epochs_run": final.get("epochs_run"),
                                          "val_loss": final.get("test/loss"), "bias": bias[variant],
                                          "val_dtw_mt_by_bias": per_bias}
+        for d in s.decodings:
+            name = f"{variant}_{d.name}"
+            bias[name], per_bias = choose_bias(gen, ds, val_r, pair_emb[val_pairs], val_experts, s, decoding=d)
+            choices[f"rnn_mdn_{name}"] = {"bias": bias[name], "val_dtw_mt_by_bias": per_bias}
     val_answers = answers(ds, val_r, pair_emb[val_pairs], generators, bias, s, "fair", seed=s.seed)
     val_scores = score_fold(ds, {"fair": val_answers}, val_pairs, val_experts, train_demos)
     return FittedFold(pair_emb=pair_emb, train_emb=train_emb, train_demos=train_demos, generators=generators,

@@ -21,6 +21,9 @@ Floors and ceilings (names as in headline.csv):
   DTW-MT to the other k-1;
 - ``raw_feature_nn``: the optimal demonstration of the training pair most similar by cosine on
   bag-of-words and point-cloud grid (each L2-normalised), no learned encoder;
+- ``raw_pool_mbr``: the demonstrations of the ``pool_pairs`` raw-feature nearest training pairs
+  (the retrieved pool; each weighted by its pair's similarity), and of them the one with the
+  smallest weighted DTW-MT to the others (minimum Bayes risk among retrieved demonstrations);
 - ``chance``: random training demonstrations;
 - ``oracle_retrieval``: the training demonstration closest to the expert (reads the expert: the
   ceiling of any retrieval);
@@ -36,7 +39,7 @@ from ..data.records import POSE, POSITION, QUATERNION
 from ..metrics import dtw_mt_matrix
 
 PROTOCOLS = ("fair", "thesis")
-FLOORS = ("stand_still", "nn_replay", "knn_medoid", "raw_feature_nn", "dme_nn", "chance")
+FLOORS = ("stand_still", "nn_replay", "knn_medoid", "raw_feature_nn", "raw_pool_mbr", "dme_nn", "chance")
 CEILINGS = ("oracle_retrieval", "same_pair")
 PROTOCOL_DEPENDENT = ("stand_still", "nn_replay")  # the other baselines ignore the start pose
 
@@ -70,6 +73,28 @@ def raw_feature_nn(test_features: np.ndarray, train_features: np.ndarray) -> np.
     scales its whole row of similarities, so only the training rows are normalised)."""
     b = train_features / np.maximum(np.linalg.norm(train_features, axis=1, keepdims=True), 1e-12)
     return np.argmax(test_features @ b.T, axis=1)
+
+
+def raw_feature_neighbours(test_features: np.ndarray, train_features: np.ndarray, k: int,
+                           temperature: float) -> tuple[np.ndarray, np.ndarray]:
+    """(n, k) rows of the k most cosine-similar training pairs for each test pair, most similar
+    first (ties: the lower row), and (n, k) their weights exp((sim - best sim) / temperature),
+    so the nearest pair weighs 1 and a pair ``temperature`` less similar 1/e."""
+    if not temperature > 0:
+        raise ValueError(f"evaluate.pool_temperature must be > 0, got {temperature!r}")
+    b = train_features / np.maximum(np.linalg.norm(train_features, axis=1, keepdims=True), 1e-12)
+    a = test_features / np.maximum(np.linalg.norm(test_features, axis=1, keepdims=True), 1e-12)
+    sims = a @ b.T  # (n, P_train) cosine
+    rows = np.argsort(-sims, axis=1, kind="stable")[:, :k]
+    near = np.take_along_axis(sims, rows, axis=1)
+    return rows, np.exp((near - near[:, :1]) / temperature)
+
+
+def pool_medoid(pool: np.ndarray, weights: np.ndarray, dtw: np.ndarray) -> int:
+    """The member of ``pool`` (indices into ``dtw``) with the smallest weighted DTW-MT to the
+    whole pool (its own zero included); the first on ties."""
+    pool = np.asarray(pool)
+    return int(pool[np.argmin(dtw[np.ix_(pool, pool)] @ np.asarray(weights, dtype=np.float64))])
 
 
 def start_waypoints(protocol: str, retrieved: np.ndarray, expert: np.ndarray | None = None) -> np.ndarray:

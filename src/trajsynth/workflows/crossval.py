@@ -14,7 +14,8 @@ from ..config.schema import Config
 from ..data.groups import export_groups, grouped_folds, validation_split
 from ..data.processed import ProcessedDataset
 from ..evaluation.crossval import FoldResult, FoldSettings, FoldSplit, run_fold
-from ..evaluation.headline import headline_table, wide
+from ..evaluation.decoding import Decoding
+from ..evaluation.headline import MODEL_PREFIX, headline_table, target_verdict, wide
 from ..errors import MissingStageOutputError
 from ..io import atomic_path, write_json
 from ..models.decoder import DecoderConfig
@@ -51,7 +52,8 @@ def fold_settings(c: Config, ds: ProcessedDataset, fold: int) -> FoldSettings:
     return FoldSettings(encoder=encoder_config(c, ds), encoder_training=encoder_training, decoder=decoder,
                         decoder_training=decoder_training, models=list(e.models), patience=e.patience,
                         bias_grid=list(e.bias_grid), n_samples=e.n_samples, k=e.k, chance_draws=e.chance_draws,
-                        seed=c.seed + fold)
+                        pool_pairs=e.pool_pairs, pool_temperature=e.pool_temperature,
+                        decodings=[Decoding(**dataclasses.asdict(d)) for d in e.decodings], seed=c.seed + fold)
 
 
 def run_crossval_fold(c: Config, ds: ProcessedDataset, dtw15: np.ndarray, out_dir: Path,
@@ -96,5 +98,8 @@ def run_headline(c: Config, crossval_dir: Path, reports: Path) -> dict:
     fair = table[table.protocol == "fair"].set_index(["method", "metric"])["mean"]
     metrics = {f"{m}/{k}": float(v) for (m, k), v in fair.items() if k in ("dtw_mt", "accuracy", "dtw_mt_paired_diff")}
     write_json(reports / "metrics" / "headline.json", metrics)
+    verdict = target_verdict(table, val) if table.method.str.startswith(MODEL_PREFIX).any() else None
+    write_json(reports / "target.json", verdict or {})
     return {"table": table, "validation": val, "choices": choices, "figure": figure, "metrics": metrics,
+            "target": verdict,
             "wide": {p: wide(table, p) for p in ("fair", "thesis")}}

@@ -1,0 +1,60 @@
+"""How a trained generator answers a pair: where it starts and which of its samples it returns.
+
+The thesis scores every sample (``selection: none``, the reproduced baseline). The other
+decodings aim at the metric (evaluate.decodings in params.yaml; each a row
+``rnn_mdn_<variant>_<name>`` of the headline table, its bias chosen on validation):
+
+- ``start``: ``nn`` starts from the DME nearest neighbour's first waypoint (the fair
+  protocol's start), ``pool`` from the first waypoint of the retrieved pool's MBR pick
+  (``raw_pool_mbr``): a start pose predicted by retrieval instead of borrowed from a weaker one.
+- ``selection``: ``none`` returns all ``n_candidates`` samples (scored as a set), ``self`` the
+  sample with the smallest mean DTW-MT to the other samples (minimum Bayes risk), ``pool`` the
+  sample with the smallest weighted DTW-MT to the retrieved pool's demonstrations.
+
+Nothing here reads an expert: the start, the samples and the pool come from the pair's point
+cloud and instruction and the training data (under the thesis protocol the caller passes the
+expert's start pose, as for every other method).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from ..data.records import GRIPPER, POSE
+from .selection import mbr_select
+
+STARTS = ("nn", "pool")
+SELECTIONS = ("none", "self", "pool")
+
+
+@dataclass(frozen=True)
+class Decoding:
+    name: str
+    start: str = "nn"
+    selection: str = "none"
+    n_candidates: int = 10  # samples drawn per pair; MBR returns one of them
+
+    def __post_init__(self) -> None:
+        if self.start not in STARTS:
+            raise ValueError(f"decoding {self.name!r}: start must be one of {STARTS}, got {self.start!r}")
+        if self.selection not in SELECTIONS:
+            raise ValueError(f"decoding {self.name!r}: selection must be one of {SELECTIONS}, got {self.selection!r}")
+        if self.n_candidates < 1:
+            raise ValueError(f"decoding {self.name!r}: n_candidates must be >= 1, got {self.n_candidates}")
+
+
+def decode(gen, decoding: Decoding, pair_emb: np.ndarray, start: np.ndarray, pool_trajs: Sequence[np.ndarray],
+           pool_weights: Sequence[np.ndarray], *, bias: float, seed: int) -> np.ndarray:
+    """Answers of ``gen`` for n pairs from their start waypoints ``start`` (n, 10): (n, S, T, 10)
+    samples for ``selection: none``, else one (n, T, 10) trajectory per pair. ``pool_trajs`` /
+    ``pool_weights``: each pair's retrieved demonstrations (R_i, T, 10) and weights (R_i,)."""
+    first = np.argmax(start[:, GRIPPER], axis=1)
+    samples = gen.generate(pair_emb, start[:, POSE], first, n_samples=decoding.n_candidates, bias=bias, seed=seed)
+    if decoding.selection == "none":
+        return samples
+    if decoding.selection == "self":
+        return mbr_select(list(samples))
+    return mbr_select(list(samples), pool_trajs, pool_weights)
