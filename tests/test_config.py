@@ -3,7 +3,9 @@
 import subprocess
 import sys
 import time
+from types import SimpleNamespace
 
+import numpy as np
 import pytest
 from hydra.errors import ConfigCompositionException
 from omegaconf import OmegaConf
@@ -45,6 +47,18 @@ def test_profiles_and_experiments_override_params():
     assert real.data.source == "dme_npy" and real.data.path.endswith("robobarista-dme")
 
 
+def test_decodings_reach_the_fold_settings():
+    from trajsynth.evaluation.decoding import Decoding
+    from trajsynth.workflows.crossval import fold_settings
+
+    params = OmegaConf.load(ROOT / "params.yaml")
+    c = validate(compose_config("crossval", ["hparams_search=crossval"]))
+    ds = SimpleNamespace(pc_grid=np.zeros((1, 9)), bow=np.zeros((1, 4)), traj15=np.zeros((1, 15, 10)))
+    s = fold_settings(c, ds, 2)
+    assert s.decodings == [Decoding(**d) for d in OmegaConf.to_container(params.evaluate.decodings)]
+    assert (s.pool_pairs, s.pool_temperature) == (params.evaluate.pool_pairs, params.evaluate.pool_temperature)
+
+
 def test_top_level_sweep_keys():
     c = validate(compose_config("train_decoder", ["dropout=0.2", "n_mix_trans=10", "alpha=0", "context=none"]))
     assert (c.dropout, c.n_mix_trans, c.alpha, c.context) == (0.2, 10, 0.0, "none")
@@ -61,6 +75,10 @@ def test_top_level_sweep_keys():
     ("data.test_fraction=1.0", "data.test_fraction"),
     ("train_encoder.t_s=12", "train_encoder.t_s"),
     ("data.synthetic.min_waypoints=2", "data.synthetic.min_waypoints"),
+    ("evaluate.decodings.0.selection=best", "evaluate.decodings[0].selection"),
+    ("evaluate.decodings.3.n_candidates=0", "evaluate.decodings[3].n_candidates"),
+    ("evaluate.pool_temperature=0", "evaluate.pool_temperature"),
+    ("evaluate.decodings.1.name=mbr", "evaluate.decodings"),  # two decodings named mbr
 ])
 def test_range_errors_name_the_key_and_what_is_allowed(override, key):
     with pytest.raises(ConfigError) as err:

@@ -139,3 +139,27 @@ def test_target_verdict_fails_when_any_condition_fails(model, ci_high):
              for m in ("dtw_mt_paired_diff_nn", "dtw_mt_paired_diff")]
     val = _table([("rnn_mdn_full_mbr", "fair", "dtw_mt", 9.0, 8, 10, 5, 40)])
     assert target_verdict(_table(rows), val)["dtw_mt_paired_diff_nn"]["met"] is False
+
+
+def test_the_report_names_the_deployed_generator_and_the_verdict(tmp_path):
+    from trajsynth.io import write_json
+    from trajsynth.report.build import generator_section
+
+    rows = _scores(model=(8.9, 0.60, 3.0), nn=(10.0, 0.50, 3.5), pool=(8.2, 0.65, 2.0))
+    rows += [("rnn_mdn_full_mbr", "fair", "dtw_mt_paired_diff_nn", -1.1, -1.5, -0.5, 5, 100),
+             ("rnn_mdn_full_mbr", "fair", "dtw_mt_paired_diff", 0.9, 0.5, 1.5, 5, 100)]
+    table = _table(rows)
+    val = _table([("rnn_mdn_full_mbr", "fair", "dtw_mt", 9.5, 8, 10, 5, 40)])
+    assert generator_section(tmp_path) is None  # nothing to report yet
+    table.to_csv(tmp_path / "headline.csv", index=False)
+    val.to_csv(tmp_path / "validation.csv", index=False)
+    write_json(tmp_path / "target.json", target_verdict(table, val))
+    s = generator_section(tmp_path)
+    text = " ".join(s.text)
+    assert "**rnn_mdn_full_mbr**" in text and "11.0% lower" in text and "target met" in text
+    assert "raw_pool_mbr, 8.20): 8.90, 8.5% higher" in text and "target not met" in text
+    (title, t), = s.tables
+    assert t.index.tolist() == ["rnn_mdn_full_mbr", "raw_feature_nn", "raw_pool_mbr"]
+    assert t.loc["rnn_mdn_full_mbr", "validation DTW-MT"] == "9.50 [8.00, 10.00]"
+    assert t.loc["rnn_mdn_full_mbr", "minus raw_feature_nn"] == "-1.10 [-1.50, -0.50]"
+    assert t.loc["rnn_mdn_full_mbr", "how it answers"].startswith("context full: the medoid of 30 samples")

@@ -203,6 +203,7 @@ stages:
       - reports/real/tables/decoder
       - reports/real/headline.csv
       - reports/real/validation.csv
+      - reports/real/target.json
       - src/report.py
       - src/trajsynth/workflows/report.py
       - src/trajsynth/report

@@ -202,7 +202,7 @@ def headline_section(reports: Path, title: str = "Headline: cross-validated eval
         "gripper status) is the retrieved nearest neighbour's. **Thesis protocol** (Table 5-3 as published): the "
         "expert's start pose is given, which is part of the answer; the first gripper status is still the "
         "retrieved one. Floors: stand_still (the start waypoint held), chance, nn_replay, knn_medoid, "
-        "raw_feature_nn, dme_nn (the thesis's state of the art); ceilings: oracle_retrieval (the training "
+        "raw_feature_nn, raw_pool_mbr, dme_nn (the thesis's state of the art); ceilings: oracle_retrieval (the training "
         "demonstration closest to the expert) and same_pair (the pair's other demonstrations: the human level). "
         "Interaction-pose error: the waypoint closest to the part, against the expert's, in cm and degrees. "
         "Early stopping and the sampling bias were chosen on each fold's validation pairs.")
@@ -234,12 +234,77 @@ def headline_section(reports: Path, title: str = "Headline: cross-validated eval
     return s
 
 
+DECODING_TEXT = {
+    "": "every one of n_samples samples from the DME neighbour's start, scored as a set (the thesis)",
+    "mbr": "the medoid of 30 samples (minimum Bayes risk among them), from the DME neighbour's start",
+    "rstart": "every sample, started from the retrieved pool's pick (raw_pool_mbr) instead of the DME neighbour",
+    "rstart_mbr": "started from the pool's pick; the medoid of 30 samples",
+    "rstart_rmbr": "started from the pool's pick; of 100 samples the one the retrieved pool agrees with most",
+}
+
+
+def generator_section(reports: Path) -> Section | None:
+    """Issue 11: every generator row beside the two retrieval baselines it must beat, with its
+    validation score (where it was chosen), and the verdict on the target."""
+    from ..evaluation.headline import MODEL_PREFIX
+
+    table, val, target = _csv(reports / "headline.csv"), _csv(reports / "validation.csv"), _json(reports / "target.json")
+    if table is None or val is None or not target:
+        return None
+    fair = table[table.protocol == "fair"]
+    nn, strict = target["dtw_mt_paired_diff_nn"], target["dtw_mt_paired_diff"]
+    keep = [m for m in fair.method.unique() if m.startswith(MODEL_PREFIX)] + [nn["baseline"], strict["baseline"]]
+
+    def cell(frame, method, metric):
+        r = frame[(frame.method == method) & (frame.metric == metric)]
+        return "" if r.empty else f"{r['mean'].iloc[0]:.2f} [{r.ci_low.iloc[0]:.2f}, {r.ci_high.iloc[0]:.2f}]"
+
+    rows = []
+    for m in dict.fromkeys(keep):
+        variant_decoding = m[len(MODEL_PREFIX):].split("_", 1) if m.startswith(MODEL_PREFIX) else None
+        how = ("retrieval baseline" if variant_decoding is None else
+               f"context {variant_decoding[0]}: " + DECODING_TEXT.get(variant_decoding[1] if len(variant_decoding) > 1
+                                                                     else "", variant_decoding[-1]))
+        rows.append({"method": m, "how it answers": how, "validation DTW-MT": cell(val, m, "dtw_mt"),
+                     "test DTW-MT": cell(fair, m, "dtw_mt"), "test accuracy": cell(fair, m, "accuracy"),
+                     "interaction cm": cell(fair, m, "interaction_translation_cm"),
+                     f"minus {nn['baseline']}": cell(fair, m, "dtw_mt_paired_diff_nn"),
+                     f"minus {strict['baseline']}": cell(fair, m, "dtw_mt_paired_diff")})
+    s = Section("Beyond the thesis: generators against retrieval (issue 11)")
+
+    def verdict(v, what):
+        return (f"against {what} ({v['baseline']}, {v['baseline_dtw_mt']:.2f}): {v['dtw_mt']:.2f}, "
+                f"{abs(100 * v['reduction']):.1f}% {'lower' if v['reduction'] >= 0 else 'higher'} (target: at least 10% lower), paired difference {v['paired_diff']:.2f} "
+                f"[{v['paired_ci'][0]:.2f}, {v['paired_ci'][1]:.2f}], accuracy {100 * v['accuracy_gain']:+.1f} points "
+                f"(target +5), interaction translation error {v['interaction_translation_cm_diff']:+.2f} cm "
+                f"(target <= 0): **target {'met' if v['met'] else 'not met'}**")
+
+    s.text.append(
+        f"The generator a user would deploy is the one with the lowest validation DTW-MT: **{target['model']}**. "
+        f"On the test pairs (fair protocol), {verdict(nn, 'the best nearest-neighbour baseline')}; "
+        f"{verdict(strict, 'the strictest retrieval baseline, the pooled MBR pick')}.")
+    s.text.append(
+        "Every decoding reuses each fold's trained decoders; its sampling bias is chosen on the fold's validation "
+        "pairs, and the test pairs are scored once. raw_pool_mbr is a retrieval baseline born of the same idea: of "
+        "the demonstrations of the 5 raw-feature nearest training pairs, the one with the smallest similarity-"
+        "weighted DTW-MT to the others. Tried on fold 0's validation pairs and not kept, as they gave nothing "
+        "(README, 'Generators against retrieval', has the numbers): a decoder whose context also carries the pool "
+        "pick's whole trajectory; 300 candidates instead of 100; the pool's own demonstrations among the "
+        "candidates. Not tried: a start-pose head, scheduled sampling, end-to-end fine-tuning, Transformer or "
+        "diffusion decoders.")
+    s.tables.append(("generators and the baselines they must beat (fair protocol, 95% intervals)",
+                     pd.DataFrame(rows).set_index("method")))
+    return s
+
+
 def build_sections(root: Path, reports: Path, runs: pd.DataFrame, params_text: str,
                    real_reports: Path | None = None) -> list[Section]:
-    sections = [s for s in [headline_section(reports), data_section(reports), *encoder_sections(reports),
+    sections = [s for s in [headline_section(reports), generator_section(reports), data_section(reports),
+                            *encoder_sections(reports),
                             *decoder_sections(reports), ablation_section(reports)] if s is not None]
     if real_reports is not None and (real_reports / "metrics").exists():
         real = [s for s in [headline_section(real_reports, "Real data (dme_npy): headline, cross-validated"),
+                            generator_section(real_reports),
                             data_section(real_reports, "Real data (dme_npy): data card"),
                             *encoder_sections(real_reports), *decoder_sections(real_reports)] if s is not None]
         for s in real:
