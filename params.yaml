@@ -90,6 +90,7 @@ evaluate:                   # the cross-validated evaluation (stages crossval, h
     - {name: rstart, start: pool, selection: none, n_candidates: 10}       # started from the pool's pick
     - {name: rstart_mbr, start: pool, selection: self, n_candidates: 30}
     - {name: rstart_rmbr, start: pool, selection: pool, n_candidates: 100} # the sample the pool agrees with
+  guided: true              # also a decoder whose context carries the pool pick's trajectory (rows rnn_mdn_guided*)
   bootstrap_resamples: 2000
   groups:                   # the export has no object ids: how its pairs are grouped
     adjacent_corr: 0.9      # consecutive rows (sorted by point-cloud file) this alike: one object

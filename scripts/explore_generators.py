@@ -5,9 +5,8 @@
 
 Trains the fold's encoder and full decoder as the crossval stage does (about 2 minutes here),
 then prints the validation DTW-MT of: the pool pick; the full decoder from the pool pick's start
-with 30, 100 and 300 candidates selected against the pool; the pool's own demonstrations added
-to the candidates; and a decoder whose context also carries the pool pick's whole trajectory
-(trained with picks from the other training pairs, so it cannot copy its own demonstrations).
+with 30, 100 and 300 candidates selected against the pool; and the pool's own demonstrations
+added to the candidates. (The guided decoder, tried here first, is now a row of the pipeline.)
 """
 
 from __future__ import annotations
@@ -25,16 +24,12 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
 from trajsynth.config import register, validate  # noqa: E402
-from trajsynth.data.preprocess import decoder_inputs  # noqa: E402
 from trajsynth.data.processed import ProcessedDataset  # noqa: E402
 from trajsynth.data.records import GRIPPER, POSE  # noqa: E402
 from trajsynth.evaluation import crossval, methods  # noqa: E402
 from trajsynth.evaluation.decoding import Decoding, decode  # noqa: E402
 from trajsynth.evaluation.selection import mbr_select  # noqa: E402
 from trajsynth.metrics import dtw_mt  # noqa: E402
-from trajsynth.models.decoder import TrajectoryDecoder  # noqa: E402
-from trajsynth.models.sampling import sample_trajectories  # noqa: E402
-from trajsynth.training.decoder_training import train_decoder  # noqa: E402
 from trajsynth.workflows.crossval import fold_settings, fold_split  # noqa: E402
 from trajsynth.workflows.encoder import dtw_matrix  # noqa: E402
 
@@ -50,7 +45,7 @@ def main() -> None:
     ds = ProcessedDataset.load(c.paths.processed)
     dtw15 = dtw_matrix(ds.traj15, Path(c.paths.dtw) / "dtw_mt.npz", write=False)
     split = fold_split(c, ds, args.fold)
-    s = dataclasses.replace(fold_settings(c, ds, args.fold), models=["full"], decodings=[])
+    s = dataclasses.replace(fold_settings(c, ds, args.fold), models=["full"], decodings=[], guided=False)
     fitted = crossval.fit_fold(ds, dtw15, split, s)
     gen = fitted.generators["full"]
     demo_pair, t25 = ds.demos["pair_id"].to_numpy(), ds.traj25
@@ -75,42 +70,6 @@ def main() -> None:
                            bias=bias, seed=1)
     union = mbr_select([np.concatenate([x, p]) for x, p in zip(samples, pools)], pools, r.pool_weights)
     print(f"30 samples and the pool's demonstrations as candidates: {score(union):.2f}")
-    print(f"guided decoder (context + the pool pick's trajectory): {guided(ds, dtw15, split, s, fitted, r, val, start, experts, score):s}")
-
-
-def guided(ds, dtw15, split, s, fitted, r, val, start, experts, score) -> str:
-    demo_pair, t25 = ds.demos["pair_id"].to_numpy(), ds.traj25
-    train_demos = fitted.train_demos
-    train_pairs = split.train_pairs[np.isin(split.train_pairs, demo_pair[train_demos])]
-    # each training pair's pick from the *other* training pairs (leave its own pair out)
-    picks = {}
-    for p in train_pairs:
-        others = np.setdiff1d(train_pairs, [p])
-        keep = train_demos[demo_pair[train_demos] != p]
-        rp = crossval.retrieve(ds, dtw15, np.array([p]), fitted.pair_emb, fitted.train_emb[np.isin(train_demos, keep)],
-                               keep, others, s)
-        picks[p] = int(rp.pool_mbr[0])
-    val_demos = np.flatnonzero(np.isin(demo_pair, val))
-    val_pick = dict(zip(val, r.pool_mbr))
-    inputs, mean, std = decoder_inputs(t25, train_demos)
-
-    def context(pairs, starts, pick_ids):
-        return np.concatenate([fitted.pair_emb[pairs], starts, inputs[pick_ids].reshape(len(pairs), -1)], 1).astype(np.float32)
-
-    ctx_train = context(demo_pair[train_demos], t25[train_demos, 0, POSE], [picks[p] for p in demo_pair[train_demos]])
-    ctx_val = context(demo_pair[val_demos], t25[val_demos, 0, POSE], [val_pick[p] for p in demo_pair[val_demos]])
-    torch.manual_seed(s.seed)
-    model = TrajectoryDecoder(dataclasses.replace(s.decoder, context_dim=ctx_train.shape[1]))
-    train_decoder(model, inputs[train_demos], ctx_train, inputs[val_demos], ctx_val, seed=s.seed, patience=s.patience,
-                  progress=False, **s.decoder_training)
-    n = 30
-    ctx = np.repeat(context(val, start[:, POSE], r.pool_mbr), n, axis=0)
-    out = sample_trajectories(model, len(val) * n, t25.shape[1], context=ctx, start_pose=np.repeat(start[:, POSE], n, 0),
-                              first_gripper=np.repeat(np.argmax(start[:, GRIPPER], 1), n), norm_mean=mean,
-                              norm_std=std, bias=0.0, seed=1)["trajectories"].reshape(len(val), n, t25.shape[1], 10)
-    every = float(np.mean([np.mean([dtw_mt(a, e) for a in xs]) for xs, e in zip(out, experts)]))
-    chosen = score(mbr_select(list(out), [t25[p] for p in r.pool], r.pool_weights))
-    return f"all 30 samples {every:.2f}, pool selection of 30 {chosen:.2f}"
 
 
 if __name__ == "__main__":

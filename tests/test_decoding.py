@@ -162,4 +162,55 @@ def test_the_report_names_the_deployed_generator_and_the_verdict(tmp_path):
     assert t.index.tolist() == ["rnn_mdn_full_mbr", "raw_feature_nn", "raw_pool_mbr"]
     assert t.loc["rnn_mdn_full_mbr", "validation DTW-MT"] == "9.50 [8.00, 10.00]"
     assert t.loc["rnn_mdn_full_mbr", "minus raw_feature_nn"] == "-1.10 [-1.50, -0.50]"
-    assert t.loc["rnn_mdn_full_mbr", "how it answers"].startswith("context full: the medoid of 30 samples")
+    assert t.loc["rnn_mdn_full_mbr", "how it answers"].startswith("DME embedding + start pose: the medoid of 30")
+
+
+def _guided_generator(steps=5):
+    import torch
+
+    from trajsynth.evaluation.synthesis import Generator
+    from trajsynth.models.decoder import DecoderConfig, TrajectoryDecoder
+
+    torch.manual_seed(0)
+    model = TrajectoryDecoder(DecoderConfig(hidden_size=8, num_layers=1, n_mix_trans=2, n_mix_rot=2,
+                                            context_dim=2 + 7 + steps * 10))
+    return Generator(model.eval(), "full", np.zeros(7), np.full(7, 0.1), steps=steps, guided=True)
+
+
+def test_the_guided_decoder_reads_its_retrieved_trajectory():
+    gen = _guided_generator()
+    emb, pose = np.zeros((1, 2)), still(0)[:1, 3:10]
+    a = gen.generate(emb, pose, [0], n_samples=2, bias=0.0, seed=1, guide=still(0)[None])
+    again = gen.generate(emb, pose, [0], n_samples=2, bias=0.0, seed=1, guide=still(0)[None])
+    moved = np.array(still(0), copy=True)
+    moved[:, 3] = np.linspace(0.0, 0.3, 5)  # the guide moves 30 cm along x
+    b = gen.generate(emb, pose, [0], n_samples=2, bias=0.0, seed=1, guide=moved[None])
+    np.testing.assert_array_equal(a, again)
+    assert np.abs(a - b).max() > 1e-6  # same seed, another guide: another trajectory
+    # the guide enters as normalised offsets: x steps of 7.5 cm / std 0.1
+    np.testing.assert_allclose(gen.guide_features(moved[None]).reshape(5, 10)[1:, 3], 0.075 / 0.1, rtol=1e-6)
+
+
+def test_a_guide_goes_only_to_a_guided_decoder():
+    gen = _guided_generator()
+    with pytest.raises(ValueError, match="needs a guide"):
+        gen.generate(np.zeros((1, 2)), still(0)[:1, 3:10], [0], n_samples=1, bias=0.0, seed=0)
+    with pytest.raises(ValueError, match=r"a guide is \(n, 5, 10\)"):
+        gen.guide_features(np.zeros((1, 4, 10)))
+
+
+def test_training_guides_never_come_from_the_demonstrations_own_pair():
+    from types import SimpleNamespace
+
+    from trajsynth.evaluation import crossval
+
+    # pairs 0 and 1 are identical in words and grid; pair 2 is far: each pair's pick is from another pair
+    traj = np.stack([still(0), still(10), still(20), still(30), still(40), still(50)])
+    demos = pd.DataFrame({"pair_id": [0, 0, 1, 1, 2, 2]})
+    dtw = np.array([[abs(a - b) / 3.75 for b in range(0, 60, 10)] for a in range(0, 60, 10)])
+    ds = SimpleNamespace(traj25=traj, demos=demos, pc_grid=np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]),
+                         bow=np.array([[1.0], [1.0], [1.0]]))
+    s = crossval.FoldSettings(encoder=None, encoder_training={}, decoder=None, decoder_training={}, pool_pairs=1)
+    picks = crossval.leave_pair_out_picks(ds, dtw, np.arange(6), np.array([0, 1, 2]), s)
+    assert (demos.pair_id.to_numpy()[picks] != demos.pair_id.to_numpy()).all()
+    assert picks.tolist() == [2, 2, 0, 0, 0, 0]  # 0 <-> 1 (their twin), 2 -> pair 0 (tie with 1: the lower row)

@@ -236,7 +236,8 @@ def test_fair_protocol_never_reads_the_test_trajectories():
         fitted = fit_fold(data, d, split, s)
         answers.append(fair_answers(data, d, fitted, split, split.test_pairs, s)[1])
     assert set(answers[0]) == {"stand_still", "nn_replay", "dme_nn", "knn_medoid", "raw_feature_nn", "raw_pool_mbr",
-                               "chance", "rnn_mdn_none", "rnn_mdn_full", "rnn_mdn_none_mbr", "rnn_mdn_full_mbr", "rnn_mdn_none_rstart_rmbr", "rnn_mdn_full_rstart_rmbr"}
+                               "chance", "rnn_mdn_none", "rnn_mdn_full", "rnn_mdn_none_mbr", "rnn_mdn_full_mbr", "rnn_mdn_none_rstart_rmbr", "rnn_mdn_full_rstart_rmbr",
+                               "rnn_mdn_guided", "rnn_mdn_guided_mbr", "rnn_mdn_guided_rstart_rmbr"}
     for name, a in answers[1].items():
         assert np.isfinite(a).all(), name
         assert np.array_equal(a, answers[0][name]), name
@@ -272,7 +273,8 @@ def test_run_fold_scores_every_method_under_both_protocols():
     assert set(sc.protocol) == {"fair", "thesis"} and set(sc.fold) == {3}
     assert set(sc.pair_id) == set(split.test_pairs)
     expected = {"stand_still", "nn_replay", "dme_nn", "knn_medoid", "raw_feature_nn", "raw_pool_mbr", "chance",
-                "oracle_retrieval", "same_pair", "rnn_mdn_none", "rnn_mdn_full", "rnn_mdn_none_mbr", "rnn_mdn_full_mbr", "rnn_mdn_none_rstart_rmbr", "rnn_mdn_full_rstart_rmbr"}
+                "oracle_retrieval", "same_pair", "rnn_mdn_none", "rnn_mdn_full", "rnn_mdn_none_mbr", "rnn_mdn_full_mbr", "rnn_mdn_none_rstart_rmbr", "rnn_mdn_full_rstart_rmbr",
+                               "rnn_mdn_guided", "rnn_mdn_guided_mbr", "rnn_mdn_guided_rstart_rmbr"}
     assert set(sc.method) == expected
     dtw = sc[sc.metric == "dtw_mt"].pivot_table(index="method", columns="protocol", values="value")
     # the oracle is the best any retrieval can do; the retrieval rows ignore the protocol
@@ -281,7 +283,8 @@ def test_run_fold_scores_every_method_under_both_protocols():
     # fair: replaying the neighbour from its own start is the neighbour
     assert dtw.loc["nn_replay", "fair"] == pytest.approx(dtw.loc["dme_nn", "fair"])
     assert set(res.val_scores.pair_id) == set(split.val_pairs)
-    assert set(res.choices) == {"dme", "rnn_mdn_none", "rnn_mdn_full", "rnn_mdn_none_mbr", "rnn_mdn_full_mbr", "rnn_mdn_none_rstart_rmbr", "rnn_mdn_full_rstart_rmbr"}
+    assert set(res.choices) == {"dme", "rnn_mdn_none", "rnn_mdn_full", "rnn_mdn_none_mbr", "rnn_mdn_full_mbr", "rnn_mdn_none_rstart_rmbr", "rnn_mdn_full_rstart_rmbr",
+                               "rnn_mdn_guided", "rnn_mdn_guided_mbr", "rnn_mdn_guided_rstart_rmbr"}
     assert set(res.choices["dme"]) == {"encoder_best_step", "encoder_val_nn_dtw_mt"}
     for model in ("rnn_mdn_none_mbr", "rnn_mdn_full_rstart_rmbr"):  # a decoding's bias is chosen on validation too
         c = res.choices[model]

@@ -56,7 +56,7 @@ def test_crossval_folds_run_as_sweep_jobs_and_the_headline_pools_them(prepared):
     run_in(prepared, "python", "src/headline.py", timeout=300)
     table = pd.read_csv(prepared / "reports" / "headline.csv")
     assert list(table.columns) == ["method", "protocol", "metric", "mean", "ci_low", "ci_high", "n_folds", "n_pairs"]
-    models = {f"rnn_mdn_{v}{d}" for v in ("none", "full") for d in ("", "_mbr", "_rstart_rmbr")}  # tiny profile
+    models = {f"rnn_mdn_{v}{d}" for v in ("none", "full", "guided") for d in ("", "_mbr", "_rstart_rmbr")}  # tiny profile
     methods = {"stand_still", "nn_replay", "knn_medoid", "raw_feature_nn", "raw_pool_mbr", "dme_nn", "chance",
                "oracle_retrieval", "same_pair"} | models
     assert set(table.method) == methods and set(table.protocol) == {"fair", "thesis"}

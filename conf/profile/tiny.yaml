@@ -36,4 +36,5 @@ evaluate:
   decodings:
     - {name: mbr, start: nn, selection: self, n_candidates: 3}
     - {name: rstart_rmbr, start: pool, selection: pool, n_candidates: 3}
+  guided: true
   bootstrap_resamples: 200

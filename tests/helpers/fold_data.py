@@ -57,4 +57,4 @@ def tiny_settings(ds):
         decoder_training={"epochs": 3, "batch_size": 8}, models=["none", "full"], patience=2,
         bias_grid=[0.0, 1.0], n_samples=2, k=3, chance_draws=2, pool_pairs=2,
         decodings=[Decoding("mbr", start="nn", selection="self", n_candidates=3),
-                   Decoding("rstart_rmbr", start="pool", selection="pool", n_candidates=3)], seed=0)
+                   Decoding("rstart_rmbr", start="pool", selection="pool", n_candidates=3)], guided=True, seed=0)

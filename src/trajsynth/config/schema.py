@@ -194,6 +194,7 @@ class EvaluateConfig:
     pool_pairs: int = spec(5, ge=1)
     pool_temperature: float = spec(0.035, gt=0.0)
     decodings: list[DecodingConfig] = field(default_factory=list)
+    guided: bool = False  # also train the retrieval-conditioned decoder (context + the pool pick's trajectory)
     bootstrap_resamples: int = spec(2000, ge=100)  # of the 95% intervals
     groups: GroupsConfig = field(default_factory=GroupsConfig)
 

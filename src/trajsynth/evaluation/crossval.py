@@ -58,6 +58,7 @@ class FoldSettings:
     pool_pairs: int = 5  # raw-feature nearest training pairs whose demonstrations form the retrieved pool
     pool_temperature: float = 0.035  # pair weight exp((cosine - best cosine) / temperature)
     decodings: list[Decoding] = field(default_factory=list)  # extra answers of every decoder variant
+    guided: bool = False  # also train the retrieval-conditioned decoder (row rnn_mdn_guided)
     seed: int = 0
 
 
@@ -133,21 +134,29 @@ def _contexts(emb: np.ndarray, start_pose: np.ndarray, variant: str) -> np.ndarr
 
 
 def train_fold_decoder(variant: str, ds: ProcessedDataset, pair_emb: np.ndarray, train_demos: np.ndarray,
-                       val_demos: np.ndarray, s: FoldSettings, log: Callable | None = None) -> tuple[Generator, dict]:
+                       val_demos: np.ndarray, s: FoldSettings, log: Callable | None = None,
+                       guides: np.ndarray | None = None) -> tuple[Generator, dict]:
     """One RNN-MDN on the training demonstrations (offsets normalised with their statistics),
-    early-stopped on the validation demonstrations' loss."""
+    early-stopped on the validation demonstrations' loss. ``guides`` (dataset demo ids, one per
+    training then validation demonstration) makes it retrieval-conditioned: each demonstration's
+    context also carries that retrieved trajectory."""
     demo_pair = ds.demos["pair_id"].to_numpy()
     both = np.concatenate([train_demos, val_demos])
     inputs, mean, std = decoder_inputs(ds.traj25[both], np.arange(len(train_demos)))
     start = ds.traj25[both, 0, POSE]
     ctx = _contexts(pair_emb[demo_pair[both]], start, variant)
+    gen = Generator(None, variant, mean, std, steps=ds.traj25.shape[1], guided=guides is not None)
+    if guides is not None:
+        g = gen.guide_features(ds.traj25[guides])  # (N, T * 10)
+        ctx = g if ctx is None else np.concatenate([ctx, g], axis=1)
     n = len(train_demos)
     torch.manual_seed(s.seed)
-    model = TrajectoryDecoder(dataclasses.replace(s.decoder, context_dim=context_dim_for(variant, pair_emb.shape[1])))
+    width = context_dim_for(variant, pair_emb.shape[1]) + (0 if guides is None else gen.steps * 10)
+    model = TrajectoryDecoder(dataclasses.replace(s.decoder, context_dim=width))
     final = train_decoder(model, inputs[:n], None if ctx is None else ctx[:n], inputs[n:],
                           None if ctx is None else ctx[n:], seed=s.seed, patience=s.patience, progress=False,
                           log_fn=log, **s.decoder_training)
-    return Generator(model.eval(), variant, mean, std, steps=ds.traj25.shape[1]), final
+    return dataclasses.replace(gen, model=model.eval()), final
 
 
 @dataclass
@@ -172,6 +181,18 @@ def retrieve(ds: ProcessedDataset, dtw15: np.ndarray, pairs: np.ndarray, pair_em
     nearest_pair = train_pairs[methods.raw_feature_nn(feats[pairs], feats[train_pairs])]
     raw_nn = optimal_among(dtw15, demo_pair, nearest_pair, train_demos)
     chance = train_demos[chance_baseline(len(pairs), len(train_demos), n_draws=s.chance_draws, seed=s.seed).T]
+    pool, pool_w, pool_mbr = retrieved_pools(ds, dtw15, pairs, train_demos, train_pairs, s)
+    return Retrieval(nn=near[:, 0], knn_medoid=methods.medoid(near, dtw15), raw_nn=raw_nn, chance=chance,
+                     pool=pool, pool_weights=pool_w, pool_mbr=pool_mbr)
+
+
+def retrieved_pools(ds: ProcessedDataset, dtw15: np.ndarray, pairs: np.ndarray, train_demos: np.ndarray,
+                    train_pairs: np.ndarray, s: FoldSettings) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]:
+    """For each of ``pairs``: the demonstrations of its ``pool_pairs`` raw-feature nearest
+    ``train_pairs`` (dataset demo ids), their weights (each demo its pair's, summing to 1) and
+    the pool's weighted medoid."""
+    demo_pair = ds.demos["pair_id"].to_numpy()
+    feats = methods.raw_features(ds.pc_grid, ds.bow)
     rows, pair_w = methods.raw_feature_neighbours(feats[pairs], feats[train_pairs], s.pool_pairs, s.pool_temperature)
     pool, pool_w = [], []
     for near_pairs, w in zip(train_pairs[rows], pair_w):
@@ -180,8 +201,20 @@ def retrieve(ds: ProcessedDataset, dtw15: np.ndarray, pairs: np.ndarray, pair_em
         pool.append(members)
         pool_w.append(weight / weight.sum())
     pool_mbr = np.array([methods.pool_medoid(p, w, dtw15) for p, w in zip(pool, pool_w)], dtype=int)
-    return Retrieval(nn=near[:, 0], knn_medoid=methods.medoid(near, dtw15), raw_nn=raw_nn, chance=chance,
-                     pool=pool, pool_weights=pool_w, pool_mbr=pool_mbr)
+    return pool, pool_w, pool_mbr
+
+
+def leave_pair_out_picks(ds: ProcessedDataset, dtw15: np.ndarray, train_demos: np.ndarray,
+                         train_pairs: np.ndarray, s: FoldSettings) -> np.ndarray:
+    """(len(train_demos),) the pool pick of each training demonstration's pair, retrieved from
+    the *other* training pairs: a guided decoder trained on its own pair's pick could learn to copy."""
+    demo_pair = ds.demos["pair_id"].to_numpy()
+    train_pairs = train_pairs[np.isin(train_pairs, demo_pair[train_demos])]
+    pick = {}
+    for p in train_pairs:
+        others = train_demos[demo_pair[train_demos] != p]
+        pick[p] = retrieved_pools(ds, dtw15, np.array([p]), others, train_pairs[train_pairs != p], s)[2][0]
+    return np.array([pick[p] for p in demo_pair[train_demos]], dtype=int)
 
 
 def answers(ds: ProcessedDataset, r: Retrieval, pair_emb: np.ndarray, generators: dict[str, Generator],
@@ -198,7 +231,7 @@ def answers(ds: ProcessedDataset, r: Retrieval, pair_emb: np.ndarray, generators
     first = np.argmax(start[:, GRIPPER], axis=1)
     for k, (variant, gen) in enumerate(generators.items()):
         out[f"rnn_mdn_{variant}"] = gen.generate(pair_emb, start[:, POSE], first, n_samples=s.n_samples,
-                                                 bias=bias[variant], seed=seed + k)
+                                                 bias=bias[variant], seed=seed + k, **_guide(gen, t25, r))
     if s.decodings:
         starts = {"nn": start, "pool": methods.start_waypoints(protocol, t25[r.pool_mbr], expert_traj)}
         pool_trajs = [t25[p] for p in r.pool]
@@ -206,8 +239,13 @@ def answers(ds: ProcessedDataset, r: Retrieval, pair_emb: np.ndarray, generators
             for j, d in enumerate(s.decodings):
                 name = f"{variant}_{d.name}"
                 out[f"rnn_mdn_{name}"] = decode(gen, d, pair_emb, starts[d.start], pool_trajs, r.pool_weights,
-                                                bias=bias[name], seed=seed + 100 * (j + 1) + k)
+                                                bias=bias[name], seed=seed + 100 * (j + 1) + k, **_guide(gen, t25, r))
     return out
+
+
+def _guide(gen, t25: np.ndarray, r: Retrieval) -> dict:
+    """A guided generator's extra argument: the pool pick of every pair (retrieved, never the expert)."""
+    return {"guide": t25[r.pool_mbr]} if getattr(gen, "guided", False) else {}
 
 
 def choose_bias(gen: Generator, ds: ProcessedDataset, r: Retrieval, pair_emb: np.ndarray, experts: np.ndarray,
@@ -219,7 +257,7 @@ def choose_bias(gen: Generator, ds: ProcessedDataset, r: Retrieval, pair_emb: np
     pool_trajs = [ds.traj25[p] for p in r.pool]
     val = {}
     for b in s.bias_grid:
-        g = decode(gen, d, pair_emb, start, pool_trajs, r.pool_weights, bias=b, seed=s.seed)
+        g = decode(gen, d, pair_emb, start, pool_trajs, r.pool_weights, bias=b, seed=s.seed, **_guide(gen, ds.traj25, r))
         val[float(b)] = float(score_method(g, ds.traj25[experts], range(len(experts)), "m", "fair")
                               .query("metric == 'dtw_mt'")["value"].mean())
     return min(val, key=val.get), val
@@ -270,9 +308,15 @@ def fit_fold(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit, s: FoldS
     generators, bias, choices = {}, {}, {"dme": encoder_choice}
     val_r = retrieve(ds, dtw15, val_pairs, pair_emb, train_emb, train_demos, split.train_pairs, s)
     val_experts = optimal_among(dtw15, demo_pair, val_pairs, val_demos)
-    for variant in s.models:
-        gen, final = train_fold_decoder(variant, ds, pair_emb, train_demos, val_demos, s,
-                                        log=_prefixed(log, f"rnn_mdn_{variant}"))
+    trained = {v: train_fold_decoder(v, ds, pair_emb, train_demos, val_demos, s, log=_prefixed(log, f"rnn_mdn_{v}"))
+               for v in s.models}
+    if s.guided:  # the full context plus a retrieved trajectory: the pool pick of the demonstration's pair
+        val_pick = dict(zip(val_pairs, val_r.pool_mbr))
+        guides = np.concatenate([leave_pair_out_picks(ds, dtw15, train_demos, split.train_pairs, s),
+                                 [val_pick[p] for p in demo_pair[val_demos]]]).astype(int)
+        trained["guided"] = train_fold_decoder("full", ds, pair_emb, train_demos, val_demos, s,
+                                               log=_prefixed(log, "rnn_mdn_guided"), guides=guides)
+    for variant, (gen, final) in trained.items():
         bias[variant], per_bias = choose_bias(gen, ds, val_r, pair_emb[val_pairs], val_experts, s)
         generators[variant] = gen
         choices[f"rnn_mdn_{variant}"] = {"best_epoch": final.get("best_epoch"), "epochs_run": final.get("epochs_run"),

@@ -47,12 +47,14 @@ class Decoding:
 
 
 def decode(gen, decoding: Decoding, pair_emb: np.ndarray, start: np.ndarray, pool_trajs: Sequence[np.ndarray],
-           pool_weights: Sequence[np.ndarray], *, bias: float, seed: int) -> np.ndarray:
+           pool_weights: Sequence[np.ndarray], *, bias: float, seed: int, **guide) -> np.ndarray:
     """Answers of ``gen`` for n pairs from their start waypoints ``start`` (n, 10): (n, S, T, 10)
     samples for ``selection: none``, else one (n, T, 10) trajectory per pair. ``pool_trajs`` /
-    ``pool_weights``: each pair's retrieved demonstrations (R_i, T, 10) and weights (R_i,)."""
+    ``pool_weights``: each pair's retrieved demonstrations (R_i, T, 10) and weights (R_i,);
+    ``guide=`` (n, T, 10) for a guided generator."""
     first = np.argmax(start[:, GRIPPER], axis=1)
-    samples = gen.generate(pair_emb, start[:, POSE], first, n_samples=decoding.n_candidates, bias=bias, seed=seed)
+    samples = gen.generate(pair_emb, start[:, POSE], first, n_samples=decoding.n_candidates, bias=bias, seed=seed,
+                           **guide)
     if decoding.selection == "none":
         return samples
     if decoding.selection == "self":

@@ -29,22 +29,39 @@ def statistics_rows(trajs: np.ndarray, source: str) -> pd.DataFrame:
 
 @dataclass
 class Generator:
-    """A trained decoder with what sampling needs; ``variant`` says which context it reads."""
+    """A trained decoder with what sampling needs; ``variant`` says which context it reads.
+
+    A ``guided`` decoder (retrieval-conditioned) also reads a retrieved trajectory, its guide:
+    its context ends with the guide's normalised offsets, (steps * 10) numbers."""
 
     model: object
     variant: str
     norm_mean: np.ndarray
     norm_std: np.ndarray
     steps: int = 25
+    guided: bool = False
 
-    def generate(self, embedding, start_pose, first_gripper, *, n_samples: int, bias: float, seed: int) -> np.ndarray:
-        """(n, n_samples, steps, 10) trajectories for n contexts, all batched in one call."""
+    def guide_features(self, guide: np.ndarray) -> np.ndarray:
+        """(n, steps, 10) retrieved trajectories -> (n, steps * 10) context entries."""
+        from ..data.preprocess import normalised_offsets
+
+        guide = np.asarray(guide, dtype=np.float64)
+        if guide.ndim != 3 or guide.shape[1:] != (self.steps, 10):
+            raise ValueError(f"a guide is (n, {self.steps}, 10) trajectories, got shape {guide.shape}")
+        return normalised_offsets(guide, self.norm_mean, self.norm_std).reshape(len(guide), -1)
+
+    def generate(self, embedding, start_pose, first_gripper, *, n_samples: int, bias: float, seed: int,
+                 guide: np.ndarray | None = None) -> np.ndarray:
+        """(n, n_samples, steps, 10) trajectories for n contexts, all batched in one call;
+        ``guide`` (n, steps, 10): the retrieved trajectory a guided decoder reads (else None)."""
         import torch
 
         from ..models.decoder import build_context
         from ..models.sampling import sample_trajectories
 
         n = len(start_pose)
+        if self.guided != (guide is not None):
+            raise ValueError("a guided decoder needs a guide, and only a guided one takes it")
         first_gripper = [GRIPPER_STATES.index(g) if isinstance(g, str) else int(g) for g in first_gripper]
         rep = lambda a: np.repeat(np.asarray(a), n_samples, axis=0)  # noqa: E731 - sample-major copies
         context = None
@@ -52,6 +69,9 @@ class Generator:
             context = build_context(torch.as_tensor(rep(embedding), dtype=torch.float32),
                                     torch.as_tensor(rep(start_pose), dtype=torch.float32), self.variant,
                                     embedding_dim=np.asarray(embedding).shape[1]).numpy()
+        if guide is not None:
+            g = rep(self.guide_features(guide))  # (n * S, T * 10)
+            context = g if context is None else np.concatenate([context, g], axis=1)  # (n * S, E + 7 + T * 10)
         out = sample_trajectories(self.model, n * n_samples, self.steps, context=context, start_pose=rep(start_pose),
                                   first_gripper=rep(first_gripper), norm_mean=self.norm_mean, norm_std=self.norm_std,
                                   bias=bias, seed=seed)

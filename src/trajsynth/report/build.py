@@ -243,6 +243,10 @@ DECODING_TEXT = {
 }
 
 
+CONTEXT_TEXT = {"none": "no context", "full": "DME embedding + start pose",
+                "guided": "DME embedding + start pose + the pool pick's trajectory"}
+
+
 def generator_section(reports: Path) -> Section | None:
     """Issue 11: every generator row beside the two retrieval baselines it must beat, with its
     validation score (where it was chosen), and the verdict on the target."""
@@ -263,8 +267,8 @@ def generator_section(reports: Path) -> Section | None:
     for m in dict.fromkeys(keep):
         variant_decoding = m[len(MODEL_PREFIX):].split("_", 1) if m.startswith(MODEL_PREFIX) else None
         how = ("retrieval baseline" if variant_decoding is None else
-               f"context {variant_decoding[0]}: " + DECODING_TEXT.get(variant_decoding[1] if len(variant_decoding) > 1
-                                                                     else "", variant_decoding[-1]))
+               CONTEXT_TEXT.get(variant_decoding[0], variant_decoding[0]) + ": "
+               + DECODING_TEXT.get(variant_decoding[1] if len(variant_decoding) > 1 else "", variant_decoding[-1]))
         rows.append({"method": m, "how it answers": how, "validation DTW-MT": cell(val, m, "dtw_mt"),
                      "test DTW-MT": cell(fair, m, "dtw_mt"), "test accuracy": cell(fair, m, "accuracy"),
                      "interaction cm": cell(fair, m, "interaction_translation_cm"),
@@ -287,10 +291,11 @@ def generator_section(reports: Path) -> Section | None:
         "Every decoding reuses each fold's trained decoders; its sampling bias is chosen on the fold's validation "
         "pairs, and the test pairs are scored once. raw_pool_mbr is a retrieval baseline born of the same idea: of "
         "the demonstrations of the 5 raw-feature nearest training pairs, the one with the smallest similarity-"
-        "weighted DTW-MT to the others. Tried on fold 0's validation pairs and not kept, as they gave nothing "
-        "(README, 'Generators against retrieval', has the numbers): a decoder whose context also carries the pool "
-        "pick's whole trajectory; 300 candidates instead of 100; the pool's own demonstrations among the "
-        "candidates. Not tried: a start-pose head, scheduled sampling, end-to-end fine-tuning, Transformer or "
+        "weighted DTW-MT to the others. The guided decoder (retrieval-conditioned) is trained with each "
+        "demonstration's guide retrieved from the other training pairs, so it cannot learn to copy. Tried on fold "
+        "0's validation pairs and not kept, as they gave nothing (`scripts/explore_generators.py`; README, "
+        "'Generators against retrieval', has the numbers): 300 candidates instead of 100; the pool's own "
+        "demonstrations among the candidates. Not tried: a start-pose head, scheduled sampling, end-to-end fine-tuning, Transformer or "
         "diffusion decoders.")
     s.tables.append(("generators and the baselines they must beat (fair protocol, 95% intervals)",
                      pd.DataFrame(rows).set_index("method")))

@@ -53,7 +53,8 @@ def fold_settings(c: Config, ds: ProcessedDataset, fold: int) -> FoldSettings:
                         decoder_training=decoder_training, models=list(e.models), patience=e.patience,
                         bias_grid=list(e.bias_grid), n_samples=e.n_samples, k=e.k, chance_draws=e.chance_draws,
                         pool_pairs=e.pool_pairs, pool_temperature=e.pool_temperature,
-                        decodings=[Decoding(**dataclasses.asdict(d)) for d in e.decodings], seed=c.seed + fold)
+                        decodings=[Decoding(**dataclasses.asdict(d)) for d in e.decodings], guided=e.guided,
+                        seed=c.seed + fold)
 
 
 def run_crossval_fold(c: Config, ds: ProcessedDataset, dtw15: np.ndarray, out_dir: Path,
