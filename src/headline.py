@@ -16,6 +16,7 @@ from trajsynth.stage import run_stage
 @hydra.main(config_path="../conf", config_name="headline", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     with run_stage(cfg, inputs=[Path(cfg.paths.reports) / "crossval"]) as (c, run):
+        from trajsynth.report.build import verdict_text
         from trajsynth.workflows.crossval import run_headline
 
         reports = Path(c.paths.reports)
@@ -26,12 +27,9 @@ def main(cfg: DictConfig) -> float:
         print(out["wide"]["fair"].to_string())
         if out["target"]:
             t = out["target"]
-            for metric in ("dtw_mt_paired_diff_nn", "dtw_mt_paired_diff"):
-                v = t[metric]
-                print(f"[headline] {t['model']} (chosen on validation) vs {v['baseline']}: {v['dtw_mt']:.2f} vs "
-                      f"{v['baseline_dtw_mt']:.2f} ({100 * v['reduction']:.1f}% lower), paired diff "
-                      f"{v['paired_diff']:.2f} [{v['paired_ci'][0]:.2f}, {v['paired_ci'][1]:.2f}], accuracy "
-                      f"{100 * v['accuracy_gain']:+.1f} pts, target {'met' if v['met'] else 'not met'}")
+            for metric, what in (("dtw_mt_paired_diff_nn", "the best nearest neighbour"),
+                                 ("dtw_mt_paired_diff", "every retrieval baseline")):
+                print(f"[headline] {t['model']} (chosen on validation), {verdict_text(t[metric], what)}")
     model = out["target"]["model"] if out["target"] else f"rnn_mdn_{c.evaluate.models[-1]}"
     return out["metrics"].get(f"{model}/dtw_mt_paired_diff", float("nan"))
 

@@ -174,6 +174,7 @@ stages:
       - src/trajsynth/workflows/crossval.py
       - src/trajsynth/evaluation
       - src/trajsynth/plots
+      - src/trajsynth/report/build.py  # the verdict's wording
       - conf/headline.yaml
     params:
       - seed

@@ -202,8 +202,8 @@ def headline_section(reports: Path, title: str = "Headline: cross-validated eval
         "gripper status) is the retrieved nearest neighbour's. **Thesis protocol** (Table 5-3 as published): the "
         "expert's start pose is given, which is part of the answer; the first gripper status is still the "
         "retrieved one. Floors: stand_still (the start waypoint held), chance, nn_replay, knn_medoid, "
-        "raw_feature_nn, raw_pool_mbr, dme_nn (the thesis's state of the art); ceilings: oracle_retrieval (the training "
-        "demonstration closest to the expert) and same_pair (the pair's other demonstrations: the human level). "
+        "raw_feature_nn, raw_pool_mbr, dme_nn (the thesis's state of the art); ceilings: oracle_retrieval (the "
+        "training demonstration closest to the expert) and same_pair (the pair's other demonstrations: the human level). "
         "Interaction-pose error: the waypoint closest to the part, against the expert's, in cm and degrees. "
         "Early stopping and the sampling bias were chosen on each fold's validation pairs.")
     for protocol in ("fair", "thesis"):
@@ -247,12 +247,24 @@ CONTEXT_TEXT = {"none": "no context", "full": "DME embedding + start pose",
                 "guided": "DME embedding + start pose + the pool pick's trajectory"}
 
 
+def verdict_text(v: dict, what: str) -> str:
+    """One comparison of target.json in words: the report's sentence, the headline stage's line."""
+    direction = "lower" if v["reduction"] >= 0 else "higher"
+    return (f"against {what} ({v['baseline']}, {v['baseline_dtw_mt']:.2f}): {v['dtw_mt']:.2f}, "
+            f"{abs(100 * v['reduction']):.1f}% {direction} (target: at least 10% lower), paired difference "
+            f"{v['paired_diff']:.2f} [{v['paired_ci'][0]:.2f}, {v['paired_ci'][1]:.2f}], accuracy "
+            f"{100 * v['accuracy_gain']:+.1f} points (target +5), interaction translation error "
+            f"{v['interaction_translation_cm_diff']:+.2f} cm (target <= 0): "
+            f"**target {'met' if v['met'] else 'not met'}**")
+
+
 def generator_section(reports: Path) -> Section | None:
     """Issue 11: every generator row beside the two retrieval baselines it must beat, with its
     validation score (where it was chosen), and the verdict on the target."""
     from ..evaluation.headline import MODEL_PREFIX
 
-    table, val, target = _csv(reports / "headline.csv"), _csv(reports / "validation.csv"), _json(reports / "target.json")
+    table, val = _csv(reports / "headline.csv"), _csv(reports / "validation.csv")
+    target = _json(reports / "target.json")
     if table is None or val is None or not target:
         return None
     fair = table[table.protocol == "fair"]
@@ -276,17 +288,10 @@ def generator_section(reports: Path) -> Section | None:
                      f"minus {strict['baseline']}": cell(fair, m, "dtw_mt_paired_diff")})
     s = Section("Beyond the thesis: generators against retrieval (issue 11)")
 
-    def verdict(v, what):
-        return (f"against {what} ({v['baseline']}, {v['baseline_dtw_mt']:.2f}): {v['dtw_mt']:.2f}, "
-                f"{abs(100 * v['reduction']):.1f}% {'lower' if v['reduction'] >= 0 else 'higher'} (target: at least 10% lower), paired difference {v['paired_diff']:.2f} "
-                f"[{v['paired_ci'][0]:.2f}, {v['paired_ci'][1]:.2f}], accuracy {100 * v['accuracy_gain']:+.1f} points "
-                f"(target +5), interaction translation error {v['interaction_translation_cm_diff']:+.2f} cm "
-                f"(target <= 0): **target {'met' if v['met'] else 'not met'}**")
-
     s.text.append(
         f"The generator a user would deploy is the one with the lowest validation DTW-MT: **{target['model']}**. "
-        f"On the test pairs (fair protocol), {verdict(nn, 'the best nearest-neighbour baseline')}; "
-        f"{verdict(strict, 'the strictest retrieval baseline, the pooled MBR pick')}.")
+        f"On the test pairs (fair protocol), {verdict_text(nn, 'the best nearest-neighbour baseline')}; "
+        f"{verdict_text(strict, 'the strictest retrieval baseline, the pooled MBR pick')}.")
     s.text.append(
         "Every decoding reuses each fold's trained decoders; its sampling bias is chosen on the fold's validation "
         "pairs, and the test pairs are scored once. raw_pool_mbr is a retrieval baseline born of the same idea: of "
@@ -295,8 +300,8 @@ def generator_section(reports: Path) -> Section | None:
         "demonstration's guide retrieved from the other training pairs, so it cannot learn to copy. Tried on fold "
         "0's validation pairs and not kept, as they gave nothing (`scripts/explore_generators.py`; README, "
         "'Generators against retrieval', has the numbers): 300 candidates instead of 100; the pool's own "
-        "demonstrations among the candidates. Not tried: a start-pose head, scheduled sampling, end-to-end fine-tuning, Transformer or "
-        "diffusion decoders.")
+        "demonstrations among the candidates. Not tried: a start-pose head, scheduled sampling, end-to-end "
+        "fine-tuning, Transformer or diffusion decoders.")
     s.tables.append(("generators and the baselines they must beat (fair protocol, 95% intervals)",
                      pd.DataFrame(rows).set_index("method")))
     return s
