@@ -203,8 +203,8 @@ def headline_section(reports: Path, title: str = "Headline: cross-validated eval
         "expert's start pose is given, which is part of the answer; the first gripper status is still the "
         "retrieved one. Floors: stand_still (the start waypoint held), chance, nn_replay, knn_medoid, "
         "raw_feature_nn, raw_pool_mbr, dme_nn (the thesis's state of the art); ceilings: oracle_retrieval (the "
-        "training demonstration closest to the expert) and same_pair (the pair's other demonstrations: the human level). "
-        "Interaction-pose error: the waypoint closest to the part, against the expert's, in cm and degrees. "
+        "training demonstration closest to the expert) and same_pair (the pair's other demonstrations: the human "
+        "level). Interaction-pose error: the waypoint closest to the part, against the expert's, in cm and degrees. "
         "Early stopping and the sampling bias were chosen on each fold's validation pairs.")
     for protocol in ("fair", "thesis"):
         if (table.protocol == protocol).any():
