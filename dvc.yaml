@@ -85,6 +85,7 @@ stages:
     deps:
       - data/processed
       - src/train_encoder.py
+      - src/trajsynth/device.py
       - src/trajsynth/workflows/encoder.py
       - src/trajsynth/models/encoder.py
       - src/trajsynth/training/encoder_training.py
@@ -97,6 +98,7 @@ stages:
       - defaults
       - seed
       - threads
+      - device
       - train_encoder
     outs:
       - models/encoder
@@ -147,6 +149,7 @@ stages:
       - data/processed
       - data/contexts
       - src/train_decoder.py
+      - src/trajsynth/device.py
       - src/trajsynth/workflows/decoder.py
       - src/trajsynth/models/decoder.py
       - src/trajsynth/models/mdn.py
@@ -162,6 +165,7 @@ stages:
       - defaults
       - seed
       - threads
+      - device
       - train_decoder
       - alpha
       - beta
@@ -188,6 +192,7 @@ stages:
       - data/contexts
       - models/encoder
       - src/ablations.py
+      - src/trajsynth/device.py
       - src/trajsynth/workflows/ablations.py
       - src/trajsynth/workflows/decoder.py
       - src/trajsynth/workflows/encoder.py
@@ -204,6 +209,7 @@ stages:
     params:
       - defaults
       - seed
+      - device
       - ablations
       - evaluate.val_fraction
       - train_decoder

@@ -8,6 +8,7 @@ defaults:
 
 seed: 0                    # every random source derives from it
 threads: 0                 # torch/numba threads per process; 0 = all cores
+device: auto               # auto | cpu | cuda: where torch trains and generates (auto: CUDA when present)
 
 data:
   strict: false            # true: a malformed demonstration stops preprocess

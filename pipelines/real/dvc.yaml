@@ -52,6 +52,7 @@ stages:
     deps:
       - data/real/processed
       - src/train_encoder.py
+      - src/trajsynth/device.py
       - src/trajsynth/workflows/encoder.py
       - src/trajsynth/models
       - src/trajsynth/training
@@ -64,6 +65,7 @@ stages:
     params:
       - seed
       - threads
+      - device
       - train_encoder
     outs:
       - models/real/encoder
@@ -98,6 +100,7 @@ stages:
       - data/real/processed
       - data/real/contexts
       - src/train_decoder.py
+      - src/trajsynth/device.py
       - src/trajsynth/workflows/decoder.py
       - src/trajsynth/models
       - src/trajsynth/training
@@ -111,6 +114,7 @@ stages:
     params:
       - seed
       - threads
+      - device
       - train_decoder
       - alpha
       - beta
@@ -135,6 +139,7 @@ stages:
       - data/real/processed
       - data/real/dtw
       - src/crossval.py
+      - src/trajsynth/device.py
       - src/trajsynth/workflows/crossval.py
       - src/trajsynth/workflows/encoder.py
       - src/trajsynth/data/groups.py
@@ -153,6 +158,7 @@ stages:
       - conf/experiment/real_data.yaml
     params:
       - seed
+      - device
       - evaluate
       - train_encoder
       - train_decoder

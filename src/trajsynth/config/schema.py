@@ -13,6 +13,7 @@ from typing import Any, Optional
 
 from omegaconf import DictConfig, OmegaConf
 
+from ..device import DEVICES
 from ..errors import ConfigError
 
 DATA_SOURCES = ("synthetic", "robobarista", "dme_npy")
@@ -212,6 +213,7 @@ class Config:
     stage: str = "???"
     seed: int = 0  # every random source derives from it
     threads: int = spec(0, ge=0)  # torch/numba threads; 0 = all cores
+    device: str = spec("auto", choices=DEVICES)  # where torch trains and generates; auto = CUDA if seen
     paths: PathsConfig = field(default_factory=PathsConfig)
     data: DataConfig = field(default_factory=DataConfig)
     preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)

@@ -60,6 +60,7 @@ class FoldSettings:
     decodings: list[Decoding] = field(default_factory=list)  # extra answers of every decoder variant
     guided: bool = False  # also train the retrieval-conditioned decoder (row rnn_mdn_guided)
     seed: int = 0
+    device: str = "cpu"  # where the fold's models train (a torch device name); they are scored on the CPU
 
 
 @dataclass
@@ -99,7 +100,7 @@ def train_fold_encoder(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit
     val_pairs = split.val_pairs[np.isin(split.val_pairs, demo_pair)]
     val_experts = ds.traj25[optimal_among(dtw15, demo_pair, val_pairs, val_demos)]
     torch.manual_seed(s.seed)
-    model = DMEEncoder(s.encoder)
+    model = DMEEncoder(s.encoder).to(s.device)
     best = {"val/nn_dtw_mt": math.inf, "step": 0, "state": None}
 
     def select(metrics: dict, step: int) -> None:
@@ -107,9 +108,11 @@ def train_fold_encoder(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit
             was_training = model.training
             model.eval()
             with torch.no_grad():
-                pair_emb = model.embed_pairs(torch.as_tensor(ds.pc_grid[val_pairs], dtype=torch.float32),
-                                             torch.as_tensor(ds.bow[val_pairs], dtype=torch.float32)).numpy()
-                demo_emb = model.embed_trajs(torch.as_tensor(ds.traj15[train_demos], dtype=torch.float32)).numpy()
+                pair_emb = model.embed_pairs(torch.as_tensor(ds.pc_grid[val_pairs], dtype=torch.float32, device=s.device),
+                                             torch.as_tensor(ds.bow[val_pairs], dtype=torch.float32, device=s.device))
+                demo_emb = model.embed_trajs(torch.as_tensor(ds.traj15[train_demos], dtype=torch.float32,
+                                                             device=s.device))
+                pair_emb, demo_emb = pair_emb.cpu().numpy(), demo_emb.cpu().numpy()
             model.train(was_training)
             nn = train_demos[methods.neighbours(pair_emb, demo_emb, 1)[:, 0]]
             metrics["val/nn_dtw_mt"] = float(np.mean([dtw_mt(a, b) for a, b in zip(ds.traj25[nn], val_experts)]))
@@ -123,7 +126,7 @@ def train_fold_encoder(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit
                   **s.encoder_training)
     if best["state"] is not None:
         model.load_state_dict(best["state"])
-    return model.eval(), {"encoder_best_step": best["step"], "encoder_val_nn_dtw_mt": best["val/nn_dtw_mt"]}
+    return model.cpu().eval(), {"encoder_best_step": best["step"], "encoder_val_nn_dtw_mt": best["val/nn_dtw_mt"]}
 
 
 def _contexts(emb: np.ndarray, start_pose: np.ndarray, variant: str) -> np.ndarray | None:
@@ -152,11 +155,11 @@ def train_fold_decoder(variant: str, ds: ProcessedDataset, pair_emb: np.ndarray,
     n = len(train_demos)
     torch.manual_seed(s.seed)
     width = context_dim_for(variant, pair_emb.shape[1]) + (0 if guides is None else gen.steps * 10)
-    model = TrajectoryDecoder(dataclasses.replace(s.decoder, context_dim=width))
+    model = TrajectoryDecoder(dataclasses.replace(s.decoder, context_dim=width)).to(s.device)
     final = train_decoder(model, inputs[:n], None if ctx is None else ctx[:n], inputs[n:],
                           None if ctx is None else ctx[n:], seed=s.seed, patience=s.patience, progress=False,
                           log_fn=log, **s.decoder_training)
-    return dataclasses.replace(gen, model=model.eval()), final
+    return dataclasses.replace(gen, model=model.cpu().eval()), final
 
 
 @dataclass

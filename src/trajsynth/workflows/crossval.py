@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 
 from ..config.schema import Config
+from ..device import resolve_device
 from ..data.groups import export_groups, grouped_folds, validation_split
 from ..data.processed import ProcessedDataset
 from ..evaluation.crossval import FoldResult, FoldSettings, FoldSplit, run_fold
@@ -54,7 +55,7 @@ def fold_settings(c: Config, ds: ProcessedDataset, fold: int) -> FoldSettings:
                         bias_grid=list(e.bias_grid), n_samples=e.n_samples, k=e.k, chance_draws=e.chance_draws,
                         pool_pairs=e.pool_pairs, pool_temperature=e.pool_temperature,
                         decodings=[Decoding(**dataclasses.asdict(d)) for d in e.decodings], guided=e.guided,
-                        seed=c.seed + fold)
+                        seed=c.seed + fold, device=str(resolve_device(c.device)))
 
 
 def run_crossval_fold(c: Config, ds: ProcessedDataset, dtw15: np.ndarray, out_dir: Path,

@@ -12,6 +12,7 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from ..config.schema import Config
+from ..device import resolve_device
 from ..data.contexts import Contexts
 from ..data.processed import ProcessedDataset
 from ..evaluation.synthesis import Generator, hallucination_tables, synthesis_tables
@@ -59,7 +60,7 @@ def teacher_forced_metrics(model, ds: ProcessedDataset, ctx: Contexts, variant: 
     idx = ds.split_index(split) if idx is None else idx
     if len(idx) == 0:
         return {}
-    pred = ds.denormalise(teacher_forced_predictions(model, ds.dec_inputs[idx], demo_contexts(ctx, idx, variant)).numpy())
+    pred = ds.denormalise(teacher_forced_predictions(model, ds.dec_inputs[idx], demo_contexts(ctx, idx, variant)).cpu().numpy())
     true_off = ds.denormalise(ds.dec_inputs[idx])[:, 1:]
     trajs = teacher_forced_trajectories(pred, ds.traj25[idx])
     d = np.array([dtw_mt(p, t) for p, t in zip(trajs, ds.traj25[idx])])
@@ -93,7 +94,7 @@ def train_variant(c: Config, ds: ProcessedDataset, ctx: Contexts, variant: str, 
     """
     emb_dim = ctx.pair_embedding.shape[1]
     torch.manual_seed(c.seed)
-    model = TrajectoryDecoder(decoder_config(c, variant, emb_dim))
+    model = TrajectoryDecoder(decoder_config(c, variant, emb_dim)).to(resolve_device(c.device))
     train, test = ds.split_index("train"), ds.split_index("test")
     print(f"[train_decoder] variant {variant}: {model.num_parameters():,} parameters")
     rng = np.random.default_rng(c.seed)
@@ -114,7 +115,7 @@ def train_variant(c: Config, ds: ProcessedDataset, ctx: Contexts, variant: str, 
                           alpha=c.alpha, beta=c.beta, gamma=c.gamma, seed=c.seed, checkpoint_path=checkpoint,
                           log_fn=log_fn, eval_fn=eval_fn if curves else None)
     final["parameters"] = model.num_parameters()
-    return model.eval(), final
+    return model.cpu().eval(), final  # saved and evaluated on the CPU, wherever it trained
 
 
 def _train_and_save(c, ds, ctx, variant, checkpoint, model_path, log, threads, curves, prefix):

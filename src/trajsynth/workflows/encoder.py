@@ -11,6 +11,7 @@ import pandas as pd
 import torch
 
 from ..config.schema import Config
+from ..device import resolve_device
 from ..data.contexts import POSE_COLUMNS, Contexts
 from ..data.processed import ProcessedDataset
 from ..evaluation.baselines import chance_baseline, evaluate_retrieval, expert_demos, nearest_neighbour
@@ -103,12 +104,13 @@ def run_train_encoder(c: Config, ds: ProcessedDataset, *, dtw_path: Path, model_
     """Train the DME (Section 4-4), save it, and evaluate the two retrieval baselines."""
     dtw = dtw_matrix(ds.traj15, dtw_path)
     torch.manual_seed(c.seed)
-    model = DMEEncoder(encoder_config(c, ds))
+    model = DMEEncoder(encoder_config(c, ds)).to(resolve_device(c.device))
     t = c.train_encoder
     result = train_encoder(model, EncoderData.from_processed(ds), dtw, iterations=t.iterations, batch_size=t.batch_size,
                            lr=t.lr, lr_decay=t.lr_decay, decay_every=t.decay_every, negatives=t.negatives, t_s=t.t_s,
                            t_d=t.t_d, margin_scale=t.margin_scale, seed=c.seed, eval_every=t.eval_every,
                            checkpoint_path=checkpoint, checkpoint_every=t.checkpoint_every, log_fn=log)
+    model.cpu()  # saved and evaluated on the CPU, wherever it trained
     save_encoder(model, model_path)
     pair_emb, demo_emb = embed(model, ds)
     expert, nn = retrieval(ds, dtw, pair_emb, demo_emb)
