@@ -247,3 +247,39 @@ stages:
           cache: false
       - reports/figures/report:
           cache: false
+
+  package:  # the model people use: bundle + model card + an MLflow pyfunc model, registered as `trajsynth`
+    cmd: python src/package.py
+    deps:
+      - data/processed
+      - data/raw  # the input example: a test pair's point cloud
+      - models/encoder
+      - models/decoder
+      - reports/tables/decoder  # the model card's scores (Table 5-3)
+      - src/package.py
+      - src/trajsynth/generation
+      - src/trajsynth/workflows/package.py
+      - src/trajsynth/workflows/encoder.py
+      - src/trajsynth/workflows/decoder.py
+      - src/trajsynth/models
+      - src/trajsynth/evaluation
+      - src/trajsynth/metrics
+      - src/trajsynth/data/features.py
+      - src/trajsynth/data/raw_reader.py
+      - src/trajsynth/data/raw_writer.py
+      - src/trajsynth/stage.py
+      - conf/package.yaml
+    params:
+      - seed
+      - package
+      - evaluate.pool_pairs
+      - evaluate.pool_temperature
+      - evaluate.decodings
+      - preprocess.grid_cells
+      - preprocess.voxel_sizes
+    outs:
+      - models/bundle
+      - reports/model_card.md:
+          cache: false
+      - reports/registered_model.json:
+          cache: false

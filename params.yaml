@@ -98,6 +98,15 @@ evaluate:                   # the cross-validated evaluation (stages crossval, h
     duplicate_corr: 0.999   # any two grids this alike: one part
     same_instruction: true  # word-for-word the same instruction: one group
 
+package:                    # the model `package` bundles, logs to MLflow and registers (README "Use the model")
+  variant: full             # which train_decoder model
+  start: pool               # its default decoding: the one chosen on the real export's validation pairs
+  selection: pool           #   (rnn_mdn_full_rstart_rmbr); each request may change it
+  n_candidates: 100
+  bias: 0.0
+  max_samples: 100          # the most trajectories one request may ask for
+  registered_name: trajsynth
+
 # decoder knobs a sweep varies (top-level: python src/train_decoder.py -m dropout=0,0.2)
 alpha: 1.0
 beta: 1.0

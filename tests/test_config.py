@@ -16,7 +16,8 @@ from trajsynth.paths import ROOT
 
 from .conftest import compose_config
 
-STAGES = ("download", "preprocess", "train_encoder", "export_contexts", "tsne", "train_decoder", "ablations", "report")
+STAGES = ("download", "preprocess", "train_encoder", "export_contexts", "tsne", "train_decoder", "ablations", "report",
+          "package", "generate")
 
 
 @pytest.mark.parametrize("stage", STAGES)
@@ -79,6 +80,13 @@ def test_top_level_sweep_keys():
     ("evaluate.decodings.3.n_candidates=0", "evaluate.decodings[3].n_candidates"),
     ("evaluate.pool_temperature=0", "evaluate.pool_temperature"),
     ("evaluate.decodings.1.name=mbr", "evaluate.decodings"),  # two decodings named mbr
+    ("package.selection=best", "package.selection"),
+    ("package.n_candidates=0", "package.n_candidates"),
+    ("generate.selection=best", "generate.selection"),
+    ("generate.n_candidates=0", "generate.n_candidates"),
+    ("generate.bias=-1", "generate.bias"),
+    ("generate.n_samples=0", "generate.n_samples"),
+    ("device=tpu", "device"),
 ])
 def test_range_errors_name_the_key_and_what_is_allowed(override, key):
     with pytest.raises(ConfigError) as err:

@@ -18,6 +18,8 @@ STAGE_OUTPUTS = {
                       "reports/plots/decoder_curves.json"],
     "ablations": ["reports/ablations.csv", "reports/metrics/ablations.json"],
     "report": ["reports/report.md", "reports/report.html"],
+    "package": ["models/bundle/bundle.json", "models/bundle/MODEL_CARD.md", "reports/model_card.md",
+                "reports/registered_model.json"],
 }
 
 

@@ -6,6 +6,7 @@ processed: ${.data}/processed
 dtw: ${.data}/dtw
 contexts: ${.data}/contexts
 models: ${.root}/models
+bundle: ${.models}/bundle
 reports: ${.root}/reports
 figures: ${.reports}/figures
 metrics: ${.reports}/metrics

@@ -38,3 +38,5 @@ evaluate:
     - {name: rstart_rmbr, start: pool, selection: pool, n_candidates: 3}
   guided: true
   bootstrap_resamples: 200
+package:
+  n_candidates: 8

@@ -221,3 +221,41 @@ stages:
           cache: false
       - reports/real/figures/report:
           cache: false
+
+  package:  # the model people use: bundle + model card + an MLflow pyfunc model, registered as `trajsynth`
+    wdir: ../..
+    cmd: python src/package.py experiment=real_data
+    deps:
+      - data/real/processed
+      - data/real/raw  # the input example: a test pair's point cloud
+      - models/real/encoder
+      - models/real/decoder
+      - reports/real/headline.csv  # the model card's scores (cross-validated)
+      - conf/experiment/real_data.yaml
+      - src/package.py
+      - src/trajsynth/generation
+      - src/trajsynth/workflows/package.py
+      - src/trajsynth/workflows/encoder.py
+      - src/trajsynth/workflows/decoder.py
+      - src/trajsynth/models
+      - src/trajsynth/evaluation
+      - src/trajsynth/metrics
+      - src/trajsynth/data/features.py
+      - src/trajsynth/data/raw_reader.py
+      - src/trajsynth/data/raw_writer.py
+      - src/trajsynth/stage.py
+      - conf/package.yaml
+    params:
+      - seed
+      - package
+      - evaluate.pool_pairs
+      - evaluate.pool_temperature
+      - evaluate.decodings
+      - preprocess.grid_cells
+      - preprocess.voxel_sizes
+    outs:
+      - models/real/bundle
+      - reports/real/model_card.md:
+          cache: false
+      - reports/real/registered_model.json:
+          cache: false

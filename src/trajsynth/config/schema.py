@@ -37,6 +37,7 @@ class PathsConfig:
     processed: str = "???"  # preprocess's output (ProcessedDataset)
     dtw: str = "???"  # the DTW-MT matrix of all demonstrations (train_encoder, kept between runs)
     contexts: str = "???"  # export_contexts's output (Contexts)
+    bundle: str = "???"  # package's output: the model bundle generate and the MLflow model read
     models: str = "???"
     reports: str = "???"
     figures: str = "???"
@@ -201,6 +202,39 @@ class EvaluateConfig:
 
 
 @dataclass
+class PackageConfig:
+    # What the `package` stage bundles and registers (trajsynth.generation): the train_decoder
+    # model of `variant`, answering with the decoding below unless a request changes it. The
+    # default is the decoding chosen on validation on the real export (rnn_mdn_full_rstart_rmbr).
+    variant: str = spec("full", choices=CONTEXT_VARIANTS)
+    start: str = spec("pool", choices=("nn", "pool"))
+    selection: str = spec("pool", choices=("none", "self", "pool"))
+    n_candidates: int = spec(100, ge=1)
+    bias: float = spec(0.0, ge=0.0)
+    max_samples: int = spec(100, ge=1)  # the most trajectories one request may ask for
+    registered_name: str = "trajsynth"  # the name in the MLflow model registry
+
+
+@dataclass
+class GenerateConfig:
+    # `python src/generate.py` / `trajsynth-generate`: trajectories for one point cloud and instruction.
+    model: str = "default"  # default: the pipeline's paths.bundle; a bundle folder; models:/trajsynth/3; runs:/<id>/model
+    point_cloud: Optional[str] = None  # a point-cloud CSV in the raw Robobarista format (x,y,z[,r,g,b])
+    instruction: Optional[str] = None  # the instruction as text
+    grid: Optional[str] = None  # export models: a .npy/.csv of grid rows (the export's pc_data_248.npy works)
+    grid_row: int = spec(0, ge=0)
+    bow: Optional[str] = None  # export models: a .npy/.csv of bag-of-words rows (l_data_248.npy)
+    bow_row: int = spec(0, ge=0)
+    n_samples: int = spec(5, ge=1)  # trajectories written (at most the model's max_samples)
+    start: Optional[str] = None  # null: the model's; nn | pool
+    selection: Optional[str] = None  # null: the model's; none | self | pool
+    n_candidates: Optional[int] = None  # null: the model's
+    bias: Optional[float] = None  # null: the model's
+    out: str = "generated"  # output folder (relative to where the command runs)
+    figures: bool = True  # the 3-D figure and the interactive page
+
+
+@dataclass
 class TrackingConfig:
     uri: Optional[str] = None  # null: MLFLOW_TRACKING_URI, else the embedded SQLite store
     experiment: str = "trajsynth"
@@ -224,6 +258,8 @@ class Config:
     tracking: TrackingConfig = field(default_factory=TrackingConfig)
     ablations: AblationsConfig = field(default_factory=AblationsConfig)
     evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
+    package: PackageConfig = field(default_factory=PackageConfig)
+    generate: GenerateConfig = field(default_factory=GenerateConfig)
     ablation: str = "default"  # the name of the ablation a job runs (set by conf/ablation/*.yaml)
     sweep_summary: Optional[str] = None  # where a multirun also writes its summary table
     # Decoder knobs a sweep varies, top-level so `-m dropout=0,0.2` works as written.
@@ -292,6 +328,13 @@ def validate(cfg: DictConfig | Config) -> Config:
         raise ConfigError("alpha", "alpha + beta + gamma must be > 0 (Equation 3-15)")
     if c.evaluate.fold >= c.evaluate.n_folds:
         raise ConfigError("evaluate.fold", f"got {c.evaluate.fold}; allowed: 0 <= fold < evaluate.n_folds ({c.evaluate.n_folds})")
+    g = c.generate  # optional overrides of the model's decoding: null, or a value the decodings allow
+    for key, ok, allowed in (("start", g.start in (None, "nn", "pool"), "nn | pool"),
+                             ("selection", g.selection in (None, "none", "self", "pool"), "none | self | pool"),
+                             ("n_candidates", g.n_candidates is None or g.n_candidates >= 1, "x >= 1"),
+                             ("bias", g.bias is None or g.bias >= 0, "x >= 0.0")):
+        if not ok:
+            raise ConfigError(f"generate.{key}", f"got {getattr(g, key)!r}; allowed: null (the model's) or {allowed}")
     names = [x.name for x in c.evaluate.decodings]
     if len(set(names)) != len(names):
         raise ConfigError("evaluate.decodings", f"names must be unique, got {names}")

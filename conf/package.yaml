@@ -1,0 +1,6 @@
+# Primary config of the `package` stage: python src/package.py
+defaults:
+  - config
+  - _self_
+
+stage: package

@@ -1,0 +1,163 @@
+"""Everything generation needs, in one folder: the ``package`` stage writes it, ``generate`` and
+the MLflow model read it.
+
+```
+bundle.json     format, data source, vocabulary, grid settings, normalisation statistics,
+                decoder variant, default decoding, retrieval settings, what it was trained on
+encoder.pt      the DME (config + weights; torch.load(weights_only=True))
+decoder.pt      the RNN-MDN (config + weights)
+library.npz     the training demonstrations the fair start and the retrieved pool come from:
+                pair_features (P, V + G) raw features of the training pairs with demonstrations,
+                demo_pair (D,) row of pair_features, demo_emb (D, M) DME embeddings,
+                traj15 (D, 15, 10) and traj25 (D, 25, 10) absolute trajectories
+config.yaml     the resolved config of the stage that packaged it
+MODEL_CARD.md   what it was trained on, how well it does, what it is for and not for
+```
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from ..data.processed import save_npz
+from ..errors import TrajsynthError
+from ..evaluation.synthesis import Generator
+from ..io import atomic_path
+
+FORMAT = "trajsynth-bundle/1"
+LIBRARY_KEYS = ("pair_features", "demo_pair", "demo_emb", "traj15", "traj25")
+
+
+class ModelLoadError(TrajsynthError):
+    """A model folder, file or URI that does not load."""
+
+
+def why(e: BaseException, limit: int = 160) -> str:
+    """An exception in one short line (torch's and MLflow's messages run over many)."""
+    first = next((line.strip() for line in str(e).splitlines() if line.strip()), "")
+    return f"{type(e).__name__}: {first[:limit]}"
+
+
+@dataclass
+class Library:
+    """The training demonstrations retrieval reads (see the module docstring for shapes)."""
+
+    pair_features: np.ndarray
+    demo_pair: np.ndarray
+    demo_emb: np.ndarray
+    traj15: np.ndarray
+    traj25: np.ndarray
+
+
+@dataclass
+class DefaultDecoding:
+    # The decoding the bundle answers with unless a request says otherwise (evaluation.decoding).
+    start: str = "pool"
+    selection: str = "pool"
+    n_candidates: int = 100
+    bias: float = 0.0
+
+
+@dataclass
+class ModelBundle:
+    encoder: object  # DMEEncoder, on the CPU, in eval mode
+    generator: Generator  # the decoder with its variant and normalisation statistics
+    library: Library
+    source: str  # the data source it was trained on: synthetic | robobarista | dme_npy
+    vocabulary: list[str]  # [] for the export, whose words were not exported
+    grid: dict | None  # {"cells", "voxel_sizes"} of occupancy grids; None: the export's own grid format
+    pool_pairs: int = 5
+    pool_temperature: float = 0.035
+    decoding: DefaultDecoding = field(default_factory=DefaultDecoding)
+    max_samples: int = 100  # the most trajectories one request may ask for
+    trained_on: dict = field(default_factory=dict)
+    config_yaml: str = ""
+
+    @property
+    def pc_dim(self) -> int:
+        return self.encoder.config.pc_dim
+
+    @property
+    def bow_dim(self) -> int:
+        return self.encoder.config.lang_dim
+
+    def to_device(self, device) -> "ModelBundle":
+        self.encoder.to(device)
+        self.generator.model.to(device)
+        return self
+
+    def save(self, folder: str | Path, card: str = "") -> None:
+        from ..workflows.decoder import save_model
+        from ..workflows.encoder import save_encoder
+
+        g = self.generator
+        meta = {"format": FORMAT, "source": self.source, "variant": g.variant, "steps": g.steps,
+                "vocabulary": list(self.vocabulary), "grid": self.grid, "norm_mean": list(map(float, g.norm_mean)),
+                "norm_std": list(map(float, g.norm_std)), "pool_pairs": self.pool_pairs,
+                "pool_temperature": self.pool_temperature, "decoding": vars(self.decoding),
+                "max_samples": self.max_samples, "trained_on": self.trained_on}
+        with atomic_path(folder) as tmp:
+            tmp.mkdir()
+            (tmp / "bundle.json").write_text(json.dumps(meta, indent=2) + "\n")
+            save_encoder(self.encoder, tmp / "encoder.pt")
+            save_model(g.model, tmp / "decoder.pt")
+            save_npz(tmp / "library.npz", {k: getattr(self.library, k) for k in LIBRARY_KEYS})
+            (tmp / "config.yaml").write_text(self.config_yaml)
+            if card:
+                (tmp / "MODEL_CARD.md").write_text(card)
+
+    @classmethod
+    def load(cls, folder: str | Path) -> "ModelBundle":
+        """Read a bundle folder; anything missing or unreadable is a :class:`ModelLoadError`
+        naming the file."""
+        from ..models.encoder import DMEEncoder, EncoderConfig  # noqa: F401 - load_encoder builds it
+        from ..workflows.decoder import load_model
+        from ..workflows.encoder import load_encoder
+
+        folder = Path(folder)
+        meta_path = folder / "bundle.json"
+        try:
+            meta = json.loads(meta_path.read_text())
+        except (OSError, ValueError) as e:
+            raise ModelLoadError(f"{meta_path}: not a trajsynth model bundle ({why(e)})") from None
+        if meta.get("format") != FORMAT:
+            raise ModelLoadError(f"{meta_path}: format {meta.get('format')!r}, expected {FORMAT!r}")
+        loaded = {}
+        for name, loader in (("encoder.pt", load_encoder), ("decoder.pt", load_model)):
+            try:
+                loaded[name] = loader(folder / name)
+            except Exception as e:  # a truncated or foreign file: torch raises many kinds
+                raise ModelLoadError(f"{folder / name}: does not load ({why(e)})") from None
+        try:
+            with np.load(folder / "library.npz", allow_pickle=False) as z:
+                library = Library(**{k: z[k] for k in LIBRARY_KEYS})
+        except Exception as e:
+            raise ModelLoadError(f"{folder / 'library.npz'}: does not load ({why(e)})") from None
+        generator = Generator(loaded["decoder.pt"], meta["variant"], np.asarray(meta["norm_mean"]),
+                              np.asarray(meta["norm_std"]), steps=meta["steps"])
+        config = folder / "config.yaml"
+        return cls(encoder=loaded["encoder.pt"].eval(), generator=generator, library=library, source=meta["source"],
+                   vocabulary=meta["vocabulary"], grid=meta["grid"], pool_pairs=meta["pool_pairs"],
+                   pool_temperature=meta["pool_temperature"], decoding=DefaultDecoding(**meta["decoding"]),
+                   max_samples=meta["max_samples"], trained_on=meta.get("trained_on", {}),
+                   config_yaml=config.read_text() if config.exists() else "")
+
+
+def build_library(ds, encoder) -> Library:
+    """The training split of a processed dataset as retrieval reads it (see the module docstring)."""
+    import torch
+
+    from ..evaluation.methods import raw_features
+
+    train = ds.split_index("train")
+    demo_pair_ids = ds.demos["pair_id"].to_numpy()[train]
+    pairs = np.unique(demo_pair_ids)  # training pairs that have demonstrations
+    with torch.no_grad():
+        demo_emb = encoder.eval().embed_trajs(torch.as_tensor(ds.traj15[train], dtype=torch.float32)).numpy()
+    return Library(pair_features=raw_features(ds.pc_grid[pairs], ds.bow[pairs]),
+                   demo_pair=np.searchsorted(pairs, demo_pair_ids), demo_emb=demo_emb,
+                   traj15=ds.traj15[train], traj25=ds.traj25[train])

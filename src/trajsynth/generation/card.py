@@ -1,0 +1,60 @@
+"""The model card logged beside the MLflow model: training data, scores with their floors,
+ceilings and intervals, intended use and limits."""
+
+from __future__ import annotations
+
+import pandas as pd
+
+from .bundle import ModelBundle
+
+
+def model_card(bundle: ModelBundle, scores: pd.DataFrame, *, scores_from: str, row: str, commit: str) -> str:
+    """Markdown. ``scores``: columns method, dtw_mt, ci_low, ci_high, accuracy (one row per
+    method, the packaged recipe's row named ``row``); ``scores_from`` says which evaluation."""
+    t, d = bundle.trained_on, bundle.decoding
+    lines = [
+        f"# Model card: trajsynth ({bundle.source} data)",
+        "",
+        "Generates robot manipulation trajectories (gripper status, position, orientation, 25 waypoints)"
+        " for an object part's point cloud and a natural-language instruction: a Deep Multimodal Embedding"
+        " encoder and an LSTM mixture-density decoder (thesis \"Generating Robotic Manipulation Trajectories"
+        " with Neural Networks\"), with retrieval-based starting and selection.",
+        "",
+        "## Training data",
+        f"- Source: `{bundle.source}`; {t.get('train_pairs', '?')} training pairs with"
+        f" {t.get('train_demos', '?')} demonstrations (the pipeline's training split; data hash"
+        f" `{str(t.get('data_hash', '?'))[:12]}`).",
+        f"- Decoder variant `{bundle.generator.variant}`; code commit `{commit}`.",
+        "",
+        "## Decoding (defaults; each request may change them)",
+        f"- start `{d.start}`, selection `{d.selection}`, {d.n_candidates} candidates per answer, bias {d.bias:g};"
+        f" at most {bundle.max_samples} trajectories per request.",
+        "",
+        "## How well it does",
+        f"{scores_from} DTW-MT is the thesis's trajectory distance (lower is better; accuracy = share"
+        " below 10). Floors and ceilings are in the same table; intervals are 95% bootstrap intervals.",
+        "",
+        "| method | DTW-MT | 95% interval | accuracy |",
+        "| --- | --- | --- | --- |",
+    ]
+    for r in scores.itertuples():
+        name = f"**{r.method}** (this recipe)" if r.method == row else r.method
+        lines.append(f"| {name} | {r.dtw_mt:.2f} | [{r.ci_low:.2f}, {r.ci_high:.2f}] | {r.accuracy:.3f} |")
+    lines += [
+        "",
+        "## Intended use",
+        "- Proposing candidate trajectories for a part and an instruction like those of Robobarista"
+        " (levers, knobs, buttons, handles of household appliances), for a planner or a person to check.",
+        "- Research on learning from demonstration: a baseline with its floors and ceilings.",
+        "",
+        "## Limits",
+        "- No collision checking and no robot dynamics or kinematics: a trajectory may be unreachable or unsafe.",
+        "- Trajectories are in the object part's frame (metres, quaternions x y z w), not the robot's.",
+        "- Answers start from a retrieved training demonstration's first waypoint; parts and instructions far"
+        " from the training data get the nearest thing the model knows, with no warning.",
+        "- The DME export model takes the export's grid and bag-of-words rows only: its vocabulary was not exported.",
+        "- The waypoint closest to the part lands about 10 cm from the expert's on average (synthetic and real"
+        " data; `interaction_translation_cm` in the report): review a trajectory before a robot executes it.",
+        "- Served and loaded on the CPU; `trajsynth-generate device=cuda` runs it on a GPU (not tested on one).",
+    ]
+    return "\n".join(lines) + "\n"

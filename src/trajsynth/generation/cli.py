@@ -1,0 +1,110 @@
+"""`python src/generate.py` / `trajsynth-generate`: trajectories for one point cloud and instruction.
+
+    trajsynth-generate generate.point_cloud=data/raw/obj005/pointcloud_obj005_part1 \\
+        "generate.instruction='Move the switch to take out the popcorn.'" generate.n_samples=5
+    trajsynth-generate experiment=real_data generate.grid=../shared/data/robobarista-dme/pc_data_248.npy \\
+        generate.grid_row=17 generate.bow=../shared/data/robobarista-dme/l_data_248.npy generate.bow_row=17
+
+Writes ``generate.out/``: ``trajectory_<i>`` in the raw Robobarista format, ``trajectories.json``
+(waypoints, gripper statuses, each one's log-likelihood under the model), ``trajectories.png``
+and the self-contained ``trajectories.html``. Bad input ends with one line and exit status 2.
+"""
+
+from __future__ import annotations
+
+import sys
+import warnings
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig
+
+from ..config import register, validate
+from ..errors import TrajsynthError
+from ..paths import CONF_DIR
+
+register()
+
+
+def resolve_model(model: str, bundle_path: str, tracking_uri: str):
+    """``default`` / a folder (a bundle, or an MLflow model folder) / ``models:/`` / ``runs:/`` -> ModelBundle."""
+    from .bundle import ModelBundle, ModelLoadError, why
+
+    if model == "default":
+        model = bundle_path
+    path = Path(model)
+    if "://" not in model and not model.startswith(("models:/", "runs:/")) and (path / "bundle.json").exists():
+        return ModelBundle.load(path)
+    if "://" not in model and not model.startswith(("models:/", "runs:/")) and not (path / "MLmodel").exists():
+        hint = " (run `dvc repro` to build the pipeline's model)" if model == bundle_path else ""
+        raise ModelLoadError(f"generate.model: {model}: neither a model bundle nor an MLflow model{hint}")
+    import mlflow
+
+    mlflow.set_tracking_uri(tracking_uri)
+    mlflow.set_registry_uri(tracking_uri)
+    try:
+        loaded = mlflow.pyfunc.load_model(model)
+        return loaded.unwrap_python_model().bundle
+    except Exception as e:  # the registry, the store and the files all raise their own kinds
+        raise ModelLoadError(f"generate.model: {model} does not load ({why(e)})") from None
+
+
+def build_query(g, bundle):
+    """The query from generate.point_cloud or generate.grid, and generate.instruction or generate.bow;
+    warnings (unknown words) become one ``warning:`` line each."""
+    from .query import InputError, Query, cloud_grid, instruction_bow, read_cloud, read_row_file
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        points = None
+        if g.point_cloud:
+            points = read_cloud(g.point_cloud)
+            pc = cloud_grid(points, bundle.grid, g.point_cloud)
+        elif g.grid:
+            pc = read_row_file(g.grid, g.grid_row, bundle.pc_dim, "generate.grid")
+        else:
+            raise InputError("generate.point_cloud: give a point-cloud CSV (or, for an export model, generate.grid)")
+        if g.instruction:
+            bow = instruction_bow(g.instruction, bundle.vocabulary)
+        elif g.bow:
+            bow = read_row_file(g.bow, g.bow_row, bundle.bow_dim, "generate.bow")
+        else:
+            raise InputError("generate.instruction: give the instruction (or, for an export model, generate.bow)")
+    for w in caught:
+        print(f"warning: {w.message}", file=sys.stderr)
+    return Query(pc, bow, points, g.instruction or "")
+
+
+def run(c) -> dict:
+    """Resolve the model, read the query, generate, write; returns the written paths."""
+    from hydra.utils import to_absolute_path
+
+    from ..device import resolve_device
+    from ..evaluation.decoding import Decoding
+    from ..tracking.store import resolve_uri
+    from .export import write_outputs
+    from .generate import generate
+    from .query import InputError
+
+    g = c.generate
+    bundle = resolve_model(g.model, c.paths.bundle, resolve_uri(c.tracking.uri, c.paths.root))
+    bundle.to_device(resolve_device(c.device))
+    query = build_query(g, bundle)
+    d = bundle.decoding
+    try:
+        decoding = Decoding("cli", g.start or d.start, g.selection or d.selection, g.n_candidates or d.n_candidates)
+    except ValueError as e:
+        raise InputError(f"generate: {e}") from None
+    out = generate(bundle, query, n_samples=g.n_samples, decoding=decoding, bias=g.bias, seed=c.seed)
+    return write_outputs(to_absolute_path(g.out), out, query, model=g.model, figures=g.figures)
+
+
+@hydra.main(config_path=str(CONF_DIR), config_name="generate", version_base="1.3")
+def main(cfg: DictConfig) -> None:
+    try:
+        paths = run(validate(cfg))
+    except TrajsynthError as e:
+        print("error: " + " ".join(str(e).split()), file=sys.stderr, flush=True)  # one line, always
+        raise SystemExit(2) from None
+    folder = next(iter(paths.values())).parent
+    print(f"[generate] {len(paths)} files in {folder}: " + ", ".join(sorted(p.name for p in paths.values())[:6]))

@@ -1,0 +1,127 @@
+"""Trajectories for one query: retrieve the fair start and the pool from the training library,
+sample with the decoder, select, and score each answer under the model.
+
+This is the fair protocol of the evaluation (``evaluation.crossval.answers``) for a single new
+pair: the start waypoint is the DME nearest neighbour's first one (``start: nn``) or the
+retrieved pool's weighted medoid's (``start: pool``); ``selection`` and ``n_candidates`` are
+those of :class:`~trajsynth.evaluation.decoding.Decoding`. Each of the ``n_samples`` answers
+is drawn independently (one batched call), so with ``selection: pool`` every answer is the MBR
+pick among its own ``n_candidates`` samples.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from ..data.preprocess import normalised_offsets
+from ..data.records import GRIPPER, POSE
+from ..evaluation import methods
+from ..evaluation.decoding import Decoding, decode
+from ..metrics import dtw_mt_matrix
+from ..models.decoder import GRIPPER as G, ROT, TRANS, build_context, split_teacher_forcing
+from ..models.mdn import mixture_nll
+from .bundle import ModelBundle
+from .query import InputError, Query
+
+
+@dataclass
+class Generated:
+    trajectories: np.ndarray  # (n, T, 10) absolute waypoints [open, close, hold, t(3), q(4)]
+    log_likelihood: np.ndarray  # (n,) mean log-density per predicted step under the decoder
+    start_demo: int  # library row whose first waypoint started every answer
+    pool: np.ndarray  # library rows of the retrieved pool
+    pool_weights: np.ndarray
+    decoding: Decoding
+    bias: float
+    seed: int
+
+
+@dataclass
+class Retrieved:
+    embedding: np.ndarray  # (1, M)
+    nn: int  # library row of the DME nearest neighbour
+    pool: np.ndarray
+    pool_weights: np.ndarray
+    pool_mbr: int
+
+
+@torch.no_grad()
+def retrieve(bundle: ModelBundle, query: Query) -> Retrieved:
+    """The query's DME embedding, its nearest training demonstration and its retrieved pool."""
+    enc, lib = bundle.encoder, bundle.library
+    device = next(enc.parameters()).device
+    emb = enc.embed_pairs(torch.as_tensor(query.pc_grid[None], device=device),
+                          torch.as_tensor(query.bow[None], device=device)).cpu().numpy()  # (1, M)
+    nn = int(methods.neighbours(emb, lib.demo_emb, 1)[0, 0])
+    feats = methods.raw_features(query.pc_grid[None], query.bow[None])
+    rows, pair_w = methods.raw_feature_neighbours(feats, lib.pair_features, bundle.pool_pairs,
+                                                  bundle.pool_temperature)
+    members = np.flatnonzero(np.isin(lib.demo_pair, rows[0]))
+    weight = np.array([pair_w[0][list(rows[0]).index(p)] for p in lib.demo_pair[members]])  # each demo its pair's
+    weight = weight / weight.sum()
+    dtw = dtw_mt_matrix(list(lib.traj15[members]), list(lib.traj15[members]), progress=False)
+    local = methods.pool_medoid(np.arange(len(members)), weight, dtw)
+    return Retrieved(emb, nn, members, weight, int(members[local]))
+
+
+def check_request(bundle: ModelBundle, n_samples: int, decoding: Decoding, bias: float) -> None:
+    if not 1 <= n_samples <= bundle.max_samples:
+        raise InputError(f"n_samples: {n_samples} is outside 1..{bundle.max_samples} (the model's max_samples)")
+    if not 1 <= decoding.n_candidates <= 10 * bundle.max_samples:
+        raise InputError(f"n_candidates: {decoding.n_candidates} is outside 1..{10 * bundle.max_samples}")
+    if not bias >= 0:
+        raise InputError(f"bias: must be >= 0, got {bias!r}")
+
+
+def generate(bundle: ModelBundle, query: Query, *, n_samples: int, decoding: Decoding | None = None,
+             bias: float | None = None, seed: int = 0) -> Generated:
+    """``n_samples`` answers to ``query`` (see the module docstring); the same seed gives the same
+    trajectories."""
+    d = bundle.decoding
+    decoding = decoding or Decoding("bundle", d.start, d.selection, d.n_candidates)
+    bias = d.bias if bias is None else float(bias)
+    check_request(bundle, n_samples, decoding, bias)
+    r = retrieve(bundle, query)
+    lib = bundle.library
+    start_demo = r.nn if decoding.start == "nn" else r.pool_mbr
+    start = lib.traj25[start_demo, 0]
+    pool_trajs = lib.traj25[r.pool]
+    if decoding.selection == "none":
+        one = Decoding(decoding.name, decoding.start, "none", n_samples)
+        trajs = decode(bundle.generator, one, r.embedding, start[None], [pool_trajs], [r.pool_weights], bias=bias,
+                       seed=seed)[0]  # (n, T, 10)
+    else:
+        n = n_samples  # n copies of the query, one answer each, all sampled in one batch
+        trajs = decode(bundle.generator, decoding, np.repeat(r.embedding, n, 0), np.repeat(start[None], n, 0),
+                       [pool_trajs] * n, [r.pool_weights] * n, bias=bias, seed=seed)
+    ll = log_likelihood(bundle, trajs, r.embedding)
+    return Generated(trajs, ll, start_demo, r.pool, r.pool_weights, decoding, bias, seed)
+
+
+@torch.no_grad()
+def log_likelihood(bundle: ModelBundle, trajs: np.ndarray, embedding: np.ndarray) -> np.ndarray:
+    """(n,) mean log-density per predicted step of each trajectory under the decoder, given its
+    own start pose (teacher forcing: translation + rotation mixtures + gripper softmax)."""
+    gen = bundle.generator
+    model = gen.model
+    device = next(model.parameters()).device
+    seq = torch.as_tensor(normalised_offsets(trajs, gen.norm_mean, gen.norm_std), device=device)  # (n, T, 10)
+    ctx = None
+    if gen.variant != "none":
+        ctx = build_context(np.repeat(embedding, len(trajs), 0), trajs[:, 0, POSE], gen.variant,
+                            embedding_dim=embedding.shape[1]).to(device)
+    x, y = split_teacher_forcing(seq)
+    params, _ = model(x, ctx)
+    nll = (mixture_nll(params.trans, y[..., TRANS]) + mixture_nll(params.rot, y[..., ROT])
+           + torch.nn.functional.cross_entropy(params.gripper_logits.transpose(1, 2), y[..., G].argmax(-1),
+                                               reduction="none"))  # (n, T-1)
+    return (-nll.mean(dim=1)).cpu().double().numpy()
+
+
+def gripper_names(trajs: np.ndarray) -> list[list[str]]:
+    from ..data.records import GRIPPER_STATES
+
+    return [[GRIPPER_STATES[i] for i in np.argmax(t[:, GRIPPER], axis=1)] for t in trajs]

@@ -1,0 +1,135 @@
+"""The bundle as an ``mlflow.pyfunc`` model: logged by the ``package`` stage, registered as
+``trajsynth``, served by ``mlflow models serve``.
+
+A request is a table, one row per query, with either ``point_cloud`` (a list of [x, y, z]) or
+``pc_grid`` (the export's grid row), and either ``instruction`` (text) or ``bow`` (the export's
+bag-of-words row). Params (all optional): ``n_samples``, ``seed``, ``bias``, ``start``,
+``selection``, ``n_candidates``; a value left at its default (-1 / "" / 0) takes the bundle's.
+The answer has one row per trajectory (:func:`answer_records`). A request the model cannot
+answer raises an ``MlflowException`` with INVALID_PARAMETER_VALUE, which the scoring server
+returns as a 400 with the message.
+"""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pandas as pd
+
+try:
+    import mlflow.pyfunc
+
+    PythonModel = mlflow.pyfunc.PythonModel
+except ImportError:  # pragma: no cover - mlflow is a dependency; this keeps the module importable alone
+    PythonModel = object
+
+from ..evaluation.decoding import Decoding
+from .bundle import ModelBundle
+from .generate import Generated, generate, gripper_names
+from .query import InputError, Query, cloud_grid, export_row, instruction_bow
+
+DEFAULT_PARAMS = {"n_samples": 5, "seed": 0, "bias": -1.0, "start": "", "selection": "", "n_candidates": 0}
+
+
+def answer_records(g: Generated, request: int = 0) -> list[dict]:
+    """One dict per trajectory: ``request``, ``sample``, ``waypoints`` (T lists of x y z qx qy qz qw),
+    ``gripper`` (T statuses), ``log_likelihood``."""
+    names = gripper_names(g.trajectories)
+    return [{"request": request, "sample": i, "waypoints": t[:, 3:10].round(9).tolist(), "gripper": names[i],
+             "log_likelihood": round(float(g.log_likelihood[i]), 6)} for i, t in enumerate(g.trajectories)]
+
+
+def row_query(bundle: ModelBundle, row: dict, i: int) -> Query:
+    """One request row -> :class:`Query`, refusing what is missing or malformed (naming the row)."""
+    def given(key):
+        v = row.get(key)
+        return v is not None and not (isinstance(v, float) and np.isnan(v)) and not (isinstance(v, str) and v == "")
+
+    where = f"request row {i}"
+    if given("point_cloud"):
+        points = np.asarray([np.asarray(p, dtype=np.float64) for p in row["point_cloud"]])
+        pc, cloud = cloud_grid(points, bundle.grid, f"{where}: point_cloud"), points[:, :3]
+    elif given("pc_grid"):
+        pc, cloud = export_row(row["pc_grid"], bundle.pc_dim, f"{where}: pc_grid"), None
+    else:
+        raise InputError(f"{where}: needs point_cloud (a list of [x, y, z]) or pc_grid")
+    if given("instruction"):
+        bow = instruction_bow(str(row["instruction"]), bundle.vocabulary)
+    elif given("bow"):
+        bow = export_row(row["bow"], bundle.bow_dim, f"{where}: bow")
+    else:
+        raise InputError(f"{where}: needs instruction (text) or bow")
+    if pc.shape[0] != bundle.pc_dim:
+        raise InputError(f"{where}: the grid has {pc.shape[0]} values, the model takes {bundle.pc_dim}")
+    return Query(pc, bow, cloud, str(row.get("instruction") or ""))
+
+
+def request_options(bundle: ModelBundle, params: dict | None) -> dict:
+    p = {**DEFAULT_PARAMS, **(params or {})}
+    d = bundle.decoding
+    try:
+        decoding = Decoding("request", p["start"] or d.start, p["selection"] or d.selection,
+                            int(p["n_candidates"]) or d.n_candidates)
+    except ValueError as e:
+        raise InputError(str(e).replace("decoding 'request': ", "")) from None
+    return {"n_samples": int(p["n_samples"]), "seed": int(p["seed"]), "decoding": decoding,
+            "bias": d.bias if float(p["bias"]) < 0 else float(p["bias"])}
+
+
+def predict(bundle: ModelBundle, model_input: pd.DataFrame, params: dict | None = None) -> pd.DataFrame:
+    options = request_options(bundle, params)
+    records = []
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # unknown words: the CLI warns; a server answers with the known ones
+        for i, row in enumerate(model_input.to_dict(orient="records")):
+            records += answer_records(generate(bundle, row_query(bundle, row, i), **options), request=i)
+    return pd.DataFrame.from_records(records)
+
+
+class TrajsynthModel(PythonModel):
+    """``mlflow.pyfunc`` wrapper of a :class:`ModelBundle` (artifact ``bundle``)."""
+
+    def load_context(self, context) -> None:
+        self.bundle = ModelBundle.load(context.artifacts["bundle"])
+
+    def predict(self, context, model_input: pd.DataFrame, params: dict | None = None) -> pd.DataFrame:
+        from mlflow.exceptions import MlflowException
+        from mlflow.protos.databricks_pb2 import INVALID_PARAMETER_VALUE
+
+        try:
+            return predict(self.bundle, model_input, params)
+        except InputError as e:
+            raise MlflowException(str(e), error_code=INVALID_PARAMETER_VALUE) from None
+
+
+def input_example(bundle: ModelBundle, query: Query) -> pd.DataFrame:
+    """A one-row request built from a real query (its point cloud or grid, its instruction or bow)."""
+    row = {}
+    if bundle.grid is not None and query.points is not None:
+        row["point_cloud"] = query.points.round(6).tolist()
+    else:
+        row["pc_grid"] = query.pc_grid.astype(float).tolist()
+    if bundle.vocabulary and query.instruction:
+        row["instruction"] = query.instruction
+    else:
+        row["bow"] = query.bow.astype(float).tolist()
+    return pd.DataFrame([row])
+
+
+def signature():
+    """Every input column optional (a row needs one of each pair, checked in predict)."""
+    from mlflow.models import ModelSignature
+    from mlflow.types.schema import Array, ColSpec, DataType, ParamSchema, ParamSpec, Schema
+
+    double = DataType.double
+    inputs = Schema([ColSpec(Array(Array(double)), "point_cloud", required=False),
+                     ColSpec(Array(double), "pc_grid", required=False),
+                     ColSpec(DataType.string, "instruction", required=False),
+                     ColSpec(Array(double), "bow", required=False)])
+    outputs = Schema([ColSpec(DataType.long, "request"), ColSpec(DataType.long, "sample"),
+                      ColSpec(Array(Array(double)), "waypoints"), ColSpec(Array(DataType.string), "gripper"),
+                      ColSpec(double, "log_likelihood")])
+    kinds = {int: DataType.long, float: DataType.double, str: DataType.string}
+    params = ParamSchema([ParamSpec(k, kinds[type(v)], v) for k, v in DEFAULT_PARAMS.items()])
+    return ModelSignature(inputs=inputs, outputs=outputs, params=params)

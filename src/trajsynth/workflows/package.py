@@ -1,0 +1,131 @@
+"""The `package` stage: bundle the trained encoder and decoder with everything generation needs,
+write the model card, log the bundle as an ``mlflow.pyfunc`` model and register it."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from ..config.schema import Config
+from ..data.processed import ProcessedDataset
+from ..evaluation.synthesis import Generator
+from ..generation.bundle import DefaultDecoding, ModelBundle, build_library
+from ..generation.card import model_card
+from ..generation.query import Query
+from .decoder import load_model
+from .encoder import load_encoder
+
+CARD_BASELINES = ("stand_still", "dme_nn", "nn_replay", "raw_feature_nn", "raw_pool_mbr", "chance",
+                  "oracle_retrieval", "same_pair")
+
+
+def build_bundle(c: Config, ds: ProcessedDataset, *, models: Path, data_hash: str, config_yaml: str) -> ModelBundle:
+    encoder = load_encoder(models / "encoder" / "encoder.pt")
+    decoder = load_model(models / "decoder" / f"{c.package.variant}.pt")
+    p, e = c.package, c.evaluate
+    grid = None if ds.meta.get("source") == "dme_npy" else {"cells": c.preprocess.grid_cells,
+                                                            "voxel_sizes": list(c.preprocess.voxel_sizes)}
+    train = ds.split_index("train")
+    return ModelBundle(
+        encoder=encoder, generator=Generator(decoder, p.variant, ds.norm_mean, ds.norm_std, steps=ds.traj25.shape[1]),
+        library=build_library(ds, encoder), source=str(ds.meta.get("source")), vocabulary=list(ds.meta["vocabulary"]),
+        grid=grid, pool_pairs=e.pool_pairs, pool_temperature=e.pool_temperature,
+        decoding=DefaultDecoding(p.start, p.selection, p.n_candidates, p.bias), max_samples=p.max_samples,
+        trained_on={"train_pairs": int(ds.demos["pair_id"].iloc[train].nunique()), "train_demos": int(len(train)),
+                    "data_hash": data_hash},
+        config_yaml=config_yaml)
+
+
+def card_scores(reports: Path, variant: str, decoding: str | None) -> tuple[pd.DataFrame, str, str]:
+    """The scores the card shows: the cross-validated headline (fair protocol) where the real
+    pipeline wrote one, else the synthesis table of train_decoder (Table 5-3 with its baselines)."""
+    headline = reports / "headline.csv"
+    if headline.exists():
+        h = pd.read_csv(headline)
+        h = h[h["protocol"] == "fair"].pivot_table(index="method", columns="metric", values=["mean", "ci_low",
+                                                                                             "ci_high"])
+        row = f"rnn_mdn_{variant}_{decoding}" if decoding and f"rnn_mdn_{variant}_{decoding}" in h.index \
+            else f"rnn_mdn_{variant}"
+        keep = [m for m in (row, *CARD_BASELINES) if m in h.index]
+        scores = pd.DataFrame({"method": keep, "dtw_mt": h.loc[keep, ("mean", "dtw_mt")].to_numpy(),
+                               "ci_low": h.loc[keep, ("ci_low", "dtw_mt")].to_numpy(),
+                               "ci_high": h.loc[keep, ("ci_high", "dtw_mt")].to_numpy(),
+                               "accuracy": h.loc[keep, ("mean", "accuracy")].to_numpy()})
+        return scores, "Cross-validated (5 grouped folds, fair protocol, test pairs; the packaged model itself" \
+                       " was trained once on the pipeline's split with the same recipe).", row
+    t = pd.read_csv(reports / "tables" / "decoder" / "table_5_3.csv")
+    scores = pd.DataFrame({"method": t["model"].map(lambda m: m if m in CARD_BASELINES else f"rnn_mdn_{m}"),
+                           "dtw_mt": t["dtw_mt"], "ci_low": t["dtw_mt_ci_low"], "ci_high": t["dtw_mt_ci_high"],
+                           "accuracy": t["accuracy"]})
+    return scores, "The synthesis evaluation of train_decoder (thesis Table 5-3, the pipeline's test split," \
+                   " the thesis's decoding; the packaged decoding is not scored there).", f"rnn_mdn_{variant}"
+
+
+def decoding_name(c: Config) -> str | None:
+    """The evaluate.decodings entry the package's decoding matches, if any (its headline row)."""
+    p = c.package
+    for d in c.evaluate.decodings:
+        if (d.start, d.selection, d.n_candidates) == (p.start, p.selection, p.n_candidates):
+            return d.name
+    return None
+
+
+def example_query(ds: ProcessedDataset, bundle: ModelBundle, raw: Path) -> Query:
+    """A test pair of the data as a request: its point cloud file (raw layouts) or grid row."""
+    from ..generation.query import point_cloud_query
+
+    test = ds.split_index("test", of="pairs")
+    j = int(test[0]) if len(test) else 0
+    pair = ds.pairs.iloc[j]
+    cloud = raw / str(pair["object_id"]) / f"pointcloud_{pair['object_id']}_{pair['part_id']}"
+    if bundle.grid is not None and cloud.exists():
+        return point_cloud_query(cloud, str(pair["instruction"]), bundle.grid, bundle.vocabulary)
+    return Query(ds.pc_grid[j].astype(np.float32), ds.bow[j].astype(np.float32))
+
+
+def log_and_register(bundle_dir: Path, example: pd.DataFrame, *, uri: str, run_id: str, name: str,
+                     tags: dict) -> dict:
+    """Log the bundle as the run's ``model`` (pyfunc from code, with the package's code, signature,
+    input example and the model card among its artifacts) and register it as a new version of ``name``."""
+    import mlflow
+
+    from ..generation.pyfunc import signature
+    from ..paths import ROOT
+
+    mlflow.set_tracking_uri(uri)
+    mlflow.set_registry_uri(uri)
+    with mlflow.start_run(run_id=run_id):
+        info = mlflow.pyfunc.log_model(
+            name="model", python_model=str(Path(__file__).parents[1] / "generation" / "mlflow_model.py"), artifacts={"bundle": str(bundle_dir), "model_card": str(bundle_dir / "MODEL_CARD.md")},
+            code_paths=[str(ROOT / "src" / "trajsynth")], signature=signature(), input_example=example,
+            pip_requirements=_requirements(), registered_model_name=name)
+        mlflow.log_artifact(str(bundle_dir / "MODEL_CARD.md"))  # also on the run's page in the UI
+    client = mlflow.MlflowClient(uri, uri)
+    version = str(info.registered_model_version)
+    client.set_registered_model_tag(name, "project", "trajsynth")
+    for k, v in tags.items():  # the data source and commit per version: one name holds both pipelines' models
+        client.set_model_version_tag(name, version, k, str(v))
+    client.update_model_version(name, version, description=f"trajsynth on {tags.get('data_source')} data,"
+                                                          f" run {run_id}; see MODEL_CARD.md")
+    return {"name": name, "version": version, "model_uri": f"models:/{name}/{version}",
+            "run_uri": f"runs:/{run_id}/model", "run_id": run_id, **tags}
+
+
+def _requirements() -> list[str]:
+    from importlib.metadata import version
+
+    return [f"{p}=={version(p)}" for p in ("torch", "mlflow", "numpy", "scipy", "pandas", "numba", "scikit-learn",
+                                            "matplotlib", "plotly", "pyyaml")]
+
+
+def write_registration(path: Path, registered: dict) -> None:
+    from ..io import write_json
+
+    write_json(path, registered)
+
+
+def read_registration(path: Path) -> dict:
+    return json.loads(Path(path).read_text())

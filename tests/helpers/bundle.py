@@ -1,0 +1,59 @@
+"""A small model bundle in a second: tiny synthetic data, untrained (seeded) encoder and decoder.
+
+Untrained weights are enough for what these tests check (shapes, determinism, round trips,
+refusals); the trained tiny pipeline's model is tested in tests/test_generation.py.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from trajsynth.data.preprocess import PreprocessSettings, preprocess_raw
+from trajsynth.data.raw_writer import write_raw_dataset
+from trajsynth.data.synthetic import generate_synthetic
+from trajsynth.evaluation.synthesis import Generator
+from trajsynth.generation.bundle import DefaultDecoding, ModelBundle, build_library
+from trajsynth.models.decoder import DecoderConfig, TrajectoryDecoder, context_dim_for
+from trajsynth.models.encoder import DMEEncoder, EncoderConfig
+
+GRID = {"cells": 10, "voxel_sizes": [0.01, 0.025]}
+
+
+def tiny_raw(folder: Path):
+    raw = generate_synthetic(n_objects=6, n_parts=8, n_instructions=8, n_demos=32, n_users=4, points_per_part=80,
+                             seed=0)
+    write_raw_dataset(raw, folder)
+    return raw
+
+
+def tiny_bundle(raw_folder: Path, variant: str = "full") -> tuple[ModelBundle, object]:
+    """(bundle, processed dataset) with the raw files written under ``raw_folder``."""
+    raw = tiny_raw(raw_folder)
+    ds = preprocess_raw(raw, PreprocessSettings(test_fraction=0.3), "synthetic")
+    torch.manual_seed(0)
+    enc = DMEEncoder(EncoderConfig(pc_dim=ds.pc_grid.shape[1], lang_dim=ds.bow.shape[1], h_pc=16, h_lang=16,
+                                   h_pair=16, h_traj1=16, h_traj2=16, embed_dim=8)).eval()
+    dec = TrajectoryDecoder(DecoderConfig(context_dim=context_dim_for(variant, 8), hidden_size=16)).eval()
+    bundle = ModelBundle(enc, Generator(dec, variant, ds.norm_mean, ds.norm_std), build_library(ds, enc),
+                         "synthetic", list(ds.meta["vocabulary"]), GRID, pool_pairs=2,
+                         decoding=DefaultDecoding("pool", "pool", 6, 0.0), max_samples=20)
+    return bundle, ds
+
+
+def cloud_file(raw_folder: Path, ds) -> tuple[Path, str]:
+    """A test pair's point-cloud file and instruction."""
+    j = int(ds.split_index("test", of="pairs")[0])
+    p = ds.pairs.iloc[j]
+    return raw_folder / p.object_id / f"pointcloud_{p.object_id}_{p.part_id}", str(p.instruction)
+
+
+def some_trajectories(n: int = 3, T: int = 25, seed: int = 0) -> np.ndarray:
+    rng = np.random.default_rng(seed)
+    t = np.zeros((n, T, 10))
+    t[:, :, 0] = 1
+    t[:, :, 3:6] = np.cumsum(rng.normal(0, 0.01, (n, T, 3)), axis=1)
+    t[:, :, 9] = 1
+    return t

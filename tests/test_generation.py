@@ -1,0 +1,187 @@
+"""The model people use, from the tiny pipeline's own run (`dvc repro`, stage package): the
+registry version, `trajsynth-generate` end to end with the raw reader's round trip, each bad
+input's one line and exit status 2, the MLflow model equal to the CLI, the real server, and the
+pages (the interactive view, reports/report.html) in headless Chromium."""
+
+from __future__ import annotations
+
+import json
+import shutil
+from pathlib import Path
+
+import matplotlib.image
+import numpy as np
+import pandas as pd
+import pytest
+
+from trajsynth.data.raw_reader import parse_demonstration, read_point_cloud
+
+from .conftest import VENV_BIN, run_in
+from .helpers.browser import chromium, coloured_share, open_page, screenshot
+
+INSTRUCTION_EXTRA = " zzqx"  # a word no vocabulary has: the CLI must warn and go on
+
+
+def store(root) -> str:
+    return f"sqlite:///{root}/mlflow.db"
+
+
+def test_pair(root) -> tuple[str, str]:
+    pairs = pd.read_parquet(root / "data" / "processed" / "pairs.parquet")
+    plain = ~pairs["instruction"].str.contains("['\"]")  # quotes would need escaping in a Hydra override
+    p = pairs[(pairs["split"] == "test") & plain].iloc[0]
+    return str(root / "data" / "raw" / p.object_id / f"pointcloud_{p.object_id}_{p.part_id}"), p.instruction
+
+
+test_pair.__test__ = False  # a helper, not a test
+
+
+def generate_cli(root, *overrides, script: bool = False, check: bool = True):
+    cmd = [str(VENV_BIN / "trajsynth-generate")] if script else ["python", "src/generate.py"]
+    return run_in(root, *cmd, f"paths.root={root}", f"tracking.uri={store(root)}", *overrides, check=check,
+                  timeout=300)
+
+
+@pytest.fixture(scope="module")
+def generated(tiny_pipeline):
+    cloud, instruction = test_pair(tiny_pipeline)
+    proc = generate_cli(tiny_pipeline, f"generate.point_cloud={cloud}",
+                        f"generate.instruction='{instruction}{INSTRUCTION_EXTRA}'", "generate.n_samples=3",
+                        "seed=7", "generate.out=generated", script=True)
+    return tiny_pipeline / "generated", proc, cloud, instruction
+
+
+def test_package_registered_a_version_with_its_card(tiny_pipeline, tmp_path):
+    import mlflow
+
+    reg = json.loads((tiny_pipeline / "reports" / "registered_model.json").read_text())
+    client = mlflow.MlflowClient(store(tiny_pipeline), store(tiny_pipeline))
+    version = client.get_model_version("trajsynth", reg["version"])
+    assert version.tags["data_source"] == "synthetic" and version.run_id == reg["run_id"]
+    assert client.get_registered_model("trajsynth").tags["project"] == "trajsynth"
+    card = (tiny_pipeline / "reports" / "model_card.md").read_text()
+    assert card == (tiny_pipeline / "models" / "bundle" / "MODEL_CARD.md").read_text()
+    for text in ("## Limits", "collision", "stand_still", "nn_replay", "95% interval"):
+        assert text in card
+    mlflow.set_tracking_uri(store(tiny_pipeline))
+    mlflow.set_registry_uri(store(tiny_pipeline))
+    model_dir = Path(mlflow.artifacts.download_artifacts(reg["model_uri"], dst_path=str(tmp_path)))
+    assert (model_dir / "artifacts" / "MODEL_CARD.md").read_text() == card
+    assert (model_dir / "MLmodel").exists() and (model_dir / "serving_input_example.json").exists()
+
+
+def test_generate_writes_every_output_and_reads_back(generated):
+    out, proc, _, _ = generated
+    assert f"warning: instruction: words not in the model's vocabulary, ignored: {INSTRUCTION_EXTRA.strip()}" \
+        in proc.stderr
+    doc = json.loads((out / "trajectories.json").read_text())
+    assert len(doc["trajectories"]) == 3 and doc["seed"] == 7
+    for i, t in enumerate(doc["trajectories"]):
+        back = parse_demonstration(out / f"trajectory_{i}")
+        np.testing.assert_allclose(back[:, 3:], np.array(t["waypoints"]), atol=1e-8)
+        assert [["open", "close", "hold"][k] for k in back[:, :3].argmax(1)] == t["gripper"]
+        assert np.isfinite(t["log_likelihood"])
+    assert (out / "trajectories.png").stat().st_size > 10_000
+    assert "plotly" in (out / "trajectories.html").read_text()[:20000].lower()
+
+
+def test_the_mlflow_model_gives_the_cli_trajectories(tiny_pipeline, generated):
+    import mlflow
+
+    out, _, cloud, instruction = generated
+    reg = json.loads((tiny_pipeline / "reports" / "registered_model.json").read_text())
+    mlflow.set_tracking_uri(store(tiny_pipeline))
+    mlflow.set_registry_uri(store(tiny_pipeline))
+    model = mlflow.pyfunc.load_model(reg["model_uri"])
+    request = pd.DataFrame([{"point_cloud": read_point_cloud(cloud)[:, :3].tolist(),
+                             "instruction": instruction + INSTRUCTION_EXTRA}])
+    answer = model.predict(request, params={"n_samples": 3, "seed": 7})
+    cli = json.loads((out / "trajectories.json").read_text())["trajectories"]
+    assert answer.to_dict(orient="records") == cli
+
+
+@pytest.mark.parametrize("case, message", [
+    ("missing", "no_such_cloud.csv"),
+    ("empty", "empty.csv: no points"),
+    ("nan", "nan.csv:2: non-finite number"),
+    ("unknown_words", "no word is in the model's vocabulary"),
+    ("too_many", "n_samples: 101 is outside 1..100"),
+    ("bad_model", "decoder.pt: does not load"),
+    ("no_model", "neither a model bundle nor an MLflow model"),
+])
+def test_bad_input_is_one_line_and_exit_status_2(tiny_pipeline, tmp_path, case, message):
+    cloud, instruction = test_pair(tiny_pipeline)
+    (tmp_path / "empty.csv").write_text("")
+    (tmp_path / "nan.csv").write_text("0.1,0.2,0.3\n0.1,nan,0.3\n")
+    args = {"missing": [f"generate.point_cloud={tmp_path / 'no_such_cloud.csv'}"],
+            "empty": [f"generate.point_cloud={tmp_path / 'empty.csv'}"],
+            "nan": [f"generate.point_cloud={tmp_path / 'nan.csv'}"],
+            "unknown_words": ["generate.instruction='zzqx wibble'"],
+            "too_many": ["generate.n_samples=101"],
+            "bad_model": [f"generate.model={tmp_path / 'bundle'}"],
+            "no_model": [f"generate.model={tmp_path}"]}[case]
+    shutil.copytree(tiny_pipeline / "models" / "bundle", tmp_path / "bundle")
+    (tmp_path / "bundle" / "decoder.pt").write_bytes(b"\x80\x02 truncated")
+    base = [f"generate.point_cloud={cloud}", f"generate.instruction='{instruction}'", f"generate.out={tmp_path / 'o'}"]
+    proc = generate_cli(tiny_pipeline, *base, *args, check=False)
+    lines = [x for x in proc.stderr.splitlines() if x.strip()]
+    assert proc.returncode == 2, proc.stderr[-2000:]
+    assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], lines
+    assert not (tmp_path / "o").exists()  # nothing half-written
+
+
+def test_generate_reads_a_runs_uri(tiny_pipeline, tmp_path):
+    cloud, instruction = test_pair(tiny_pipeline)
+    reg = json.loads((tiny_pipeline / "reports" / "registered_model.json").read_text())
+    generate_cli(tiny_pipeline, f"generate.model={reg['run_uri']}", f"generate.point_cloud={cloud}",
+                 f"generate.instruction='{instruction}'", "generate.n_samples=1", "generate.figures=false",
+                 f"generate.out={tmp_path / 'o'}")
+    assert sorted(p.name for p in (tmp_path / "o").iterdir()) == ["trajectories.json", "trajectory_0"]
+
+
+def test_the_served_model_answers_and_refuses_with_4xx(tiny_pipeline, generated):
+    import requests
+
+    from trajsynth.generation.serving import served
+
+    _, _, cloud, instruction = generated
+    reg = json.loads((tiny_pipeline / "reports" / "registered_model.json").read_text())
+    points = read_point_cloud(cloud)[:, :3].tolist()
+    with served(reg["model_uri"], store(tiny_pipeline), log=tiny_pipeline / "serve.log") as url:
+        ok = requests.post(f"{url}/invocations", timeout=300, json={
+            "dataframe_records": [{"point_cloud": points, "instruction": instruction}], "params": {"n_samples": 2}})
+        assert ok.status_code == 200, ok.text[:500]
+        predictions = ok.json()["predictions"]
+        assert [p["sample"] for p in predictions] == [0, 1] and len(predictions[0]["waypoints"]) == 25
+        bad = {"no instruction": {"dataframe_records": [{"point_cloud": points}]},
+               "too many": {"dataframe_records": [{"point_cloud": points, "instruction": instruction}],
+                            "params": {"n_samples": 1000}},
+               "wrong type": {"dataframe_records": [{"point_cloud": "abc", "instruction": instruction}]}}
+        for name, body in bad.items():
+            r = requests.post(f"{url}/invocations", json=body, timeout=60)
+            assert 400 <= r.status_code < 500, (name, r.status_code, r.text[:300])
+            assert "Traceback" not in r.text and r.json()["message"], name
+        r = requests.post(f"{url}/invocations", data="{not json", headers={"Content-Type": "application/json"})
+        assert r.status_code == 400
+
+
+def test_pages_render_in_headless_chromium(tiny_pipeline, generated, tmp_path):
+    out = generated[0]
+    with chromium() as driver:
+        errors = open_page(driver, out / "trajectories.html")
+        assert errors == []
+        traces = driver.execute_script("return document.getElementById('trajectories').data.length")
+        assert traces == 1 + 3  # the cloud and each trajectory, each toggled from the legend
+        assert driver.execute_script("return document.querySelectorAll('.legendtoggle').length") == traces
+        assert coloured_share(screenshot(driver, tmp_path / "view.png")) > 0.002  # the lines were drawn
+        errors = open_page(driver, tiny_pipeline / "reports" / "report.html")
+        assert errors == []
+        images = driver.execute_script(
+            "return Array.from(document.images).map(i => [i.complete, i.naturalWidth])")
+        assert images and all(done and width > 0 for done, width in images)
+        assert "Table 5-3" in driver.find_element("tag name", "body").text
+        assert screenshot(driver, tmp_path / "report.png").std() > 0.02  # text on the page, not a blank one
+        figure = driver.find_element("tag name", "img")
+        driver.execute_script("arguments[0].scrollIntoView()", figure)
+        figure.screenshot(str(tmp_path / "figure.png"))
+        assert coloured_share(matplotlib.image.imread(str(tmp_path / "figure.png"))[..., :3]) > 0.001

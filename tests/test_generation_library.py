@@ -1,0 +1,173 @@
+"""Generation as a library: queries, retrieval, determinism, the bundle's round trip, the raw
+format's round trip, and each refusal (no pipeline run needed: tests/helpers/bundle.py)."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+
+from trajsynth.data.raw_reader import parse_demonstration
+from trajsynth.evaluation.decoding import Decoding
+from trajsynth.generation.bundle import ModelBundle, ModelLoadError
+from trajsynth.generation.export import write_outputs
+from trajsynth.generation.generate import generate, retrieve
+from trajsynth.generation.pyfunc import TrajsynthModel, input_example, predict
+from trajsynth.generation.query import (InputError, UnknownWordsWarning, export_row, instruction_bow,
+                                        point_cloud_query, read_row_file)
+
+from .helpers.bundle import cloud_file, tiny_bundle
+
+
+@pytest.fixture(scope="module")
+def made(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("gen")
+    bundle, ds = tiny_bundle(folder / "raw")
+    cloud, instruction = cloud_file(folder / "raw", ds)
+    return bundle, ds, cloud, instruction, folder
+
+
+def test_query_is_what_preprocess_computes_for_the_same_pair(made):
+    bundle, ds, cloud, instruction, _ = made
+    q = point_cloud_query(cloud, instruction, bundle.grid, bundle.vocabulary)
+    j = int(ds.split_index("test", of="pairs")[0])
+    np.testing.assert_array_equal(q.pc_grid, ds.pc_grid[j])
+    np.testing.assert_array_equal(q.bow, ds.bow[j])
+
+
+def test_same_seed_same_trajectories_other_seed_other(made):
+    bundle, _, cloud, instruction, _ = made
+    q = point_cloud_query(cloud, instruction, bundle.grid, bundle.vocabulary)
+    a, b = generate(bundle, q, n_samples=3, seed=4), generate(bundle, q, n_samples=3, seed=4)
+    c = generate(bundle, q, n_samples=3, seed=5)
+    assert a.trajectories.shape == (3, 25, 10)
+    np.testing.assert_array_equal(a.trajectories, b.trajectories)
+    assert not np.allclose(a.trajectories, c.trajectories)
+    assert np.isfinite(a.log_likelihood).all() and a.log_likelihood.shape == (3,)
+
+
+def test_every_answer_starts_at_the_retrieved_start_waypoint(made):
+    bundle, _, cloud, instruction, _ = made
+    q = point_cloud_query(cloud, instruction, bundle.grid, bundle.vocabulary)
+    r = retrieve(bundle, q)
+    lib = bundle.library
+    # the nearest neighbour is the most similar training demonstration by embedding
+    assert r.nn == int(np.argmax(lib.demo_emb @ r.embedding[0]))
+    assert set(lib.demo_pair[r.pool]) <= set(range(len(lib.pair_features))) and np.isclose(r.pool_weights.sum(), 1)
+    for start, demo in (("nn", r.nn), ("pool", r.pool_mbr)):
+        g = generate(bundle, q, n_samples=2, decoding=Decoding("t", start, "self", 3), seed=0)
+        assert g.start_demo == demo
+        np.testing.assert_allclose(g.trajectories[:, 0], np.repeat(lib.traj25[demo, :1], 2, 0), atol=1e-6)
+
+
+def test_selection_returns_one_of_its_candidates(made):
+    bundle, _, cloud, instruction, _ = made
+    q = point_cloud_query(cloud, instruction, bundle.grid, bundle.vocabulary)
+    pool = generate(bundle, q, n_samples=1, decoding=Decoding("t", "nn", "self", 5), seed=0)
+    cands = generate(bundle, q, n_samples=5, decoding=Decoding("t", "nn", "none", 5), seed=0).trajectories
+    assert sum(np.array_equal(pool.trajectories[0], c) for c in cands) == 1
+
+
+def test_bundle_round_trip_generates_the_same(made, tmp_path):
+    bundle, _, cloud, instruction, _ = made
+    bundle.save(tmp_path / "b", card="# card\n")
+    again = ModelBundle.load(tmp_path / "b")
+    assert (tmp_path / "b" / "MODEL_CARD.md").read_text() == "# card\n"
+    q = point_cloud_query(cloud, instruction, bundle.grid, bundle.vocabulary)
+    np.testing.assert_array_equal(generate(bundle, q, n_samples=2, seed=1).trajectories,
+                                  generate(again, q, n_samples=2, seed=1).trajectories)
+
+
+def test_outputs_read_back_through_the_raw_reader(made, tmp_path):
+    bundle, _, cloud, instruction, _ = made
+    q = point_cloud_query(cloud, instruction, bundle.grid, bundle.vocabulary)
+    g = generate(bundle, q, n_samples=3, seed=0)
+    paths = write_outputs(tmp_path / "out", g, q, model="test", figures=False)
+    doc = json.loads(paths["trajectories.json"].read_text())
+    assert len(doc["trajectories"]) == 3
+    for i, t in enumerate(g.trajectories):
+        back = parse_demonstration(paths[f"trajectory_{i}"])
+        np.testing.assert_allclose(back, t, atol=1e-8)  # 9 decimals in the file
+        np.testing.assert_allclose(np.array(doc["trajectories"][i]["waypoints"]), t[:, 3:], atol=1e-8)
+        assert doc["trajectories"][i]["gripper"] == [["open", "close", "hold"][k] for k in t[:, :3].argmax(1)]
+
+
+def test_unknown_words_warn_and_no_known_word_is_refused(made):
+    bundle, *_ = made
+    word = bundle.vocabulary[0]
+    with pytest.warns(UnknownWordsWarning, match="flibbertigibbet"):
+        bow = instruction_bow(f"{word} flibbertigibbet", bundle.vocabulary)
+    assert bow.sum() == 1
+    with pytest.raises(InputError, match="no word is in the model's vocabulary"):
+        instruction_bow("flibbertigibbet wibble", bundle.vocabulary)
+    with pytest.raises(InputError, match="words are unknown"):
+        instruction_bow("push", [])
+
+
+@pytest.mark.parametrize("text, message", [
+    ("", "no points"),
+    ("0.1,0.2,0.3\n0.1,nan,0.3\n", r"cloud.csv:2: non-finite number"),
+    ("0.1,0.2\n", "need at least x,y,z"),
+])
+def test_bad_point_cloud_files_name_the_file(made, tmp_path, text, message):
+    bundle, *_ = made
+    f = tmp_path / "cloud.csv"
+    f.write_text(text)
+    with pytest.raises(InputError, match=message) as e:
+        point_cloud_query(f, bundle.vocabulary[0], bundle.grid, bundle.vocabulary)
+    assert str(f) in str(e.value)
+    with pytest.raises(InputError, match="missing.csv"):
+        point_cloud_query(tmp_path / "missing.csv", bundle.vocabulary[0], bundle.grid, bundle.vocabulary)
+
+
+def test_export_rows_are_checked(tmp_path):
+    np.save(tmp_path / "grid.npy", np.ones((3, 4)))
+    np.testing.assert_array_equal(read_row_file(tmp_path / "grid.npy", 2, 4, "generate.grid"), np.ones(4))
+    with pytest.raises(InputError, match="grid_row=3"):
+        read_row_file(tmp_path / "grid.npy", 3, 4, "generate.grid")
+    with pytest.raises(InputError, match="need 5 values"):
+        read_row_file(tmp_path / "grid.npy", 0, 5, "generate.grid")
+    with pytest.raises(InputError, match="NaN"):
+        export_row([1.0, np.nan], 2, "bow")
+    with pytest.raises(InputError, match="all 2 values are zero"):
+        export_row([0.0, 0.0], 2, "bow")
+
+
+def test_too_many_samples_and_bad_options_are_refused(made):
+    bundle, _, cloud, instruction, _ = made
+    q = point_cloud_query(cloud, instruction, bundle.grid, bundle.vocabulary)
+    with pytest.raises(InputError, match="n_samples: 21 is outside 1..20"):
+        generate(bundle, q, n_samples=21)
+    with pytest.raises(InputError, match="bias"):
+        generate(bundle, q, n_samples=1, bias=-1.0)
+
+
+def test_a_damaged_bundle_names_the_file(made, tmp_path):
+    bundle, *_ = made
+    bundle.save(tmp_path / "b")
+    (tmp_path / "b" / "decoder.pt").write_bytes(b"not a checkpoint")
+    with pytest.raises(ModelLoadError, match="decoder.pt: does not load"):
+        ModelBundle.load(tmp_path / "b")
+    with pytest.raises(ModelLoadError, match="not a trajsynth model bundle"):
+        ModelBundle.load(tmp_path / "nowhere")
+
+
+def test_pyfunc_predict_matches_generate_and_refuses_bad_rows(made):
+    from mlflow.exceptions import MlflowException
+
+    bundle, _, cloud, instruction, _ = made
+    q = point_cloud_query(cloud, instruction, bundle.grid, bundle.vocabulary)
+    df = predict(bundle, input_example(bundle, q), {"n_samples": 2, "seed": 3})
+    g = generate(bundle, q, n_samples=2, seed=3)
+    assert list(df["sample"]) == [0, 1]
+    np.testing.assert_allclose(np.array(df["waypoints"].tolist()), g.trajectories[:, :, 3:], atol=1e-8)
+    model = TrajsynthModel()
+    model.bundle = bundle
+    bad = input_example(bundle, q).drop(columns=["instruction"])
+    with pytest.raises(MlflowException, match="needs instruction") as e:
+        model.predict(None, bad)
+    assert e.value.get_http_status_code() == 400
+    with pytest.raises(MlflowException, match="selection must be one of"):
+        model.predict(None, input_example(bundle, q), {"selection": "best"})
