@@ -18,6 +18,7 @@ def main(cfg: DictConfig) -> float:
     models = Path(cfg.paths.models)
     with run_stage(cfg, inputs=[cfg.paths.processed, models / "encoder", models / "decoder"], use_torch=True) as (c, run):
         from trajsynth.data.processed import ProcessedDataset
+        from trajsynth.generation.card import model_card
         from trajsynth.generation.pyfunc import input_example
         from trajsynth.io import write_text
         from trajsynth.workflows import package as pk
@@ -27,7 +28,7 @@ def main(cfg: DictConfig) -> float:
                                  config_yaml=OmegaConf.to_yaml(cfg, resolve=True))
         reports = Path(c.paths.reports)
         scores, scores_from, row = pk.card_scores(reports, c.package.variant, pk.decoding_name(c))
-        card = pk.model_card(bundle, scores, scores_from=scores_from, row=row, commit=git_commit(c.paths.root))
+        card = model_card(bundle, scores, scores_from=scores_from, row=row, commit=git_commit(c.paths.root))
         bundle.save(c.paths.bundle, card)
         write_text(reports / "model_card.md", card)
         example = input_example(bundle, pk.example_query(ds, bundle, Path(c.paths.raw)))

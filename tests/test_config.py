@@ -14,7 +14,7 @@ from trajsynth.config import Config, validate
 from trajsynth.errors import ConfigError
 from trajsynth.paths import ROOT
 
-from .conftest import compose_config
+from .helpers.project import compose_config
 
 STAGES = ("download", "preprocess", "train_encoder", "export_contexts", "tsne", "train_decoder", "ablations", "report",
           "package", "generate")

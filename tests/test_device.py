@@ -5,11 +5,11 @@ from __future__ import annotations
 import pytest
 import torch
 
+from trajsynth.config import validate
 from trajsynth.device import resolve_device
 from trajsynth.errors import ConfigError
-from trajsynth.config import validate
 
-from .conftest import compose_config
+from .helpers.project import compose_config
 
 
 def test_auto_is_cuda_only_where_torch_sees_one():

@@ -20,7 +20,7 @@ from trajsynth.data.sources import acquire, check_source, dme_downloads
 from trajsynth.errors import ConfigError, DownloadError
 from trajsynth.paths import DME_EXPORT_DIR
 
-from .conftest import compose_config
+from .helpers.project import compose_config
 from .test_dme_npy import EXPECTED_PAIR, write_export
 
 REPO, COMMIT, FOLDER = "someone/Some_Repo", "0123456789abcdef0123456789abcdef01234567", "Processed_data"

@@ -16,7 +16,7 @@ import pytest
 
 from trajsynth.data.raw_reader import parse_demonstration, read_point_cloud
 
-from .conftest import VENV_BIN, run_in
+from .helpers.project import VENV_BIN, run_in
 from .helpers.browser import chromium, coloured_share, open_page, screenshot
 
 INSTRUCTION_EXTRA = " zzqx"  # a word no vocabulary has: the CLI must warn and go on
@@ -179,7 +179,9 @@ def test_pages_render_in_headless_chromium(tiny_pipeline, generated, tmp_path):
         images = driver.execute_script(
             "return Array.from(document.images).map(i => [i.complete, i.naturalWidth])")
         assert images and all(done and width > 0 for done, width in images)
-        assert "Table 5-3" in driver.find_element("tag name", "body").text
+        text = driver.find_element("tag name", "body").text
+        assert "Table 5-3" in text
+        assert "### " not in text and "**" not in text  # the Markdown is rendered, not shown as syntax
         assert screenshot(driver, tmp_path / "report.png").std() > 0.02  # text on the page, not a blank one
         figure = driver.find_element("tag name", "img")
         driver.execute_script("arguments[0].scrollIntoView()", figure)

@@ -4,7 +4,6 @@ format's round trip, and each refusal (no pipeline run needed: tests/helpers/bun
 from __future__ import annotations
 
 import json
-import warnings
 
 import numpy as np
 import pytest
@@ -15,10 +14,17 @@ from trajsynth.generation.bundle import ModelBundle, ModelLoadError
 from trajsynth.generation.export import write_outputs
 from trajsynth.generation.generate import generate, retrieve
 from trajsynth.generation.pyfunc import TrajsynthModel, input_example, predict
-from trajsynth.generation.query import (InputError, UnknownWordsWarning, export_row, instruction_bow,
-                                        point_cloud_query, read_row_file)
+from trajsynth.generation.query import (
+    InputError,
+    UnknownWordsWarning,
+    export_row,
+    instruction_bow,
+    point_cloud_query,
+    read_row_file,
+)
 
-from .helpers.bundle import cloud_file, tiny_bundle
+from .helpers.bundle import cloud_file, export_bundle, tiny_bundle
+from .helpers.project import needs_real_data
 
 
 @pytest.fixture(scope="module")
@@ -171,3 +177,24 @@ def test_pyfunc_predict_matches_generate_and_refuses_bad_rows(made):
     assert e.value.get_http_status_code() == 400
     with pytest.raises(MlflowException, match="selection must be one of"):
         model.predict(None, input_example(bundle, q), {"selection": "best"})
+
+
+@needs_real_data
+@pytest.mark.real_data
+def test_an_export_model_takes_the_exports_rows_and_refuses_text(tmp_path):
+    from trajsynth.generation.query import Query
+    from trajsynth.paths import DME_EXPORT_DIR
+
+    bundle, ds = export_bundle(DME_EXPORT_DIR)
+    j = int(ds.split_index("test", of="pairs")[0])
+    pc = read_row_file(DME_EXPORT_DIR / "pc_data_248.npy", j, bundle.pc_dim, "generate.grid")
+    bow = read_row_file(DME_EXPORT_DIR / "l_data_248.npy", j, bundle.bow_dim, "generate.bow")
+    np.testing.assert_array_equal(pc, ds.pc_grid[j])  # the row preprocess used for that pair
+    g = generate(bundle, Query(pc, bow), n_samples=2, seed=0)
+    assert g.trajectories.shape == (2, 25, 10) and np.isfinite(g.trajectories).all()
+    with pytest.raises(InputError, match="words are unknown"):
+        instruction_bow("push the button", bundle.vocabulary)
+    from trajsynth.generation.query import cloud_grid
+
+    with pytest.raises(InputError, match="takes the export's grid rows"):
+        cloud_grid(np.zeros((3, 3)), bundle.grid)

@@ -7,7 +7,7 @@ import yaml
 
 from trajsynth.data.processed import ProcessedDataset
 
-from .conftest import DME_EXPORT_DIR, needs_real_data, run_in
+from .helpers.project import DME_EXPORT_DIR, needs_real_data, run_in
 from .helpers.dme_export import fabricate_export, sha256_override
 
 

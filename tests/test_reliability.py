@@ -18,7 +18,7 @@ from mlflow.tracking import MlflowClient
 
 from trajsynth.data.processed import ProcessedDataset
 
-from .conftest import clone, project_env, run_in, seed_store
+from .helpers.project import clone, project_env, run_in, seed_store
 
 
 def _runs(root: Path, stage: str):

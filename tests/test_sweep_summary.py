@@ -22,7 +22,7 @@ from omegaconf import OmegaConf
 from trajsynth.tracking import sweep
 from trajsynth.tracking.sweep import SweepCallback, publish, summarise
 
-from .conftest import seed_store
+from .helpers.project import seed_store
 
 NAN = float("nan")
 

@@ -5,7 +5,7 @@ import json
 import pandas as pd
 from mlflow.tracking import MlflowClient
 
-from .conftest import run_in
+from .helpers.project import run_in
 
 
 def test_decoder_sweep_runs_two_jobs_under_one_parent_with_a_summary(prepared):

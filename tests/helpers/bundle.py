@@ -33,14 +33,26 @@ def tiny_bundle(raw_folder: Path, variant: str = "full") -> tuple[ModelBundle, o
     """(bundle, processed dataset) with the raw files written under ``raw_folder``."""
     raw = tiny_raw(raw_folder)
     ds = preprocess_raw(raw, PreprocessSettings(test_fraction=0.3), "synthetic")
+    return _untrained(ds, GRID, variant), ds
+
+
+def export_bundle(export_dir: Path) -> tuple[ModelBundle, object]:
+    """(bundle, processed dataset) of the DME export (grid rows and bags-of-words, no vocabulary)."""
+    from trajsynth.data.dme_npy import load_dme_npy
+    from trajsynth.data.preprocess import preprocess_dme
+
+    ds = preprocess_dme(load_dme_npy(export_dir), PreprocessSettings())
+    return _untrained(ds, grid=None), ds
+
+
+def _untrained(ds, grid, variant: str = "full") -> ModelBundle:
     torch.manual_seed(0)
     enc = DMEEncoder(EncoderConfig(pc_dim=ds.pc_grid.shape[1], lang_dim=ds.bow.shape[1], h_pc=16, h_lang=16,
                                    h_pair=16, h_traj1=16, h_traj2=16, embed_dim=8)).eval()
     dec = TrajectoryDecoder(DecoderConfig(context_dim=context_dim_for(variant, 8), hidden_size=16)).eval()
-    bundle = ModelBundle(enc, Generator(dec, variant, ds.norm_mean, ds.norm_std), build_library(ds, enc),
-                         "synthetic", list(ds.meta["vocabulary"]), GRID, pool_pairs=2,
-                         decoding=DefaultDecoding("pool", "pool", 6, 0.0), max_samples=20)
-    return bundle, ds
+    return ModelBundle(enc, Generator(dec, variant, ds.norm_mean, ds.norm_std), build_library(ds, enc),
+                       str(ds.meta.get("source")), list(ds.meta["vocabulary"]), grid, pool_pairs=2,
+                       decoding=DefaultDecoding("pool", "pool", 6, 0.0), max_samples=20)
 
 
 def cloud_file(raw_folder: Path, ds) -> tuple[Path, str]:

@@ -114,7 +114,6 @@ class ModelBundle:
     def load(cls, folder: str | Path) -> "ModelBundle":
         """Read a bundle folder; anything missing or unreadable is a :class:`ModelLoadError`
         naming the file."""
-        from ..models.encoder import DMEEncoder, EncoderConfig  # noqa: F401 - load_encoder builds it
         from ..workflows.decoder import load_model
         from ..workflows.encoder import load_encoder
 

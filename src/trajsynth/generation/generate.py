@@ -21,7 +21,7 @@ from ..data.records import GRIPPER, POSE
 from ..evaluation import methods
 from ..evaluation.decoding import Decoding, decode
 from ..metrics import dtw_mt_matrix
-from ..models.decoder import GRIPPER as G, ROT, TRANS, build_context, split_teacher_forcing
+from ..models.decoder import ROT, TRANS, build_context, split_teacher_forcing
 from ..models.mdn import mixture_nll
 from .bundle import ModelBundle
 from .query import InputError, Query
@@ -116,7 +116,7 @@ def log_likelihood(bundle: ModelBundle, trajs: np.ndarray, embedding: np.ndarray
     x, y = split_teacher_forcing(seq)
     params, _ = model(x, ctx)
     nll = (mixture_nll(params.trans, y[..., TRANS]) + mixture_nll(params.rot, y[..., ROT])
-           + torch.nn.functional.cross_entropy(params.gripper_logits.transpose(1, 2), y[..., G].argmax(-1),
+           + torch.nn.functional.cross_entropy(params.gripper_logits.transpose(1, 2), y[..., GRIPPER].argmax(-1),
                                                reduction="none"))  # (n, T-1)
     return (-nll.mean(dim=1)).cpu().double().numpy()
 

@@ -1,5 +1,7 @@
 """Render report sections as Markdown (figures linked) and as one self-contained HTML page
-(figures embedded as base64 PNG, no external files)."""
+(figures embedded as base64 PNG, no external files). The HTML page renders the same Markdown text
+(markdown-it-py, CommonMark with tables; raw HTML in the text is escaped, never passed through), so
+the page shows what the Markdown report says: headings, lists and emphasis, not their syntax."""
 
 from __future__ import annotations
 
@@ -8,7 +10,11 @@ import html
 import os
 from pathlib import Path
 
+from markdown_it import MarkdownIt
+
 from .build import Section
+
+_MARKDOWN = MarkdownIt("commonmark", {"html": False}).enable("table")
 
 CSS = """body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}
 table{border-collapse:collapse;font-size:13px;margin:.6em 0}td,th{border:1px solid #ccc;padding:3px 7px;text-align:right}
@@ -39,12 +45,11 @@ def _image(path: Path) -> str:
 
 def to_html(title: str, intro: str, sections: list[Section]) -> str:
     parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-             f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1><p>{html.escape(intro)}</p>"]
+             f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1>{_MARKDOWN.render(intro)}"]
     for s in sections:
         parts.append(f"<h2>{html.escape(s.title)}</h2>")
         for t in s.text:
-            body = "<br>".join(html.escape(line) for line in t.splitlines())
-            parts.append(f"<p>{body}</p>")
+            parts.append(_MARKDOWN.render(t))
         for name, table in s.tables:
             parts.append(f"<h4>{html.escape(name)}</h4>{table.to_html(border=0, na_rep='')}")
         for caption, path in s.figures:

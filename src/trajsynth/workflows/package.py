@@ -13,7 +13,6 @@ from ..config.schema import Config
 from ..data.processed import ProcessedDataset
 from ..evaluation.synthesis import Generator
 from ..generation.bundle import DefaultDecoding, ModelBundle, build_library
-from ..generation.card import model_card
 from ..generation.query import Query
 from .decoder import load_model
 from .encoder import load_encoder
