@@ -47,7 +47,7 @@ def generated(tiny_pipeline):
     cloud, instruction = test_pair(tiny_pipeline)
     proc = generate_cli(tiny_pipeline, f"generate.point_cloud={cloud}",
                         f"generate.instruction='{instruction}{INSTRUCTION_EXTRA}'", "generate.n_samples=3",
-                        "seed=7", "generate.out=generated", script=True)
+                        "seed=7", "threads=1", "generate.out=generated", script=True)
     return tiny_pipeline / "generated", proc, cloud, instruction
 
 
@@ -85,7 +85,8 @@ def test_generate_writes_every_output_and_reads_back(generated):
     assert "plotly" in (out / "trajectories.html").read_text()[:20000].lower()
 
 
-def test_the_mlflow_model_gives_the_cli_trajectories(tiny_pipeline, generated):
+def test_the_mlflow_model_gives_the_cli_trajectories(tiny_pipeline, generated, one_thread):
+    """Same seed, same thread count (float sums depend on it), same trajectories to the last digit."""
     import mlflow
 
     out, _, cloud, instruction = generated

@@ -86,6 +86,9 @@ def run(c) -> dict:
     from .generate import generate
     from .query import InputError
 
+    from ..stage import set_threads
+
+    set_threads(c.threads, use_torch=True)  # float sums depend on the thread count: fix it, as the stages do
     g = c.generate
     bundle = resolve_model(g.model, c.paths.bundle, resolve_uri(c.tracking.uri, c.paths.root))
     bundle.to_device(resolve_device(c.device))

@@ -4,6 +4,8 @@ write the model card, log the bundle as an ``mlflow.pyfunc`` model and register 
 from __future__ import annotations
 
 import json
+import shutil
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -96,10 +98,13 @@ def log_and_register(bundle_dir: Path, example: pd.DataFrame, *, uri: str, run_i
 
     mlflow.set_tracking_uri(uri)
     mlflow.set_registry_uri(uri)
-    with mlflow.start_run(run_id=run_id):
+    with tempfile.TemporaryDirectory() as tmp, mlflow.start_run(run_id=run_id):
+        code = Path(tmp) / "trajsynth"  # the package's source without bytecode and numba caches
+        shutil.copytree(ROOT / "src" / "trajsynth", code, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
         info = mlflow.pyfunc.log_model(
-            name="model", python_model=str(Path(__file__).parents[1] / "generation" / "mlflow_model.py"), artifacts={"bundle": str(bundle_dir), "model_card": str(bundle_dir / "MODEL_CARD.md")},
-            code_paths=[str(ROOT / "src" / "trajsynth")], signature=signature(), input_example=example,
+            name="model", python_model=str(code / "generation" / "mlflow_model.py"),
+            artifacts={"bundle": str(bundle_dir), "model_card": str(bundle_dir / "MODEL_CARD.md")},
+            code_paths=[str(code)], signature=signature(), input_example=example,
             pip_requirements=_requirements(), registered_model_name=name)
         mlflow.log_artifact(str(bundle_dir / "MODEL_CARD.md"))  # also on the run's page in the UI
     client = mlflow.MlflowClient(uri, uri)
