@@ -135,3 +135,22 @@ def test_stage_script_fails_fast_with_one_line(tmp_path, override, expected):
     assert not (tmp_path / "data").exists()  # nothing written
     assert elapsed < 4.0, f"took {elapsed:.1f}s"  # the bar is 2 s; the interpreter start is in this figure
     print(f"{override}: failed in {elapsed:.2f}s: {proc.stderr.strip().splitlines()[0]}")
+
+
+def test_stage_help_says_what_the_stage_does_reads_and_writes():
+    from trajsynth.config.help import stage_help
+
+    text = stage_help("train_decoder")
+    assert text.startswith("Stage `train_decoder`: the RNN-MDN")
+    assert "Reads:  data/processed, data/contexts\n" in text and "Writes: models/decoder," in text
+    assert "Tracked values" in text and "dropout" in text
+    assert "Stage of pipelines/real/dvc.yaml" in stage_help("crossval")
+    assert "not a pipeline stage" in stage_help("generate")
+
+
+def test_help_flag_opens_with_the_stage_description():
+    proc = subprocess.run([sys.executable, "src/package.py", "--help"], cwd=ROOT, capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.startswith("Stage `package`:") and "Writes: models/bundle" in proc.stdout
+    assert "== Config (the values this run would use) ==" in proc.stdout and "registered_name: trajsynth" in proc.stdout

@@ -15,3 +15,7 @@ def register() -> None:
         OmegaConf.register_new_resolver("repo_root", lambda: str(ROOT))
     if not OmegaConf.has_resolver("shared_root"):
         OmegaConf.register_new_resolver("shared_root", lambda: str(SHARED_DIR))
+    if not OmegaConf.has_resolver("stage_help"):
+        from .help import stage_help
+
+        OmegaConf.register_new_resolver("stage_help", stage_help)

@@ -1,0 +1,36 @@
+"""`python src/<stage>.py --help`: what the stage does (its script's docstring), what it reads and
+writes and the values DVC tracks for it (its entry in dvc.yaml), before Hydra's config listing."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import yaml
+
+from ..paths import ROOT
+
+
+def stage_help(stage: str, root: Path = ROOT) -> str:
+    script = root / "src" / f"{stage}.py"
+    lines = []
+    if script.exists():
+        lines.append((ast.get_docstring(ast.parse(script.read_text())) or "").strip())
+    for pipeline in ("dvc.yaml", "pipelines/real/dvc.yaml"):
+        entry = (yaml.safe_load((root / pipeline).read_text()) or {}).get("stages", {}).get(stage)
+        if entry is not None:
+            break
+    if entry is None:
+        lines.append(f"\n(`{stage}` is not a pipeline stage: `dvc repro` does not run it.)")
+        return "\n".join(lines)
+
+    def names(items, data_only=False):
+        paths = [next(iter(i)) if isinstance(i, dict) else str(i) for i in items or []]
+        return ", ".join(p for p in paths if not (data_only and p.startswith(("src/", "conf/"))))
+
+    outs = [*entry.get("outs", []), *entry.get("metrics", []), *entry.get("plots", [])]
+    lines += ["", f"Stage of {pipeline} ({entry['cmd']}).",
+              f"Reads:  {names(entry.get('deps'), data_only=True) or '(nothing but code and config)'}",
+              f"Writes: {names(outs)}",
+              f"Tracked values (params.yaml; `dvc params diff` shows a change): {names(entry.get('params'))}"]
+    return "\n".join(lines)
