@@ -157,7 +157,11 @@ def test_the_served_model_answers_and_refuses_with_4xx(tiny_pipeline, generated)
         bad = {"no instruction": {"dataframe_records": [{"point_cloud": points}]},
                "too many": {"dataframe_records": [{"point_cloud": points, "instruction": instruction}],
                             "params": {"n_samples": 1000}},
-               "wrong type": {"dataframe_records": [{"point_cloud": "abc", "instruction": instruction}]}}
+               "wrong type": {"dataframe_records": [{"point_cloud": "abc", "instruction": instruction}]},
+               "ragged cloud": {"dataframe_records": [{"point_cloud": [[0.0, 0.1, 0.2], [0.3, 0.4]],
+                                                       "instruction": instruction}]},
+               "NaN cloud": {"dataframe_records": [{"point_cloud": [[0.0, 0.1, None]], "instruction": instruction}]},
+               "empty cloud": {"dataframe_records": [{"point_cloud": [], "instruction": instruction}]}}
         for name, body in bad.items():
             r = requests.post(f"{url}/invocations", json=body, timeout=60)
             assert 400 <= r.status_code < 500, (name, r.status_code, r.text[:300])

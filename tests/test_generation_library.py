@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from trajsynth.data.raw_reader import parse_demonstration
@@ -175,6 +176,9 @@ def test_pyfunc_predict_matches_generate_and_refuses_bad_rows(made):
     with pytest.raises(MlflowException, match="needs instruction") as e:
         model.predict(None, bad)
     assert e.value.get_http_status_code() == 400
+    ragged = pd.DataFrame([{"point_cloud": [[0.0, 0.1, 0.2], [0.3]], "instruction": instruction}])
+    with pytest.raises(MlflowException, match="rows of one length"):
+        model.predict(None, ragged)
     with pytest.raises(MlflowException, match="selection must be one of"):
         model.predict(None, input_example(bundle, q), {"selection": "best"})
 

@@ -33,9 +33,10 @@ def resolve_model(model: str, bundle_path: str, tracking_uri: str):
     if model == "default":
         model = bundle_path
     path = Path(model)
-    if "://" not in model and not model.startswith(("models:/", "runs:/")) and (path / "bundle.json").exists():
+    is_uri = "://" in model or model.startswith(("models:/", "runs:/"))
+    if not is_uri and (path / "bundle.json").exists():
         return ModelBundle.load(path)
-    if "://" not in model and not model.startswith(("models:/", "runs:/")) and not (path / "MLmodel").exists():
+    if not is_uri and not (path / "MLmodel").exists():
         hint = " (run `dvc repro` to build the pipeline's model)" if model == bundle_path else ""
         raise ModelLoadError(f"generate.model: {model}: neither a model bundle nor an MLflow model{hint}")
     import mlflow

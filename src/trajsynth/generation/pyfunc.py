@@ -48,7 +48,10 @@ def row_query(bundle: ModelBundle, row: dict, i: int) -> Query:
 
     where = f"request row {i}"
     if given("point_cloud"):
-        points = np.asarray([np.asarray(p, dtype=np.float64) for p in row["point_cloud"]])
+        try:
+            points = np.asarray([np.asarray(p, dtype=np.float64) for p in row["point_cloud"]])
+        except (TypeError, ValueError):  # ragged rows, or not numbers
+            raise InputError(f"{where}: point_cloud must be a list of [x, y, z] numbers, rows of one length") from None
         pc, cloud = cloud_grid(points, bundle.grid, f"{where}: point_cloud"), points[:, :3]
     elif given("pc_grid"):
         pc, cloud = export_row(row["pc_grid"], bundle.pc_dim, f"{where}: pc_grid"), None
