@@ -18,24 +18,11 @@ def main(cfg: DictConfig) -> float:
     models = Path(cfg.paths.models)
     with run_stage(cfg, inputs=[cfg.paths.processed, models / "encoder", models / "decoder"], use_torch=True) as (c, run):
         from trajsynth.data.processed import ProcessedDataset
-        from trajsynth.generation.card import model_card
-        from trajsynth.generation.pyfunc import input_example
-        from trajsynth.io import write_text
-        from trajsynth.workflows import package as pk
+        from trajsynth.workflows.package import run_package
 
-        ds = ProcessedDataset.load(c.paths.processed)
-        bundle = pk.build_bundle(c, ds, models=models, data_hash=run.data_hash,
-                                 config_yaml=OmegaConf.to_yaml(cfg, resolve=True))
-        reports = Path(c.paths.reports)
-        scores, scores_from, row = pk.card_scores(reports, c.package.variant, pk.decoding_name(c))
-        card = model_card(bundle, scores, scores_from=scores_from, row=row, commit=git_commit(c.paths.root))
-        bundle.save(c.paths.bundle, card)
-        write_text(reports / "model_card.md", card)
-        example = input_example(bundle, pk.example_query(ds, bundle, Path(c.paths.raw)))
-        registered = pk.log_and_register(Path(c.paths.bundle), example, uri=run.uri, run_id=run.run_id,
-                                         name=c.package.registered_name,
-                                         tags={"data_source": c.data.source, "git_commit": git_commit(c.paths.root)})
-        pk.write_registration(reports / "registered_model.json", registered)
+        registered = run_package(c, ProcessedDataset.load(c.paths.processed), data_hash=run.data_hash,
+                                 config_yaml=OmegaConf.to_yaml(cfg, resolve=True), uri=run.uri, run_id=run.run_id,
+                                 commit=git_commit(c.paths.root))
         print(f"[package] {c.paths.bundle}; registered {registered['model_uri']} (run {run.run_id})")
     return float(registered["version"])
 

@@ -3,7 +3,6 @@ write the model card, log the bundle as an ``mlflow.pyfunc`` model and register 
 
 from __future__ import annotations
 
-import json
 import shutil
 import tempfile
 from pathlib import Path
@@ -125,11 +124,23 @@ def _requirements() -> list[str]:
                                             "matplotlib", "plotly", "pyyaml")]
 
 
-def write_registration(path: Path, registered: dict) -> None:
-    from ..io import write_json
+def run_package(c: Config, ds: ProcessedDataset, *, data_hash: str, config_yaml: str, uri: str, run_id: str,
+                commit: str) -> dict:
+    """The stage: bundle (paths.bundle), model card (also reports/model_card.md), the logged and
+    registered MLflow model, reports/registered_model.json; returns what was registered."""
+    from ..generation.card import model_card
+    from ..generation.pyfunc import input_example
+    from ..io import write_json, write_text
 
-    write_json(path, registered)
-
-
-def read_registration(path: Path) -> dict:
-    return json.loads(Path(path).read_text())
+    bundle = build_bundle(c, ds, models=Path(c.paths.models), data_hash=data_hash, config_yaml=config_yaml)
+    reports = Path(c.paths.reports)
+    scores, scores_from, row = card_scores(reports, c.package.variant, decoding_name(c))
+    card = model_card(bundle, scores, scores_from=scores_from, row=row, commit=commit)
+    bundle.save(c.paths.bundle, card)
+    write_text(reports / "model_card.md", card)
+    example = input_example(bundle, example_query(ds, bundle, Path(c.paths.raw)))
+    registered = log_and_register(Path(c.paths.bundle), example, uri=uri, run_id=run_id,
+                                  name=c.package.registered_name,
+                                  tags={"data_source": c.data.source, "git_commit": commit})
+    write_json(reports / "registered_model.json", registered)
+    return registered
