@@ -33,15 +33,19 @@ stages:
     cmd: python src/download.py
     deps:
       - src/download.py
-      - src/trajsynth/data/sources.py
-      - src/trajsynth/data/synthetic.py
-      - src/trajsynth/data/raw_writer.py
-      - src/trajsynth/data/download.py
-      - src/trajsynth/data/dme_npy.py
       - conf/download.yaml
       - conf/config.yaml
       - conf/data
       - conf/profile
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/io.py
+      - src/trajsynth/paths.py
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
     params:
       - defaults
       - seed
@@ -54,20 +58,19 @@ stages:
     deps:
       - data/raw
       - src/preprocess.py
-      - src/trajsynth/data/sources.py
-      - src/trajsynth/data/raw_reader.py
-      - src/trajsynth/data/dme_npy.py
-      - src/trajsynth/data/preprocess.py
-      - src/trajsynth/data/difficulty.py
-      - src/trajsynth/data/resample.py
-      - src/trajsynth/data/features.py
-      - src/trajsynth/data/offsets.py
-      - src/trajsynth/data/splits.py
-      - src/trajsynth/data/processed.py
       - conf/preprocess.yaml
       - conf/config.yaml
       - conf/data
       - conf/profile
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/io.py
+      - src/trajsynth/paths.py
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
     params:
       - defaults
       - seed
@@ -85,15 +88,23 @@ stages:
     deps:
       - data/processed
       - src/train_encoder.py
-      - src/trajsynth/device.py
-      - src/trajsynth/workflows/encoder.py
-      - src/trajsynth/models/encoder.py
-      - src/trajsynth/training/encoder_training.py
-      - src/trajsynth/training/checkpoint.py
-      - src/trajsynth/evaluation/baselines.py
-      - src/trajsynth/metrics/dtw.py
       - conf/train_encoder.yaml
       - conf/encoder
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/models
+      - src/trajsynth/paths.py
+      - src/trajsynth/plots
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/training
+      - src/trajsynth/workflows
     params:
       - defaults
       - seed
@@ -119,8 +130,20 @@ stages:
       - data/dtw
       - models/encoder
       - src/export_contexts.py
-      - src/trajsynth/workflows/encoder.py
-      - src/trajsynth/data/contexts.py
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/models
+      - src/trajsynth/paths.py
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/training
+      - src/trajsynth/workflows
     params:
       - defaults
       - seed
@@ -130,10 +153,24 @@ stages:
   tsne:
     cmd: python src/tsne.py
     deps:
+      - data/processed
       - data/contexts
       - src/tsne.py
-      - src/trajsynth/workflows/encoder.py
-      - src/trajsynth/plots/embedding.py
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/models
+      - src/trajsynth/paths.py
+      - src/trajsynth/plots
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/training
+      - src/trajsynth/workflows
     params:
       - defaults
       - seed
@@ -149,18 +186,23 @@ stages:
       - data/processed
       - data/contexts
       - src/train_decoder.py
-      - src/trajsynth/device.py
-      - src/trajsynth/workflows/decoder.py
-      - src/trajsynth/models/decoder.py
-      - src/trajsynth/models/mdn.py
-      - src/trajsynth/models/sampling.py
-      - src/trajsynth/training/decoder_training.py
-      - src/trajsynth/training/checkpoint.py
-      - src/trajsynth/evaluation
-      - src/trajsynth/metrics
-      - src/trajsynth/plots/trajectories.py
       - conf/train_decoder.yaml
       - conf/decoder
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/models
+      - src/trajsynth/paths.py
+      - src/trajsynth/plots
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/training
+      - src/trajsynth/workflows
     params:
       - defaults
       - seed
@@ -192,20 +234,25 @@ stages:
       - data/contexts
       - models/encoder
       - src/ablations.py
-      - src/trajsynth/device.py
-      - src/trajsynth/workflows/ablations.py
-      - src/trajsynth/workflows/decoder.py
-      - src/trajsynth/workflows/encoder.py
-      - src/trajsynth/data/groups.py
-      - src/trajsynth/models
-      - src/trajsynth/training/decoder_training.py
-      - src/trajsynth/evaluation
-      - src/trajsynth/metrics
-      - src/trajsynth/tracking/sweep.py
       - conf/ablations.yaml
       - conf/ablation
       - conf/hparams_search/ablations.yaml
       - conf/decoder
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/models
+      - src/trajsynth/paths.py
+      - src/trajsynth/plots
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/training
+      - src/trajsynth/workflows
     params:
       - defaults
       - seed
@@ -238,8 +285,18 @@ stages:
       - reports/figures/decoder
       - reports/tables/decoder
       - src/report.py
-      - src/trajsynth/workflows/report.py
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/io.py
+      - src/trajsynth/paths.py
+      - src/trajsynth/plots
       - src/trajsynth/report
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/workflows
     outs:
       - reports/report.md:
           cache: false
@@ -257,18 +314,23 @@ stages:
       - models/decoder
       - reports/tables/decoder  # the model card's scores (Table 5-3)
       - src/package.py
-      - src/trajsynth/generation
-      - src/trajsynth/workflows/package.py
-      - src/trajsynth/workflows/encoder.py
-      - src/trajsynth/workflows/decoder.py
-      - src/trajsynth/models
-      - src/trajsynth/evaluation
-      - src/trajsynth/metrics
-      - src/trajsynth/data/features.py
-      - src/trajsynth/data/raw_reader.py
-      - src/trajsynth/data/raw_writer.py
-      - src/trajsynth/stage.py
       - conf/package.yaml
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/generation
+      - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/models
+      - src/trajsynth/paths.py
+      - src/trajsynth/plots
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/training
+      - src/trajsynth/workflows
     params:
       - seed
       - package

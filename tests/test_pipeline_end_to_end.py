@@ -37,6 +37,10 @@ def test_every_stage_has_a_finished_mlflow_run(tiny_pipeline):
     stages = {r.data.tags.get("stage") for r in runs if "mlflow.parentRunId" not in r.data.tags}
     assert stages >= set(STAGE_OUTPUTS)
     assert all(r.info.status == "FINISHED" for r in runs)
+    for r in runs:  # the fields MLflow's UI shows: user, source, version
+        t = r.data.tags
+        assert t["mlflow.user"] and t["mlflow.source.type"] == "LOCAL", t
+        assert t["mlflow.source.name"] == f"src/{t['stage']}.py" and len(t["mlflow.source.git.commit"]) == 40, t
 
 
 def test_report_names_the_run_ids_it_used_and_sets_thesis_figures_beside_ours(tiny_pipeline):

@@ -19,6 +19,12 @@ def test_decoder_sweep_runs_two_jobs_under_one_parent_with_a_summary(prepared):
     assert len(parent) == 1 and len(children) == 2
     assert {r.data.tags["mlflow.parentRunId"] for r in children} == {parent[0].info.run_id}
     assert sorted(float(r.data.params["dropout"]) for r in children) == [0.0, 0.2]
+    # the UI's own fields: readable child names, user, source and commit
+    assert sorted(r.info.run_name.split(",")[0] for r in children) == ["dropout=0", "dropout=0.2"]
+    for r in [*children, *parent]:
+        t = r.data.tags
+        assert t["mlflow.source.name"] == "src/train_decoder.py" and t["mlflow.source.type"] == "LOCAL"
+        assert t["mlflow.user"] and len(t["mlflow.source.git.commit"]) == 40
     summaries = list((prepared / "logs" / "multirun").rglob("summary.csv"))
     assert len(summaries) == 1
     table = pd.read_csv(summaries[0])

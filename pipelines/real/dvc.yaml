@@ -9,12 +9,18 @@ stages:
     cmd: python src/download.py experiment=real_data
     deps:
       - src/download.py
-      - src/trajsynth/data/sources.py
-      - src/trajsynth/data/dme_npy.py
-      - src/trajsynth/data/download.py
       - conf/download.yaml
       - conf/data/dme_npy.yaml  # the export's location, pinned commit and checksums
       - conf/experiment/real_data.yaml
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/io.py
+      - src/trajsynth/paths.py
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
     params:
       - seed
     outs:
@@ -26,16 +32,17 @@ stages:
     deps:
       - data/real/raw
       - src/preprocess.py
-      - src/trajsynth/data/sources.py
-      - src/trajsynth/data/dme_npy.py
-      - src/trajsynth/data/preprocess.py
-      - src/trajsynth/data/difficulty.py
-      - src/trajsynth/data/resample.py
-      - src/trajsynth/data/offsets.py
-      - src/trajsynth/data/splits.py
-      - src/trajsynth/data/processed.py
       - conf/preprocess.yaml
       - conf/experiment/real_data.yaml
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/io.py
+      - src/trajsynth/paths.py
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
     params:
       - seed
       - data.test_fraction
@@ -52,16 +59,24 @@ stages:
     deps:
       - data/real/processed
       - src/train_encoder.py
-      - src/trajsynth/device.py
-      - src/trajsynth/workflows/encoder.py
-      - src/trajsynth/models
-      - src/trajsynth/training
-      - src/trajsynth/evaluation
-      - src/trajsynth/metrics
-      - src/trajsynth/stage.py
       - conf/train_encoder.yaml
       - conf/encoder
       - conf/experiment/real_data.yaml
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/models
+      - src/trajsynth/paths.py
+      - src/trajsynth/plots
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/training
+      - src/trajsynth/workflows
     params:
       - seed
       - threads
@@ -84,10 +99,21 @@ stages:
       - data/real/dtw
       - models/real/encoder
       - src/export_contexts.py
-      - src/trajsynth/workflows/encoder.py
-      - src/trajsynth/data/contexts.py
-      - src/trajsynth/models
       - conf/experiment/real_data.yaml
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/models
+      - src/trajsynth/paths.py
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/training
+      - src/trajsynth/workflows
     params:
       - seed
     outs:
@@ -100,17 +126,24 @@ stages:
       - data/real/processed
       - data/real/contexts
       - src/train_decoder.py
-      - src/trajsynth/device.py
-      - src/trajsynth/workflows/decoder.py
-      - src/trajsynth/models
-      - src/trajsynth/training
-      - src/trajsynth/evaluation
-      - src/trajsynth/metrics
-      - src/trajsynth/plots
-      - src/trajsynth/stage.py
       - conf/train_decoder.yaml
       - conf/decoder
       - conf/experiment/real_data.yaml
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/models
+      - src/trajsynth/paths.py
+      - src/trajsynth/plots
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/training
+      - src/trajsynth/workflows
     params:
       - seed
       - threads
@@ -139,23 +172,26 @@ stages:
       - data/real/processed
       - data/real/dtw
       - src/crossval.py
-      - src/trajsynth/device.py
-      - src/trajsynth/workflows/crossval.py
-      - src/trajsynth/workflows/encoder.py
-      - src/trajsynth/data/groups.py
-      - src/trajsynth/data/preprocess.py
-      - src/trajsynth/data/offsets.py
-      - src/trajsynth/models
-      - src/trajsynth/training
-      - src/trajsynth/evaluation
-      - src/trajsynth/metrics
-      - src/trajsynth/tracking
-      - src/trajsynth/stage.py
       - conf/crossval.yaml
       - conf/hparams_search/crossval.yaml
       - conf/encoder
       - conf/decoder
       - conf/experiment/real_data.yaml
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/models
+      - src/trajsynth/paths.py
+      - src/trajsynth/plots
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/training
+      - src/trajsynth/workflows
     params:
       - seed
       - device
@@ -177,11 +213,23 @@ stages:
     deps:
       - reports/real/crossval
       - src/headline.py
-      - src/trajsynth/workflows/crossval.py
-      - src/trajsynth/evaluation
-      - src/trajsynth/plots
-      - src/trajsynth/report/build.py  # the verdict's wording
       - conf/headline.yaml
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/models
+      - src/trajsynth/paths.py
+      - src/trajsynth/plots
+      - src/trajsynth/report
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/training
+      - src/trajsynth/workflows
     params:
       - seed
       - evaluate.n_folds
@@ -212,8 +260,18 @@ stages:
       - reports/real/validation.csv
       - reports/real/target.json
       - src/report.py
-      - src/trajsynth/workflows/report.py
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/io.py
+      - src/trajsynth/paths.py
+      - src/trajsynth/plots
       - src/trajsynth/report
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/workflows
     outs:
       - reports/real/report.md:
           cache: false
@@ -233,18 +291,23 @@ stages:
       - reports/real/headline.csv  # the model card's scores (cross-validated)
       - conf/experiment/real_data.yaml
       - src/package.py
-      - src/trajsynth/generation
-      - src/trajsynth/workflows/package.py
-      - src/trajsynth/workflows/encoder.py
-      - src/trajsynth/workflows/decoder.py
-      - src/trajsynth/models
-      - src/trajsynth/evaluation
-      - src/trajsynth/metrics
-      - src/trajsynth/data/features.py
-      - src/trajsynth/data/raw_reader.py
-      - src/trajsynth/data/raw_writer.py
-      - src/trajsynth/stage.py
       - conf/package.yaml
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/generation
+      - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/models
+      - src/trajsynth/paths.py
+      - src/trajsynth/plots
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/training
+      - src/trajsynth/workflows
     params:
       - seed
       - package

@@ -115,6 +115,37 @@ def checkpoint_dir(c: Config, data_hash: str) -> Path:
     return Path(c.paths.logs) / "checkpoints" / f"{c.stage}-{config_hash(c, data_hash)}"
 
 
+def mlflow_system_tags(root: str | Path, commit: str) -> dict[str, str]:
+    """The tags MLflow's fluent API sets and its UI shows (user, source, version): a run made with
+    ``MlflowClient.create_run`` gets none of them by itself."""
+    import getpass
+
+    script = Path(sys.argv[0]).resolve() if sys.argv and sys.argv[0] else None
+    try:
+        source = str(script.relative_to(Path(root).resolve())) if script else "unknown"
+    except ValueError:
+        source = str(script)
+    tags = {"mlflow.user": getpass.getuser(), "mlflow.source.name": source, "mlflow.source.type": "LOCAL"}
+    if commit and not commit.startswith("unknown"):
+        tags["mlflow.source.git.commit"] = commit.removesuffix("-dirty")
+    return tags
+
+
+def run_name(stage: str) -> str:
+    """The stage's name; for a job of a sweep, the job's overrides (``dropout=0.2``), which tell the
+    children of one parent run apart in the UI."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+        from hydra.types import RunMode
+
+        hc = HydraConfig.get()
+        if hc.mode == RunMode.MULTIRUN and hc.job.override_dirname:
+            return hc.job.override_dirname
+    except Exception:  # noqa: BLE001 - no Hydra context (a library call): the stage's name
+        pass
+    return stage
+
+
 def _sweep_parent() -> tuple[str | None, str | None]:
     """(parent run id, sweep name) when this job is part of a Hydra multirun."""
     try:
@@ -206,13 +237,15 @@ class StageRunContext:
         run_id_file = self.checkpoints / "mlflow_run_id"
         resume = run_id_file.read_text().strip() if self.resumable and run_id_file.exists() else None
         parent, sweep = _sweep_parent()
-        tags = {"stage": self.c.stage, "dvc_stage": self.c.stage, "git_commit": git_commit(self.c.paths.root),
-                "data_hash": self.data_hash, "data_source": self.c.data.source, "config_hash": self.checkpoints.name}
+        commit = git_commit(self.c.paths.root)
+        tags = {"stage": self.c.stage, "dvc_stage": self.c.stage, "git_commit": commit,
+                "data_hash": self.data_hash, "data_source": self.c.data.source, "config_hash": self.checkpoints.name,
+                **mlflow_system_tags(self.c.paths.root, commit)}
         if parent:
             tags["mlflow.parentRunId"] = parent
         if sweep:
             tags["sweep"] = sweep
-        self.run = StageRun.start(client, exp_id, name=self.c.stage, tags=tags, resume_run_id=resume)
+        self.run = StageRun.start(client, exp_id, name=run_name(self.c.stage), tags=tags, resume_run_id=resume)
         if self.resumable:
             self.checkpoints.mkdir(parents=True, exist_ok=True)
             run_id_file.write_text(self.run.run_id + "\n")

@@ -65,9 +65,13 @@ class SweepCallback(Callback):
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         sweep_dir = Path(config.hydra.sweep.dir)
         sweep_dir.mkdir(parents=True, exist_ok=True)
+        from ..stage import git_commit, mlflow_system_tags
+
         _, client, exp_id = _store(config)
-        run = client.create_run(exp_id, run_name=f"{config.stage}-sweep",
-                                tags={"stage": str(config.stage), "sweep": sweep_dir.name, "sweep_parent": "true"})
+        root = config.paths.root
+        tags = {"stage": str(config.stage), "sweep": sweep_dir.name, "sweep_parent": "true",
+                **mlflow_system_tags(root, git_commit(root))}
+        run = client.create_run(exp_id, run_name=f"{config.stage}-sweep", tags=tags)
         (sweep_dir / "parent_run_id").write_text(run.info.run_id + "\n")
         print(f"[sweep] parent MLflow run {run.info.run_id}; jobs in {sweep_dir}", flush=True)
 
