@@ -8,7 +8,6 @@ from __future__ import annotations
 
 from pathlib import Path
 
-import numpy as np
 import torch
 
 from trajsynth.data.preprocess import PreprocessSettings, preprocess_raw
@@ -60,12 +59,3 @@ def cloud_file(raw_folder: Path, ds) -> tuple[Path, str]:
     j = int(ds.split_index("test", of="pairs")[0])
     p = ds.pairs.iloc[j]
     return raw_folder / p.object_id / f"pointcloud_{p.object_id}_{p.part_id}", str(p.instruction)
-
-
-def some_trajectories(n: int = 3, T: int = 25, seed: int = 0) -> np.ndarray:
-    rng = np.random.default_rng(seed)
-    t = np.zeros((n, T, 10))
-    t[:, :, 0] = 1
-    t[:, :, 3:6] = np.cumsum(rng.normal(0, 0.01, (n, T, 3)), axis=1)
-    t[:, :, 9] = 1
-    return t
