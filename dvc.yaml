@@ -1,6 +1,10 @@
 # The pipeline. Every stage runs one Hydra script; its values come from params.yaml
 # (through conf/params.yaml), so `params:` below lists exactly the keys each stage reads
-# and `dvc repro` reruns the stages whose params or deps changed.
+# and `dvc repro` reruns the stages whose params or deps changed. The one metrics file is
+# reports/summary.json (the report stage's dozen headline numbers, so `dvc exp show` fits a
+# screen); each stage's full numbers (reports/metrics/, the tables) are plain outputs. Each
+# stage also writes reports/runs/<stage>.json, the MLflow run behind its outputs, which the
+# report cites. Nothing is `persist`: every stage can be restored from DVC's run-cache.
 plots:
   - encoder_loss:
       template: linear
@@ -36,7 +40,6 @@ stages:
       - conf/download.yaml
       - conf/config.yaml
       - conf/data
-      - conf/profile
       - src/trajsynth/__init__.py
       - src/trajsynth/config
       - src/trajsynth/data
@@ -44,6 +47,7 @@ stages:
       - src/trajsynth/errors.py
       - src/trajsynth/io.py
       - src/trajsynth/paths.py
+      - src/trajsynth/progress.py
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
     params:
@@ -52,6 +56,8 @@ stages:
       - data
     outs:
       - data/raw
+      - reports/runs/download.json:
+          cache: false
 
   preprocess:
     cmd: python src/preprocess.py
@@ -61,7 +67,6 @@ stages:
       - conf/preprocess.yaml
       - conf/config.yaml
       - conf/data
-      - conf/profile
       - src/trajsynth/__init__.py
       - src/trajsynth/config
       - src/trajsynth/data
@@ -69,6 +74,7 @@ stages:
       - src/trajsynth/errors.py
       - src/trajsynth/io.py
       - src/trajsynth/paths.py
+      - src/trajsynth/progress.py
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
     params:
@@ -79,17 +85,45 @@ stages:
       - preprocess
     outs:
       - data/processed
-    metrics:
       - reports/metrics/data_card.json:
+          cache: false
+      - reports/runs/preprocess.json:
+          cache: false
+
+  dtw_matrix:  # DTW-MT between every two demonstrations: the encoder's loss, every expert lookup
+    cmd: python src/dtw_matrix.py
+    deps:
+      - data/processed
+      - src/dtw_matrix.py
+      - conf/dtw_matrix.yaml
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/paths.py
+      - src/trajsynth/progress.py
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/workflows
+    params:
+      - defaults
+      - seed
+      - threads
+    outs:
+      - data/dtw
+      - reports/runs/dtw_matrix.json:
           cache: false
 
   train_encoder:
     cmd: python src/train_encoder.py
     deps:
       - data/processed
+      - data/dtw
       - src/train_encoder.py
       - conf/train_encoder.yaml
-      - conf/encoder
       - src/trajsynth/__init__.py
       - src/trajsynth/config
       - src/trajsynth/data
@@ -100,6 +134,7 @@ stages:
       - src/trajsynth/metrics
       - src/trajsynth/models
       - src/trajsynth/paths.py
+      - src/trajsynth/progress.py
       - src/trajsynth/plots
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
@@ -111,13 +146,13 @@ stages:
       - threads
       - device
       - train_encoder
+      - encoder
     outs:
       - models/encoder
-      - data/dtw:
-          persist: true  # the DTW-MT matrix: kept between runs, recomputed only when the demonstrations change
       - reports/figures/encoder
-    metrics:
       - reports/metrics/encoder.json:
+          cache: false
+      - reports/runs/train_encoder.json:
           cache: false
     plots:
       - reports/plots/encoder_curves.json:
@@ -140,6 +175,8 @@ stages:
       - src/trajsynth/metrics
       - src/trajsynth/models
       - src/trajsynth/paths.py
+      - src/trajsynth/plots
+      - src/trajsynth/progress.py
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
       - src/trajsynth/training
@@ -149,6 +186,8 @@ stages:
       - seed
     outs:
       - data/contexts
+      - reports/runs/export_contexts.json:
+          cache: false
 
   tsne:
     cmd: python src/tsne.py
@@ -176,6 +215,8 @@ stages:
       - seed
     outs:
       - reports/figures/tsne
+      - reports/runs/tsne.json:
+          cache: false
     plots:
       - reports/plots/tsne.json:
           cache: false
@@ -187,7 +228,6 @@ stages:
       - data/contexts
       - src/train_decoder.py
       - conf/train_decoder.yaml
-      - conf/decoder
       - src/trajsynth/__init__.py
       - src/trajsynth/config
       - src/trajsynth/data
@@ -198,6 +238,7 @@ stages:
       - src/trajsynth/metrics
       - src/trajsynth/models
       - src/trajsynth/paths.py
+      - src/trajsynth/progress.py
       - src/trajsynth/plots
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
@@ -209,6 +250,7 @@ stages:
       - threads
       - device
       - train_decoder
+      - decoder
       - alpha
       - beta
       - gamma
@@ -220,8 +262,9 @@ stages:
       - models/decoder
       - reports/figures/decoder
       - reports/tables/decoder
-    metrics:
       - reports/metrics/decoder.json:
+          cache: false
+      - reports/runs/train_decoder.json:
           cache: false
     plots:
       - reports/plots/decoder_curves.json:
@@ -237,7 +280,6 @@ stages:
       - conf/ablations.yaml
       - conf/ablation
       - conf/hparams_search/ablations.yaml
-      - conf/decoder
       - src/trajsynth/__init__.py
       - src/trajsynth/config
       - src/trajsynth/data
@@ -248,6 +290,7 @@ stages:
       - src/trajsynth/metrics
       - src/trajsynth/models
       - src/trajsynth/paths.py
+      - src/trajsynth/progress.py
       - src/trajsynth/plots
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
@@ -260,6 +303,7 @@ stages:
       - ablations
       - evaluate.val_fraction
       - train_decoder
+      - decoder
       - alpha
       - beta
       - gamma
@@ -270,13 +314,22 @@ stages:
     outs:
       - reports/ablations.csv:
           cache: false
-    metrics:
       - reports/metrics/ablations.json:
+          cache: false
+      - reports/runs/ablations.json:
           cache: false
 
   report:
     cmd: python src/report.py
     deps:
+      - reports/runs/download.json  # the runs the report cites
+      - reports/runs/preprocess.json
+      - reports/runs/dtw_matrix.json
+      - reports/runs/train_encoder.json
+      - reports/runs/export_contexts.json
+      - reports/runs/tsne.json
+      - reports/runs/train_decoder.json
+      - reports/runs/ablations.json
       - reports/metrics/data_card.json
       - reports/metrics/encoder.json
       - reports/metrics/decoder.json
@@ -304,6 +357,11 @@ stages:
           cache: false
       - reports/figures/report:
           cache: false
+      - reports/runs/report.json:
+          cache: false
+    metrics:  # the only one: the pipeline's headline numbers, what `dvc exp show` shows
+      - reports/summary.json:
+          cache: false
 
   package:  # the model people use: bundle + model card + an MLflow pyfunc model, registered as `trajsynth`
     cmd: python src/package.py
@@ -326,6 +384,7 @@ stages:
       - src/trajsynth/metrics
       - src/trajsynth/models
       - src/trajsynth/paths.py
+      - src/trajsynth/progress.py
       - src/trajsynth/plots
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
@@ -344,4 +403,6 @@ stages:
       - reports/model_card.md:
           cache: false
       - reports/registered_model.json:
+          cache: false
+      - reports/runs/package.json:
           cache: false

@@ -1,10 +1,11 @@
-# The single source of every tracked value. Each stage's Hydra config reads this file
-# (conf/params.yaml links here) after the group defaults in conf/; DVC tracks the keys
-# each stage lists in dvc.yaml. Edit here, or: dvc exp run -S dropout=0.2
+# The single source of every tracked value: every stage's Hydra config reads this file
+# (conf/params.yaml links here) after the group defaults in conf/, and DVC tracks the keys
+# each stage lists in dvc.yaml, so what DVC records is what the stage runs with.
+# Edit here, or: dvc exp run -S dropout=0.2. A profile (conf/profile) is written into this file
+# before a run: python -m trajsynth.config.profile quick (README "Configuration").
 defaults:
   - data: synthetic        # data source: synthetic | robobarista | dme_npy
   - _self_
-  - profile: full          # full | quick (quick: the whole pipeline in a few minutes)
 
 seed: 0                    # every random source derives from it
 threads: 0                 # torch/numba threads per process; 0 = all cores
@@ -37,6 +38,15 @@ preprocess:
   encoder_waypoints: 15
   decoder_waypoints: 25
 
+encoder:                    # the Deep Multimodal Embedding's sizes (thesis Section 4-2)
+  embed_dim: 25             # M, the shared embedding size
+  h_pc: 150
+  h_lang: 175
+  h_pair: 100
+  h_traj1: 100
+  h_traj2: 75
+  activation: relu
+
 train_encoder:
   iterations: 20000
   batch_size: 256
@@ -49,6 +59,11 @@ train_encoder:
   margin_scale: 0.2
   eval_every: 500
   checkpoint_every: 1000
+
+decoder:                    # the LSTM mixture-density decoder (thesis Section 3-1-1): 2 x 256 LSTM, skip connections
+  hidden_size: 256          # LSTM units per layer (Section 5-4-1)
+  num_layers: 2
+  eps: 1.0e-4               # Sigma = L L^T + eps I (Equation 3-12)
 
 train_decoder:
   epochs: 100

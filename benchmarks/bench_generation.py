@@ -21,9 +21,11 @@ import numpy as np
 import torch
 import yaml
 
+from trajsynth.config import load_config
 from trajsynth.evaluation.decoding import Decoding, decode
 from trajsynth.evaluation.synthesis import Generator
-from trajsynth.models.decoder import DecoderConfig, TrajectoryDecoder
+from trajsynth.models.decoder import TrajectoryDecoder
+from trajsynth.workflows.decoder import decoder_config
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -40,7 +42,7 @@ def main() -> None:
     decodings = [Decoding(name="samples (thesis)", n_candidates=evaluate["n_samples"])]
     decodings += [Decoding(**d) for d in evaluate["decodings"]]
     emb_dim = 25
-    model = TrajectoryDecoder(DecoderConfig(context_dim=emb_dim + 7)).eval()
+    model = TrajectoryDecoder(decoder_config(load_config("train_decoder"), "full", emb_dim)).eval()
     gen = Generator(model, "full", norm_mean=np.zeros(7), norm_std=np.full(7, 0.05))
     rng = np.random.default_rng(0)
     emb = rng.normal(size=(1, emb_dim)).astype(np.float32)

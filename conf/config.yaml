@@ -5,10 +5,9 @@ defaults:
   - trajsynth_schema      # structured config: types and keys checked at compose time
   - paths: default        # every path derives from the repository root
   - hydra: default        # no output folders in the repo; multirun under logs/
-  - encoder: dme
-  - decoder: rnn_mdn
   - tracking: default
-  - params                # params.yaml: the data source, the profile and every tracked knob
+  - params                # params.yaml: the data source and every tracked value
+  - profile: null         # profile=quick|tiny, ad hoc only; DVC runs read the profile written into params.yaml
   - optional experiment: null   # experiment=<name>: conf/experiment files hold only what they change
   - optional ablation: null     # ablation=<name>: one of the thesis's ablations (conf/ablation)
   - hparams_search: null        # hparams_search=<name>: a sweep declared in config

@@ -8,6 +8,8 @@ defaults:
 stage: generate
 generate:
   model: default            # default: paths.bundle (the pipeline's); a bundle folder; models:/trajsynth/<v>; runs:/<id>/model
+  grid_row: 0
+  bow_row: 0
   n_samples: 5
   out: generated
   figures: true

@@ -31,7 +31,7 @@ from trajsynth.evaluation.decoding import Decoding, decode  # noqa: E402
 from trajsynth.evaluation.selection import mbr_select  # noqa: E402
 from trajsynth.metrics import dtw_mt  # noqa: E402
 from trajsynth.workflows.crossval import fold_settings, fold_split  # noqa: E402
-from trajsynth.workflows.encoder import dtw_matrix  # noqa: E402
+from trajsynth.workflows.dtw import DTW_FILE, load_dtw_matrix  # noqa: E402
 
 
 def main() -> None:
@@ -43,7 +43,7 @@ def main() -> None:
         c = validate(compose(config_name="crossval", overrides=["experiment=real_data", f"evaluate.fold={args.fold}"]))
     torch.set_num_threads(max(1, c.threads))
     ds = ProcessedDataset.load(c.paths.processed)
-    dtw15 = dtw_matrix(ds.traj15, Path(c.paths.dtw) / "dtw_mt.npz", write=False)
+    dtw15 = load_dtw_matrix(Path(c.paths.dtw) / DTW_FILE, ds.traj15)
     split = fold_split(c, ds, args.fold)
     s = dataclasses.replace(fold_settings(c, ds, args.fold), models=["full"], decodings=[], guided=False)
     fitted = crossval.fit_fold(ds, dtw15, split, s)

@@ -6,6 +6,8 @@ cd "$(dirname "$0")/.."
 PY=${PYTHON:-$(command -v python3.11 || command -v python3)}
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
 .venv/bin/python -m pip install --quiet --disable-pip-version-check -e '.[dev]'
+# ruff and nbstripout at every commit (.pre-commit-config.yaml: local hooks, nothing downloaded)
+if [ -d .git ]; then .venv/bin/pre-commit install >/dev/null; fi
 # The page tests open HTML in a real headless browser: Debian's Chromium and its driver.
 if ! command -v chromium >/dev/null || ! command -v chromedriver >/dev/null; then
   if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi

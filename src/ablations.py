@@ -7,27 +7,24 @@ beside the test scores (test/). Each call of main() is one job of the sweep.
     python src/ablations.py seed=0,1,2       # every ablation with three seeds
 """
 
-from pathlib import Path
+import logging
 
 import hydra
 from omegaconf import DictConfig
 
-from trajsynth.stage import output_dirs, run_stage
+from trajsynth.stage import run_stage
+
+log = logging.getLogger(__name__)
 
 
 @hydra.main(config_path="../conf", config_name="ablations", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     with run_stage(cfg, inputs=[cfg.paths.processed, cfg.paths.contexts], resumable=True, use_torch=True) as (c, run):
-        from trajsynth.data.contexts import Contexts
-        from trajsynth.data.processed import ProcessedDataset
-        from trajsynth.workflows.ablations import run_job
+        from trajsynth.workflows.ablations import run_ablations
 
-        metrics = run_job(c, ProcessedDataset.load(c.paths.processed), Contexts.load(c.paths.contexts),
-                          models=output_dirs(c)[0], checkpoints=run.checkpoints, log=run.logger(),
-                          encoder_path=Path(c.paths.models) / "encoder" / "encoder.pt")
-        run.log_metrics(metrics)
-        print(f"[ablations] {c.ablation}: validation DTW-MT {metrics.get('val/dtw_mt_from_nn', float('nan')):.2f} "
-              f"(test {metrics.get('test/dtw_mt_from_nn', float('nan')):.2f})")
+        metrics = run_ablations(c, run)
+        log.info(f"[ablations] {c.ablation}: validation DTW-MT {metrics.get('val/dtw_mt_from_nn', float('nan')):.2f} "
+                 f"(test {metrics.get('test/dtw_mt_from_nn', float('nan')):.2f})")
     # a sweeper optimises the validation score, never the test one
     return metrics.get("val/dtw_mt_from_nn", float("nan"))
 

@@ -8,34 +8,26 @@ the thesis protocol, into <paths.reports>/crossval/fold_<k>/.
     python src/crossval.py evaluate.fold=2 hparams_search=null hydra.mode=RUN   # one fold alone
 """
 
-from pathlib import Path
+import logging
 
 import hydra
 from omegaconf import DictConfig
 
 from trajsynth.stage import run_stage
 
+log = logging.getLogger(__name__)
+
 
 @hydra.main(config_path="../conf", config_name="crossval", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     with run_stage(cfg, inputs=[cfg.paths.processed, cfg.paths.dtw], use_torch=True) as (c, run):
-        from trajsynth.data.processed import ProcessedDataset
-        from trajsynth.workflows.crossval import run_crossval_fold
-        from trajsynth.workflows.encoder import dtw_matrix
+        from trajsynth.workflows.crossval import run_crossval
 
-        ds = ProcessedDataset.load(c.paths.processed)
-        dtw15 = dtw_matrix(ds.traj15, Path(c.paths.dtw) / "dtw_mt.npz", write=False)
-        out = Path(c.paths.reports) / "crossval"
-        result = run_crossval_fold(c, ds, dtw15, out, log=run.log_metrics)
-        fair = result.scores.query("protocol == 'fair'").groupby(["method", "metric"])["value"].mean()
-        metrics = {f"fair/{m}/{k}": float(v) for (m, k), v in fair.items()}
-        run.log_metrics(metrics)
-        run.log_artifact(out / f"fold_{c.evaluate.fold}")
-        main_model = f"fair/rnn_mdn_{c.evaluate.models[-1]}/dtw_mt"
-        print(f"[crossval] fold {c.evaluate.fold}: " + ", ".join(
-            f"{m} {fair.get((m, 'dtw_mt'), float('nan')):.2f}" for m in ("stand_still", "dme_nn", "raw_feature_nn", "raw_pool_mbr", *(
-                f"rnn_mdn_{v}" for v in c.evaluate.models))))
-    return metrics.get(main_model, float("nan"))
+        metrics = run_crossval(c, run)
+        log.info(f"[crossval] fold {c.evaluate.fold}: " + ", ".join(
+            f"{m} {metrics.get(f'fair/{m}/dtw_mt', float('nan')):.2f}" for m in (
+                "stand_still", "dme_nn", "raw_feature_nn", "raw_pool_mbr", *(f"rnn_mdn_{v}" for v in c.evaluate.models))))
+    return metrics.get(f"fair/rnn_mdn_{c.evaluate.models[-1]}/dtw_mt", float("nan"))
 
 
 if __name__ == "__main__":

@@ -5,11 +5,15 @@
     python src/download.py data=robobarista data.path=/path/to/copy   (or data.url + data.sha256)
 """
 
+import logging
+
 import hydra
 from omegaconf import DictConfig
 
 from trajsynth.data.sources import check_source
 from trajsynth.stage import run_stage
+
+log = logging.getLogger(__name__)
 
 
 @hydra.main(config_path="../conf", config_name="download", version_base="1.3")
@@ -19,7 +23,7 @@ def main(cfg: DictConfig) -> float:
 
         summary = acquire(c.data, c.seed, c.paths.raw)
         run.log_metrics({f"download/{k}": v for k, v in summary.items()})
-        print(f"[download] {c.data.source} -> {c.paths.raw} in {summary['seconds']:.1f}s")
+        log.info(f"[download] {c.data.source} -> {c.paths.raw} in {summary['seconds']:.1f}s")
     return summary["seconds"]
 
 

@@ -3,6 +3,7 @@ with each pair's expert and nearest-neighbour demonstration (data/contexts/, see
 trajsynth.data.contexts for the table layout).
 """
 
+import logging
 from pathlib import Path
 
 import hydra
@@ -10,25 +11,18 @@ from omegaconf import DictConfig
 
 from trajsynth.stage import run_stage
 
+log = logging.getLogger(__name__)
+
 
 @hydra.main(config_path="../conf", config_name="export_contexts", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    model_path = Path(cfg.paths.models) / "encoder" / "encoder.pt"
-    dtw_path = Path(cfg.paths.dtw) / "dtw_mt.npz"
-    with run_stage(cfg, inputs=[cfg.paths.processed, model_path], use_torch=True) as (c, run):
-        import numpy as np
+    with run_stage(cfg, inputs=[cfg.paths.processed, Path(cfg.paths.models) / "encoder" / "encoder.pt"],
+                   use_torch=True) as (c, run):
+        from trajsynth.workflows.encoder import run_export_contexts
 
-        from trajsynth.data.processed import ProcessedDataset
-        from trajsynth.workflows.encoder import load_encoder, run_export_contexts
-
-        with np.load(dtw_path, allow_pickle=False) as z:
-            dtw = z["dtw"]
-        ctx = run_export_contexts(ProcessedDataset.load(c.paths.processed), load_encoder(model_path), dtw)
-        ctx.save(c.paths.contexts)
-        run.log_metrics({"n_pairs": len(ctx.pairs), "n_demos": len(ctx.demos),
-                         "embedding_dim": len(ctx.embedding_columns)})
-        print(f"[export_contexts] {len(ctx.pairs)} pairs x {len(ctx.embedding_columns)} -> {c.paths.contexts}")
-    return float(len(ctx.pairs))
+        sizes = run_export_contexts(c, run)
+        log.info(f"[export_contexts] {sizes['n_pairs']} pairs x {sizes['embedding_dim']} -> {c.paths.contexts}")
+    return float(sizes["n_pairs"])
 
 
 if __name__ == "__main__":

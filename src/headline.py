@@ -5,12 +5,15 @@ the best retrieval baseline), its figure, and the validation table the choices w
     python src/headline.py experiment=real_data     # reads <paths.reports>/crossval/fold_*/
 """
 
+import logging
 from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig
 
 from trajsynth.stage import run_stage
+
+log = logging.getLogger(__name__)
 
 
 @hydra.main(config_path="../conf", config_name="headline", version_base="1.3")
@@ -19,17 +22,13 @@ def main(cfg: DictConfig) -> float:
         from trajsynth.report.build import verdict_text
         from trajsynth.workflows.crossval import run_headline
 
-        reports = Path(c.paths.reports)
-        out = run_headline(c, reports / "crossval", reports)
-        run.log_metrics(out["metrics"])
-        for path in (reports / "headline.csv", reports / "validation.csv", reports / "target.json", out["figure"]):
-            run.log_artifact(path)
-        print(out["wide"]["fair"].to_string())
+        out = run_headline(c, run)
+        log.info("[headline] fair protocol:\n%s", out["wide"]["fair"].to_string())
         if out["target"]:
             t = out["target"]
             for metric, what in (("dtw_mt_paired_diff_nn", "the best nearest neighbour"),
                                  ("dtw_mt_paired_diff", "every retrieval baseline")):
-                print(f"[headline] {t['model']} (chosen on validation), {verdict_text(t[metric], what)}")
+                log.info(f"[headline] {t['model']} (chosen on validation), {verdict_text(t[metric], what)}")
     model = out["target"]["model"] if out["target"] else f"rnn_mdn_{c.evaluate.models[-1]}"
     return out["metrics"].get(f"{model}/dtw_mt_paired_diff", float("nan"))
 

@@ -5,25 +5,25 @@ config) as one bundle (models/bundle, trajsynth.generation.bundle), its model ca
 tagged with the data source). Writes reports/model_card.md and reports/registered_model.json.
 """
 
+import logging
 from pathlib import Path
 
 import hydra
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import DictConfig
 
-from trajsynth.stage import git_commit, run_stage
+from trajsynth.stage import run_stage
+
+log = logging.getLogger(__name__)
 
 
 @hydra.main(config_path="../conf", config_name="package", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     models = Path(cfg.paths.models)
     with run_stage(cfg, inputs=[cfg.paths.processed, models / "encoder", models / "decoder"], use_torch=True) as (c, run):
-        from trajsynth.data.processed import ProcessedDataset
         from trajsynth.workflows.package import run_package
 
-        registered = run_package(c, ProcessedDataset.load(c.paths.processed), data_hash=run.data_hash,
-                                 config_yaml=OmegaConf.to_yaml(cfg, resolve=True), uri=run.uri, run_id=run.run_id,
-                                 commit=git_commit(c.paths.root))
-        print(f"[package] {c.paths.bundle}; registered {registered['model_uri']} (run {run.run_id})")
+        registered = run_package(c, run)
+        log.info(f"[package] {c.paths.bundle}; registered {registered['model_uri']} (run {run.run_id})")
     return float(registered["version"])
 
 

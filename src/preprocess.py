@@ -4,12 +4,15 @@ trajectories, normalised decoder offsets, splits) and the data card.
     python src/preprocess.py [data=dme_npy] [data.strict=true]
 """
 
+import logging
 from pathlib import Path
 
 import hydra
 from omegaconf import DictConfig
 
 from trajsynth.stage import run_stage
+
+log = logging.getLogger(__name__)
 
 
 @hydra.main(config_path="../conf", config_name="preprocess", version_base="1.3")
@@ -31,8 +34,8 @@ def main(cfg: DictConfig) -> float:
         write_json(card_path, card)
         run.log_metrics({"seconds": seconds, **{k: v for k, v in card.items() if isinstance(v, (int, float))}})
         run.log_artifact(card_path)
-        print(f"[preprocess] {card['n_pairs']} pairs, {card['n_demos']} demos "
-              f"({card['n_skipped']} skipped) -> {c.paths.processed} in {seconds:.1f}s")
+        log.info(f"[preprocess] {card['n_pairs']} pairs, {card['n_demos']} demos "
+                 f"({card['n_skipped']} skipped) -> {c.paths.processed} in {seconds:.1f}s")
     return float(card["n_skipped"])
 
 

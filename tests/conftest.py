@@ -57,7 +57,7 @@ def prepared(prepared_project, tmp_path) -> Path:
 
 @pytest.fixture(scope="session")
 def tiny_pipeline(prepared_project, tmp_path_factory) -> Path:
-    """The whole pipeline, all nine stages, by `dvc repro` in a temp copy (tiny profile)."""
+    """The whole pipeline, every stage, by `dvc repro` in a temp copy (tiny profile)."""
     root = clone(prepared_project, tmp_path_factory.mktemp("pipeline") / "project")
     proc = run_in(root, "dvc", "repro", timeout=1200)
     (root / "repro.log").write_text((root / "repro.log").read_text() + proc.stdout + proc.stderr)

@@ -12,7 +12,6 @@ from trajsynth.evaluation.baselines import (
     nearest_neighbour,
     retrieval_distances,
 )
-from trajsynth.metrics import dtw_mt
 
 
 def mean_abs_distance(a: np.ndarray, b: np.ndarray) -> float:
@@ -62,12 +61,12 @@ def test_nearest_neighbour_takes_the_largest_dot_product():
 
 def test_chance_is_seeded_reproducible_and_in_range():
     a = chance_baseline(60, 980, n_draws=10, seed=5)
-    assert a.shape == (10, 60)
+    assert a.shape == (60, 10)  # each pair's draws
     assert a.min() >= 0 and a.max() < 980
     np.testing.assert_array_equal(a, chance_baseline(60, 980, n_draws=10, seed=5))
     assert not np.array_equal(a, chance_baseline(60, 980, n_draws=10, seed=6))
     # the draws differ from one another and cover the training set
-    assert not np.array_equal(a[0], a[1])
+    assert not np.array_equal(a[:, 0], a[:, 1])
     assert len(np.unique(chance_baseline(200, 7, n_draws=5, seed=0))) == 7
     with pytest.raises(ValueError, match="no training demonstration"):
         chance_baseline(3, 0)
@@ -105,8 +104,8 @@ def test_baselines_end_to_end_with_dtw_mt():
     assert (nn[:2] < 5).all() and nn[2] >= 5
     nn_score = evaluate_retrieval(train[nn], experts)
     assert nn_score["accuracy"] == 1.0 and nn_score["dtw_mt_mean"] < 2
-    draws = chance_baseline(len(experts), len(train), n_draws=10, seed=0)
-    chance_score = evaluate_retrieval(train[draws], experts)
+    draws = chance_baseline(len(experts), len(train), n_draws=10, seed=0)  # (n, draws)
+    chance_score = evaluate_retrieval(train[draws.T], experts)
     assert chance_score["dtw_mt_mean"] > 5 * nn_score["dtw_mt_mean"]
     assert chance_score["accuracy"] < 1.0
     # identical trajectories score 0

@@ -16,7 +16,7 @@ from trajsynth.paths import ROOT
 
 from .helpers.project import compose_config
 
-STAGES = ("download", "preprocess", "train_encoder", "export_contexts", "tsne", "train_decoder", "ablations", "report",
+STAGES = ("download", "preprocess", "dtw_matrix", "train_encoder", "export_contexts", "tsne", "train_decoder", "ablations", "report",
           "package", "generate")
 
 
@@ -72,6 +72,14 @@ def test_top_level_sweep_keys():
     ("n_mix_rot=0", "n_mix_rot"),
     ("context=everything", "context"),
     ("train_encoder.negatives=some", "train_encoder.negatives"),
+    ("train_encoder.batch_size=0", "train_encoder.batch_size"),
+    ("train_encoder.lr_decay=1.01", "train_encoder.lr_decay"),
+    ("train_encoder.margin_scale=-0.1", "train_encoder.margin_scale"),
+    ("train_decoder.epochs=0", "train_decoder.epochs"),
+    ("train_decoder.lr=0", "train_decoder.lr"),
+    ("train_decoder.lr_decay=0", "train_decoder.lr_decay"),
+    ("train_decoder.clip=0", "train_decoder.clip"),
+    ("gamma=-0.1", "gamma"),
     ("encoder.activation=swish", "encoder.activation"),
     ("data.test_fraction=1.0", "data.test_fraction"),
     ("train_encoder.t_s=12", "train_encoder.t_s"),
@@ -90,7 +98,8 @@ def test_top_level_sweep_keys():
 ])
 def test_range_errors_name_the_key_and_what_is_allowed(override, key):
     with pytest.raises(ConfigError) as err:
-        validate(compose_config("train_decoder", [override]))
+        stage = "generate" if key.startswith("generate.") else "train_decoder"  # the only config with generate:
+        validate(compose_config(stage, [override]))
     assert err.value.key == key
     assert "allowed" in str(err.value) or "must" in str(err.value)
     assert "\n" not in str(err.value)

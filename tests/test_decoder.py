@@ -7,11 +7,11 @@ import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
+from tests.helpers.params import decoder_config
 from trajsynth.data.offsets import integrate_offsets
 from trajsynth.errors import ConfigError
 from trajsynth.models.decoder import (
     CONTEXT_VARIANTS,
-    DecoderConfig,
     TrajectoryDecoder,
     build_context,
     context_dim_for,
@@ -28,7 +28,7 @@ pytestmark = pytest.mark.usefixtures("one_thread")
 
 def tiny(context_dim=0, **kw):
     torch.manual_seed(0)
-    return TrajectoryDecoder(DecoderConfig(context_dim=context_dim, hidden_size=16, n_mix_trans=3, n_mix_rot=2, **kw))
+    return TrajectoryDecoder(decoder_config(context_dim=context_dim, hidden_size=16, n_mix_trans=3, n_mix_rot=2, **kw))
 
 
 def random_sequences(B, T=25, seed=0):
@@ -40,11 +40,11 @@ def random_sequences(B, T=25, seed=0):
 
 def test_default_parameter_count_near_thesis():
     counts = {
-        v: TrajectoryDecoder(DecoderConfig(context_dim=context_dim_for(v))).num_parameters() for v in ("none", "full")
+        v: TrajectoryDecoder(decoder_config(context_dim=context_dim_for(v))).num_parameters() for v in ("none", "full")
     }
     print(f"\ndecoder parameters at the defaults: {counts['full']:,} with context (32), "
           f"{counts['none']:,} without; thesis: ~{THESIS_PARAMETERS:,}")
-    assert counts["full"] == TrajectoryDecoder(DecoderConfig()).num_parameters()
+    assert counts["full"] == TrajectoryDecoder(decoder_config()).num_parameters()
     for count in counts.values():
         assert abs(count - THESIS_PARAMETERS) / THESIS_PARAMETERS < 0.10
     # The count follows the architecture: 2 LSTMs (two bias vectors each) + output from both layers.
@@ -113,11 +113,11 @@ def test_context_errors():
 
 def test_config_rejects_bad_values():
     with pytest.raises(ConfigError, match="dropout"):
-        DecoderConfig(dropout=1.0)
+        decoder_config(dropout=1.0)
     with pytest.raises(ConfigError, match="eps"):
-        DecoderConfig(eps=0.0)
+        decoder_config(eps=0.0)
     with pytest.raises(ConfigError, match="hidden_size"):
-        DecoderConfig(hidden_size=0)
+        decoder_config(hidden_size=0)
 
 
 def test_gradients_reach_every_parameter():

@@ -1,5 +1,6 @@
 """Decoder training: learning, logging, checkpoints and resume, divergence, degenerate data."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -7,9 +8,11 @@ import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
+from tests.helpers.params import decoder_config
+from tests.helpers.training import LOSS_WEIGHTS, decoder_training
 from trajsynth.data.offsets import to_offsets
 from trajsynth.errors import ConfigError
-from trajsynth.models.decoder import DecoderConfig, TrajectoryDecoder, build_context
+from trajsynth.models.decoder import TrajectoryDecoder, build_context
 from trajsynth.models.mdn import mixture_mode
 from trajsynth.models.sampling import sample_trajectories
 from trajsynth.training.checkpoint import load_checkpoint, save_checkpoint
@@ -35,7 +38,7 @@ def one_thread():
 def tiny(context_dim=0, seed=0, **kw):
     torch.manual_seed(seed)
     kw = {"hidden_size": 16, "n_mix_trans": 2, "n_mix_rot": 2, **kw}
-    return TrajectoryDecoder(DecoderConfig(context_dim=context_dim, **kw))
+    return TrajectoryDecoder(decoder_config(context_dim=context_dim, **kw))
 
 
 def random_sequences(N, T=12, seed=0):
@@ -86,7 +89,8 @@ def test_learns_one_demonstration():
     x, mean, std = normalise(to_offsets(traj)[None])
     model = tiny(hidden_size=64)
     before = reproduction_errors(model, traj, x, mean, std)
-    train_decoder(model, x, None, None, None, epochs=300, batch_size=1, lr=1e-2, lr_decay=0.99, progress=False)
+    train_decoder(model, x, None, None, None, decoder_training(epochs=300, batch_size=1, lr=1e-2, lr_decay=0.99),
+                  **LOSS_WEIGHTS, seed=0, progress=False)
     after = reproduction_errors(model, traj, x, mean, std)
     print(f"\nbefore training {before}\nafter 300 steps {after}")
     # Teacher forcing: normalised offsets have std 1, so an RMSE of 0.4 is a tight fit.
@@ -108,8 +112,8 @@ def test_degenerate_data_stays_finite():
     x[..., 0] = 1.0  # always open
     model = tiny()
     history = []
-    final = train_decoder(model, x, None, x, None, epochs=25, batch_size=3, lr=2e-2, progress=False,
-                          log_fn=lambda m, step: history.append(m))
+    final = train_decoder(model, x, None, x, None, decoder_training(epochs=25, batch_size=3, lr=2e-2), **LOSS_WEIGHTS,
+                          seed=0, progress=False, log_fn=lambda m, step: history.append(m))
     assert len(history) == 25
     assert all(math.isfinite(v) for m in history for v in m.values())
     assert all(torch.isfinite(p).all() for p in model.parameters())
@@ -131,7 +135,8 @@ def test_loss_falls_and_logging(tmp_path):
         evals.append((epoch, m.training))
         return {"test/rmse": 0.5 / epoch}
 
-    final = train_decoder(model, x_train, c_train, x_test, c_test, epochs=8, batch_size=4, lr=1e-2, lr_decay=0.9,
+    final = train_decoder(model, x_train, c_train, x_test, c_test, decoder_training(epochs=8, batch_size=4, lr=1e-2,
+                          lr_decay=0.9), alpha=1.0, beta=1.0, gamma=100.0, seed=0,
                           log_fn=lambda m, step: logged.append((step, m)), eval_fn=eval_fn, progress=False)
     assert [s for s, _ in logged] == list(range(1, 9)) and [e for e, _ in evals] == list(range(1, 9))
     keys = {"train/loss", "train/nll_trans", "train/nll_rot", "train/nll_gripper",
@@ -151,21 +156,24 @@ def test_early_stopping_keeps_the_best_validation_epoch(tmp_path):
     holds that epoch's weights; a resumed run stops at the same place."""
     x_train = np.repeat(random_sequences(1), 8, axis=0)
     x_val = random_sequences(4, seed=9)
-    kw = dict(epochs=40, batch_size=4, lr=2e-2, lr_decay=1.0, progress=False, patience=3)
+    settings = decoder_training(epochs=40, batch_size=4, lr=2e-2, lr_decay=1.0)
+    kw = dict(**LOSS_WEIGHTS, seed=0, progress=False, patience=3)
     logged = []
     model = tiny()
-    final = train_decoder(model, x_train, None, x_val, None, log_fn=lambda m, step: logged.append(m["test/loss"]), **kw)
+    final = train_decoder(model, x_train, None, x_val, None, settings,
+                          log_fn=lambda m, step: logged.append(m["test/loss"]), **kw)
     best = int(np.argmin(logged)) + 1
     assert final["best_epoch"] == best and final["epochs_run"] == len(logged) == best + 3 < 40
     assert final["test/loss"] == pytest.approx(min(logged))
-    assert evaluate_loss(model, x_val)["loss"] == pytest.approx(min(logged), rel=1e-5)  # the best weights
+    assert evaluate_loss(model, x_val, **LOSS_WEIGHTS)["loss"] == pytest.approx(min(logged), rel=1e-5)  # the best weights
     ckpt = tmp_path / "es.pt"
-    train_decoder(tiny(), x_train, None, x_val, None, checkpoint_path=ckpt, **{**kw, "epochs": best + 1})
+    train_decoder(tiny(), x_train, None, x_val, None, dataclasses.replace(settings, epochs=best + 1),
+                  checkpoint_path=ckpt, **kw)
     resumed = tiny()
-    again = train_decoder(resumed, x_train, None, x_val, None, checkpoint_path=ckpt, **kw)
+    again = train_decoder(resumed, x_train, None, x_val, None, settings, checkpoint_path=ckpt, **kw)
     assert again["best_epoch"] == best and again["epochs_run"] == best + 3
     with pytest.raises(ValueError, match="validation"):
-        train_decoder(tiny(), x_train, None, None, None, **kw)
+        train_decoder(tiny(), x_train, None, None, None, settings, **kw)
 
 
 def test_resume_equals_uninterrupted_run(tmp_path):
@@ -173,18 +181,20 @@ def test_resume_equals_uninterrupted_run(tmp_path):
     emb, pose = np.random.default_rng(4).normal(size=(7, 25)), np.random.default_rng(5).normal(size=(7, 7))
     c_train = build_context(emb, pose, "full")
     c_test = build_context(emb[:3], pose[:3], "full")
-    kw = dict(batch_size=3, lr=5e-3, lr_decay=0.9, seed=11, progress=False)  # 7 = 3 + 3 + 1: a partial batch
+    six = decoder_training(epochs=6, batch_size=3, lr=5e-3, lr_decay=0.9)  # 7 = 3 + 3 + 1: a partial batch
+    kw = dict(**LOSS_WEIGHTS, seed=11, progress=False)
 
     full = tiny(context_dim=32, dropout=0.3)
-    final_full = train_decoder(full, x_train, c_train, x_test, c_test, epochs=6, checkpoint_path=tmp_path / "a", **kw)
+    final_full = train_decoder(full, x_train, c_train, x_test, c_test, six, checkpoint_path=tmp_path / "a", **kw)
 
     ckpt = tmp_path / "b.pt"
     first = tiny(context_dim=32, dropout=0.3)
-    train_decoder(first, x_train, c_train, x_test, c_test, epochs=3, checkpoint_path=ckpt, **kw)
+    train_decoder(first, x_train, c_train, x_test, c_test, dataclasses.replace(six, epochs=3), checkpoint_path=ckpt,
+                  **kw)
     torch.rand(1000)  # the process moves on: the checkpoint's RNG state must win
     resumed = tiny(context_dim=32, dropout=0.3, seed=99)  # a "new process" with another init
     steps = []
-    final_resumed = train_decoder(resumed, x_train, c_train, x_test, c_test, epochs=6, checkpoint_path=ckpt,
+    final_resumed = train_decoder(resumed, x_train, c_train, x_test, c_test, six, checkpoint_path=ckpt,
                                   log_fn=lambda m, step: steps.append(step), **kw)
     assert steps == [4, 5, 6]
     assert final_resumed == final_full
@@ -194,12 +204,13 @@ def test_resume_equals_uninterrupted_run(tmp_path):
     assert state["epoch"] == 6 and [h["epoch"] for h in state["history"]] == [1, 2, 3, 4, 5, 6]
     # Done already: nothing more is trained or logged, the last metrics come back.
     again = []
-    assert train_decoder(resumed, x_train, c_train, x_test, c_test, epochs=6, checkpoint_path=ckpt,
+    assert train_decoder(resumed, x_train, c_train, x_test, c_test, six, checkpoint_path=ckpt,
                          log_fn=lambda m, step: again.append(step), **kw) == final_full
     assert again == []
     # Another seed would not continue the same run.
     with pytest.raises(ConfigError, match="seed"):
-        train_decoder(resumed, x_train, c_train, x_test, c_test, epochs=7, checkpoint_path=ckpt, **{**kw, "seed": 12})
+        train_decoder(resumed, x_train, c_train, x_test, c_test, dataclasses.replace(six, epochs=7), checkpoint_path=ckpt,
+                      **{**kw, "seed": 12})
 
 
 def test_nan_loss_stops_with_a_clear_error(tmp_path):
@@ -208,7 +219,7 @@ def test_nan_loss_stops_with_a_clear_error(tmp_path):
     seed, bs = 3, 2
     position = int(torch.nonzero(torch.randperm(7, generator=epoch_generator(seed, 1)) == 5))
     with pytest.raises(TrainingDivergedError, match=r"epoch 1, batch \d+: non-finite.*nll_trans") as err:
-        train_decoder(tiny(), x, None, None, None, epochs=2, batch_size=bs, seed=seed,
+        train_decoder(tiny(), x, None, None, None, decoder_training(epochs=2, batch_size=bs), **LOSS_WEIGHTS, seed=seed,
                       checkpoint_path=tmp_path / "c.pt", progress=False)
     assert err.value.epoch == 1 and err.value.batch == position // bs + 1
     assert "nll_trans" in err.value.terms and "loss" in err.value.terms
@@ -253,12 +264,11 @@ def test_teacher_forced_predictions_are_the_most_probable_means():
 
 
 def test_bad_arguments_are_refused():
-    x = random_sequences(4)
+    x, one = random_sequences(4), decoder_training(epochs=1)
     with pytest.raises(ValueError, match="train_context is None"):
-        train_decoder(tiny(context_dim=32), x, None, None, None, epochs=1, progress=False)
+        train_decoder(tiny(context_dim=32), x, None, None, None, one, **LOSS_WEIGHTS, seed=0, progress=False)
     with pytest.raises(ValueError, match="test_context"):
-        train_decoder(tiny(context_dim=32), x, np.zeros((4, 32)), x, np.zeros((3, 32)), epochs=1, progress=False)
+        train_decoder(tiny(context_dim=32), x, np.zeros((4, 32)), x, np.zeros((3, 32)), one, **LOSS_WEIGHTS, seed=0,
+                      progress=False)
     with pytest.raises(ValueError, match="train_inputs"):
-        train_decoder(tiny(), x[..., :9], None, None, None, epochs=1, progress=False)
-    with pytest.raises(ConfigError, match="lr_decay"):
-        train_decoder(tiny(), x, None, None, None, epochs=1, lr_decay=1.5, progress=False)
+        train_decoder(tiny(), x[..., :9], None, None, None, one, **LOSS_WEIGHTS, seed=0, progress=False)

@@ -8,6 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from tests.helpers.params import decoder_config
 from trajsynth.evaluation import methods
 from trajsynth.evaluation.decoding import Decoding, decode
 from trajsynth.evaluation.headline import COLUMNS, best_generator, target_verdict
@@ -169,10 +170,10 @@ def _guided_generator(steps=5):
     import torch
 
     from trajsynth.evaluation.synthesis import Generator
-    from trajsynth.models.decoder import DecoderConfig, TrajectoryDecoder
+    from trajsynth.models.decoder import TrajectoryDecoder
 
     torch.manual_seed(0)
-    model = TrajectoryDecoder(DecoderConfig(hidden_size=8, num_layers=1, n_mix_trans=2, n_mix_rot=2,
+    model = TrajectoryDecoder(decoder_config(hidden_size=8, num_layers=1, n_mix_trans=2, n_mix_rot=2,
                                             context_dim=2 + 7 + steps * 10))
     return Generator(model.eval(), "full", np.zeros(7), np.full(7, 0.1), steps=steps, guided=True)
 
@@ -210,7 +211,8 @@ def test_training_guides_never_come_from_the_demonstrations_own_pair():
     dtw = np.array([[abs(a - b) / 3.75 for b in range(0, 60, 10)] for a in range(0, 60, 10)])
     ds = SimpleNamespace(traj25=traj, demos=demos, pc_grid=np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]),
                          bow=np.array([[1.0], [1.0], [1.0]]))
-    s = crossval.FoldSettings(encoder=None, encoder_training={}, decoder=None, decoder_training={}, pool_pairs=1)
+    s = crossval.FoldSettings(encoder=None, encoder_training=None, decoder=None, decoder_training=None,
+                              loss_weights=None, pool_pairs=1)
     picks = crossval.leave_pair_out_picks(ds, dtw, np.arange(6), np.array([0, 1, 2]), s)
     assert (demos.pair_id.to_numpy()[picks] != demos.pair_id.to_numpy()).all()
     assert picks.tolist() == [2, 2, 0, 0, 0, 0]  # 0 <-> 1 (their twin), 2 -> pair 0 (tie with 1: the lower row)

@@ -12,9 +12,8 @@ from pathlib import Path
 import pytest
 import yaml
 
-from trajsynth.paths import ROOT
+from trajsynth.paths import PIPELINES, ROOT
 
-PIPELINES = ("dvc.yaml", "pipelines/real/dvc.yaml")
 
 
 def stages():

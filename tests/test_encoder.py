@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from types import SimpleNamespace
 
@@ -10,15 +11,18 @@ import pandas as pd
 import pytest
 import torch
 
+from tests.helpers.params import encoder_config
+from tests.helpers.training import encoder_training
+from trajsynth.config.schema import ACTIVATIONS
 from trajsynth.errors import ConfigError
-from trajsynth.models.encoder import DMEEncoder, EncoderConfig
+from trajsynth.metrics import optimal_demos
+from trajsynth.models.encoder import ACTIVATION_LAYERS, DMEEncoder, EncoderConfig
 from trajsynth.training.encoder_training import (
     EncoderData,
     build_constraints,
     constraints_satisfied,
     hinge_loss,
     most_violating,
-    optimal_demos,
     train_encoder,
 )
 
@@ -68,7 +72,7 @@ def toy_dataset(seed: int = 0, pairs_per_family: int = 8, demos_per_pair: int = 
 
 
 def small_config(data: EncoderData, **kw) -> EncoderConfig:
-    return EncoderConfig(pc_dim=data.pc_grid.shape[1], lang_dim=data.bow.shape[1], **kw)
+    return encoder_config(pc_dim=data.pc_grid.shape[1], lang_dim=data.bow.shape[1], **kw)
 
 
 # --------------------------------------------------------------------------- the networks
@@ -76,7 +80,7 @@ def small_config(data: EncoderData, **kw) -> EncoderConfig:
 
 def test_encoder_shapes_and_flattened_trajectories():
     torch.manual_seed(0)
-    model = DMEEncoder(EncoderConfig(pc_dim=40, lang_dim=9, embed_dim=7))
+    model = DMEEncoder(encoder_config(pc_dim=40, lang_dim=9, embed_dim=7))
     model.fit_traj_normalisation(np.random.default_rng(0).normal(size=(20, 15, 10)))
     pc, bow, traj = torch.rand(5, 40), torch.rand(5, 9), torch.randn(6, 15, 10)
     pair_emb, traj_emb = model(pc, bow, traj)
@@ -94,7 +98,7 @@ def test_encoder_shapes_and_flattened_trajectories():
 
 
 def test_layer_sizes_follow_the_thesis():
-    model = DMEEncoder(EncoderConfig(pc_dim=1000, lang_dim=250))
+    model = DMEEncoder(encoder_config(pc_dim=1000, lang_dim=250))
     linear = {name: m for name, m in model.named_modules() if isinstance(m, torch.nn.Linear)}
     shapes = sorted((m.in_features, m.out_features) for m in linear.values())
     assert shapes == sorted([(1000, 150), (250, 175), (325, 100), (100, 25), (150, 100), (100, 75), (75, 25)])
@@ -102,24 +106,32 @@ def test_layer_sizes_follow_the_thesis():
 
 def test_config_refuses_bad_values():
     with pytest.raises(ConfigError, match="activation"):
-        EncoderConfig(pc_dim=10, lang_dim=5, activation="swishy")
+        encoder_config(pc_dim=10, lang_dim=5, activation="swishy")
     with pytest.raises(ConfigError, match="traj_dim"):
-        EncoderConfig(pc_dim=10, lang_dim=5, traj_dim=155)
+        encoder_config(pc_dim=10, lang_dim=5, traj_dim=155)
     with pytest.raises(ConfigError, match="pc_dim"):
-        EncoderConfig(pc_dim=0, lang_dim=5)
-    assert isinstance(DMEEncoder(EncoderConfig(pc_dim=10, lang_dim=5, activation="tanh")).pc_layer[1], torch.nn.Tanh)
+        encoder_config(pc_dim=0, lang_dim=5)
+    assert isinstance(DMEEncoder(encoder_config(pc_dim=10, lang_dim=5, activation="tanh")).pc_layer[1], torch.nn.Tanh)
 
+
+
+@pytest.mark.parametrize("name", ACTIVATIONS)
+def test_every_activation_the_config_allows_builds_its_layer(name):
+    """The schema's ACTIVATIONS is the one list of names; the encoder has a layer for each, and no other."""
+    assert set(ACTIVATION_LAYERS) == set(ACTIVATIONS)
+    layer = DMEEncoder(encoder_config(pc_dim=10, lang_dim=5, activation=name)).pc_layer[1]
+    assert isinstance(layer, ACTIVATION_LAYERS[name])
 
 def test_trajectory_normalisation_leaves_the_gripper_as_is():
     rng = np.random.default_rng(1)
     traj = rng.normal(0.3, 0.05, size=(50, 15, 10))
-    model = DMEEncoder(EncoderConfig(pc_dim=4, lang_dim=3))
+    model = DMEEncoder(encoder_config(pc_dim=4, lang_dim=3))
     model.fit_traj_normalisation(traj)
     assert torch.equal(model.traj_mean[:3], torch.zeros(3)) and torch.equal(model.traj_std[:3], torch.ones(3))
     np.testing.assert_allclose(model.traj_mean[3:].numpy(), traj.reshape(-1, 10)[:, 3:].mean(0), rtol=1e-5)
     np.testing.assert_allclose(model.traj_std[3:].numpy(), traj.reshape(-1, 10)[:, 3:].std(0), rtol=1e-4)
     # the statistics travel with the state dict
-    other = DMEEncoder(EncoderConfig(pc_dim=4, lang_dim=3))
+    other = DMEEncoder(encoder_config(pc_dim=4, lang_dim=3))
     other.load_state_dict(model.state_dict())
     assert torch.equal(other.traj_std, model.traj_std)
 
@@ -185,8 +197,6 @@ def test_optimal_demo_and_thresholds():
 
 def test_build_constraints_refuses_bad_input():
     dtw = np.zeros((3, 3))
-    with pytest.raises(ConfigError, match="t_s"):
-        build_constraints(dtw, np.zeros(3, int), np.arange(3), np.arange(1), t_s=11, t_d=10)
     with pytest.raises(ValueError, match=r"\(3, 3\)"):
         build_constraints(np.zeros((3, 4)), np.zeros(3, int), np.arange(3), np.arange(1))
     bad = dtw.copy()
@@ -245,8 +255,6 @@ def test_hinge_batches_rows_independently_and_skips_pairs_without_dissimilar():
     assert per.tolist() == pytest.approx([8.0, 0.0, 8.0])
     # float 0/1 masks give the same as bool ones
     assert torch.equal(per, hinge_loss(pair_emb, traj_emb, rows, cols, dissimilar.float(), delta, reduction="none"))
-    with pytest.raises(ConfigError, match="negatives"):
-        hinge_loss(pair_emb, traj_emb, rows, cols, dissimilar, delta, negatives="some")
 
 
 def test_constraints_satisfied_counts_every_triple():
@@ -290,8 +298,8 @@ def test_training_raises_the_share_of_satisfied_constraints(one_thread):
     torch.manual_seed(0)
     model = DMEEncoder(small_config(data))
     logged = []
-    out = train_encoder(model, data, dtw, iterations=300, batch_size=64, lr=3e-3, eval_every=100, progress=False,
-                        log_fn=lambda metrics, step: logged.append((step, metrics)))
+    out = train_encoder(model, data, dtw, encoder_training(iterations=300, batch_size=64, lr=3e-3, eval_every=100),
+                        seed=0, progress=False, log_fn=lambda metrics, step: logged.append((step, metrics)))
     assert [s for s, _ in logged] == [0, 100, 200, 300]
     assert set(logged[0][1]) == {"train/loss", "train/constraints_satisfied", "test/loss", "test/constraints_satisfied"}
     before, after = logged[0][1], out["metrics"]
@@ -306,8 +314,8 @@ def test_most_violating_training_also_learns(one_thread):
     data, dtw = toy_dataset(seed=1)
     torch.manual_seed(1)
     model = DMEEncoder(small_config(data))
-    out = train_encoder(model, data, dtw, iterations=300, batch_size=64, lr=3e-3, eval_every=0, negatives="most_violating",
-                        progress=False)
+    out = train_encoder(model, data, dtw, encoder_training(iterations=300, batch_size=64, lr=3e-3, eval_every=0,
+                                                           negatives="most_violating"), seed=0, progress=False)
     first, last = out["history"][0], out["history"][-1]
     assert [h["step"] for h in out["history"]] == [0, 300]
     assert last["train/constraints_satisfied"] > first["train/constraints_satisfied"] + 0.4
@@ -315,12 +323,13 @@ def test_most_violating_training_also_learns(one_thread):
 
 def test_resume_from_checkpoint_equals_uninterrupted_run(tmp_path, one_thread):
     data, dtw = toy_dataset(pairs_per_family=5)
-    settings = dict(iterations=12, batch_size=16, eval_every=4, checkpoint_every=4, progress=False, seed=3)
+    settings = encoder_training(iterations=12, batch_size=16, eval_every=4, checkpoint_every=4)
+    kw = dict(progress=False, seed=3)
     config = small_config(data, h_pc=8, h_lang=8, h_pair=8, h_traj1=8, h_traj2=8, embed_dim=4, dropout=0.2)
 
     torch.manual_seed(0)
     straight = DMEEncoder(config)
-    out_straight = train_encoder(straight, data, dtw, **settings)
+    out_straight = train_encoder(straight, data, dtw, settings, **kw)
 
     class Crash(Exception):
         pass
@@ -332,12 +341,12 @@ def test_resume_from_checkpoint_equals_uninterrupted_run(tmp_path, one_thread):
     ckpt = tmp_path / "encoder.pt"
     torch.manual_seed(0)
     with pytest.raises(Crash):
-        train_encoder(DMEEncoder(config), data, dtw, checkpoint_path=ckpt, log_fn=crash_at_8, **settings)
+        train_encoder(DMEEncoder(config), data, dtw, settings, checkpoint_path=ckpt, log_fn=crash_at_8, **kw)
     assert ckpt.exists()
     torch.manual_seed(99)  # a fresh process: other weights, other RNG state
     resumed = DMEEncoder(config)
     rng_before = torch.get_rng_state()
-    out_resumed = train_encoder(resumed, data, dtw, checkpoint_path=ckpt, **settings)
+    out_resumed = train_encoder(resumed, data, dtw, settings, checkpoint_path=ckpt, **kw)
     assert torch.equal(torch.get_rng_state(), rng_before)  # the caller's RNG is untouched
 
     for (name, a), (_, b) in zip(straight.state_dict().items(), resumed.state_dict().items()):
@@ -347,15 +356,12 @@ def test_resume_from_checkpoint_equals_uninterrupted_run(tmp_path, one_thread):
 
     # a checkpoint from other settings is refused, naming the setting
     with pytest.raises(ConfigError, match="negatives"):
-        train_encoder(DMEEncoder(config), data, dtw, checkpoint_path=ckpt, **{**settings, "negatives": "most_violating"})
+        train_encoder(DMEEncoder(config), data, dtw, dataclasses.replace(settings, negatives="most_violating"),
+                      checkpoint_path=ckpt, **kw)
 
 
-def test_train_encoder_refuses_bad_settings():
+def test_train_encoder_refuses_data_without_a_training_sample():
     data, dtw = toy_dataset(pairs_per_family=3)
     model = DMEEncoder(small_config(data))
-    with pytest.raises(ConfigError, match="negatives"):
-        train_encoder(model, data, dtw, negatives="hardest", progress=False)
-    with pytest.raises(ConfigError, match="batch_size"):
-        train_encoder(model, data, dtw, batch_size=0, progress=False)
     with pytest.raises(ValueError, match="no training sample"):
-        train_encoder(model, data, np.zeros_like(dtw), iterations=1, progress=False)
+        train_encoder(model, data, np.zeros_like(dtw), encoder_training(iterations=1), seed=0, progress=False)

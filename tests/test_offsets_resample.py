@@ -149,11 +149,18 @@ def test_property_no_repeated_waypoint_and_gripper_changes_kept(seed, m, n, n_ch
     check_resampling(seed, m, n, n_changes)
 
 
-@pytest.mark.xfail(strict=True, reason="known bug in data/resample.py::_place_changes: a gripper change whose "
-                   "nearest sample is the last one takes it, so the last waypoint is not the path's end "
-                   "(found by hypothesis; the fix changes preprocess's outputs and needs both pipelines rerun)")
 def test_a_change_near_the_end_keeps_the_last_waypoint_at_the_end():
+    """Found by hypothesis: a change whose nearest sample was the last one took it, so the last
+    waypoint was the change's place, not the path's end."""
     check_resampling(seed=2537, m=19, n=15, n_changes=1)
+
+
+def test_a_change_at_the_very_end_takes_the_last_waypoint():
+    raw = random_traj(np.random.default_rng(4), 6)
+    raw[:, :3] = np.eye(3)[[0, 0, 0, 0, 0, 1]]  # the gripper acts on arrival at the last waypoint
+    out = resample(raw, 10)
+    assert np.argmax(out[:, :3], axis=1).tolist() == [0] * 9 + [1]
+    assert np.allclose(out[-1, 3:6], raw[-1, 3:6])
 
 
 def check_resampling(seed, m, n, n_changes):

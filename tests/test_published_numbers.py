@@ -8,6 +8,7 @@ pairing and column meaning: a table whose rows or columns are swapped fails here
 
 from __future__ import annotations
 
+import dataclasses
 from types import SimpleNamespace
 
 import numpy as np
@@ -15,6 +16,7 @@ import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
+from tests.helpers.params import decoder_config
 from trajsynth.evaluation import crossval, methods
 from trajsynth.evaluation.decoding import Decoding
 from trajsynth.evaluation.baselines import evaluate_retrieval, retrieval_distances
@@ -24,12 +26,11 @@ from trajsynth.evaluation.statistics import mean_ci, paired_difference_ci
 from trajsynth.evaluation.synthesis import (
     hallucination_tables,
     score_generator,
-    share_difference,
     statistics_rows,
     summary_row,
     synthesis_tables,
 )
-from trajsynth.metrics import dtw_mt
+from trajsynth.metrics import dtw_mt, gripper_share_difference
 
 from .helpers.trajectories import GRIPPER, path, quat_z, still, with_statuses
 
@@ -248,8 +249,9 @@ def test_neighbours_keep_the_order_of_equals():
 def test_chance_draws_edges():
     from trajsynth.evaluation.baselines import chance_baseline
 
-    assert chance_baseline(3, 1, n_draws=1, seed=0).tolist() == [[0, 0, 0]]  # one demonstration, one draw
-    assert chance_baseline(0, 4, n_draws=2).shape == (2, 0)
+    assert chance_baseline(3, 1, n_draws=1, seed=0).tolist() == [[0], [0], [0]]  # one demonstration, one draw
+    assert chance_baseline(0, 4, n_draws=2).shape == (0, 2)
+    assert chance_baseline(0, 4, n_draws=2, pair_major=True).shape == (0, 2)
     with pytest.raises(ValueError, match="n_queries >= 0"):
         chance_baseline(-1, 4, n_draws=2)
     with pytest.raises(ValueError, match="no training demonstration"):
@@ -320,14 +322,14 @@ def test_retrieval_of_one_pair_and_refused_shapes():
 # ----------------------------------------------------------------------------- the synthesis tables
 
 
-def test_share_difference_pairs_samples_with_their_expert_and_keeps_column_order():
+def test_gripper_share_difference_pairs_samples_with_their_expert_and_keeps_column_order():
     experts = np.stack([with_statuses(["open"] * 4), with_statuses(["close"] * 4)])
     one = np.stack([with_statuses(["open", "open", "close", "hold"]), with_statuses(["close"] * 4)])
-    np.testing.assert_allclose(share_difference(one, experts), [0.25, 0.125, 0.125])  # pair 0: .5 .25 .25
+    np.testing.assert_allclose(gripper_share_difference(one, experts), [0.25, 0.125, 0.125])  # pair 0: .5 .25 .25
     samples = np.stack([np.stack([with_statuses(["close"] * 4), with_statuses(["open"] * 4)]),
                         np.stack([with_statuses(["hold"] * 4), with_statuses(["close"] * 4)])])  # (2, 2, 4, 10)
     # cases: (close vs open) 1 1 0, (open vs open) 0 0 0, (hold vs close) 0 1 1, (close vs close) 0 0 0
-    np.testing.assert_allclose(share_difference(samples, experts), [0.25, 0.5, 0.25])
+    np.testing.assert_allclose(gripper_share_difference(samples, experts), [0.25, 0.5, 0.25])
 
 
 def test_statistics_rows_group_by_initial_status():
@@ -419,6 +421,42 @@ def test_synthesis_tables_without_the_unconditioned_model_still_score_the_main_o
     assert out["table_5_5"].model.tolist() == ["chance", "nearest_neighbour", "rnn_full"]
 
 
+
+def test_encoder_baselines_score_the_rows_the_synthesis_tables_publish():
+    """The train_encoder stage's nn/* and chance/* metrics come from the functions behind the
+    nearest-neighbour rows of Tables 5-4 and 5-5 and the chance row of Table 5-5: equal, not close."""
+    from trajsynth.evaluation.baselines import retrieval_baselines
+
+    traj25, emb, expert_ids, nn_ids, _ = _synthesis_inputs()
+    traj25 = np.concatenate([traj25, still(10, gripper="close")[None]])
+    chance_ids = np.array([[3, 4, 2], [4, 3, 0]])  # (n, draws): not every draw the same, so the layout matters
+    out = synthesis_tables({"full": FakeGenerator("full")}, "full", traj25, emb, expert_ids, nn_ids, chance_ids,
+                           n_samples=1, bias=0.0, seed=0)
+    got = retrieval_baselines(traj25[nn_ids], traj25[chance_ids], traj25[expert_ids])
+    t54, t55 = out["table_5_4"].set_index("model"), out["table_5_5"].set_index("model")
+    assert got["nn/dtw_mt"] == t54.loc["nearest_neighbour", "dtw_mt"]
+    assert got["nn/accuracy"] == t54.loc["nearest_neighbour", "accuracy"]
+    for status in ("open", "close", "hold"):
+        assert got[f"nn/share_diff_{status}"] == t55.loc["nearest_neighbour", status]
+        assert got[f"chance/share_diff_{status}"] == t55.loc["chance", status]
+    # chance: the mean over every (draw, pair) case, each draw against its own pair's expert
+    expert = traj25[expert_ids]
+    cases = [dtw_mt(traj25[chance_ids[i, k]], expert[i]) for k in range(3) for i in range(2)]
+    assert got["chance/dtw_mt"] == pytest.approx(np.mean(cases))
+    assert got["chance/accuracy"] == pytest.approx(np.mean(np.array(cases) < 10))
+
+
+def test_chance_draw_orders_lay_out_one_stream():
+    """Draw by draw and pair by pair read the same generator numbers, in two layouts."""
+    from trajsynth.evaluation.baselines import chance_baseline
+
+    by_draw = chance_baseline(4, 50, n_draws=3, seed=7)
+    by_pair = chance_baseline(4, 50, n_draws=3, seed=7, pair_major=True)
+    assert by_draw.shape == by_pair.shape == (4, 3)
+    np.testing.assert_array_equal(by_draw.T.ravel(), by_pair.ravel())
+    assert not np.array_equal(by_draw, by_pair)
+
+
 def test_score_generator_both_ways():
     traj25, emb, expert_ids, nn_ids, _ = _synthesis_inputs()
     traj25[2, 1:] = still(60, steps=T - 1, gripper="open")  # only the neighbour's first waypoint is its start
@@ -457,7 +495,8 @@ def test_optimal_among_reads_only_the_candidates():
 
 def test_retrieve_maps_every_answer_to_dataset_demos():
     ds, dtw = _fold_dataset()
-    s = crossval.FoldSettings(encoder=None, encoder_training={}, decoder=None, decoder_training={}, k=2,
+    s = crossval.FoldSettings(encoder=None, encoder_training=None, decoder=None, decoder_training=None,
+                              loss_weights=None, k=2,
                               chance_draws=3, seed=5)
     train_demos = np.arange(5)
     train_emb = np.array([[0.0, 1.0], [0.0, 2.0], [0.0, 0.5], [1.0, 0.0], [3.0, 0.0]])
@@ -468,7 +507,7 @@ def test_retrieve_maps_every_answer_to_dataset_demos():
     assert r.raw_nn.tolist() == [3]
     from trajsynth.evaluation.baselines import chance_baseline
 
-    assert r.chance.tolist() == train_demos[chance_baseline(1, 5, n_draws=3, seed=5).T].tolist()  # the fold's seed
+    assert r.chance.tolist() == train_demos[chance_baseline(1, 5, n_draws=3, seed=5)].tolist()  # the fold's seed
     # the pool: every demonstration of both training pairs, each with its pair's weight
     assert [p.tolist() for p in r.pool] == [[0, 1, 2, 3, 4]]
     cos0, cos1 = (1 + 0.1 / np.hypot(0.1, 1)) / 2, (1 + 1 / np.hypot(0.1, 1)) / 2  # pair 2 against pairs 0 and 1
@@ -481,11 +520,13 @@ def test_pool_pick_is_the_weighted_medoid(temperature, pick):
     # yaws 0, 7.5, 60 (open) and 30, 37.5 (hold): summed DTW-MT 54, 44, 58, 46, 50, so demo 1 when both
     # pairs weigh alike; when pair 1 (demos 3, 4) dominates, demos 3 and 4 tie at 2 + w0 * (44 vs 48): demo 3
     ds, dtw = _fold_dataset()
-    s = crossval.FoldSettings(encoder=None, encoder_training={}, decoder=None, decoder_training={}, k=2,
+    s = crossval.FoldSettings(encoder=None, encoder_training=None, decoder=None, decoder_training=None,
+                              loss_weights=None, k=2,
                               pool_pairs=2, pool_temperature=temperature)
     r = crossval.retrieve(ds, dtw, np.array([2]), np.ones((3, 2)), np.ones((5, 2)), np.arange(5), np.array([0, 1]), s)
     assert r.pool_mbr.tolist() == [pick]
-    one = crossval.FoldSettings(encoder=None, encoder_training={}, decoder=None, decoder_training={}, k=2,
+    one = crossval.FoldSettings(encoder=None, encoder_training=None, decoder=None, decoder_training=None,
+                                loss_weights=None, k=2,
                                 pool_pairs=1, pool_temperature=temperature)
     r1 = crossval.retrieve(ds, dtw, np.array([2]), np.ones((3, 2)), np.ones((5, 2)), np.arange(5), np.array([0, 1]), one)
     assert r1.pool[0].tolist() == [3, 4] and r1.pool_weights[0].tolist() == [0.5, 0.5]  # the nearest pair alone
@@ -495,7 +536,8 @@ def test_answers_give_each_method_its_own_trajectories():
     ds, _ = _fold_dataset()
     r = crossval.Retrieval(nn=np.array([3]), knn_medoid=np.array([1]), raw_nn=np.array([2]), chance=np.array([[0, 4]]),
                            pool=[np.array([0, 1])], pool_weights=[np.array([0.5, 0.5])], pool_mbr=np.array([0]))
-    s = crossval.FoldSettings(encoder=None, encoder_training={}, decoder=None, decoder_training={}, n_samples=2,
+    s = crossval.FoldSettings(encoder=None, encoder_training=None, decoder=None, decoder_training=None,
+                              loss_weights=None, n_samples=2,
                               decodings=[Decoding("rmbr", start="pool", selection="pool", n_candidates=2),
                                          Decoding("mbr", start="nn", selection="self", n_candidates=3)])
     gens = {"none": FakeGenerator("none"), "full": FakeGenerator("full")}
@@ -544,7 +586,8 @@ def test_choose_bias_takes_the_lowest_validation_score():
     ds, _ = _fold_dataset()
     r = crossval.Retrieval(nn=np.array([0]), knn_medoid=np.array([0]), raw_nn=np.array([0]), chance=np.array([[0]]),
                            pool=[np.array([3])], pool_weights=[np.array([1.0])], pool_mbr=np.array([3]))
-    s = crossval.FoldSettings(encoder=None, encoder_training={}, decoder=None, decoder_training={},
+    s = crossval.FoldSettings(encoder=None, encoder_training=None, decoder=None, decoder_training=None,
+                              loss_weights=None,
                               bias_grid=[0.0, 1.0, 2.0, 3.0], n_samples=2, seed=4)
     gen = BiasedGenerator("full")
     bias, per = crossval.choose_bias(gen, ds, r, np.zeros((1, 2)), np.array([0]), s)
@@ -579,10 +622,10 @@ def _tiny_generator(variant: str):
     import torch
 
     from trajsynth.evaluation.synthesis import Generator
-    from trajsynth.models.decoder import DecoderConfig, TrajectoryDecoder, context_dim_for
+    from trajsynth.models.decoder import TrajectoryDecoder, context_dim_for
 
     torch.manual_seed(0)
-    model = TrajectoryDecoder(DecoderConfig(hidden_size=8, num_layers=1, n_mix_trans=2, n_mix_rot=2,
+    model = TrajectoryDecoder(decoder_config(hidden_size=8, num_layers=1, n_mix_trans=2, n_mix_rot=2,
                                             context_dim=context_dim_for(variant, 3)))
     return Generator(model.eval(), variant, np.zeros(7), np.full(7, 0.01), steps=4)
 
@@ -617,7 +660,7 @@ def test_hallucination_starts_at_the_identity_pose_and_needs_the_unconditioned_m
 
 
 def test_metrics_name_the_bad_trajectory_and_handle_edges():
-    from trajsynth.metrics import gripper_share_difference, gripper_shares, trajectory_table, translation_rmse
+    from trajsynth.metrics import gripper_shares, trajectory_table, translation_rmse
 
     bad = still(0)
     bad[1, :3] = 0.0
@@ -659,7 +702,7 @@ def test_fold_encoder_keeps_the_snapshot_with_the_best_validation_neighbours():
     split = crossval.FoldSplit(fold=0, train_pairs=np.arange(0, 10), val_pairs=np.arange(10, 13),
                                test_pairs=np.arange(13, 16))
     s = tiny_settings(ds)
-    s.encoder_training = {**s.encoder_training, "iterations": 20, "eval_every": 5}
+    s.encoder_training = dataclasses.replace(s.encoder_training, iterations=20, eval_every=5)
     logged = []
     model, choice = crossval.train_fold_encoder(ds, dtw_mt_matrix(list(ds.traj15), progress=False), split, s,
                                                 log=lambda metrics, step: logged.append((step, dict(metrics))))

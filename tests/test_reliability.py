@@ -218,7 +218,8 @@ def test_fallback_local_records_locally_and_says_where(tmp_path, store_template)
     proc = subprocess.run([sys.executable, str(ROOT / "src" / "download.py"), "profile=tiny", f"paths.root={tmp_path}",
                            "tracking.fallback_local=true"], capture_output=True, text=True, env=env, timeout=120)
     assert proc.returncode == 0, proc.stderr
-    assert "recording locally" in proc.stderr and str(tmp_path / "mlflow.db") in proc.stderr
+    # a log line (WARNING), on the console through Hydra's job logging
+    assert "[WARNING]" in proc.stdout and "recording locally" in proc.stdout and str(tmp_path / "mlflow.db") in proc.stdout
     client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
     exp = client.get_experiment_by_name("trajsynth")
     assert len(client.search_runs([exp.experiment_id])) == 1

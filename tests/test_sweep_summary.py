@@ -402,3 +402,24 @@ def test_the_sweep_folder_may_exist_and_artifacts_go_under_the_project_root(swee
     SweepCallback().on_multirun_end(cfg)
     stored = list((Path(cfg.paths.root) / "mlartifacts").rglob("summary.csv"))
     assert len(stored) == 1 and parent in str(stored[0])
+
+
+def test_only_a_stages_own_finished_sweep_records_its_parent_as_the_run_behind_the_outputs(sweep_cfg, tmp_path):
+    """A sweep declared by the stage (``hparams_search``, like ablations and crossval) writes
+    ``<paths.reports>/runs/<stage>.json`` naming the parent run; an ad-hoc ``-m`` sweep does not,
+    so the report keeps citing the run that produced the pipeline's outputs."""
+    reports = tmp_path / "reports"
+    extra = {"paths": {"root": str(tmp_path / "root"), "metrics": str(tmp_path / "root" / "metrics"),
+                       "reports": str(reports)}, "data": {"source": "synthetic"}}
+    record = reports / "runs" / "train_decoder.json"
+    for hparams_search in (None, "ablations"):
+        cfg = sweep_cfg(**extra)
+        cfg.hydra.runtime = {"choices": {"hparams_search": hparams_search}}
+        client, exp_id, parent = start_sweep(cfg)
+        add_job(client, exp_id, parent, "0.0", 1.0, "FINISHED")
+        SweepCallback().on_multirun_end(cfg)
+        if hparams_search is None:
+            assert not record.exists()
+    written = json.loads(record.read_text())
+    assert written["run_id"] == parent and written["stage"] == "train_decoder"
+    assert written["experiment"] == "trajsynth" and written["data_source"] == "synthetic"

@@ -32,6 +32,8 @@ def test_decoder_sweep_runs_two_jobs_under_one_parent_with_a_summary(prepared):
     # each job wrote its own outputs, none into the project's models/ or reports/
     assert len(list((prepared / "logs" / "multirun").rglob("models/decoder/full.pt"))) == 2
     assert not (prepared / "models" / "decoder").exists()
+    assert not (prepared / "reports" / "runs" / "train_decoder.json").exists()  # an ad-hoc sweep: no record of its own
+    assert len(list((prepared / "logs" / "multirun").rglob("reports/runs/train_decoder.json"))) == 2  # each job's
     assert "summary" in out
 
 
@@ -59,6 +61,8 @@ def test_crossval_folds_run_as_sweep_jobs_and_the_headline_pools_them(prepared):
     assert all(r.info.status == "FINISHED" for r in runs)
     for k in (0, 1):
         assert (prepared / "reports" / "crossval" / f"fold_{k}" / "scores.csv").exists()
+    record = json.loads((prepared / "reports" / "runs" / "crossval.json").read_text())
+    assert record["run_id"] == parent[0].info.run_id  # the stage's own sweep: its parent stands for the folds
     run_in(prepared, "python", "src/headline.py", timeout=300)
     table = pd.read_csv(prepared / "reports" / "headline.csv")
     assert list(table.columns) == ["method", "protocol", "metric", "mean", "ci_low", "ci_high", "n_folds", "n_pairs"]

@@ -7,6 +7,7 @@ import json
 import re
 import time
 from collections import Counter
+from importlib import resources
 
 import numpy as np
 import pytest
@@ -16,10 +17,17 @@ from sklearn.feature_extraction.text import CountVectorizer
 from sklearn.linear_model import LogisticRegression
 from sklearn.neighbors import NearestCentroid
 
+from tests.helpers.params import synthetic_args
+from trajsynth.config import validate
 from trajsynth.data.raw_reader import read_raw_dataset
 from trajsynth.data.raw_writer import write_raw_dataset
 from trajsynth.data.records import GRIPPER_STATES
-from trajsynth.data.synthetic import DIFFICULTY, FAMILIES, GRIPPER_PATTERNS, POSITION_LIMIT, generate_synthetic
+from trajsynth.data.synthetic import FAMILIES, GRIPPER_PATTERNS, POSITION_LIMIT, generate_synthetic
+from trajsynth.data.synthetic.vocabulary import VOCABULARY, load_vocabulary
+from trajsynth.errors import ConfigError
+from trajsynth.paths import ROOT
+
+from .helpers.project import compose_config
 
 TINY = dict(n_objects=6, n_parts=8, n_instructions=8, n_demos=30, n_users=5)
 EASY = dict(family_overlap=0.0, user_style=0.0, instruction_ambiguity=0.0, part_pose_spread=0.0)  # no difficulty
@@ -30,7 +38,7 @@ SECONDS = {}  # measured by the module fixtures, printed by the tests
 @pytest.fixture(scope="module")
 def default_ds():
     start = time.perf_counter()
-    ds = generate_synthetic(seed=0)
+    ds = generate_synthetic(**synthetic_args(seed=0))
     SECONDS["generate"] = time.perf_counter() - start
     return ds
 
@@ -39,13 +47,13 @@ def default_ds():
 def canonical_ds():
     """The default dataset with every part facing the robot: family motions are defined in the
     part's own frame, and this is it."""
-    return generate_synthetic(seed=0, part_pose_spread=0.0)
+    return generate_synthetic(**synthetic_args(seed=0, part_pose_spread=0.0))
 
 
 @pytest.fixture(scope="module")
 def easy_ds():
     """The default size without any of the difficulty knobs."""
-    return generate_synthetic(seed=0, **EASY)
+    return generate_synthetic(**synthetic_args(seed=0, **EASY))
 
 
 @pytest.fixture(scope="module")
@@ -90,11 +98,11 @@ def _same(a, b) -> bool:
 
 
 def test_same_seed_same_dataset_other_seed_different():
-    a, b, c = (generate_synthetic(**TINY, seed=s) for s in (3, 3, 4))
+    a, b, c = (generate_synthetic(**synthetic_args(**TINY, seed=s)) for s in (3, 3, 4))
     assert _same(_fingerprint(a), _fingerprint(b))
     hard = dict(family_overlap=0.8, user_style=2.5, instruction_ambiguity=0.7, part_pose_spread=150.0)
-    assert _same(_fingerprint(generate_synthetic(**MID, **hard, seed=3)),
-                 _fingerprint(generate_synthetic(**MID, **hard, seed=3)))
+    assert _same(_fingerprint(generate_synthetic(**synthetic_args(**MID, **hard, seed=3))),
+                 _fingerprint(generate_synthetic(**synthetic_args(**MID, **hard, seed=3))))
     assert not np.array_equal(a.demos[0].waypoints, c.demos[0].waypoints)
     assert [d.uuid for d in a.demos] != [d.uuid for d in c.demos]
     assert not np.array_equal(a.clouds[0].points, c.clouds[0].points)
@@ -128,13 +136,13 @@ def test_default_size_matches_the_real_dataset(default_ds):
 
 
 def test_tiny_sizes_work_and_keep_every_family():
-    ds = generate_synthetic(**TINY, seed=1)
+    ds = generate_synthetic(**synthetic_args(**TINY, seed=1))
     assert len({c.object_id for c in ds.clouds}) == 6 and len(ds.clouds) == 8 and len(ds.pairs) == 8
     assert len(ds.demos) == 30 and len({d.user for d in ds.demos}) == 5
     assert {p.family for p in ds.pairs} == set(FAMILIES)
     assert {(p.object_id, p.step) for p in ds.pairs} == {(d.object_id, d.step) for d in ds.demos}
     # More instructions than parts: the extra steps go to parts that already have one.
-    ds = generate_synthetic(n_objects=2, n_parts=3, n_instructions=5, n_demos=5, n_users=2, seed=2)
+    ds = generate_synthetic(**synthetic_args(n_objects=2, n_parts=3, n_instructions=5, n_demos=5, n_users=2, seed=2))
     assert len(ds.pairs) == 5 and len({(p.object_id, p.part_id) for p in ds.pairs}) == 3
     for obj in {p.object_id for p in ds.pairs}:
         assert sorted(p.step for p in ds.pairs if p.object_id == obj) == list(
@@ -143,33 +151,48 @@ def test_tiny_sizes_work_and_keep_every_family():
 
 
 @pytest.mark.parametrize(
-    "kwargs, name",
+    "overrides, name",
     [
-        (dict(n_objects=0), "n_objects"),
         (dict(n_objects=10, n_parts=9), "n_parts"),
         (dict(n_parts=10, n_instructions=9), "n_instructions"),
         (dict(n_parts=10, n_instructions=21), "n_instructions"),
-        (dict(n_demos=0), "n_demos"),
         (dict(n_demos=10, n_users=11), "n_users"),
-        (dict(min_waypoints=2), "min_waypoints"),
-        (dict(min_waypoints=8, max_waypoints=5), "max_waypoints"),
-        (dict(sloppy_fraction=1.5), "sloppy_fraction"),
-        (dict(sloppy_fraction=-0.1), "sloppy_fraction"),
-        (dict(points_per_part=2), "points_per_part"),
-        (dict(n_demos=30.5), "n_demos"),
-        (dict(n_users=True), "n_users"),
-        (dict(family_overlap=1.5), "family_overlap"),
-        (dict(user_style=-0.1), "user_style"),
-        (dict(user_style=3.5), "user_style"),
-        (dict(instruction_ambiguity=2), "instruction_ambiguity"),
-        (dict(part_pose_spread=200.0), "part_pose_spread"),
-        (dict(part_pose_spread="90"), "part_pose_spread"),
     ],
 )
-def test_bad_arguments_are_refused_by_name(kwargs, name):
-    args = dict(TINY, **kwargs)
-    with pytest.raises(ValueError, match=name):
-        generate_synthetic(**args)
+def test_sizes_that_do_not_fit_together_are_refused_by_name(overrides, name):
+    """The rules between sizes are the schema's, beside its other cross-field rules."""
+    with pytest.raises(ConfigError) as err:
+        validate(compose_config("download", [f"data.synthetic.{k}={v}" for k, v in dict(TINY, **overrides).items()]))
+    assert err.value.key == f"data.synthetic.{name}" and "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "override",
+    [
+        "n_objects=0",
+        "n_demos=0",
+        "min_waypoints=2",
+        "max_waypoints=2",
+        "sloppy_fraction=1.5",
+        "sloppy_fraction=-0.1",
+        "points_per_part=0",
+        "family_overlap=1.5",
+        "user_style=-0.1",
+        "user_style=3.5",
+        "instruction_ambiguity=2",
+        "part_pose_spread=200.0",
+    ],
+)
+def test_each_argument_range_is_the_config_schemas(override):
+    """The generator leaves each argument's range to the schema: a stage refuses it, naming the key."""
+    with pytest.raises(ConfigError) as err:
+        validate(compose_config("download", ["data.synthetic." + override]))
+    assert err.value.key == "data.synthetic." + override.split("=")[0]
+
+
+def test_waypoint_bounds_in_the_wrong_order_are_refused_by_the_schema():
+    with pytest.raises(ConfigError, match="min_waypoints"):
+        validate(compose_config("download", ["data.synthetic.min_waypoints=8", "data.synthetic.max_waypoints=5"]))
 
 
 # --------------------------------------------------------------------------- trajectories
@@ -268,15 +291,15 @@ def test_sloppy_demonstrations_are_rougher():
         return np.mean([np.abs(np.diff(d.waypoints[:, 3:6], 2, axis=0)).mean() for d in ds.demos])
 
     kwargs = dict(n_objects=20, n_parts=30, n_instructions=30, n_demos=150, n_users=10, seed=5)
-    clean = generate_synthetic(**kwargs, sloppy_fraction=0.0)
-    sloppy = generate_synthetic(**kwargs, sloppy_fraction=1.0)
+    clean = generate_synthetic(**synthetic_args(**kwargs, sloppy_fraction=0.0))
+    sloppy = generate_synthetic(**synthetic_args(**kwargs, sloppy_fraction=1.0))
     assert roughness(sloppy) > 1.3 * roughness(clean)
 
 
 def test_waypoint_count_range_is_respected():
-    ds = generate_synthetic(**TINY, min_waypoints=5, max_waypoints=6, sloppy_fraction=0.5, seed=7)
+    ds = generate_synthetic(**synthetic_args(**TINY, min_waypoints=5, max_waypoints=6, sloppy_fraction=0.5, seed=7))
     assert {len(d.waypoints) for d in ds.demos} <= {5, 6}
-    ds = generate_synthetic(**TINY, min_waypoints=3, max_waypoints=3, seed=7)
+    ds = generate_synthetic(**synthetic_args(**TINY, min_waypoints=3, max_waypoints=3, seed=7))
     assert {len(d.waypoints) for d in ds.demos} == {3}
     # Even with three waypoints a grasp family keeps its open-close-open changes.
     for d in ds.demos:
@@ -302,6 +325,31 @@ def test_vocabulary_size(default_ds):
     assert 200 <= len(vocab) <= 260
     lengths = [len(words(p.instruction)) for p in default_ds.pairs]
     assert min(lengths) >= 3 and max(lengths) <= 20
+
+
+@pytest.mark.parametrize(
+    "old, new, entry",
+    [
+        ("{hold_below: 3, press_button: 3, rotate_knob: 1}", "{hold_below: 3, press_buton: 3, rotate_knob: 1}",
+         "object_kinds[0].families"),
+        ('      pull_lever: ["staple the paper"', '      pul_lever: ["staple the paper"', "object_kinds[7].purposes"),
+        ('  squeeze_trigger: ["spray"]\n', "", "generic_purposes"),
+        ("  red: [200, 30, 35]", "  red: [200, 30, 350]", "colours"),
+        ("\nvessels:", "\nvesels:", "expected the keys"),
+    ],
+)
+def test_a_damaged_vocabulary_file_names_itself_and_the_entry(tmp_path, old, new, entry):
+    """A typo in vocabulary.yaml fails on load; a misspelt family's purposes would otherwise be
+    silently replaced by the generic ones."""
+    text = resources.files("trajsynth.data.synthetic").joinpath("vocabulary.yaml").read_text(encoding="utf-8")
+    copy = tmp_path / "vocabulary.yaml"
+    copy.write_text(text)
+    assert load_vocabulary(copy) == VOCABULARY
+    assert text.count(old) == 1
+    copy.write_text(text.replace(old, new))
+    with pytest.raises(ValueError) as err:
+        load_vocabulary(copy)
+    assert str(copy) in str(err.value) and entry in str(err.value)
 
 
 def _held_out(ds):
@@ -350,7 +398,8 @@ def test_family_learnable_from_point_cloud(default_ds, easy_ds):
     """Without difficulty each family has its own shape; look-alike parts (family_overlap) and
     turned parts (part_pose_spread) make the shape a weaker hint."""
     easy, hard = _family_from_point_cloud(easy_ds), _family_from_point_cloud(default_ds)
-    print(f"\nfamily from a 3 cm voxel histogram on held-out objects: {easy:.3f} without difficulty, {hard:.3f} at default")
+    print(f"\nfamily from a 3 cm voxel histogram on held-out objects: {easy:.3f} without difficulty, "
+          f"{hard:.3f} at default")
     assert easy > 0.9
     assert 0.3 < hard < easy - 0.1
 
@@ -358,13 +407,6 @@ def test_family_learnable_from_point_cloud(default_ds, easy_ds):
 # --------------------------------------------------------------------------- difficulty knobs
 # Each knob draws the same random numbers whatever its value, so two datasets of one seed that
 # differ in one knob differ only in what that knob controls.
-
-
-def test_defaults_are_the_config_defaults():
-    from trajsynth.config.schema import SyntheticConfig
-
-    config = SyntheticConfig()
-    assert {k: getattr(config, k) for k in DIFFICULTY} == DIFFICULTY
 
 
 def _by_pair(ds) -> dict:
@@ -379,7 +421,8 @@ def _angle_deg(q_a: np.ndarray, q_b: np.ndarray) -> float:
 
 
 def _same_clouds(a, b) -> bool:
-    return all(np.array_equal(x.points, y.points) for x, y in zip(a.clouds, b.clouds)) and len(a.clouds) == len(b.clouds)
+    same_points = (np.array_equal(x.points, y.points) for x, y in zip(a.clouds, b.clouds))
+    return len(a.clouds) == len(b.clouds) and all(same_points)
 
 
 def test_user_style_makes_users_differ_and_habits_persist():
@@ -387,7 +430,7 @@ def test_user_style_makes_users_differ_and_habits_persist():
     differ only by per-demonstration noise; on, they start and hold the gripper differently.
     The habits persist: one user's holds agree in orientation more than two users' do."""
     kw = dict(MID, family_overlap=0.0, instruction_ambiguity=0.0, part_pose_spread=0.0, sloppy_fraction=0.0, seed=11)
-    off, on = generate_synthetic(**kw, user_style=0.0), generate_synthetic(**kw, user_style=1.0)
+    off, on = generate_synthetic(**synthetic_args(**kw, user_style=0.0)), generate_synthetic(**synthetic_args(**kw, user_style=1.0))
 
     def between_users(ds):
         starts, angles = [], []
@@ -423,7 +466,7 @@ def test_family_overlap_shares_shapes_and_gripper_patterns():
     them are pushed down with a closed gripper like a button; every button is shaped like a
     knob (deep along y); 0: none of it."""
     kw = dict(MID, instruction_ambiguity=0.0, part_pose_spread=0.0, seed=12)
-    none, full = generate_synthetic(**kw, family_overlap=0.0), generate_synthetic(**kw, family_overlap=1.0)
+    none, full = generate_synthetic(**synthetic_args(**kw, family_overlap=0.0)), generate_synthetic(**synthetic_args(**kw, family_overlap=1.0))
     family_of = {(p.object_id, p.part_id): p.family for p in none.pairs}
 
     def shapes(ds, family, axis):
@@ -451,7 +494,7 @@ def test_instruction_ambiguity_words_steps_vaguely():
     """instruction_ambiguity is the share of steps in vague wording that no family owns; the
     clouds and (but for a trigger's squeeze count) the demonstrations stay."""
     kw = dict(MID, seed=13)
-    clear, half, vague = (generate_synthetic(**kw, instruction_ambiguity=a) for a in (0.0, 0.5, 1.0))
+    clear, half, vague = (generate_synthetic(**synthetic_args(**kw, instruction_ambiguity=a)) for a in (0.0, 0.5, 1.0))
     share = lambda ds: np.mean([p.instruction.startswith(_VAGUE_START) for p in ds.pairs])  # noqa: E731
     assert share(clear) == 0.0 and share(vague) == 1.0 and 0.35 < share(half) < 0.65
     family_words = {"button", "lever", "knob", "dial", "trigger", "nozzle", "spout", "cup"}
@@ -463,7 +506,7 @@ def test_instruction_ambiguity_words_steps_vaguely():
 
 def test_part_pose_spread_turns_each_part_and_its_demonstrations_about_the_vertical():
     kw = dict(MID, seed=14)
-    flat, turned = generate_synthetic(**kw, part_pose_spread=0.0), generate_synthetic(**kw, part_pose_spread=90.0)
+    flat, turned = generate_synthetic(**synthetic_args(**kw, part_pose_spread=0.0)), generate_synthetic(**synthetic_args(**kw, part_pose_spread=90.0))
     turn_of = {}
     for a, b in zip(flat.clouds, turned.clouds):
         assert np.array_equal(a.points[:, 3:], b.points[:, 3:])  # colour unchanged
@@ -502,7 +545,7 @@ def test_difficulty_makes_nearest_pairs_less_alike():
         return np.mean(out)
 
     kw = dict(MID, seed=15)
-    easy, hard = generate_synthetic(**kw, **EASY), generate_synthetic(**kw)
+    easy, hard = generate_synthetic(**synthetic_args(**kw, **EASY)), generate_synthetic(**synthetic_args(**kw))
     assert distance_to_family(hard) > 1.5 * distance_to_family(easy)
 
 
@@ -598,7 +641,7 @@ def test_round_trip_through_the_project_reader(default_ds, written):
 
 
 def test_writer_is_atomic_and_refuses_bad_records(tmp_path):
-    ds = generate_synthetic(**TINY, seed=0)
+    ds = generate_synthetic(**synthetic_args(**TINY, seed=0))
     target = tmp_path / "dataset"
     target.mkdir()
     (target / "old.txt").write_text("previous contents")

@@ -19,10 +19,12 @@ import pytest
 import torch
 from scipy.spatial.transform import Rotation
 
+from tests.helpers.params import decoder_config, encoder_config
+from tests.helpers.training import decoder_training, encoder_training
 from trajsynth.data.offsets import integrate_offsets, to_offsets
 from trajsynth.errors import ConfigError
-from trajsynth.models.decoder import DecoderConfig, TrajectoryDecoder
-from trajsynth.models.encoder import DMEEncoder, EncoderConfig
+from trajsynth.models.decoder import TrajectoryDecoder
+from trajsynth.models.encoder import DMEEncoder
 from trajsynth.training.checkpoint import FORMAT_VERSION, check_resume, load_checkpoint, save_checkpoint
 from trajsynth.training.decoder_training import train_decoder
 from trajsynth.training.encoder_training import (
@@ -325,7 +327,7 @@ def tiny_encoder_data(demo_pair, train_pairs, seed=0, pc_dim=4, lang_dim=3) -> E
 def tiny_encoder(data: EncoderData, seed: int = 0, **kw) -> DMEEncoder:
     torch.manual_seed(seed)
     sizes = dict(h_pc=4, h_lang=4, h_pair=4, h_traj1=4, h_traj2=4, embed_dim=3)
-    return DMEEncoder(EncoderConfig(pc_dim=data.pc_grid.shape[1], lang_dim=data.bow.shape[1], **{**sizes, **kw}))
+    return DMEEncoder(encoder_config(pc_dim=data.pc_grid.shape[1], lang_dim=data.bow.shape[1], **{**sizes, **kw}))
 
 
 def eval_split_case():
@@ -394,8 +396,8 @@ def test_train_encoder_logs_the_mean_hinge_of_both_splits():
     for negatives, margin_scale in (("all", 0.2), ("most_violating", 1.0)):
         model = tiny_encoder(data)
         logged = []
-        out = train_encoder(model, data, dtw, iterations=0, negatives=negatives, margin_scale=margin_scale,
-                            progress=False, log_fn=lambda m, step: logged.append((step, m)))
+        out = train_encoder(model, data, dtw, encoder_training(iterations=0, negatives=negatives,
+                                                               margin_scale=margin_scale), seed=0, progress=False, log_fn=lambda m, step: logged.append((step, m)))
         assert [s for s, _ in logged] == [0] and out["history"] == [{"step": 0, **logged[0][1]}]
         for name, pairs, demos in (("train", data.train_pairs, data.train_demos), ("test", data.test_pairs, data.test_demos)):
             c = build_constraints(dtw, data.demo_pair, demos, pairs)
@@ -512,7 +514,7 @@ def test_check_resume_names_the_first_setting_that_differs(tmp_path):
 
 def tiny_decoder(seed=0, **kw) -> TrajectoryDecoder:
     torch.manual_seed(seed)
-    return TrajectoryDecoder(DecoderConfig(context_dim=0, hidden_size=4, num_layers=1, n_mix_trans=1, n_mix_rot=1, **kw))
+    return TrajectoryDecoder(decoder_config(context_dim=0, hidden_size=4, num_layers=1, n_mix_trans=1, n_mix_rot=1, **kw))
 
 
 def decoder_sequences(n, seed=0, T=4):
@@ -526,11 +528,18 @@ DECODER_RUN = dict(batch_size=2, lr=1e-3, lr_decay=0.9, clip=5.0, alpha=1.0, bet
 X_TRAIN, X_TEST = decoder_sequences(4), decoder_sequences(2, seed=1)
 
 
+def decoder_args(run: dict, epochs: int) -> tuple:
+    """A DECODER_RUN-like dict as train_decoder takes it: the typed settings, then the keywords."""
+    optimiser = ("batch_size", "lr", "lr_decay", "clip")
+    return (decoder_training(epochs=epochs, **{k: run[k] for k in optimiser}),
+            {k: v for k, v in run.items() if k not in optimiser})
+
+
 @pytest.fixture(scope="module")
 def decoder_checkpoint(tmp_path_factory):
     path = tmp_path_factory.mktemp("decoder") / "decoder.pt"
-    train_decoder(tiny_decoder(), X_TRAIN, None, X_TEST, None, epochs=1, checkpoint_path=path, progress=False,
-                  **DECODER_RUN)
+    settings, kw = decoder_args(DECODER_RUN, epochs=1)
+    train_decoder(tiny_decoder(), X_TRAIN, None, X_TEST, None, settings, checkpoint_path=path, progress=False, **kw)
     return path
 
 
@@ -561,8 +570,9 @@ def test_decoder_resume_refuses_a_changed_setting(decoder_ckpt, key, change):
     x_train = change.pop("x_train", X_TRAIN)
     logged = []
     with pytest.raises(ConfigError, match=re.escape(key)) as err:
-        train_decoder(model, x_train, None, X_TEST, None, epochs=2, checkpoint_path=decoder_ckpt, progress=False,
-                      log_fn=lambda m, step: logged.append(step), **{**DECODER_RUN, **change})
+        settings, kw = decoder_args({**DECODER_RUN, **change}, epochs=2)
+        train_decoder(model, x_train, None, X_TEST, None, settings, checkpoint_path=decoder_ckpt, progress=False,
+                      log_fn=lambda m, step: logged.append(step), **kw)
     assert err.value.key == key
     assert str(decoder_ckpt) in str(err.value)
     assert logged == []  # refused before any epoch
@@ -571,8 +581,9 @@ def test_decoder_resume_refuses_a_changed_setting(decoder_ckpt, key, change):
 
 def test_decoder_resume_with_more_epochs_goes_on(decoder_ckpt):
     logged = []
-    out = train_decoder(tiny_decoder(seed=5), X_TRAIN, None, X_TEST, None, epochs=3, checkpoint_path=decoder_ckpt,
-                        progress=False, log_fn=lambda m, step: logged.append(step), **DECODER_RUN)
+    settings, kw = decoder_args(DECODER_RUN, epochs=3)
+    out = train_decoder(tiny_decoder(seed=5), X_TRAIN, None, X_TEST, None, settings, checkpoint_path=decoder_ckpt,
+                        progress=False, log_fn=lambda m, step: logged.append(step), **kw)
     assert logged == [2, 3] and out["epoch"] == 3
     state = load_checkpoint(decoder_ckpt, model=tiny_decoder(), restore_rng=False)
     assert state["epoch"] == 3 and [h["epoch"] for h in state["history"]] == [1, 2, 3]
@@ -597,6 +608,12 @@ ENCODER_RUN = dict(batch_size=4, lr=1e-3, lr_decay=0.9, decay_every=10000, negat
                    margin_scale=0.2, seed=0)
 
 
+def encoder_args(run: dict, iterations: int, **settings) -> tuple:
+    """An ENCODER_RUN-like dict as train_encoder takes it: the typed settings, then the seed."""
+    values = {k: v for k, v in run.items() if k != "seed"}
+    return encoder_training(iterations=iterations, **values, **settings), {"seed": run["seed"]}
+
+
 def _between(dtw, a, b, value=9.0):
     dtw[a, b] = dtw[b, a] = value
     return dtw
@@ -619,8 +636,9 @@ def dtw_fewer_test_triples():
 @pytest.fixture(scope="module")
 def encoder_checkpoint(tmp_path_factory):
     path = tmp_path_factory.mktemp("encoder") / "encoder.pt"
-    out = train_encoder(tiny_encoder(RESUME_DATA), RESUME_DATA, resume_dtw(), iterations=1, eval_every=0,
-                        checkpoint_path=path, progress=False, **ENCODER_RUN)
+    settings, kw = encoder_args(ENCODER_RUN, iterations=1, eval_every=0)
+    out = train_encoder(tiny_encoder(RESUME_DATA), RESUME_DATA, resume_dtw(), settings, checkpoint_path=path,
+                        progress=False, **kw)
     assert (out["n_train_samples"], out["train_triples"], out["test_triples"]) == (6, 18, 18)
     return path
 
@@ -654,8 +672,8 @@ def test_encoder_resume_refuses_a_changed_setting(encoder_ckpt, key, change):
     dtw = change.pop("dtw", resume_dtw)()
     before = {k: v.clone() for k, v in model.state_dict().items()}
     with pytest.raises(ConfigError, match=re.escape(key)) as err:
-        train_encoder(model, RESUME_DATA, dtw, iterations=2, eval_every=0, checkpoint_path=encoder_ckpt,
-                      progress=False, **{**ENCODER_RUN, **change})
+        settings, kw = encoder_args({**ENCODER_RUN, **change}, iterations=2, eval_every=0)
+        train_encoder(model, RESUME_DATA, dtw, settings, checkpoint_path=encoder_ckpt, progress=False, **kw)
     assert err.value.key == key
     assert str(encoder_ckpt) in str(err.value)
     # nothing was loaded into the model: the check comes first
@@ -677,9 +695,9 @@ def test_the_changed_data_cases_change_only_their_own_count():
 
 def test_encoder_resume_with_more_iterations_goes_on(encoder_ckpt):
     logged = []
-    out = train_encoder(tiny_encoder(RESUME_DATA, seed=5), RESUME_DATA, resume_dtw(), iterations=2, eval_every=0,
-                        checkpoint_path=encoder_ckpt, progress=False, log_fn=lambda m, step: logged.append(step),
-                        **ENCODER_RUN)
+    settings, kw = encoder_args(ENCODER_RUN, iterations=2, eval_every=0)
+    out = train_encoder(tiny_encoder(RESUME_DATA, seed=5), RESUME_DATA, resume_dtw(), settings,
+                        checkpoint_path=encoder_ckpt, progress=False, log_fn=lambda m, step: logged.append(step), **kw)
     assert logged == [2] and out["step"] == 2
     assert [h["step"] for h in out["history"]] == [0, 1, 2]
     run = _checkpoint_run(encoder_ckpt)
@@ -691,8 +709,9 @@ def test_train_encoder_refuses_a_decoder_checkpoint(decoder_checkpoint, tmp_path
     path = tmp_path / "decoder.pt"
     shutil.copy2(decoder_checkpoint, path)
     with pytest.raises(RuntimeError, match=re.escape(f"{path}: not an encoder checkpoint")):
-        train_encoder(tiny_encoder(RESUME_DATA), RESUME_DATA, resume_dtw(), iterations=2, checkpoint_path=path,
-                      progress=False, **ENCODER_RUN)
+        settings, kw = encoder_args(ENCODER_RUN, iterations=2)
+        train_encoder(tiny_encoder(RESUME_DATA), RESUME_DATA, resume_dtw(), settings, checkpoint_path=path,
+                      progress=False, **kw)
 
 
 # =========================================================================== checkpoint reader
@@ -782,24 +801,11 @@ def test_restore_rng_false_leaves_the_rng_alone(tmp_path):
 # ----------------------------------------------------------------------------- the boundaries of the input checks
 
 
-def test_decoder_settings_boundaries():
-    from trajsynth.training.decoder_training import _check_settings
-
-    ok = dict(epochs=0, batch_size=1, lr=1e-9, lr_decay=1.0, clip=0.5, alpha=0.0, beta=0.0, gamma=0.0)
-    assert _check_settings(**ok) == {"batch_size": 1, "lr": 1e-9, "lr_decay": 1.0, "clip": 0.5, "alpha": 0.0,
-                                     "beta": 0.0, "gamma": 0.0}
-    for key, bad in (("epochs", -1), ("batch_size", 0), ("lr", 0.0), ("lr_decay", 0.0), ("lr_decay", 1.01),
-                     ("clip", 0.0), ("alpha", -0.1), ("beta", -0.1), ("gamma", -0.1)):
-        with pytest.raises(ConfigError) as err:
-            _check_settings(**{**ok, key: bad})
-        assert err.value.key == key
-
-
 def test_decoder_inputs_shapes_are_checked_against_the_model():
-    from trajsynth.models.decoder import DecoderConfig, TrajectoryDecoder
+    from trajsynth.models.decoder import TrajectoryDecoder
     from trajsynth.training.decoder_training import _prepare
 
-    plain = TrajectoryDecoder(DecoderConfig(hidden_size=4, num_layers=1, n_mix_trans=1, n_mix_rot=1, context_dim=0))
+    plain = TrajectoryDecoder(decoder_config(hidden_size=4, num_layers=1, n_mix_trans=1, n_mix_rot=1, context_dim=0))
     x, c = _prepare(plain, np.zeros((3, 2, 10)), None, "train")  # T = 2 is the shortest usable
     assert x.dtype == torch.float32 and x.shape == (3, 2, 10) and c is None
     assert _prepare(plain, np.zeros((3, 2, 10)), np.zeros((3, 0)), "train")[1] is None  # an empty context is none
@@ -810,7 +816,7 @@ def test_decoder_inputs_shapes_are_checked_against_the_model():
         _prepare(plain, torch.zeros(3, 2, 10, dtype=torch.int64), None, "train")
     with pytest.raises(ValueError, match="context_dim=0"):
         _prepare(plain, np.zeros((3, 2, 10)), np.zeros((3, 2)), "train")
-    ctx = TrajectoryDecoder(DecoderConfig(hidden_size=4, num_layers=1, n_mix_trans=1, n_mix_rot=1, context_dim=2))
+    ctx = TrajectoryDecoder(decoder_config(hidden_size=4, num_layers=1, n_mix_trans=1, n_mix_rot=1, context_dim=2))
     x, c = _prepare(ctx, torch.zeros(3, 2, 10, dtype=torch.float64), np.ones((3, 2)), "val")
     assert x.dtype == c.dtype == torch.float32 and c.shape == (3, 2)
     with pytest.raises(ValueError, match=r"val_context is None"):

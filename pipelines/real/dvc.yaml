@@ -2,7 +2,9 @@
 # its own, with its own dvc.lock beside this file:   dvc repro pipelines/real/dvc.yaml
 # Every stage is the synthetic pipeline's script with experiment=real_data (data/real,
 # models/real, reports/real), plus the cross-validated evaluation (crossval, headline).
-# Commands run from the repository root (wdir); params come from its params.yaml.
+# Commands run from the repository root (wdir); params come from its params.yaml. As in the
+# synthetic pipeline, reports/real/summary.json is the only metrics file and each stage records
+# its MLflow run in reports/real/runs/<stage>.json.
 stages:
   download:
     wdir: ../..
@@ -19,12 +21,15 @@ stages:
       - src/trajsynth/errors.py
       - src/trajsynth/io.py
       - src/trajsynth/paths.py
+      - src/trajsynth/progress.py
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
     params:
       - seed
     outs:
       - data/real/raw
+      - reports/real/runs/download.json:
+          cache: false
 
   preprocess:
     wdir: ../..
@@ -41,6 +46,7 @@ stages:
       - src/trajsynth/errors.py
       - src/trajsynth/io.py
       - src/trajsynth/paths.py
+      - src/trajsynth/progress.py
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
     params:
@@ -49,8 +55,37 @@ stages:
       - preprocess
     outs:
       - data/real/processed
-    metrics:
       - reports/real/metrics/data_card.json:
+          cache: false
+      - reports/real/runs/preprocess.json:
+          cache: false
+
+  dtw_matrix:  # DTW-MT between every two demonstrations: the encoder's loss, every expert lookup
+    wdir: ../..
+    cmd: python src/dtw_matrix.py experiment=real_data
+    deps:
+      - data/real/processed
+      - src/dtw_matrix.py
+      - conf/dtw_matrix.yaml
+      - conf/experiment/real_data.yaml
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/paths.py
+      - src/trajsynth/progress.py
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/workflows
+    params:
+      - seed
+      - threads
+    outs:
+      - data/real/dtw
+      - reports/real/runs/dtw_matrix.json:
           cache: false
 
   train_encoder:
@@ -58,9 +93,9 @@ stages:
     cmd: python src/train_encoder.py experiment=real_data
     deps:
       - data/real/processed
+      - data/real/dtw
       - src/train_encoder.py
       - conf/train_encoder.yaml
-      - conf/encoder
       - conf/experiment/real_data.yaml
       - src/trajsynth/__init__.py
       - src/trajsynth/config
@@ -72,6 +107,7 @@ stages:
       - src/trajsynth/metrics
       - src/trajsynth/models
       - src/trajsynth/paths.py
+      - src/trajsynth/progress.py
       - src/trajsynth/plots
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
@@ -82,13 +118,13 @@ stages:
       - threads
       - device
       - train_encoder
+      - encoder
     outs:
       - models/real/encoder
-      - data/real/dtw:
-          persist: true
       - reports/real/figures/encoder
-    metrics:
       - reports/real/metrics/encoder.json:
+          cache: false
+      - reports/real/runs/train_encoder.json:
           cache: false
 
   export_contexts:
@@ -110,6 +146,8 @@ stages:
       - src/trajsynth/metrics
       - src/trajsynth/models
       - src/trajsynth/paths.py
+      - src/trajsynth/plots
+      - src/trajsynth/progress.py
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
       - src/trajsynth/training
@@ -118,6 +156,8 @@ stages:
       - seed
     outs:
       - data/real/contexts
+      - reports/real/runs/export_contexts.json:
+          cache: false
 
   train_decoder:
     wdir: ../..
@@ -127,7 +167,6 @@ stages:
       - data/real/contexts
       - src/train_decoder.py
       - conf/train_decoder.yaml
-      - conf/decoder
       - conf/experiment/real_data.yaml
       - src/trajsynth/__init__.py
       - src/trajsynth/config
@@ -139,6 +178,7 @@ stages:
       - src/trajsynth/metrics
       - src/trajsynth/models
       - src/trajsynth/paths.py
+      - src/trajsynth/progress.py
       - src/trajsynth/plots
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
@@ -149,6 +189,7 @@ stages:
       - threads
       - device
       - train_decoder
+      - decoder
       - alpha
       - beta
       - gamma
@@ -161,8 +202,9 @@ stages:
       - reports/real/figures/decoder
       - reports/real/tables/decoder:
           cache: false
-    metrics:
       - reports/real/metrics/decoder.json:
+          cache: false
+      - reports/real/runs/train_decoder.json:
           cache: false
 
   crossval:
@@ -174,8 +216,6 @@ stages:
       - src/crossval.py
       - conf/crossval.yaml
       - conf/hparams_search/crossval.yaml
-      - conf/encoder
-      - conf/decoder
       - conf/experiment/real_data.yaml
       - src/trajsynth/__init__.py
       - src/trajsynth/config
@@ -187,6 +227,7 @@ stages:
       - src/trajsynth/metrics
       - src/trajsynth/models
       - src/trajsynth/paths.py
+      - src/trajsynth/progress.py
       - src/trajsynth/plots
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
@@ -198,6 +239,8 @@ stages:
       - evaluate
       - train_encoder
       - train_decoder
+      - encoder
+      - decoder
       - alpha
       - beta
       - gamma
@@ -206,6 +249,8 @@ stages:
       - n_mix_rot
     outs:
       - reports/real/crossval
+      - reports/real/runs/crossval.json:
+          cache: false
 
   headline:
     wdir: ../..
@@ -224,6 +269,7 @@ stages:
       - src/trajsynth/metrics
       - src/trajsynth/models
       - src/trajsynth/paths.py
+      - src/trajsynth/progress.py
       - src/trajsynth/plots
       - src/trajsynth/report
       - src/trajsynth/stage.py
@@ -244,14 +290,23 @@ stages:
           cache: false
       - reports/real/figures/headline.png:
           cache: false
-    metrics:
       - reports/real/metrics/headline.json:
+          cache: false
+      - reports/real/runs/headline.json:
           cache: false
 
   report:
     wdir: ../..
     cmd: python src/report.py experiment=real_data
     deps:
+      - reports/real/runs/download.json  # the runs the report cites
+      - reports/real/runs/preprocess.json
+      - reports/real/runs/dtw_matrix.json
+      - reports/real/runs/train_encoder.json
+      - reports/real/runs/export_contexts.json
+      - reports/real/runs/train_decoder.json
+      - reports/real/runs/crossval.json
+      - reports/real/runs/headline.json
       - reports/real/metrics/data_card.json
       - reports/real/metrics/encoder.json
       - reports/real/metrics/decoder.json
@@ -279,6 +334,11 @@ stages:
           cache: false
       - reports/real/figures/report:
           cache: false
+      - reports/real/runs/report.json:
+          cache: false
+    metrics:  # the only one: the pipeline's headline numbers, what `dvc exp show` shows
+      - reports/real/summary.json:
+          cache: false
 
   package:  # the model people use: bundle + model card + an MLflow pyfunc model, registered as `trajsynth`
     wdir: ../..
@@ -303,6 +363,7 @@ stages:
       - src/trajsynth/metrics
       - src/trajsynth/models
       - src/trajsynth/paths.py
+      - src/trajsynth/progress.py
       - src/trajsynth/plots
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
@@ -321,4 +382,6 @@ stages:
       - reports/real/model_card.md:
           cache: false
       - reports/real/registered_model.json:
+          cache: false
+      - reports/real/runs/package.json:
           cache: false

@@ -39,3 +39,23 @@ class TrackingError(TrajsynthError):
 
 class MissingStageOutputError(TrajsynthError, FileNotFoundError):
     """An input another stage writes is missing or incomplete; names it and the stage to run."""
+
+
+class DamagedStageOutputError(TrajsynthError, ValueError):
+    """An input another stage writes exists but does not decode (truncated, overwritten by hand);
+    names it, why it does not decode (``reason``) and the stage to rerun."""
+
+    def __init__(self, message: str, reason: str):
+        self.reason = reason
+        super().__init__(message)
+
+
+class CheckpointError(TrajsynthError, RuntimeError):
+    """A training checkpoint that cannot be resumed from (damaged, foreign, incomplete); names it."""
+
+
+def why(e: BaseException, limit: int = 160) -> str:
+    """An exception in one short line: its type and the first sentence of its message (torch's
+    and MLflow's messages run over many lines of advice)."""
+    first = next((line.strip() for line in str(e).splitlines() if line.strip()), "").split(". ")[0]
+    return f"{type(e).__name__}: {first[:limit]}" if first else type(e).__name__

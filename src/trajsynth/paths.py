@@ -8,3 +8,4 @@ ROOT = Path(__file__).resolve().parents[2]
 CONF_DIR = ROOT / "conf"
 SHARED_DIR = ROOT.parent / "shared"
 DME_EXPORT_DIR = SHARED_DIR / "data" / "robobarista-dme"
+PIPELINES = ("dvc.yaml", "pipelines/real/dvc.yaml")  # the DVC pipelines, relative to the root

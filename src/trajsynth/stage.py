@@ -15,22 +15,24 @@ from __future__ import annotations
 
 import hashlib
 import json
+import logging
 import os
 import random
 import subprocess
 import sys
 from contextlib import contextmanager
-from dataclasses import asdict
 from pathlib import Path
 from typing import Callable, Iterator, Sequence
 
 from omegaconf import DictConfig, OmegaConf
 
 from .config import Config, flatten, register, validate
+from .config.pipeline import run_params
 from .errors import TrajsynthError
 from .tracking.store import check_server, default_uri, open_store, resolve_uri
 
 register()  # the schema and resolvers must be known before Hydra composes
+log = logging.getLogger(__name__)
 
 
 def fail(message: str) -> None:
@@ -146,6 +148,16 @@ def run_name(stage: str) -> str:
     return stage
 
 
+def _task_overrides() -> list[str]:
+    """The command line's overrides of this run (``experiment=real_data``, a sweep job's ``dropout=0.2``)."""
+    try:
+        from hydra.core.hydra_config import HydraConfig
+
+        return list(HydraConfig.get().overrides.task)
+    except Exception:  # noqa: BLE001 - no Hydra context (a library call): none
+        return []
+
+
 def _sweep_parent() -> tuple[str | None, str | None]:
     """(parent run id, sweep name) when this job is part of a Hydra multirun."""
     try:
@@ -196,7 +208,7 @@ def run_stage(cfg: DictConfig, *, inputs: Sequence[str | Path] = (), resumable: 
             if not c.tracking.fallback_local:
                 raise
             uri = default_uri(c.paths.root)
-            print(f"warning: {e}; recording locally in {uri}", file=sys.stderr)
+            log.warning(f"{e}; recording locally in {uri}")
     except TrajsynthError as e:
         fail(str(e))
     set_threads(c.threads, use_torch)
@@ -229,6 +241,7 @@ class StageRunContext:
         self.data_hash = hash_inputs(self.inputs)
         self.checkpoints = checkpoint_dir(c, self.data_hash)
         self.run = None
+        self.commit = "unknown"
 
     def open(self) -> None:
         from .tracking.run import StageRun
@@ -237,7 +250,7 @@ class StageRunContext:
         run_id_file = self.checkpoints / "mlflow_run_id"
         resume = run_id_file.read_text().strip() if self.resumable and run_id_file.exists() else None
         parent, sweep = _sweep_parent()
-        commit = git_commit(self.c.paths.root)
+        commit = self.commit = git_commit(self.c.paths.root)
         tags = {"stage": self.c.stage, "dvc_stage": self.c.stage, "git_commit": commit,
                 "data_hash": self.data_hash, "data_source": self.c.data.source, "config_hash": self.checkpoints.name,
                 **mlflow_system_tags(self.c.paths.root, commit)}
@@ -249,9 +262,9 @@ class StageRunContext:
         if self.resumable:
             self.checkpoints.mkdir(parents=True, exist_ok=True)
             run_id_file.write_text(self.run.run_id + "\n")
-        self.run.log_params(flatten(asdict(self.c)))
+        self.run.log_params(run_params(self.c, _task_overrides()))  # what DVC tracks, not every path
         self.run.log_text(OmegaConf.to_yaml(self.raw_cfg, resolve=True), "config/resolved.yaml")
-        print(f"[{self.c.stage}] MLflow run {self.run.run_id} in {self.uri}", flush=True)
+        log.info(f"[{self.c.stage}] MLflow run {self.run.run_id} in {self.uri}")
 
     # thin delegates, so a stage script reads `run.log_metrics(...)`
     def log_metrics(self, metrics, step=None):
@@ -278,6 +291,13 @@ class StageRunContext:
             return
         try:
             self.run.finish(status)
+            if status == "FINISHED":
+                from .tracking.provenance import record_run
+
+                # beside the outputs this run wrote: the report cites this run for them
+                record_run(output_dirs(self.c)[1], stage=self.c.stage, run_id=self.run.run_id,
+                           experiment=self.c.tracking.experiment, git_commit=self.commit,
+                           data_source=self.c.data.source)
         finally:
             if status == "FINISHED" and self.resumable:
                 import shutil

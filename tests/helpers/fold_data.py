@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from tests.helpers.params import decoder_config, encoder_config
+from tests.helpers.training import LOSS_WEIGHTS, decoder_training, encoder_training
 from trajsynth.data.processed import ProcessedDataset
 from trajsynth.evaluation.decoding import Decoding
 from trajsynth.evaluation.crossval import FoldSettings
-from trajsynth.models.decoder import DecoderConfig
-from trajsynth.models.encoder import EncoderConfig
 
 
 def line(start, end, T=25, gripper=0, quat=(0, 0, 0, 1.0)):
@@ -50,11 +50,12 @@ def tiny_dataset(seed=0, n_pairs=16, per_pair=3):
 
 def tiny_settings(ds):
     return FoldSettings(
-        encoder=EncoderConfig(pc_dim=ds.pc_grid.shape[1], lang_dim=ds.bow.shape[1], h_pc=8, h_lang=8, h_pair=8,
+        encoder=encoder_config(pc_dim=ds.pc_grid.shape[1], lang_dim=ds.bow.shape[1], h_pc=8, h_lang=8, h_pair=8,
                               h_traj1=8, h_traj2=8, embed_dim=4),
-        encoder_training={"iterations": 10, "batch_size": 8, "eval_every": 5, "t_s": 5.0, "t_d": 8.0},
-        decoder=DecoderConfig(hidden_size=8, num_layers=1, n_mix_trans=2, n_mix_rot=2),
-        decoder_training={"epochs": 3, "batch_size": 8}, models=["none", "full"], patience=2,
+        encoder_training=encoder_training(iterations=10, batch_size=8, eval_every=5, t_s=5.0, t_d=8.0),
+        decoder=decoder_config(hidden_size=8, num_layers=1, n_mix_trans=2, n_mix_rot=2),
+        decoder_training=decoder_training(epochs=3, batch_size=8), loss_weights=tuple(LOSS_WEIGHTS.values()),
+        models=["none", "full"], patience=2,
         bias_grid=[0.0, 1.0], n_samples=2, k=3, chance_draws=2, pool_pairs=2,
         decodings=[Decoding("mbr", start="nn", selection="self", n_candidates=3),
                    Decoding("rstart_rmbr", start="pool", selection="pool", n_candidates=3)], guided=True, seed=0)

@@ -14,6 +14,7 @@ from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 
 from trajsynth.config import register
+from trajsynth.config.profile import apply_profile
 from trajsynth.paths import CONF_DIR, DME_EXPORT_DIR, ROOT
 
 register()
@@ -21,9 +22,9 @@ VENV_BIN = Path(sys.executable).parent
 needs_real_data = pytest.mark.skipif(not DME_EXPORT_DIR.exists(), reason="../shared/data/robobarista-dme absent")
 
 
-def compose_config(stage: str, overrides: list[str] = ()):
+def compose_config(stage: str, overrides: list[str] = (), conf_dir: Path = CONF_DIR):
     GlobalHydra.instance().clear()
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+    with initialize_config_dir(config_dir=str(conf_dir), version_base="1.3"):
         return compose(config_name=stage, overrides=list(overrides))
 
 
@@ -44,8 +45,7 @@ def make_project_copy(dest: Path, profile: str = "tiny") -> Path:
                             ignore=shutil.ignore_patterns("__pycache__", "tmp", "cache"))
         elif src.exists():
             shutil.copy2(src, dest / name)
-    params = dest / "params.yaml"
-    params.write_text(params.read_text().replace("- profile: full", f"- profile: {profile}"))
+    apply_profile(dest / "params.yaml", profile, dest / "conf" / "profile")  # as users do: DVC records it
     git = ["git", "-c", "user.name=trajsynth-tests", "-c", "user.email=tests@trajsynth.invalid"]
     subprocess.run(["git", "init", "-q"], cwd=dest, check=True)
     subprocess.run([*git, "add", "-A"], cwd=dest, check=True)

@@ -2,10 +2,10 @@
 
 from omegaconf import OmegaConf
 
-from ..paths import ROOT, SHARED_DIR
+from ..paths import CONF_DIR, ROOT, SHARED_DIR
 from .schema import CONTEXT_VARIANTS, DATA_SOURCES, Config, flatten, register_schema, validate
 
-__all__ = ["CONTEXT_VARIANTS", "DATA_SOURCES", "Config", "flatten", "register", "validate"]
+__all__ = ["CONTEXT_VARIANTS", "DATA_SOURCES", "Config", "flatten", "load_config", "register", "validate"]
 
 
 def register() -> None:
@@ -19,3 +19,15 @@ def register() -> None:
         from .help import stage_help
 
         OmegaConf.register_new_resolver("stage_help", stage_help)
+
+
+def load_config(stage: str, overrides: list[str] = ()) -> Config:
+    """The validated config ``stage`` runs with (``conf/<stage>.yaml`` and params.yaml), for code
+    outside a Hydra entry point: benchmarks, scripts, notebooks."""
+    from hydra import compose, initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    register()
+    GlobalHydra.instance().clear()
+    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+        return validate(compose(config_name=stage, overrides=list(overrides)))

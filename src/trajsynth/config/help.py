@@ -6,9 +6,8 @@ from __future__ import annotations
 import ast
 from pathlib import Path
 
-import yaml
-
 from ..paths import ROOT
+from .pipeline import stage_entry
 
 
 def stage_help(stage: str, root: Path = ROOT) -> str:
@@ -16,17 +15,16 @@ def stage_help(stage: str, root: Path = ROOT) -> str:
     lines = []
     if script.exists():
         lines.append((ast.get_docstring(ast.parse(script.read_text())) or "").strip())
-    for pipeline in ("dvc.yaml", "pipelines/real/dvc.yaml"):
-        entry = (yaml.safe_load((root / pipeline).read_text()) or {}).get("stages", {}).get(stage)
-        if entry is not None:
-            break
-    if entry is None:
+    found = stage_entry(stage, root=root)
+    if found is None:
         lines.append(f"\n(`{stage}` is not a pipeline stage: `dvc repro` does not run it.)")
         return "\n".join(lines)
+    pipeline, entry = found
 
     def names(items, data_only=False):
         paths = [next(iter(i)) if isinstance(i, dict) else str(i) for i in items or []]
-        return ", ".join(p for p in paths if not (data_only and p.startswith(("src/", "conf/"))))
+        # data_only: the data a stage reads, not its code, config or the other stages' run records
+        return ", ".join(p for p in paths if not (data_only and (p.startswith(("src/", "conf/")) or "/runs/" in p)))
 
     outs = [*entry.get("outs", []), *entry.get("metrics", []), *entry.get("plots", [])]
     lines += ["", f"Stage of {pipeline} ({entry['cmd']}).",

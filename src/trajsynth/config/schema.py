@@ -11,7 +11,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field, fields, is_dataclass
 from typing import Any, Optional
 
-from omegaconf import DictConfig, OmegaConf
+from omegaconf import MISSING, DictConfig, OmegaConf
 
 from ..device import DEVICES
 from ..errors import ConfigError
@@ -22,11 +22,10 @@ ACTIVATIONS = ("relu", "tanh", "sigmoid", "elu", "leaky_relu")
 NEGATIVES = ("most_violating", "all")
 
 
-def spec(default: Any, **meta: Any) -> Any:
-    """A dataclass field with its allowed range (ge/gt/le/lt) or choices, checked by validate()."""
-    if isinstance(default, list):
-        return field(default_factory=lambda: list(default), metadata=meta)
-    return field(default=default, metadata=meta)
+def spec(**meta: Any) -> Any:
+    """A field whose value comes from the YAML (no default here), with its allowed range
+    (ge/gt/le/lt) or choices, checked by validate()."""
+    return field(default=MISSING, metadata=meta)
 
 
 @dataclass
@@ -50,29 +49,29 @@ class PathsConfig:
 class SyntheticConfig:
     # Sizes of the real Robobarista dataset (Sung et al.): 116 objects, 249 parts,
     # 250 instructions, 1225 demonstrations by 71 users.
-    n_objects: int = spec(116, ge=1)
-    n_parts: int = spec(249, ge=1)
-    n_instructions: int = spec(250, ge=1)
-    n_demos: int = spec(1225, ge=1)
-    n_users: int = spec(71, ge=1)
-    min_waypoints: int = spec(3, ge=3)  # crowd-sourced demos have 3 to 20 raw waypoints
-    max_waypoints: int = spec(20, ge=3)
-    sloppy_fraction: float = spec(0.1, ge=0.0, le=1.0)  # share of noisy / wrong demonstrations
-    points_per_part: int = spec(400, ge=1)
+    n_objects: int = spec(ge=1)
+    n_parts: int = spec(ge=1)
+    n_instructions: int = spec(ge=1)
+    n_demos: int = spec(ge=1)
+    n_users: int = spec(ge=1)
+    min_waypoints: int = spec(ge=3)  # crowd-sourced demos have 3 to 20 raw waypoints
+    max_waypoints: int = spec(ge=3)
+    sloppy_fraction: float = spec(ge=0.0, le=1.0)  # share of noisy / wrong demonstrations
+    points_per_part: int = spec(ge=1)
     # Difficulty: without it the six families separate cleanly and retrieval on synthetic data
     # is near perfect, so synthetic results would predict nothing about real ones. The
     # defaults bring the DME's nearest-neighbour accuracy close to the real export's.
-    family_overlap: float = spec(0.4, ge=0.0, le=1.0)  # share of look-alike parts (half that of push-down levers): geometry alone does not tell the motion
-    user_style: float = spec(1.0, ge=0.0, le=3.0)  # spread of each user's persistent habits (0: all alike, 1: a real-like crowd): demos of one part differ
-    instruction_ambiguity: float = spec(0.3, ge=0.0, le=1.0)  # share of vague steps whose wording fits several families
-    part_pose_spread: float = spec(90.0, ge=0.0, le=180.0)  # degrees a part may turn about the vertical: parts do not all face the robot
+    family_overlap: float = spec(ge=0.0, le=1.0)  # share of look-alike parts (half that of push-down levers): geometry alone does not tell the motion
+    user_style: float = spec(ge=0.0, le=3.0)  # spread of each user's persistent habits (0: all alike, 1: a real-like crowd): demos of one part differ
+    instruction_ambiguity: float = spec(ge=0.0, le=1.0)  # share of vague steps whose wording fits several families
+    part_pose_spread: float = spec(ge=0.0, le=180.0)  # degrees a part may turn about the vertical: parts do not all face the robot
 
 
 @dataclass
 class DataConfig:
-    source: str = spec("synthetic", choices=DATA_SOURCES)  # one of DATA_SOURCES; set by choosing data=<source>
-    strict: bool = False  # true: a malformed demonstration is an error, not a skipped file
-    test_fraction: float = spec(0.2, gt=0.0, lt=1.0)  # share of objects (or pairs) held out when no folds.json
+    source: str = spec(choices=DATA_SOURCES)  # one of DATA_SOURCES; set by choosing data=<source>
+    strict: bool = MISSING  # true: a malformed demonstration is an error, not a skipped file
+    test_fraction: float = spec(gt=0.0, lt=1.0)  # share of objects (or pairs) held out when no folds.json
     synthetic: SyntheticConfig = field(default_factory=SyntheticConfig)
     url: Optional[str] = None  # robobarista: archive to download
     sha256: Optional[str] = None  # robobarista: the archive's checksum (required with url)
@@ -90,77 +89,77 @@ class DataConfig:
 
 @dataclass
 class PreprocessConfig:
-    grid_cells: int = spec(10, ge=1)  # each occupancy grid is grid_cells^3 voxels (thesis 4-1-1)
-    voxel_sizes: list[float] = spec([0.01, 0.025], gt=0.0)  # metres
-    interp_step_m: float = spec(0.01, gt=0.0)  # interpolate every 1 cm ...
-    interp_step_deg: float = spec(5.0, gt=0.0)  # ... or 5 degrees (Robobarista / DME preprocessing)
-    encoder_waypoints: int = spec(15, ge=2)  # the DME's trajectory input (thesis 4-1-3)
-    decoder_waypoints: int = spec(25, ge=2)  # the RNN's sequence length (thesis 5-2)
+    grid_cells: int = spec(ge=1)  # each occupancy grid is grid_cells^3 voxels (thesis 4-1-1)
+    voxel_sizes: list[float] = spec(gt=0.0)  # metres
+    interp_step_m: float = spec(gt=0.0)  # interpolate every 1 cm ...
+    interp_step_deg: float = spec(gt=0.0)  # ... or 5 degrees (Robobarista / DME preprocessing)
+    encoder_waypoints: int = spec(ge=2)  # the DME's trajectory input (thesis 4-1-3)
+    decoder_waypoints: int = spec(ge=2)  # the RNN's sequence length (thesis 5-2)
 
 
 @dataclass
 class EncoderConfig:
-    embed_dim: int = spec(25, ge=1)  # M, the shared embedding size (thesis 4-2)
-    h_pc: int = spec(150, ge=1)
-    h_lang: int = spec(175, ge=1)
-    h_pair: int = spec(100, ge=1)
-    h_traj1: int = spec(100, ge=1)
-    h_traj2: int = spec(75, ge=1)
-    activation: str = spec("relu", choices=ACTIVATIONS)
+    embed_dim: int = spec(ge=1)  # M, the shared embedding size (thesis 4-2)
+    h_pc: int = spec(ge=1)
+    h_lang: int = spec(ge=1)
+    h_pair: int = spec(ge=1)
+    h_traj1: int = spec(ge=1)
+    h_traj2: int = spec(ge=1)
+    activation: str = spec(choices=ACTIVATIONS)
 
 
 @dataclass
 class TrainEncoderConfig:
-    iterations: int = spec(20000, ge=1)
-    batch_size: int = spec(256, ge=1)
-    lr: float = spec(1e-3, gt=0.0)
-    lr_decay: float = spec(0.9, gt=0.0, le=1.0)  # multiplied every decay_every steps ("a small decay", 4-4)
-    decay_every: int = spec(10000, ge=1)
-    negatives: str = spec("all", choices=NEGATIVES)  # "all" dissimilar demos (thesis found better) or "most_violating"
-    t_s: float = spec(8.0, gt=0.0)  # similar: DTW-MT to the optimal demo below t_S
-    t_d: float = spec(10.0, gt=0.0)  # dissimilar: DTW-MT above t_D
-    margin_scale: float = spec(0.2, ge=0.0)  # alpha of Equation 4-3
-    eval_every: int = spec(500, ge=1)
-    checkpoint_every: int = spec(1000, ge=1)
+    iterations: int = spec(ge=1)
+    batch_size: int = spec(ge=1)
+    lr: float = spec(gt=0.0)
+    lr_decay: float = spec(gt=0.0, le=1.0)  # multiplied every decay_every steps ("a small decay", 4-4)
+    decay_every: int = spec(ge=1)
+    negatives: str = spec(choices=NEGATIVES)  # "all" dissimilar demos (thesis found better) or "most_violating"
+    t_s: float = spec(gt=0.0)  # similar: DTW-MT to the optimal demo below t_S
+    t_d: float = spec(gt=0.0)  # dissimilar: DTW-MT above t_D
+    margin_scale: float = spec(ge=0.0)  # alpha of Equation 4-3
+    eval_every: int = spec(ge=1)
+    checkpoint_every: int = spec(ge=1)
 
 
 @dataclass
 class DecoderConfig:
-    hidden_size: int = spec(256, ge=1)
-    num_layers: int = spec(2, ge=1)
-    eps: float = spec(1e-4, gt=0.0)  # Sigma = L L^T + eps I (Equation 3-12)
+    hidden_size: int = spec(ge=1)
+    num_layers: int = spec(ge=1)
+    eps: float = spec(gt=0.0)  # Sigma = L L^T + eps I (Equation 3-12)
 
 
 @dataclass
 class TrainDecoderConfig:
-    epochs: int = spec(100, ge=1)
-    batch_size: int = spec(20, ge=1)
-    lr: float = spec(1e-3, gt=0.0)
-    lr_decay: float = spec(0.98, gt=0.0, le=1.0)  # per epoch
-    clip: float = spec(10.0, gt=0.0)  # gradients clipped to [-clip, clip]
-    n_hallucinated: int = spec(100, ge=1)  # per initial gripper status (Table 5-1)
-    bias: float = spec(0.0, ge=0.0)  # sampling bias b for the synthesis tables
-    n_samples: int = spec(10, ge=1)  # generated trajectories per test pair (the tables average them)
+    epochs: int = spec(ge=1)
+    batch_size: int = spec(ge=1)
+    lr: float = spec(gt=0.0)
+    lr_decay: float = spec(gt=0.0, le=1.0)  # per epoch
+    clip: float = spec(gt=0.0)  # gradients clipped to [-clip, clip]
+    n_hallucinated: int = spec(ge=1)  # per initial gripper status (Table 5-1)
+    bias: float = spec(ge=0.0)  # sampling bias b for the synthesis tables
+    n_samples: int = spec(ge=1)  # generated trajectories per test pair (the tables average them)
     # context variants trained for Table 5-3 (the main model, `context`, is always trained)
-    variants: list[str] = spec(["none", "start_pose", "embedding", "full"], choices_each=CONTEXT_VARIANTS)
-    n_figures: int = spec(6, ge=0)  # test pairs drawn in the synthesis figure
+    variants: list[str] = spec(choices_each=CONTEXT_VARIANTS)
+    n_figures: int = spec(ge=0)  # test pairs drawn in the synthesis figure
 
 
 @dataclass
 class AblationsConfig:
     # Each job trains one decoder for fewer epochs than the main run (stated in the table),
     # so the default sweep of 10 jobs fits in about 10 minutes on two cores.
-    epochs: int = spec(15, ge=1)
-    n_samples: int = spec(5, ge=1)  # generated trajectories per test pair
+    epochs: int = spec(ge=1)
+    n_samples: int = spec(ge=1)  # generated trajectories per test pair
 
 
 @dataclass
 class GroupsConfig:
     # How pairs of the DME export (no object ids) are grouped so no object sits on both sides
     # of a split (trajsynth.data.groups); data with object ids groups by object.
-    adjacent_corr: float = spec(0.9, ge=-1.0, le=1.0)  # consecutive pair rows this alike are one object
-    duplicate_corr: float = spec(0.999, ge=-1.0, le=1.0)  # any two clouds this alike are one part
-    same_instruction: bool = True  # pairs with word-for-word the same instruction go together
+    adjacent_corr: float = spec(ge=-1.0, le=1.0)  # consecutive pair rows this alike are one object
+    duplicate_corr: float = spec(ge=-1.0, le=1.0)  # any two clouds this alike are one part
+    same_instruction: bool = MISSING  # pairs with word-for-word the same instruction go together
 
 
 @dataclass
@@ -168,36 +167,36 @@ class DecodingConfig:
     # One way the trained decoder answers (trajsynth.evaluation.decoding): a row
     # rnn_mdn_<variant>_<name> of the headline table, its sampling bias chosen on validation.
     name: str = "???"
-    start: str = spec("nn", choices=("nn", "pool"))  # the DME neighbour's first waypoint, or the pool pick's
-    selection: str = spec("none", choices=("none", "self", "pool"))  # all samples, or MBR against them / the pool
-    n_candidates: int = spec(10, ge=1)  # samples drawn per pair
+    start: str = spec(choices=("nn", "pool"))  # the DME neighbour's first waypoint, or the pool pick's
+    selection: str = spec(choices=("none", "self", "pool"))  # all samples, or MBR against them / the pool
+    n_candidates: int = spec(ge=1)  # samples drawn per pair
 
 
 @dataclass
 class EvaluateConfig:
     # The cross-validated evaluation (stages crossval and headline): grouped folds, a
     # validation split carved out of each fold's training pairs, every choice made on it.
-    n_folds: int = spec(5, ge=2)
-    fold: int = spec(0, ge=0)  # the fold one job scores (the sweep sets it: conf/hparams_search/crossval.yaml)
-    val_fraction: float = spec(0.15, gt=0.0, lt=1.0)  # share of a fold's training groups held for validation
-    models: list[str] = spec(["none", "full"], choices_each=CONTEXT_VARIANTS)  # decoder variants scored
+    n_folds: int = spec(ge=2)
+    fold: int = spec(ge=0)  # the fold one job scores (the sweep sets it: conf/hparams_search/crossval.yaml)
+    val_fraction: float = spec(gt=0.0, lt=1.0)  # share of a fold's training groups held for validation
+    models: list[str] = spec(choices_each=CONTEXT_VARIANTS)  # decoder variants scored
     # DME steps per fold, at most: the snapshot (every train_encoder.eval_every steps) whose nearest
     # neighbours are closest to the validation experts is kept. On fold 0 of the real export the
     # validation NN DTW-MT was 16.0 / 16.5 / 15.9 / 17.4 after 2k / 4k / 8k / 20k steps.
-    encoder_iterations: int = spec(8000, ge=1)
-    max_epochs: int = spec(60, ge=1)  # decoder epochs at most; early stopping on validation loss ends sooner
-    patience: int = spec(8, ge=1)  # epochs without a better validation loss before stopping
-    bias_grid: list[float] = spec([0.0, 1.0, 3.0], ge=0.0)  # sampling biases tried; validation picks one
-    n_samples: int = spec(10, ge=1)  # generated trajectories per pair (scores average them)
-    k: int = spec(5, ge=2)  # neighbours of the k-NN medoid baseline
-    chance_draws: int = spec(10, ge=1)
+    encoder_iterations: int = spec(ge=1)
+    max_epochs: int = spec(ge=1)  # decoder epochs at most; early stopping on validation loss ends sooner
+    patience: int = spec(ge=1)  # epochs without a better validation loss before stopping
+    bias_grid: list[float] = spec(ge=0.0)  # sampling biases tried; validation picks one
+    n_samples: int = spec(ge=1)  # generated trajectories per pair (scores average them)
+    k: int = spec(ge=2)  # neighbours of the k-NN medoid baseline
+    chance_draws: int = spec(ge=1)
     # The retrieved pool (baseline raw_pool_mbr and the pool decodings): the demonstrations of the
     # pool_pairs raw-feature nearest training pairs, each weighted exp((cos - best cos) / temperature).
-    pool_pairs: int = spec(5, ge=1)
-    pool_temperature: float = spec(0.035, gt=0.0)
-    decodings: list[DecodingConfig] = field(default_factory=list)
-    guided: bool = False  # also train the retrieval-conditioned decoder (context + the pool pick's trajectory)
-    bootstrap_resamples: int = spec(2000, ge=100)  # of the 95% intervals
+    pool_pairs: int = spec(ge=1)
+    pool_temperature: float = spec(gt=0.0)
+    decodings: list[DecodingConfig] = MISSING
+    guided: bool = MISSING  # also train the retrieval-conditioned decoder (context + the pool pick's trajectory)
+    bootstrap_resamples: int = spec(ge=100)  # of the 95% intervals
     groups: GroupsConfig = field(default_factory=GroupsConfig)
 
 
@@ -206,48 +205,48 @@ class PackageConfig:
     # What the `package` stage bundles and registers (trajsynth.generation): the train_decoder
     # model of `variant`, answering with the decoding below unless a request changes it. The
     # default is the decoding chosen on validation on the real export (rnn_mdn_full_rstart_rmbr).
-    variant: str = spec("full", choices=CONTEXT_VARIANTS)
-    start: str = spec("pool", choices=("nn", "pool"))
-    selection: str = spec("pool", choices=("none", "self", "pool"))
-    n_candidates: int = spec(100, ge=1)
-    bias: float = spec(0.0, ge=0.0)
-    max_samples: int = spec(100, ge=1)  # the most trajectories one request may ask for
-    registered_name: str = "trajsynth"  # the name in the MLflow model registry
+    variant: str = spec(choices=CONTEXT_VARIANTS)
+    start: str = spec(choices=("nn", "pool"))
+    selection: str = spec(choices=("none", "self", "pool"))
+    n_candidates: int = spec(ge=1)
+    bias: float = spec(ge=0.0)
+    max_samples: int = spec(ge=1)  # the most trajectories one request may ask for
+    registered_name: str = MISSING  # the name in the MLflow model registry
 
 
 @dataclass
 class GenerateConfig:
     # `python src/generate.py` / `trajsynth-generate`: trajectories for one point cloud and instruction.
-    model: str = "default"  # default: the pipeline's paths.bundle; a bundle folder; models:/trajsynth/3; runs:/<id>/model
+    model: str = MISSING  # default: the pipeline's paths.bundle; a bundle folder; models:/trajsynth/3; runs:/<id>/model
     point_cloud: Optional[str] = None  # a point-cloud CSV in the raw Robobarista format (x,y,z[,r,g,b])
     instruction: Optional[str] = None  # the instruction as text
     grid: Optional[str] = None  # export models: a .npy/.csv of grid rows (the export's pc_data_248.npy works)
-    grid_row: int = spec(0, ge=0)
+    grid_row: int = spec(ge=0)
     bow: Optional[str] = None  # export models: a .npy/.csv of bag-of-words rows (l_data_248.npy)
-    bow_row: int = spec(0, ge=0)
-    n_samples: int = spec(5, ge=1)  # trajectories written (at most the model's max_samples)
+    bow_row: int = spec(ge=0)
+    n_samples: int = spec(ge=1)  # trajectories written (at most the model's max_samples)
     start: Optional[str] = None  # null: the model's; nn | pool
     selection: Optional[str] = None  # null: the model's; none | self | pool
     n_candidates: Optional[int] = None  # null: the model's
     bias: Optional[float] = None  # null: the model's
-    out: str = "generated"  # output folder (relative to where the command runs)
-    figures: bool = True  # the 3-D figure and the interactive page
+    out: str = MISSING  # output folder (relative to where the command runs)
+    figures: bool = MISSING  # the 3-D figure and the interactive page
 
 
 @dataclass
 class TrackingConfig:
-    uri: Optional[str] = None  # null: MLFLOW_TRACKING_URI, else the embedded SQLite store
-    experiment: str = "trajsynth"
-    connect_timeout_s: float = spec(10.0, gt=0.0)  # an unreachable server fails within this
-    fallback_local: bool = False  # true: record locally when the server is down
+    uri: Optional[str] = MISSING  # null: MLFLOW_TRACKING_URI, else the embedded SQLite store
+    experiment: str = MISSING
+    connect_timeout_s: float = spec(gt=0.0)  # an unreachable server fails within this
+    fallback_local: bool = MISSING  # true: record locally when the server is down
 
 
 @dataclass
 class Config:
     stage: str = "???"
-    seed: int = 0  # every random source derives from it
-    threads: int = spec(0, ge=0)  # torch/numba threads; 0 = all cores
-    device: str = spec("auto", choices=DEVICES)  # where torch trains and generates; auto = CUDA if seen
+    seed: int = MISSING  # every random source derives from it
+    threads: int = spec(ge=0)  # torch/numba threads; 0 = all cores
+    device: str = spec(choices=DEVICES)  # where torch trains and generates; auto = CUDA if seen
     paths: PathsConfig = field(default_factory=PathsConfig)
     data: DataConfig = field(default_factory=DataConfig)
     preprocess: PreprocessConfig = field(default_factory=PreprocessConfig)
@@ -259,17 +258,17 @@ class Config:
     ablations: AblationsConfig = field(default_factory=AblationsConfig)
     evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
     package: PackageConfig = field(default_factory=PackageConfig)
-    generate: GenerateConfig = field(default_factory=GenerateConfig)
+    generate: Optional[GenerateConfig] = None  # only the generate entry point (conf/generate.yaml) sets it
     ablation: str = "default"  # the name of the ablation a job runs (set by conf/ablation/*.yaml)
     sweep_summary: Optional[str] = None  # where a multirun also writes its summary table
     # Decoder knobs a sweep varies, top-level so `-m dropout=0,0.2` works as written.
-    alpha: float = spec(1.0, ge=0.0)  # weight of NLL_trans (Equation 3-15)
-    beta: float = spec(1.0, ge=0.0)  # weight of NLL_rot
-    gamma: float = spec(100.0, ge=0.0)  # weight of NLL_gripper (thesis 5-4-1)
-    dropout: float = spec(0.0, ge=0.0, lt=1.0)  # on the LSTM outputs; 0.2 = the thesis's keep 0.8
-    n_mix_trans: int = spec(5, ge=1)  # M translation components
-    n_mix_rot: int = spec(5, ge=1)  # N rotation components
-    context: str = spec("full", choices=CONTEXT_VARIANTS)  # none | start_pose | embedding | full (Table 5-3)
+    alpha: float = spec(ge=0.0)  # weight of NLL_trans (Equation 3-15)
+    beta: float = spec(ge=0.0)  # weight of NLL_rot
+    gamma: float = spec(ge=0.0)  # weight of NLL_gripper (thesis 5-4-1)
+    dropout: float = spec(ge=0.0, lt=1.0)  # on the LSTM outputs; 0.2 = the thesis's keep 0.8
+    n_mix_trans: int = spec(ge=1)  # M translation components
+    n_mix_rot: int = spec(ge=1)  # N rotation components
+    context: str = spec(choices=CONTEXT_VARIANTS)  # none | start_pose | embedding | full (Table 5-3)
 
 
 def register_schema() -> None:
@@ -312,6 +311,16 @@ def _walk(obj: Any, prefix: str = "") -> None:
             raise ConfigError(key, f"got {value!r}; allowed: {_allowed(f.metadata)}")
 
 
+def _check_generate(g: GenerateConfig) -> None:
+    """generate's optional overrides of the model's decoding: null, or a value the decodings allow."""
+    for key, ok, allowed in (("start", g.start in (None, "nn", "pool"), "nn | pool"),
+                             ("selection", g.selection in (None, "none", "self", "pool"), "none | self | pool"),
+                             ("n_candidates", g.n_candidates is None or g.n_candidates >= 1, "x >= 1"),
+                             ("bias", g.bias is None or g.bias >= 0, "x >= 0.0")):
+        if not ok:
+            raise ConfigError(f"generate.{key}", f"got {getattr(g, key)!r}; allowed: null (the model's) or {allowed}")
+
+
 def validate(cfg: DictConfig | Config) -> Config:
     """Range and choice checks beyond types; returns the typed :class:`Config`.
 
@@ -322,19 +331,21 @@ def validate(cfg: DictConfig | Config) -> Config:
     s, d, t = c.data.synthetic, c.data, c.train_encoder
     if s.min_waypoints > s.max_waypoints:
         raise ConfigError("data.synthetic.min_waypoints", f"got {s.min_waypoints} > max_waypoints {s.max_waypoints}")
+    if s.n_parts < s.n_objects:
+        raise ConfigError("data.synthetic.n_parts", f"got {s.n_parts} < n_objects {s.n_objects}; every object has a part")
+    if not s.n_parts <= s.n_instructions <= 2 * s.n_parts:
+        raise ConfigError("data.synthetic.n_instructions", f"got {s.n_instructions}; allowed: n_parts ({s.n_parts}) to "
+                          f"2 * n_parts (a part has one or two manual steps)")
+    if s.n_users > s.n_demos:
+        raise ConfigError("data.synthetic.n_users", f"got {s.n_users} > n_demos {s.n_demos}; every user gives a demo")
     if t.t_s > t.t_d:
         raise ConfigError("train_encoder.t_s", f"got {t.t_s} > t_d {t.t_d}; allowed: t_s <= t_d")
     if c.alpha + c.beta + c.gamma <= 0:
         raise ConfigError("alpha", "alpha + beta + gamma must be > 0 (Equation 3-15)")
     if c.evaluate.fold >= c.evaluate.n_folds:
         raise ConfigError("evaluate.fold", f"got {c.evaluate.fold}; allowed: 0 <= fold < evaluate.n_folds ({c.evaluate.n_folds})")
-    g = c.generate  # optional overrides of the model's decoding: null, or a value the decodings allow
-    for key, ok, allowed in (("start", g.start in (None, "nn", "pool"), "nn | pool"),
-                             ("selection", g.selection in (None, "none", "self", "pool"), "none | self | pool"),
-                             ("n_candidates", g.n_candidates is None or g.n_candidates >= 1, "x >= 1"),
-                             ("bias", g.bias is None or g.bias >= 0, "x >= 0.0")):
-        if not ok:
-            raise ConfigError(f"generate.{key}", f"got {getattr(g, key)!r}; allowed: null (the model's) or {allowed}")
+    if c.generate is not None:  # only the generate entry point has this section
+        _check_generate(c.generate)
     names = [x.name for x in c.evaluate.decodings]
     if len(set(names)) != len(names):
         raise ConfigError("evaluate.decodings", f"names must be unique, got {names}")

@@ -20,7 +20,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..io import atomic_path
+from ..io import atomic_path, read_parquet
 
 POSE_COLUMNS = ["px", "py", "pz", "qx", "qy", "qz", "qw"]
 
@@ -60,7 +60,7 @@ class Contexts:
 
     @classmethod
     def load(cls, folder: str | Path) -> "Contexts":
+        """A missing or damaged file is one line naming it and the export_contexts stage (trajsynth.io)."""
         folder = Path(folder)
-        if not (folder / "pairs.parquet").exists():
-            raise FileNotFoundError(f"{folder}: no contexts here (run the export_contexts stage first)")
-        return cls(pd.read_parquet(folder / "pairs.parquet"), pd.read_parquet(folder / "demos.parquet"))
+        return cls(read_parquet(folder / "pairs.parquet", stage="export_contexts"),
+                   read_parquet(folder / "demos.parquet", stage="export_contexts"))

@@ -19,10 +19,9 @@ import urllib.request
 import zipfile
 from pathlib import Path, PurePosixPath
 
-from tqdm import tqdm
-
 from ..errors import ConfigError, DownloadError
 from ..io import atomic_path
+from ..progress import progress_bar
 
 CHUNK_BYTES = 1 << 20
 URL_SCHEMES = ("http", "https", "file")
@@ -69,13 +68,7 @@ def fetch(url: str, dest: str | Path, sha256: str, progress: bool = True) -> Pat
                 total = response.headers.get("Content-Length")
                 total = int(total) if total and total.isdigit() else None
                 received = 0
-                with tqdm(
-                    total=total,
-                    unit="B",
-                    unit_scale=True,
-                    desc=dest.name,
-                    disable=not progress,
-                ) as bar:
+                with progress_bar(total=total, unit="B", unit_scale=True, desc=dest.name, show=progress) as bar:
                     for chunk in iter(lambda: response.read(CHUNK_BYTES), b""):
                         digest.update(chunk)
                         out.write(chunk)

@@ -12,13 +12,13 @@ from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
-from tqdm import tqdm
 
+from ..progress import progress_bar
+from .features import bag_of_words, build_vocabulary, occupancy_grids
 from .offsets import to_offsets
 from .processed import ProcessedDataset
 from .records import RawDataset
 from .resample import resample
-from .features import bag_of_words, build_vocabulary, occupancy_grids
 from .splits import split_groups
 
 
@@ -63,7 +63,7 @@ def decoder_inputs(traj25: np.ndarray, train_idx: np.ndarray) -> tuple[np.ndarra
 
 def _resample_all(waypoint_lists, s: PreprocessSettings) -> tuple[np.ndarray, np.ndarray]:
     t15, t25 = [], []
-    for wp in tqdm(waypoint_lists, desc="resample", unit="demo", mininterval=1.0, disable=None):
+    for wp in progress_bar(waypoint_lists, desc="resample", unit="demo", mininterval=1.0, show=None):
         t15.append(resample(wp, s.encoder_waypoints, s.interp_step_m, s.interp_step_deg))
         t25.append(resample(wp, s.decoder_waypoints, s.interp_step_m, s.interp_step_deg))
     return np.stack(t15), np.stack(t25)

@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..io import atomic_path
+from ..io import atomic_path, load_arrays, read_json, read_parquet
 
 ARRAY_KEYS = ("pc_grid", "bow", "traj15", "traj25", "dec_inputs", "norm_mean", "norm_std")
 
@@ -80,14 +80,12 @@ class ProcessedDataset:
 
     @classmethod
     def load(cls, folder: str | Path) -> "ProcessedDataset":
+        """A missing or damaged file is one line naming it and the preprocess stage (trajsynth.io)."""
         folder = Path(folder)
-        if not (folder / "arrays.npz").exists():
-            raise FileNotFoundError(f"{folder}: no processed dataset here (run the preprocess stage first)")
-        with np.load(folder / "arrays.npz", allow_pickle=False) as z:
-            arrays = {k: z[k] for k in ARRAY_KEYS}
+        arrays = load_arrays(folder / "arrays.npz", ARRAY_KEYS, stage="preprocess")
         return cls(
-            pairs=pd.read_parquet(folder / "pairs.parquet"),
-            demos=pd.read_parquet(folder / "demos.parquet"),
-            meta=json.loads((folder / "meta.json").read_text()),
+            pairs=read_parquet(folder / "pairs.parquet", stage="preprocess"),
+            demos=read_parquet(folder / "demos.parquet", stage="preprocess"),
+            meta=read_json(folder / "meta.json", stage="preprocess"),
             **arrays,
         )

@@ -70,15 +70,17 @@ def arc_length(dense: np.ndarray, step_m: float = 0.01, step_deg: float = 5.0) -
 
 def _place_changes(s: np.ndarray, change_idx: np.ndarray, n: int) -> dict[int, int]:
     """Give every gripper change (dense index) the free sample nearest to it along the path:
-    {sample index: dense index}, in path order. Sample 0 stays the start waypoint."""
+    {sample index: dense index}, in path order. Sample 0 stays the start waypoint and sample
+    n - 1 the end one: only a change at the end of the path (no motion after it) may take it."""
     targets = np.linspace(0.0, s[-1], n)
     free = np.ones(n, dtype=bool)
     free[0] = False
     taken = []
     for c in change_idx:
-        if not free.any():
+        at_end = s[c] >= s[-1]  # the end sample sits on this change anyway
+        cand = np.flatnonzero(free if at_end else free[:-1])
+        if not cand.size:
             break  # more changes than samples: the later ones cannot be kept
-        cand = np.flatnonzero(free)
         i = int(cand[np.argmin(np.abs(targets[cand] - s[c]))])
         free[i] = False
         taken.append(i)

@@ -18,16 +18,17 @@ import numpy as np
 import pandas as pd
 import torch
 
+from ..config.schema import TrainDecoderConfig, TrainEncoderConfig
 from ..data.preprocess import decoder_inputs
 from ..data.processed import ProcessedDataset
 from ..data.records import GRIPPER, POSE
-from ..evaluation.baselines import chance_baseline
-from ..metrics import dtw_mt
+from ..metrics import dtw_mt, optimal_demos
 from ..models.decoder import DecoderConfig, TrajectoryDecoder, build_context, context_dim_for
 from ..models.encoder import DMEEncoder, EncoderConfig
 from ..training.decoder_training import train_decoder
-from ..training.encoder_training import EncoderData, optimal_demos, train_encoder
+from ..training.encoder_training import EncoderData, train_encoder
 from . import methods
+from .baselines import CHANCE_DRAWS, chance_baseline
 from .decoding import Decoding, decode
 from .scoring import score_method
 from .synthesis import Generator
@@ -46,15 +47,16 @@ class FoldSettings:
     """What a fold trains and how it chooses (the ``evaluate`` section of params.yaml)."""
 
     encoder: EncoderConfig
-    encoder_training: dict  # keyword arguments of train_encoder
+    encoder_training: TrainEncoderConfig  # iterations = the most a fold may run
     decoder: DecoderConfig  # context_dim is set per variant
-    decoder_training: dict  # keyword arguments of train_decoder (epochs = the most it may run)
+    decoder_training: TrainDecoderConfig  # epochs = the most a fold may run
+    loss_weights: tuple[float, float, float]  # alpha, beta, gamma of Equation 3-15
     models: list[str] = field(default_factory=lambda: ["full"])  # context variants scored
     patience: int = 10
     bias_grid: list[float] = field(default_factory=lambda: [0.0])
     n_samples: int = 10
     k: int = 5
-    chance_draws: int = 10
+    chance_draws: int = CHANCE_DRAWS
     pool_pairs: int = 5  # raw-feature nearest training pairs whose demonstrations form the retrieved pool
     pool_temperature: float = 0.035  # pair weight exp((cosine - best cosine) / temperature)
     decodings: list[Decoding] = field(default_factory=list)  # extra answers of every decoder variant
@@ -122,8 +124,8 @@ def train_fold_encoder(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit
         if log is not None:
             log(metrics, step)
 
-    train_encoder(model, data, dtw15[np.ix_(known, known)], seed=s.seed, log_fn=select, progress=False,
-                  **s.encoder_training)
+    train_encoder(model, data, dtw15[np.ix_(known, known)], s.encoder_training, seed=s.seed, log_fn=select,
+                  progress=False)
     if best["state"] is not None:
         model.load_state_dict(best["state"])
     return model.cpu().eval(), {"encoder_best_step": best["step"], "encoder_val_nn_dtw_mt": best["val/nn_dtw_mt"]}
@@ -156,9 +158,10 @@ def train_fold_decoder(variant: str, ds: ProcessedDataset, pair_emb: np.ndarray,
     torch.manual_seed(s.seed)
     width = context_dim_for(variant, pair_emb.shape[1]) + (0 if guides is None else gen.steps * 10)
     model = TrajectoryDecoder(dataclasses.replace(s.decoder, context_dim=width)).to(s.device)
+    alpha, beta, gamma = s.loss_weights
     final = train_decoder(model, inputs[:n], None if ctx is None else ctx[:n], inputs[n:],
-                          None if ctx is None else ctx[n:], seed=s.seed, patience=s.patience, progress=False,
-                          log_fn=log, **s.decoder_training)
+                          None if ctx is None else ctx[n:], s.decoder_training, alpha=alpha, beta=beta, gamma=gamma,
+                          seed=s.seed, patience=s.patience, progress=False, log_fn=log)
     return dataclasses.replace(gen, model=model.cpu().eval()), final
 
 
@@ -183,7 +186,7 @@ def retrieve(ds: ProcessedDataset, dtw15: np.ndarray, pairs: np.ndarray, pair_em
     train_pairs = train_pairs[np.isin(train_pairs, demo_pair[train_demos])]  # pairs with demonstrations
     nearest_pair = train_pairs[methods.raw_feature_nn(feats[pairs], feats[train_pairs])]
     raw_nn = optimal_among(dtw15, demo_pair, nearest_pair, train_demos)
-    chance = train_demos[chance_baseline(len(pairs), len(train_demos), n_draws=s.chance_draws, seed=s.seed).T]
+    chance = train_demos[chance_baseline(len(pairs), len(train_demos), n_draws=s.chance_draws, seed=s.seed)]
     pool, pool_w, pool_mbr = retrieved_pools(ds, dtw15, pairs, train_demos, train_pairs, s)
     return Retrieval(nn=near[:, 0], knn_medoid=methods.medoid(near, dtw15), raw_nn=raw_nn, chance=chance,
                      pool=pool, pool_weights=pool_w, pool_mbr=pool_mbr)

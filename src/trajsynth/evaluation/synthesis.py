@@ -95,16 +95,6 @@ def hallucination_tables(gen: Generator, train: np.ndarray, test: np.ndarray, n:
     return table, samples
 
 
-def share_difference(trajs: np.ndarray, expert: np.ndarray) -> np.ndarray:
-    """Table 5-5: mean |share - expert share| per gripper status (open, close, hold) over every
-    (trajectory, its pair's expert) case; trajs (n, [S,] T, 10), expert (n, T, 10)."""
-    trajs, expert = np.asarray(trajs), np.asarray(expert)
-    if trajs.ndim == 4:  # (n, S, T, 10): each of a pair's S samples is compared with its expert
-        expert = np.repeat(expert, trajs.shape[1], axis=0)
-        trajs = np.concatenate(list(trajs))  # (n * S, T, 10), pair-major like the repeated experts
-    return gripper_share_difference(trajs, expert)
-
-
 def summary_row(model: str, candidate_sets, expert: np.ndarray) -> dict:
     """One row of Tables 5-3 / 5-4: mean DTW-MT with its 95% bootstrap interval over the pairs,
     accuracy, and the interaction-pose errors that standing still cannot game.
@@ -180,8 +170,9 @@ def synthesis_tables(generators: dict[str, Generator], main: str, traj25: np.nda
     table_54 = pd.DataFrame(rows_54)
 
     chance = traj25[chance_ids]  # (n, draws, T, 10)
-    rows_55 = [("chance", share_difference(chance, expert)), ("nearest_neighbour", share_difference(nn, expert))]
-    rows_55 += [(f"rnn_{v}", share_difference(g, expert)) for v, g in from_nn.items()]
-    table_55 = pd.DataFrame([{"model": m, "open": d[0], "close": d[1], "hold": d[2]} for m, d in rows_55])
+    rows_55 = [("chance", gripper_share_difference(chance, expert)),
+               ("nearest_neighbour", gripper_share_difference(nn, expert))]
+    rows_55 += [(f"rnn_{v}", gripper_share_difference(g, expert)) for v, g in from_nn.items()]
+    table_55 = pd.DataFrame([{"model": m, **dict(zip(GRIPPER_STATES, d))} for m, d in rows_55])
     return {"table_5_3": table_53, "table_5_4": table_54, "table_5_5": table_55,
             "generated": generated, "from_nn": from_nn, "expert": expert, "nn": nn}

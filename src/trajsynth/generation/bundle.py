@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 
 from ..data.processed import save_npz
-from ..errors import TrajsynthError
+from ..errors import DamagedStageOutputError, TrajsynthError, why
 from ..evaluation.synthesis import Generator
 from ..io import atomic_path
 
@@ -34,12 +34,6 @@ LIBRARY_KEYS = ("pair_features", "demo_pair", "demo_emb", "traj15", "traj25")
 
 class ModelLoadError(TrajsynthError):
     """A model folder, file or URI that does not load."""
-
-
-def why(e: BaseException, limit: int = 160) -> str:
-    """An exception in one short line (torch's and MLflow's messages run over many)."""
-    first = next((line.strip() for line in str(e).splitlines() if line.strip()), "")
-    return f"{type(e).__name__}: {first[:limit]}"
 
 
 @dataclass
@@ -129,7 +123,9 @@ class ModelBundle:
         for name, loader in (("encoder.pt", load_encoder), ("decoder.pt", load_model)):
             try:
                 loaded[name] = loader(folder / name)
-            except Exception as e:  # a truncated or foreign file: torch raises many kinds
+            except DamagedStageOutputError as e:  # the loader's rerun hint is for the pipeline, not here
+                raise ModelLoadError(f"{folder / name}: does not load ({e.reason})") from None
+            except Exception as e:  # a foreign file: torch raises many kinds
                 raise ModelLoadError(f"{folder / name}: does not load ({why(e)})") from None
         try:
             with np.load(folder / "library.npz", allow_pickle=False) as z:

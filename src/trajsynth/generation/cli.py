@@ -28,7 +28,8 @@ register()
 
 def resolve_model(model: str, bundle_path: str, tracking_uri: str):
     """``default`` / a folder (a bundle, or an MLflow model folder) / ``models:/`` / ``runs:/`` -> ModelBundle."""
-    from .bundle import ModelBundle, ModelLoadError, why
+    from ..errors import why
+    from .bundle import ModelBundle, ModelLoadError
 
     if model == "default":
         model = bundle_path

@@ -1,4 +1,5 @@
-"""Evaluation metrics: DTW-MT (dtw.py) and the thesis's other measures (trajectory_stats.py)."""
+"""Evaluation metrics: DTW-MT (dtw.py), the optimal demonstration it picks (optimal.py) and the
+thesis's other measures (trajectory_stats.py)."""
 
 from .dtw import (
     ALPHA_R,
@@ -12,6 +13,7 @@ from .dtw import (
     rotation_angle,
     validate_trajectory,
 )
+from .optimal import optimal_demos, validate_dtw_matrix
 from .trajectory_stats import (
     ACCURACY_THRESHOLD_GENERATED,
     ACCURACY_THRESHOLD_TEACHER_FORCED,
@@ -38,6 +40,8 @@ __all__ = [
     "dtw_mt_reference",
     "rotation_angle",
     "validate_trajectory",
+    "optimal_demos",
+    "validate_dtw_matrix",
     "accuracy",
     "translation_rmse",
     "gripper_shares",

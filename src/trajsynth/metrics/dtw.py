@@ -38,9 +38,9 @@ from dataclasses import dataclass
 import numba
 import numpy as np
 from numba import njit, prange
-from tqdm import tqdm
 
 from ..data.records import GRIPPER, N_FEATURES, POSITION, QUATERNION
+from ..progress import progress_bar
 
 # Parameters of the original DTW-MT (Sung et al., Robobarista).
 ALPHA_T = 0.0075  # metres
@@ -516,8 +516,8 @@ def dtw_mt_matrix(
     n_blocks = 4 * numba.get_num_threads()
     per_metre, per_half_radian, mismatch_factor = _kernel_params(alpha_t, alpha_r_rad, beta)
 
-    bar_options = {"disable": None, "delay": 2.0} if progress is None else {"disable": not progress}
-    with tqdm(total=total_pairs, unit="pair", unit_scale=True, desc="DTW-MT", **bar_options) as bar:
+    delay = 2.0 if progress is None else 0.0
+    with progress_bar(total=total_pairs, unit="pair", unit_scale=True, desc="DTW-MT", show=progress, delay=delay) as bar:
         for r0, r1 in zip(bounds[:-1], bounds[1:]):
             counts = pairs_per_row[r0:r1]
             n_chunk = int(counts.sum())

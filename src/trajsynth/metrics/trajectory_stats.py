@@ -85,14 +85,12 @@ def gripper_shares(traj) -> tuple[float, float, float]:
 
 def gripper_transitions(traj) -> int:
     """Number of waypoints whose gripper status differs from the previous one (Table 5-1)."""
-    status = np.argmax(validate_trajectory(traj)[:, GRIPPER], axis=1)
-    return int(np.count_nonzero(status[1:] != status[:-1]))
+    return _transitions(_gripper_status(validate_trajectory(traj)))
 
 
 def total_translation(traj) -> float:
     """Path length in metres: sum over t of |p_{t+1} - p_t| (Table 5-2)."""
-    pos = validate_trajectory(traj)[:, POSITION]
-    return float(np.linalg.norm(np.diff(pos, axis=0), axis=1).sum())
+    return _path_length(validate_trajectory(traj))
 
 
 def total_rotation(traj) -> float:
@@ -100,16 +98,19 @@ def total_rotation(traj) -> float:
 
     Each angle is that of q_{t+1} * q_t^-1, in [0, pi] (q and -q are one orientation).
     """
-    quat = validate_trajectory(traj)[:, QUATERNION]
-    return float(rotation_angle(quat[:-1], quat[1:]).sum())
+    return _rotation_sum(validate_trajectory(traj))
 
 
 def gripper_share_difference(trajs, experts) -> np.ndarray:
     """(3,) mean over cases of |share(traj) - share(expert)| for open, close, hold (Table 5-5).
 
     ``trajs[k]`` (generated or retrieved) is compared with ``experts[k]``; the shares are
-    fractions, so the result lies in [0, 1].
+    fractions, so the result lies in [0, 1]. ``trajs`` may be an (n, S, T, 10) array of S
+    samples (or draws) per pair: each is a case compared with its pair's expert.
     """
+    if getattr(trajs, "ndim", None) == 4:  # (n, S, T, 10) -> n * S cases, pair-major like the repeated experts
+        experts = np.repeat(np.asarray(experts), trajs.shape[1], axis=0)
+        trajs = np.concatenate(list(trajs))
     trajs, experts = list(trajs), list(experts)
     if len(trajs) != len(experts):
         raise ValueError(f"gripper_share_difference: {len(trajs)} trajectories but {len(experts)} experts")
@@ -122,12 +123,6 @@ def gripper_share_difference(trajs, experts) -> np.ndarray:
     return np.mean(diffs, axis=0)
 
 
-def _shares_named(traj, name: str) -> np.ndarray:
-    """(3,) open / close / hold fractions of one trajectory; errors name it ``name``."""
-    traj = validate_trajectory(traj, name)
-    return np.bincount(np.argmax(traj[:, GRIPPER], axis=1), minlength=len(GRIPPER_STATES)) / len(traj)
-
-
 def trajectory_table(trajs) -> pd.DataFrame:
     """One row per trajectory, for Tables 5-1 and 5-2 (group by ``initial_gripper`` to average).
 
@@ -135,23 +130,55 @@ def trajectory_table(trajs) -> pd.DataFrame:
     ``pct_open``, ``pct_close``, ``pct_hold`` (percent of waypoints, 0..100), ``transitions``
     (gripper changes), ``translation_m`` (total translation, metres), ``rotation_rad`` (total
     rotation, radians). ``trajs``: a sequence of (n_k, 10) arrays or one (K, n, 10) array.
+    Each column is computed by the same helper as the single-trajectory function of its name.
     """
     rows = []
     for k, traj in enumerate(trajs):
         traj = validate_trajectory(traj, f"trajectory {k} (trajs[{k}])")
-        status = np.argmax(traj[:, GRIPPER], axis=1)
-        pct = 100.0 * np.bincount(status, minlength=len(GRIPPER_STATES)) / len(traj)
-        pos, quat = traj[:, POSITION], traj[:, QUATERNION]
+        status = _gripper_status(traj)
+        pct = 100.0 * _status_counts(status) / len(traj)
         rows.append(
             {
                 "initial_gripper": GRIPPER_STATES[status[0]],
                 "pct_open": pct[0],
                 "pct_close": pct[1],
                 "pct_hold": pct[2],
-                "transitions": int(np.count_nonzero(status[1:] != status[:-1])),
-                "translation_m": float(np.linalg.norm(np.diff(pos, axis=0), axis=1).sum()),
-                "rotation_rad": float(rotation_angle(quat[:-1], quat[1:]).sum()),
+                "transitions": _transitions(status),
+                "translation_m": _path_length(traj),
+                "rotation_rad": _rotation_sum(traj),
             }
         )
     columns = ["initial_gripper", "pct_open", "pct_close", "pct_hold", "transitions", "translation_m", "rotation_rad"]
     return pd.DataFrame(rows, columns=columns)
+
+
+# Helpers on a validated (n, 10) trajectory, shared by the single-trajectory functions and the table.
+
+
+def _gripper_status(traj: np.ndarray) -> np.ndarray:
+    """(n,) index into GRIPPER_STATES of each waypoint's status."""
+    return np.argmax(traj[:, GRIPPER], axis=1)
+
+
+def _status_counts(status: np.ndarray) -> np.ndarray:
+    """(3,) waypoints open, closed, holding."""
+    return np.bincount(status, minlength=len(GRIPPER_STATES))
+
+
+def _shares_named(traj, name: str) -> np.ndarray:
+    """(3,) open / close / hold fractions of one trajectory; errors name it ``name``."""
+    traj = validate_trajectory(traj, name)
+    return _status_counts(_gripper_status(traj)) / len(traj)
+
+
+def _transitions(status: np.ndarray) -> int:
+    return int(np.count_nonzero(status[1:] != status[:-1]))
+
+
+def _path_length(traj: np.ndarray) -> float:
+    return float(np.linalg.norm(np.diff(traj[:, POSITION], axis=0), axis=1).sum())
+
+
+def _rotation_sum(traj: np.ndarray) -> float:
+    quat = traj[:, QUATERNION]
+    return float(rotation_angle(quat[:-1], quat[1:]).sum())

@@ -29,11 +29,13 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
+from ..config.schema import CONTEXT_VARIANTS
+from ..data.records import GRIPPER
+from ..data.records import POSITION as TRANS  # offsets keep the waypoint layout: the translation head's columns
+from ..data.records import QUATERNION as ROT  # ... and the rotation head's
 from ..errors import ConfigError
 from .mdn import MixtureParams, mixture_nll, mixture_output_size, parse_mixture
 
-GRIPPER, TRANS, ROT = slice(0, 3), slice(3, 6), slice(6, 10)
-CONTEXT_VARIANTS = ("none", "start_pose", "embedding", "full")
 START_POSE_DIM = 7  # position (3) + quaternion (4)
 
 LSTMState = list[tuple[torch.Tensor, torch.Tensor]]  # per layer (h, c), each (1, B, H)
@@ -41,16 +43,18 @@ LSTMState = list[tuple[torch.Tensor, torch.Tensor]]  # per layer (h, c), each (1
 
 @dataclass
 class DecoderConfig:
-    input_dim: int = 10  # gripper one-hot (3) + translation offset (3) + rotation quaternion (4)
-    context_dim: int = 32  # embedding (M_enc = 25) + start pose (7); 0 = unconditioned ("none")
-    hidden_size: int = 256  # LSTM units per layer (Section 5-4-1)
-    num_layers: int = 2  # stacked LSTM layers (Section 5-4-1)
-    n_mix_trans: int = 5  # M translation components: "choices" for the next move (Section 5-4-1)
-    n_mix_rot: int = 5  # N rotation components
+    # The sizes come from params.yaml (decoder.*, n_mix_*, dropout), their ranges from the config
+    # schema; no default here, so the value has one home. The thesis's: 2 x 256 LSTM, 5 + 5 mixtures.
+    context_dim: int  # embedding (M_enc = 25) + start pose (7) = 32; 0 = unconditioned ("none")
+    hidden_size: int  # LSTM units per layer (Section 5-4-1)
+    num_layers: int  # stacked LSTM layers (Section 5-4-1)
+    n_mix_trans: int  # M translation components: "choices" for the next move (Section 5-4-1)
+    n_mix_rot: int  # N rotation components
     # Sigma = L L^T + eps I (Eq. 3-12). In z-normalised units (std 1) 1e-4 floors every std at 0.01,
     # which bounds the density on degenerate (constant) data, so the loss stays finite.
-    eps: float = 1e-4
-    dropout: float = 0.0  # on every LSTM layer's output; the thesis's "keep 0.8" is 0.2
+    eps: float
+    dropout: float  # on every LSTM layer's output; the thesis's "keep 0.8" is 0.2
+    input_dim: int = 10  # gripper one-hot (3) + translation offset (3) + rotation quaternion (4): the format's
 
     def __post_init__(self) -> None:
         for key in ("input_dim", "hidden_size", "num_layers", "n_mix_trans", "n_mix_rot"):

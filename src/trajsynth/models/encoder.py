@@ -21,12 +21,14 @@ import numpy as np
 import torch
 import torch.nn as nn
 
+from ..data.records import GRIPPER_STATES
+from ..data.records import N_FEATURES as WAYPOINT_FEATURES  # [open, close, hold, tx, ty, tz, qx, qy, qz, qw]
 from ..errors import ConfigError
 
-WAYPOINT_FEATURES = 10  # [open, close, hold, tx, ty, tz, qx, qy, qz, qw]
-GRIPPER_FEATURES = 3  # the one-hot gripper status comes first in every waypoint
+GRIPPER_FEATURES = len(GRIPPER_STATES)  # the one-hot gripper status comes first in every waypoint
 
-ACTIVATIONS = {
+# The layer of each name in the schema's ACTIVATIONS (the allowed values of encoder.activation).
+ACTIVATION_LAYERS = {
     "relu": nn.ReLU,
     "tanh": nn.Tanh,
     "sigmoid": nn.Sigmoid,
@@ -41,18 +43,19 @@ class EncoderConfig:
     # 1000-value grid and a 250-slot vocabulary, the thesis 2000 and 230.
     pc_dim: int
     lang_dim: int
+    # Layer widths h_{1,p}, h_{1,l}, h_{2,p,l}, h_{1,tau}, h_{2,tau} of Section 4-2 (as in [3]) and M,
+    # the size of the shared feature space (the thesis's context vectors are 25-d, Section 5-5-1).
+    # They come from params.yaml (encoder.*), their ranges from the config schema: one home.
+    h_pc: int
+    h_lang: int
+    h_pair: int
+    h_traj1: int
+    h_traj2: int
+    embed_dim: int
+    # The thesis does not name the hidden activation; ReLU (params.yaml) is the usual choice for [3].
+    activation: str
     # 15 waypoints x 10 features (Section 4-1-3); any multiple of 10 works.
     traj_dim: int = 150
-    # Layer widths h_{1,p}, h_{1,l}, h_{2,p,l}, h_{1,tau}, h_{2,tau} of Section 4-2 (as in [3]).
-    h_pc: int = 150
-    h_lang: int = 175
-    h_pair: int = 100
-    h_traj1: int = 100
-    h_traj2: int = 75
-    # M, the size of the shared feature space (the thesis's context vectors are 25-d, Section 5-5-1).
-    embed_dim: int = 25
-    # The thesis does not name the hidden activation; ReLU is the usual choice for [3].
-    activation: str = "relu"
     # The thesis uses none; kept as an option against the train/test gap of Figure 4-3.
     dropout: float = 0.0
     # z-normalise the pose channels (translation, quaternion) of the trajectory input with
@@ -70,8 +73,9 @@ class EncoderConfig:
                 raise ConfigError(key, f"must be a positive integer, got {value!r}")
         if self.traj_dim % WAYPOINT_FEATURES:
             raise ConfigError("traj_dim", f"must be a multiple of {WAYPOINT_FEATURES} (waypoints x features), got {self.traj_dim}")
-        if self.activation not in ACTIVATIONS:
-            raise ConfigError("activation", f"unknown {self.activation!r}; choose one of {sorted(ACTIVATIONS)}")
+        if self.activation not in ACTIVATION_LAYERS:
+            raise ConfigError("activation",
+                              f"unknown {self.activation!r}; choose one of {sorted(ACTIVATION_LAYERS)}")
         if not 0.0 <= self.dropout < 1.0:
             raise ConfigError("dropout", f"must be in [0, 1), got {self.dropout}")
 
@@ -81,7 +85,7 @@ class EncoderConfig:
 
 def _hidden(n_in: int, n_out: int, config: EncoderConfig) -> nn.Sequential:
     """Linear -> activation (-> dropout): one hidden layer of Figure 4-1."""
-    layers: list[nn.Module] = [nn.Linear(n_in, n_out), ACTIVATIONS[config.activation]()]
+    layers: list[nn.Module] = [nn.Linear(n_in, n_out), ACTIVATION_LAYERS[config.activation]()]
     if config.dropout > 0:
         layers.append(nn.Dropout(config.dropout))
     return nn.Sequential(*layers)

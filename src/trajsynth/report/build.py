@@ -1,21 +1,22 @@
 """Collect the pipeline's outputs into report sections (no hand-edited numbers).
 
 Everything shown is read from the files the stages wrote (reports/metrics, reports/tables,
-reports/figures, reports/ablations.csv) and from the MLflow store (run ids, commits).
+reports/figures, reports/ablations.csv), the run ids and commits too (reports/runs, see
+trajsynth.tracking.provenance): never from whichever run is newest in the MLflow store.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import pandas as pd
 
+from ..io import read_csv, read_json
 from . import thesis_results
 
-STAGES = ("download", "preprocess", "train_encoder", "export_contexts", "tsne", "train_decoder", "ablations",
-          "crossval", "headline")
+STAGES = ("download", "preprocess", "dtw_matrix", "train_encoder", "export_contexts", "tsne", "train_decoder",
+          "ablations", "crossval", "headline")  # the stages whose runs the provenance table names, in pipeline order
 
 
 @dataclass
@@ -28,11 +29,11 @@ class Section:
 
 
 def _json(path: Path) -> dict | None:
-    return json.loads(path.read_text()) if path.exists() else None
+    return read_json(path) if path.exists() else None
 
 
 def _csv(path: Path, **kw) -> pd.DataFrame | None:
-    return pd.read_csv(path, **kw) if path.exists() else None
+    return read_csv(path, **kw) if path.exists() else None
 
 
 def beside_thesis(ours: pd.DataFrame, name: str) -> pd.DataFrame:
@@ -48,33 +49,6 @@ def beside_thesis(ours: pd.DataFrame, name: str) -> pd.DataFrame:
         if col not in thesis.columns:
             columns[col] = ours[col]
     return pd.DataFrame(columns, index=ours.index).round(3)
-
-
-def latest_runs(uri: str, experiment: str, data_source: str | None = None) -> pd.DataFrame:
-    """The most recent finished top-level run of every stage (of ``data_source`` where given):
-    run id, commit, data hash."""
-    import mlflow
-
-    mlflow.set_tracking_uri(uri)
-    exp = mlflow.get_experiment_by_name(experiment)
-    if exp is None:
-        return pd.DataFrame(columns=["stage", "run_id", "git_commit", "data_source", "start_time"])
-    runs = mlflow.search_runs([exp.experiment_id], filter_string="attributes.status = 'FINISHED'",
-                              order_by=["attributes.start_time DESC"])
-    rows = []
-    for stage in STAGES:
-        if runs.empty or "tags.stage" not in runs:
-            break
-        mine = runs[runs["tags.stage"] == stage]
-        if data_source and "tags.data_source" in mine:
-            mine = mine[mine["tags.data_source"] == data_source]
-        if "tags.mlflow.parentRunId" in mine:  # sweep jobs are children; the sweep's parent stands for them
-            mine = mine[mine["tags.mlflow.parentRunId"].isna()]
-        if len(mine):
-            r = mine.iloc[0]
-            rows.append({"stage": stage, "run_id": r["run_id"], "git_commit": r.get("tags.git_commit", ""),
-                         "data_source": r.get("tags.data_source", ""), "start_time": str(r["start_time"])[:19]})
-    return pd.DataFrame(rows)
 
 
 def data_section(reports: Path, title: str = "Data card") -> Section | None:
@@ -222,7 +196,7 @@ def headline_section(reports: Path, title: str = "Headline: cross-validated eval
                          v[["method", "mean", "ci_low", "ci_high", "n_pairs"]].set_index("method").round(3)))
     choices = []
     for f in sorted((reports / "crossval").glob("fold_*/choices.json")):
-        for model, ch in json.loads(f.read_text()).items():
+        for model, ch in read_json(f, stage="crossval").items():
             by_bias = ch.get("val_dtw_mt_by_bias") or {}
             choices.append({"fold": f.parent.name, "model": model,
                             "kept (decoder epoch / DME step)": ch.get("best_epoch", ch.get("encoder_best_step")),
@@ -324,8 +298,9 @@ def build_sections(root: Path, reports: Path, runs: pd.DataFrame, params_text: s
             s.figures = []
         sections += real
     prov = Section("Provenance")
-    prov.text.append("The MLflow run, git commit and data source behind each stage's numbers; the values every "
-                     "stage ran with are params.yaml below (plus the group defaults in conf/).")
+    prov.text.append("The MLflow run, git commit and data source behind each stage's numbers (each stage records the "
+                     "run that wrote its outputs in reports/runs/); the values every stage ran with are params.yaml "
+                     "below (plus the group defaults in conf/).")
     prov.tables.append(("runs", runs))
     prov.code = params_text
     sections.append(prov)

@@ -4,19 +4,25 @@
 the parent run and writes its id into the sweep folder; each job (see trajsynth.stage) reads
 it and tags its own run ``mlflow.parentRunId``. After the last job it collects the children
 with ``mlflow.search_runs`` into ``summary.csv`` (one row per job: the swept values, the final
-metrics, the run id), logs it to the parent and closes the parent.
+metrics, the run id), logs it to the parent and closes the parent; for a stage's own sweep
+(``hparams_search``), it records the parent as the run behind the stage's outputs
+(trajsynth.tracking.provenance).
 """
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
 from hydra.experimental.callback import Callback
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
+from .provenance import record_run
 from .store import open_store, resolve_uri
+
+log = logging.getLogger(__name__)
 
 
 def _store(config: DictConfig):
@@ -73,7 +79,7 @@ class SweepCallback(Callback):
                 **mlflow_system_tags(root, git_commit(root))}
         run = client.create_run(exp_id, run_name=f"{config.stage}-sweep", tags=tags)
         (sweep_dir / "parent_run_id").write_text(run.info.run_id + "\n")
-        print(f"[sweep] parent MLflow run {run.info.run_id}; jobs in {sweep_dir}", flush=True)
+        log.info(f"[sweep] parent MLflow run {run.info.run_id}; jobs in {sweep_dir}")
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         sweep_dir = Path(config.hydra.sweep.dir)
@@ -94,6 +100,14 @@ class SweepCallback(Callback):
             failed = int((table["status"] != "FINISHED").sum()) if len(table) else 0
             # A sweep none of whose jobs recorded a run did not finish either.
             status = "FINISHED" if len(table) and failed == 0 else "FAILED"
-            print(f"[sweep] {len(table)} jobs ({failed} not finished); summary: {summary}", flush=True)
+            if status == "FINISHED" and OmegaConf.select(config, "hydra.runtime.choices.hparams_search"):
+                # the stage's own sweep (ablations, crossval): its parent run stands for the stage's
+                # outputs; an ad-hoc sweep (-m dropout=0,0.2) wrote nothing of the stage's
+                from ..stage import git_commit
+
+                record_run(config.paths.reports, stage=str(config.stage), run_id=parent,
+                           experiment=config.tracking.experiment, git_commit=git_commit(config.paths.root),
+                           data_source=str(config.data.source))
+            log.info(f"[sweep] {len(table)} jobs ({failed} not finished); summary: {summary}")
         finally:  # never leave the parent RUNNING
             client.set_terminated(parent, status=status)

@@ -13,10 +13,11 @@ from typing import Any
 
 import torch
 
-from ..errors import ConfigError
+from ..errors import CheckpointError, ConfigError, why
 from ..io import atomic_path
 
 FORMAT_VERSION = 1
+START_AFRESH = "delete it to start the run afresh"  # what a user does about a checkpoint that cannot be resumed
 
 
 def capture_rng_state() -> dict[str, Any]:
@@ -79,17 +80,17 @@ def load_checkpoint(
     try:
         payload = torch.load(path, map_location=device, weights_only=True)
     except Exception as exc:  # a corrupt or foreign file: say which one
-        raise RuntimeError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})") from exc
+        raise CheckpointError(f"{path}: not a readable checkpoint ({why(exc)}); {START_AFRESH}") from exc
     if not isinstance(payload, dict) or payload.get("format_version") != FORMAT_VERSION:
-        raise RuntimeError(f"{path}: not a trajsynth checkpoint of format {FORMAT_VERSION}")
+        raise CheckpointError(f"{path}: not a trajsynth checkpoint of format {FORMAT_VERSION}; {START_AFRESH}")
     model.load_state_dict(payload["model"])
     if optimizer is not None:
         if payload["optimizer"] is None:
-            raise RuntimeError(f"{path}: checkpoint has no optimizer state to resume from")
+            raise CheckpointError(f"{path}: checkpoint has no optimizer state to resume from; {START_AFRESH}")
         optimizer.load_state_dict(payload["optimizer"])
     if scheduler is not None:
         if payload["scheduler"] is None:
-            raise RuntimeError(f"{path}: checkpoint has no scheduler state to resume from")
+            raise CheckpointError(f"{path}: checkpoint has no scheduler state to resume from; {START_AFRESH}")
         scheduler.load_state_dict(payload["scheduler"])
     if restore_rng:
         # RNG states must be CPU ByteTensors whatever map_location did.

@@ -20,11 +20,11 @@ from typing import Any, Callable
 
 import numpy as np
 import torch
-from tqdm.auto import tqdm
 
-from ..errors import ConfigError
+from ..config.schema import TrainDecoderConfig
 from ..models.decoder import GRIPPER, ROT, TRANS, TrajectoryDecoder, split_teacher_forcing
 from ..models.mdn import mixture_mode
+from ..progress import progress_bar
 from .checkpoint import check_resume, load_checkpoint, save_checkpoint
 
 TERMS = ("loss", "nll_trans", "nll_rot", "nll_gripper")
@@ -84,7 +84,7 @@ def _prepare(model: TrajectoryDecoder, inputs, context, name: str) -> tuple[torc
 
 @torch.no_grad()
 def evaluate_loss(
-    model: TrajectoryDecoder, inputs, context=None, *, alpha=1.0, beta=1.0, gamma=100.0, batch_size: int = 256
+    model: TrajectoryDecoder, inputs, context=None, *, alpha: float, beta: float, gamma: float, batch_size: int = 256
 ) -> dict[str, float]:
     """Teacher-forced loss terms on a whole split (eval mode), averaged over sequences."""
     x_all, c_all = _prepare(model, inputs, context, "eval")
@@ -135,16 +135,12 @@ def train_decoder(
     train_context,
     test_inputs,
     test_context,
+    settings: TrainDecoderConfig,
     *,
-    epochs: int = 100,
-    batch_size: int = 20,
-    lr: float = 1e-3,
-    lr_decay: float = 0.98,
-    clip: float = 10.0,
-    alpha: float = 1.0,
-    beta: float = 1.0,
-    gamma: float = 100.0,
-    seed: int = 0,
+    alpha: float,
+    beta: float,
+    gamma: float,
+    seed: int,
     checkpoint_path: str | Path | None = None,
     log_fn: LogFn | None = None,
     eval_fn: EvalFn | None = None,
@@ -154,7 +150,9 @@ def train_decoder(
     """Train ``model`` in place; return the last epoch's metrics (with ``patience``: the best epoch's).
 
     ``*_inputs`` are ``dec_inputs``-like (N, T, 10) sequences, ``*_context`` (N, C) or None for a
-    ``context_dim=0`` model; ``test_inputs`` may be None (no test metrics). After every epoch e
+    ``context_dim=0`` model; ``test_inputs`` may be None (no test metrics). ``settings`` gives the
+    optimiser's values (epochs, batch_size, lr, lr_decay, clip; validated by the schema) and
+    alpha, beta, gamma the loss weights of Equation 3-15. After every epoch e
     (1-based) ``log_fn(metrics, step=e)`` gets ``train/loss``, ``train/nll_*`` (running means over
     the epoch's batches, per predicted step), ``test/loss``, ``test/nll_*``, ``lr`` (the rate used
     in the epoch) and whatever ``eval_fn(model, e)`` returned; then the checkpoint is written.
@@ -165,25 +163,28 @@ def train_decoder(
     kept in the checkpoint, so a resumed run stops where an uninterrupted one would.
     Raises :class:`TrainingDivergedError` when a loss term turns NaN/inf.
     """
-    settings = _check_settings(epochs, batch_size, lr, lr_decay, clip, alpha, beta, gamma)
-    settings.update(seed=int(seed), model_config=dataclasses.asdict(model.config))
+    epochs = settings.epochs
+    # What a checkpoint must agree on to be resumed (epochs may grow); _train_epoch reads it too.
+    run = {"batch_size": int(settings.batch_size), "lr": float(settings.lr), "lr_decay": float(settings.lr_decay),
+           "clip": float(settings.clip), "alpha": float(alpha), "beta": float(beta), "gamma": float(gamma),
+           "seed": int(seed), "model_config": dataclasses.asdict(model.config)}
     x_train, c_train = _prepare(model, train_inputs, train_context, "train")
     has_test = test_inputs is not None and len(test_inputs) > 0
     if has_test:  # checked and moved once, before the first epoch rather than after it
         test_inputs, test_context = _prepare(model, test_inputs, test_context, "test")
-    settings["n_train"] = len(x_train)
+    run["n_train"] = len(x_train)
     if patience is not None and not has_test:
         raise ValueError("early stopping (patience) needs validation inputs (test_inputs)")
-    settings["patience"] = patience
+    run["patience"] = patience
 
-    optimizer = torch.optim.Adam(model.parameters(), lr=lr)
-    scheduler = torch.optim.lr_scheduler.ExponentialLR(optimizer, gamma=lr_decay)
+    optimizer = torch.optim.Adam(model.parameters(), lr=settings.lr)
+    scheduler = torch.optim.lr_scheduler.ExponentialLR(optimizer, gamma=settings.lr_decay)
     history: list[dict[str, float]] = []
     start_epoch = 0
     best: dict[str, Any] = {"epoch": 0, "loss": math.inf, "state": None}
     if checkpoint_path is not None and Path(checkpoint_path).exists():
         state = load_checkpoint(checkpoint_path, model=model, optimizer=optimizer, scheduler=scheduler)
-        check_resume(checkpoint_path, state["extra"].get("settings", {}), settings)
+        check_resume(checkpoint_path, state["extra"].get("settings", {}), run)
         start_epoch, history = state["epoch"], state["history"]
         best = state["extra"].get("best", best)
     else:
@@ -191,10 +192,10 @@ def train_decoder(
 
     stopped = patience is not None and best["epoch"] and start_epoch - best["epoch"] >= patience
     epochs_left = range(start_epoch + 1, epochs + 1) if not stopped else range(0)
-    bar = tqdm(epochs_left, initial=start_epoch, total=epochs, desc="train_decoder", disable=not progress)
+    bar = progress_bar(epochs_left, initial=start_epoch, total=epochs, desc="train_decoder", show=progress)
     for epoch in bar:
         lr_now = optimizer.param_groups[0]["lr"]
-        train = _train_epoch(model, optimizer, x_train, c_train, epoch, settings)
+        train = _train_epoch(model, optimizer, x_train, c_train, epoch, run)
         metrics = {f"train/{k}": v for k, v in train.items()}
         scheduler.step()
         if has_test:
@@ -212,7 +213,7 @@ def train_decoder(
         if checkpoint_path is not None:
             save_checkpoint(
                 checkpoint_path, model=model, epoch=epoch, optimizer=optimizer, scheduler=scheduler,
-                history=history, extra={"settings": settings, "best": best},
+                history=history, extra={"settings": run, "best": best},
             )
         postfix = {"loss": f"{metrics['train/loss']:.3f}"}
         if has_test:
@@ -230,44 +231,25 @@ def train_decoder(
 # Out of the mutation run (pyproject [tool.mutmut]): the epoch loop; the tests that guard it train models
 # (loss falls, resume equals an uninterrupted run), too slow to repeat for every mutant.
 def _train_epoch(
-    model, optimizer, x_train, c_train, epoch: int, settings: dict
+    model, optimizer, x_train, c_train, epoch: int, run: dict
 ) -> dict[str, float]:  # pragma: no mutate block
     """One pass over the shuffled training set; returns the epoch's mean loss terms."""
     model.train()
-    perm = torch.randperm(len(x_train), generator=epoch_generator(settings["seed"], epoch)).to(x_train.device)
+    perm = torch.randperm(len(x_train), generator=epoch_generator(run["seed"], epoch)).to(x_train.device)
     sums = dict.fromkeys(TERMS, 0.0)
-    bs = settings["batch_size"]
+    bs = run["batch_size"]
     for batch, start in enumerate(range(0, len(x_train), bs), start=1):
         idx = perm[start : start + bs]
         x, y = split_teacher_forcing(x_train[idx])  # (b, T-1, 10) each
         ctx = None if c_train is None else c_train[idx]
-        _, terms = model(x, ctx, y, alpha=settings["alpha"], beta=settings["beta"], gamma=settings["gamma"])
+        _, terms = model(x, ctx, y, alpha=run["alpha"], beta=run["beta"], gamma=run["gamma"])
         values = dict(zip(TERMS, torch.stack([terms[k] for k in TERMS]).tolist()))  # one device sync
         check_finite(values, epoch, batch)
         optimizer.zero_grad(set_to_none=True)
         terms["loss"].backward()
-        torch.nn.utils.clip_grad_value_(model.parameters(), settings["clip"])
+        torch.nn.utils.clip_grad_value_(model.parameters(), run["clip"])
         optimizer.step()
         for k, v in values.items():
             sums[k] += v * len(idx)
     return {k: v / len(x_train) for k, v in sums.items()}
 
-
-def _check_settings(epochs, batch_size, lr, lr_decay, clip, alpha, beta, gamma) -> dict[str, Any]:
-    if epochs < 0:
-        raise ConfigError("epochs", f"must be >= 0, got {epochs}")
-    if batch_size < 1:
-        raise ConfigError("batch_size", f"must be >= 1, got {batch_size}")
-    if not lr > 0:
-        raise ConfigError("lr", f"must be > 0, got {lr}")
-    if not 0 < lr_decay <= 1:
-        raise ConfigError("lr_decay", f"must be in (0, 1], got {lr_decay}")
-    if not clip > 0:
-        raise ConfigError("clip", f"must be > 0, got {clip}")
-    for key, w in (("alpha", alpha), ("beta", beta), ("gamma", gamma)):
-        if not w >= 0:
-            raise ConfigError(key, f"loss weights must be >= 0 (Eq. 3-15), got {w}")
-    return {
-        "batch_size": int(batch_size), "lr": float(lr), "lr_decay": float(lr_decay), "clip": float(clip),
-        "alpha": float(alpha), "beta": float(beta), "gamma": float(gamma),
-    }

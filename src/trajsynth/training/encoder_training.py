@@ -2,8 +2,8 @@
 
 The pieces, in the order they are used:
 
-- :func:`optimal_demos`: tau*_i, the demonstration of pair i with the smallest mean DTW-MT
-  to the pair's other demonstrations (Section 4-3: "a good demonstration").
+- :func:`~trajsynth.metrics.optimal_demos` (imported): tau*_i, the demonstration of pair i with
+  the smallest mean DTW-MT to the pair's other demonstrations (Section 4-3: "a good demonstration").
 - :func:`build_constraints`: the similar set T_{i,S} = {tau : Delta(tau*_i, tau) < t_S} and the
   dissimilar set T_{i,D} = {tau : Delta(tau*_i, tau) > t_D} of Equation 4-2 (the thesis prints
   ``<`` for both, a typo; see spec/robobarista.md), over the demonstrations of one split.
@@ -27,13 +27,13 @@ from typing import Any, Callable
 
 import numpy as np
 import torch
-from tqdm.auto import tqdm
 
-from ..errors import ConfigError
+from ..config.schema import TrainEncoderConfig
+from ..errors import CheckpointError, why
+from ..metrics.optimal import optimal_demos, validate_dtw_matrix
 from ..models.encoder import DMEEncoder
-from .checkpoint import check_resume, load_checkpoint, save_checkpoint
-
-NEGATIVES = ("most_violating", "all")
+from ..progress import progress_bar
+from .checkpoint import START_AFRESH, check_resume, load_checkpoint, save_checkpoint
 
 
 # --------------------------------------------------------------------------- data
@@ -107,37 +107,6 @@ class EncoderData:
 # --------------------------------------------------------------------------- constraints
 
 
-def _check_dtw(dtw: np.ndarray, n_demos: int) -> np.ndarray:
-    dtw = np.asarray(dtw, dtype=np.float64)
-    if dtw.shape != (n_demos, n_demos):
-        raise ValueError(f"dtw must be ({n_demos}, {n_demos}), one row per demonstration, got {dtw.shape}")
-    bad = np.argwhere(~np.isfinite(dtw) | (dtw < 0))
-    if bad.size:
-        a, b = bad[0]
-        raise ValueError(f"dtw[{a}, {b}] = {dtw[a, b]}: DTW-MT must be finite and >= 0")
-    return dtw
-
-
-def optimal_demos(dtw: np.ndarray, demo_pair: np.ndarray, pair_idx: np.ndarray, demo_idx: np.ndarray | None = None) -> np.ndarray:
-    """tau*_i of Section 4-3 for every pair in ``pair_idx``: dataset demo indices (n,), -1 if none.
-
-    Among the pair's demonstrations (restricted to ``demo_idx`` when given) the one with the
-    smallest mean DTW-MT to the pair's other demonstrations; a pair with one demonstration
-    gets that one; ties go to the lower demo index.
-    """
-    demo_pair = np.asarray(demo_pair)
-    dtw = _check_dtw(dtw, len(demo_pair))
-    candidates = np.arange(len(demo_pair)) if demo_idx is None else np.asarray(demo_idx)
-    out = np.full(len(pair_idx), -1, dtype=np.int64)
-    for row, pair in enumerate(np.asarray(pair_idx)):
-        own = candidates[demo_pair[candidates] == pair]  # (n,)
-        if own.size:
-            # the sum over the pair's other demos ranks like the mean: every demo has n - 1 others
-            spread = dtw[np.ix_(own, own)].sum(1) - np.diag(dtw[np.ix_(own, own)])
-            out[row] = own[np.argmin(spread)]
-    return out
-
-
 @dataclass(frozen=True)
 class Constraints:
     """Equation 4-2 for one split: rows are pairs, columns are demonstrations.
@@ -185,10 +154,8 @@ def build_constraints(
     between are neither). Pass the training split's indices for training, the test
     split's for test constraints.
     """
-    if not t_s <= t_d:
-        raise ConfigError("t_s", f"got t_s={t_s} > t_d={t_d}; similar must lie below dissimilar")
     demo_pair = np.asarray(demo_pair)
-    dtw = _check_dtw(dtw, len(demo_pair))
+    dtw = validate_dtw_matrix(dtw, len(demo_pair))
     demo_idx = np.asarray(demo_idx, dtype=np.int64)
     pair_idx = np.asarray(pair_idx, dtype=np.int64)
     if len(np.unique(demo_idx)) != len(demo_idx) or len(np.unique(pair_idx)) != len(pair_idx):
@@ -249,8 +216,6 @@ def hinge_loss(
     ``"most_violating"``: the hinge of k' of Equation 4-3 only. A sample whose pair has no
     dissimilar demo contributes 0. ``reduction``: "mean" | "sum" | "none" (B,).
     """
-    if negatives not in NEGATIVES:
-        raise ConfigError("negatives", f"unknown {negatives!r}; choose one of {NEGATIVES}")
     sims = pair_emb @ traj_emb.T  # (B, D)
     sim_pos = sims.gather(1, similar_cols[:, None])  # (B, 1) sim(i, j)
     delta_rows = delta[similar_cols]  # (B, D) Delta(tau_j, .)
@@ -393,10 +358,10 @@ def _checkpoint_run(path: Path) -> dict:
     try:
         payload = torch.load(path, map_location="cpu", weights_only=True)
     except Exception as exc:  # a corrupt or foreign file: say which one
-        raise RuntimeError(f"{path}: not a readable checkpoint ({type(exc).__name__}: {exc})") from exc
+        raise CheckpointError(f"{path}: not a readable checkpoint ({why(exc)}); {START_AFRESH}") from exc
     run = payload.get("extra", {}).get("encoder_run") if isinstance(payload, dict) else None
     if not isinstance(run, dict):
-        raise RuntimeError(f"{path}: not an encoder checkpoint (no encoder_run settings)")
+        raise CheckpointError(f"{path}: not an encoder checkpoint (no encoder_run settings); {START_AFRESH}")
     return run
 
 
@@ -414,29 +379,21 @@ def train_encoder(
     model: DMEEncoder,
     data: EncoderData | Any,
     dtw: np.ndarray,
+    settings: TrainEncoderConfig,
     *,
-    iterations: int = 20000,
-    batch_size: int = 256,
-    lr: float = 1e-3,
-    lr_decay: float = 0.9,
-    decay_every: int = 10000,
-    negatives: str = "all",
-    t_s: float = 8.0,
-    t_d: float = 10.0,
-    margin_scale: float = 0.2,
-    seed: int = 0,
-    eval_every: int = 500,
+    seed: int,
     checkpoint_path: str | Path | None = None,
-    checkpoint_every: int = 1000,
     log_fn: Callable[[dict[str, float], int], None] | None = None,
     progress: bool = True,
 ) -> dict:  # pragma: no mutate block
     """Train ``model`` in place on the training split (Section 4-4); returns the run's record.
 
     ``data``: an :class:`EncoderData` or a ProcessedDataset(-like) object; ``dtw`` (D, D)
-    DTW-MT over all its demonstrations. A step draws ``batch_size`` (pair, similar demo)
-    samples uniformly from all such samples of the training split (a pair counts once per
-    similar demo), embeds every training demonstration, and applies :func:`hinge_loss`.
+    DTW-MT over all its demonstrations; ``settings`` the values of the ``train_encoder`` section
+    (validated by the schema; ``eval_every=0`` evaluates only at the start and the end). A step
+    draws ``batch_size`` (pair, similar demo) samples uniformly from all such samples of the
+    training split (a pair counts once per similar demo), embeds every training demonstration,
+    and applies :func:`hinge_loss`.
     Adam at ``lr``, multiplied by ``lr_decay`` every ``decay_every`` steps ("a small decay
     after every 10,000 steps").
 
@@ -452,18 +409,9 @@ def train_encoder(
     "seconds", "train_triples", "test_triples", "n_train_samples"}``; the model is left in
     eval mode.
     """
-    for key, value, low in (("iterations", iterations, 0), ("batch_size", batch_size, 1), ("decay_every", decay_every, 1),
-                            ("eval_every", eval_every, 0), ("checkpoint_every", checkpoint_every, 1)):
-        if int(value) != value or value < low:
-            raise ConfigError(key, f"must be an integer >= {low}, got {value!r}")
-    if negatives not in NEGATIVES:
-        raise ConfigError("negatives", f"unknown {negatives!r}; choose one of {NEGATIVES}")
-    if not lr > 0:
-        raise ConfigError("lr", f"must be > 0, got {lr}")
-    if not 0 < lr_decay <= 1:
-        raise ConfigError("lr_decay", f"must be in (0, 1], got {lr_decay}")
-    if not margin_scale >= 0:
-        raise ConfigError("margin_scale", f"must be >= 0, got {margin_scale}")
+    iterations, batch_size, negatives = settings.iterations, settings.batch_size, settings.negatives
+    t_s, t_d, margin_scale, eval_every = settings.t_s, settings.t_d, settings.margin_scale, settings.eval_every
+    lr, lr_decay, decay_every = settings.lr, settings.lr_decay, settings.decay_every
     if not isinstance(data, EncoderData):
         data = EncoderData.from_processed(data)
     device = next(model.parameters()).device
@@ -525,7 +473,7 @@ def train_encoder(
             save_checkpoint(checkpoint_path, model=model, epoch=step, optimizer=optimizer, scheduler=scheduler,
                             history=history, extra={"encoder_run": run})
 
-        bar = tqdm(total=iterations, initial=min(start, iterations), desc="train_encoder", disable=not progress)
+        bar = progress_bar(total=iterations, initial=min(start, iterations), desc="train_encoder", show=progress)
         if start == 0:
             record(0)
         model.train()
@@ -548,7 +496,7 @@ def train_encoder(
             done = step + 1
             if done == iterations or (eval_every and done % eval_every == 0):
                 record(done)
-            if checkpoint_path is not None and (done == iterations or done % checkpoint_every == 0):
+            if checkpoint_path is not None and (done == iterations or done % settings.checkpoint_every == 0):
                 save(done)
             bar.update(1)
         bar.close()

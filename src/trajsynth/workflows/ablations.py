@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -26,6 +26,9 @@ from ..evaluation.synthesis import Generator, score_generator
 from .decoder import load_model, test_pair_arrays, train_variants
 from .encoder import embed, load_encoder
 
+if TYPE_CHECKING:
+    from ..stage import StageRunContext
+
 
 def with_validation(ds: ProcessedDataset, val_pairs: np.ndarray) -> ProcessedDataset:
     """A copy of ``ds`` whose pairs ``val_pairs`` (and their demonstrations) are in split "val"."""
@@ -35,15 +38,20 @@ def with_validation(ds: ProcessedDataset, val_pairs: np.ndarray) -> ProcessedDat
     return dataclasses.replace(ds, pairs=pairs, demos=demos)
 
 
-def run_job(c: Config, ds: ProcessedDataset, ctx: Contexts, *, models: Path, checkpoints: Path, encoder_path: Path,
-            log: Callable | None = None) -> dict:
+def run_ablations(c: Config, run: StageRunContext) -> dict:
+    """One job of the sweep: train, score on validation and test, record the scores in the job's
+    run; returns them."""
+    from ..stage import output_dirs
+
+    ds, ctx = ProcessedDataset.load(c.paths.processed), Contexts.load(c.paths.contexts)
+    models = output_dirs(c)[0]
     train_pairs = ds.split_index("train", of="pairs")
     groups = pd.factorize(ds.pairs["object_id"])[0]
     _, val_pairs = validation_split(train_pairs, groups, c.evaluate.val_fraction, c.seed)
     fit = with_validation(ds, val_pairs)
     short = dataclasses.replace(c, train_decoder=dataclasses.replace(c.train_decoder, epochs=c.ablations.epochs))
-    final = train_variants(short, fit, ctx, [c.context], models_dir=models, checkpoints=checkpoints,
-                           log=log, jobs=1, curves=False, prefix="epoch")[c.context]
+    final = train_variants(short, fit, ctx, [c.context], models_dir=models, checkpoints=run.checkpoints,
+                           log=run.logger(), jobs=1, curves=False, prefix="epoch")[c.context]
     metrics = {"epochs": c.ablations.epochs, **{f"test/{k.split('/', 1)[1]}": v for k, v in final.items()
                                                  if k.startswith("test/")},
                **{k: v for k, v in final.items() if k.startswith("train/")}}
@@ -54,7 +62,7 @@ def run_job(c: Config, ds: ProcessedDataset, ctx: Contexts, *, models: Path, che
     expert_all = ctx.pairs["expert_demo_id"].to_numpy()
     val = val_pairs[expert_all[val_pairs] >= 0]
     if len(val):
-        pair_emb, demo_emb = embed(load_encoder(encoder_path), ds)
+        pair_emb, demo_emb = embed(load_encoder(Path(c.paths.models) / "encoder" / "encoder.pt"), ds)
         fit_demos = fit.split_index("train")
         nn_val = fit_demos[neighbours(pair_emb[val], demo_emb[fit_demos], 1)[:, 0]]
         metrics.update({f"val/{k}": v for k, v in score_generator(gen, ds.traj25, ctx.pair_embedding[val],
@@ -62,4 +70,5 @@ def run_job(c: Config, ds: ProcessedDataset, ctx: Contexts, *, models: Path, che
     sel, emb, expert, nn, _ = test_pair_arrays(ds, ctx, c.seed)
     if len(sel):
         metrics.update({f"test/{k}": v for k, v in score_generator(gen, ds.traj25, emb, expert, nn, **kw).items()})
+    run.log_metrics(metrics)
     return metrics

@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import logging
 from dataclasses import asdict
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING, Callable
 
 import numpy as np
 import pandas as pd
@@ -15,11 +16,17 @@ from ..config.schema import Config
 from ..device import resolve_device
 from ..data.contexts import Contexts
 from ..data.processed import ProcessedDataset
+from ..evaluation.baselines import chance_baseline
 from ..evaluation.synthesis import Generator, hallucination_tables, synthesis_tables
-from ..io import atomic_path, write_json
-from ..metrics import accuracy, dtw_mt, translation_rmse
+from ..io import atomic_path, load_torch, write_json
+from ..metrics import ACCURACY_THRESHOLD_TEACHER_FORCED, accuracy, dtw_mt, translation_rmse
 from ..models.decoder import DecoderConfig, TrajectoryDecoder, build_context, context_dim_for
 from ..training.decoder_training import teacher_forced_predictions, train_decoder
+
+log = logging.getLogger(__name__)
+
+if TYPE_CHECKING:
+    from ..stage import StageRunContext
 
 LogFn = Callable[[dict, int], None]
 
@@ -65,7 +72,8 @@ def teacher_forced_metrics(model, ds: ProcessedDataset, ctx: Contexts, variant: 
     trajs = teacher_forced_trajectories(pred, ds.traj25[idx])
     d = np.array([dtw_mt(p, t) for p, t in zip(trajs, ds.traj25[idx])])
     return {f"{split}/rmse_trans": translation_rmse(pred[..., 3:6], true_off[..., 3:6]),
-            f"{split}/dtw_mt_tf": float(d.mean()), f"{split}/accuracy_tf": accuracy(d, 2.0)}
+            f"{split}/dtw_mt_tf": float(d.mean()),
+            f"{split}/accuracy_tf": accuracy(d, ACCURACY_THRESHOLD_TEACHER_FORCED)}
 
 
 def save_model(model: TrajectoryDecoder, path: Path) -> None:
@@ -74,7 +82,7 @@ def save_model(model: TrajectoryDecoder, path: Path) -> None:
 
 
 def load_model(path: Path) -> TrajectoryDecoder:
-    blob = torch.load(path, weights_only=True)
+    blob = load_torch(path, keys=("config", "state_dict"), stage="train_decoder")
     model = TrajectoryDecoder(DecoderConfig(**blob["config"]))
     model.load_state_dict(blob["state_dict"])
     return model.eval()
@@ -83,20 +91,21 @@ def load_model(path: Path) -> TrajectoryDecoder:
 TRAIN_CURVE_DEMOS = 250  # per-epoch train curves on a fixed sample of this many training demos
 
 
-def train_variant(c: Config, ds: ProcessedDataset, ctx: Contexts, variant: str, checkpoint: Path,
-                  log: LogFn | None, curves: bool = True, prefix: str | None = None) -> tuple[TrajectoryDecoder, dict]:
-    """Train the decoder for one context variant, logging every epoch as ``<prefix>/<metric>``
+def train_variant(c: Config, ds: ProcessedDataset, ctx: Contexts, variant: str, *, checkpoint: Path, model_path: Path,
+                  log: LogFn | None, threads: int, curves: bool = True, prefix: str | None = None) -> dict:
+    """Train the decoder for one context variant on ``threads`` threads and save it to
+    ``model_path``; returns its final metrics. Every epoch is logged as ``<prefix>/<metric>``
     (``prefix`` defaults to the variant's name).
 
     With ``curves``, each epoch also scores the teacher-forced predictions (RMSE, DTW-MT) on
     the test split and on a fixed seeded sample of training demonstrations (the whole training
     split would make that evaluation a quarter of the epoch's time).
     """
+    torch.set_num_threads(threads)
     emb_dim = ctx.pair_embedding.shape[1]
     torch.manual_seed(c.seed)
     model = TrajectoryDecoder(decoder_config(c, variant, emb_dim)).to(resolve_device(c.device))
     train, test = ds.split_index("train"), ds.split_index("test")
-    print(f"[train_decoder] variant {variant}: {model.num_parameters():,} parameters")
     rng = np.random.default_rng(c.seed)
     curve_train = np.sort(rng.choice(train, size=min(TRAIN_CURVE_DEMOS, len(train)), replace=False))
 
@@ -108,20 +117,12 @@ def train_variant(c: Config, ds: ProcessedDataset, ctx: Contexts, variant: str, 
         if log is not None:
             log({f"{prefix or variant}/{k}": v for k, v in metrics.items()}, step)
 
-    t = c.train_decoder
     final = train_decoder(model, ds.dec_inputs[train], demo_contexts(ctx, train, variant),
                           ds.dec_inputs[test] if len(test) else None, demo_contexts(ctx, test, variant) if len(test) else None,
-                          epochs=t.epochs, batch_size=t.batch_size, lr=t.lr, lr_decay=t.lr_decay, clip=t.clip,
-                          alpha=c.alpha, beta=c.beta, gamma=c.gamma, seed=c.seed, checkpoint_path=checkpoint,
-                          log_fn=log_fn, eval_fn=eval_fn if curves else None)
+                          c.train_decoder, alpha=c.alpha, beta=c.beta, gamma=c.gamma, seed=c.seed,
+                          checkpoint_path=checkpoint, log_fn=log_fn, eval_fn=eval_fn if curves else None)
     final["parameters"] = model.num_parameters()
-    return model.cpu().eval(), final  # saved and evaluated on the CPU, wherever it trained
-
-
-def _train_and_save(c, ds, ctx, variant, checkpoint, model_path, log, threads, curves, prefix):
-    torch.set_num_threads(threads)
-    model, final = train_variant(c, ds, ctx, variant, checkpoint, log, curves, prefix)
-    save_model(model, model_path)
+    save_model(model.cpu().eval(), model_path)  # saved and evaluated on the CPU, wherever it trained
     return final
 
 
@@ -138,34 +139,42 @@ def train_variants(c: Config, ds: ProcessedDataset, ctx: Contexts, variants: lis
     cores = int(os.environ.get("OMP_NUM_THREADS") or 0) or os.cpu_count() or 1
     jobs = jobs or max(1, min(len(variants), cores))
     threads = max(1, cores // jobs)
-    args = [(c, ds, ctx, v, checkpoints / f"{v}.pt", models_dir / f"{v}.pt", log, threads, curves, prefix)
-            for v in variants]
+    kwargs = [dict(checkpoint=checkpoints / f"{v}.pt", model_path=models_dir / f"{v}.pt", log=log, threads=threads,
+                   curves=curves, prefix=prefix) for v in variants]
     if jobs == 1:
-        results = [_train_and_save(*a) for a in args]
+        results = [train_variant(c, ds, ctx, v, **kw) for v, kw in zip(variants, kwargs)]
     else:
-        results = Parallel(n_jobs=jobs, backend="loky")(delayed(_train_and_save)(*a) for a in args)
+        results = Parallel(n_jobs=jobs, backend="loky")(delayed(train_variant)(c, ds, ctx, v, **kw)
+                                                        for v, kw in zip(variants, kwargs))
     return dict(zip(variants, results))
 
 
-def test_pair_arrays(ds: ProcessedDataset, ctx: Contexts, seed: int, draws: int = 10):
+def test_pair_arrays(ds: ProcessedDataset, ctx: Contexts, seed: int):
     """Test pairs that have demonstrations: their embeddings, expert / nearest-neighbour /
-    chance demonstrations (chance: ``draws`` seeded random training demonstrations each)."""
+    chance demonstrations (chance: seeded random training demonstrations, drawn pair by pair)."""
     pairs = ctx.pairs
     sel = np.flatnonzero((pairs["split"].to_numpy() == "test") & (pairs["expert_demo_id"].to_numpy() >= 0))
     train_demos = ds.split_index("train")
-    chance = np.random.default_rng(seed).choice(train_demos, size=(len(sel), draws))
+    chance = train_demos[chance_baseline(len(sel), len(train_demos), seed=seed, pair_major=True)]  # (n, draws)
     return (sel, ctx.pair_embedding[sel], pairs["expert_demo_id"].to_numpy()[sel], pairs["nn_demo_id"].to_numpy()[sel],
             chance)
 
 
-def run(c: Config, ds: ProcessedDataset, ctx: Contexts, *, models_dir: Path, checkpoints: Path, reports: Path,
-        log: LogFn | None = None) -> dict:
-    """Train every variant, evaluate, write models, tables (CSV), figures and metrics."""
+def run_train_decoder(c: Config, run: StageRunContext) -> dict:
+    """Train every variant, evaluate; write the models, tables (CSV), figures, metrics and the
+    training curves, and record them in the stage's run. Returns the metrics."""
     from ..plots.trajectories import plot_hallucinated
+    from ..stage import output_dirs
+    from ..tracking.history import metric_history
 
+    ds, ctx = ProcessedDataset.load(c.paths.processed), Contexts.load(c.paths.contexts)
+    models, reports = output_dirs(c)
+    models_dir = models / "decoder"
     variants = list(dict.fromkeys([*c.train_decoder.variants, c.context]))
-    finals = train_variants(c, ds, ctx, variants, models_dir=Path(models_dir), checkpoints=checkpoints, log=log)
-    generators = {v: Generator(load_model(Path(models_dir) / f"{v}.pt"), v, ds.norm_mean, ds.norm_std,
+    finals = train_variants(c, ds, ctx, variants, models_dir=models_dir, checkpoints=run.checkpoints, log=run.logger())
+    for v in variants:  # logged here: the variants may train in worker processes, which have no log handler
+        log.info(f"[train_decoder] variant {v}: {finals[v]['parameters']:,} parameters")
+    generators = {v: Generator(load_model(models_dir / f"{v}.pt"), v, ds.norm_mean, ds.norm_std,
                                steps=ds.traj25.shape[1]) for v in variants}
 
     t = c.train_decoder
@@ -186,7 +195,14 @@ def run(c: Config, ds: ProcessedDataset, ctx: Contexts, *, models_dir: Path, che
         _write_csv(table, reports / "tables" / "decoder" / f"{name}.csv")
     metrics = _summary(finals, tables, c.context)
     write_json(reports / "metrics" / "decoder.json", metrics)
-    return {"metrics": metrics, "tables": tables, "figures": figures, "finals": finals}
+    run.log_metrics(metrics)
+    keys = [f"{c.context}/{k}" for k in ("train/loss", "test/loss", "train/nll_trans", "train/nll_rot",
+                                         "train/nll_gripper", "train/dtw_mt_tf", "test/dtw_mt_tf")]
+    curves = metric_history(run.run.client, run.run_id, keys).rename(columns=lambda k: k.split("/", 1)[-1])
+    write_json(reports / "plots" / "decoder_curves.json", curves.to_dict(orient="records"))
+    for path in [*figures.values(), *(reports / "tables" / "decoder").glob("*.csv"), reports / "metrics" / "decoder.json"]:
+        run.log_artifact(path)
+    return metrics
 
 
 def _synthesis_figure(gen: Generator, ds, ctx, sel, emb, expert, nn, t, seed, path):

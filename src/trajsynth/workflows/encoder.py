@@ -1,10 +1,9 @@
-"""Stages train_encoder, export_contexts and tsne: the DME, its baselines, its context vectors."""
+"""Stages train_encoder and export_contexts: the DME, its baselines, its context vectors."""
 
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
-from typing import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -14,31 +13,14 @@ from ..config.schema import Config
 from ..device import resolve_device
 from ..data.contexts import POSE_COLUMNS, Contexts
 from ..data.processed import ProcessedDataset
-from ..evaluation.baselines import chance_baseline, evaluate_retrieval, expert_demos, nearest_neighbour
-from ..evaluation.synthesis import share_difference
-from ..io import atomic_path
-from ..metrics import dtw_mt_matrix
+from ..evaluation.baselines import chance_baseline, expert_demos, nearest_neighbour, retrieval_baselines
+from ..io import atomic_path, load_torch, write_json
 from ..models.encoder import DMEEncoder, EncoderConfig
 from ..training.encoder_training import EncoderData, train_encoder
+from .dtw import DTW_FILE, load_dtw_matrix
 
-
-def dtw_matrix(traj15: np.ndarray, path: Path, write: bool = True) -> np.ndarray:
-    """The DTW-MT matrix of all demonstrations, computed once and kept at ``path`` while the
-    demonstrations are the same (the file holds a hash of them). ``write=False``: a stage that
-    only reads the matrix recomputes a stale one in memory and leaves the file to its owner."""
-    key = hashlib.sha256(np.ascontiguousarray(traj15, dtype=np.float64).tobytes()).hexdigest()
-    if path.exists():
-        with np.load(path, allow_pickle=False) as z:
-            if str(z["key"]) == key:
-                print(f"[train_encoder] DTW-MT matrix reused from {path}")
-                return z["dtw"]
-    dtw = dtw_mt_matrix(list(traj15))
-    if not write:
-        return dtw
-    with atomic_path(path) as tmp:
-        with open(tmp, "wb") as fh:
-            np.savez(fh, dtw=dtw, key=np.array(key))
-    return dtw
+if TYPE_CHECKING:
+    from ..stage import StageRunContext
 
 
 def encoder_config(c: Config, ds: ProcessedDataset) -> EncoderConfig:
@@ -54,7 +36,7 @@ def save_encoder(model: DMEEncoder, path: Path) -> None:
 
 
 def load_encoder(path: Path) -> DMEEncoder:
-    blob = torch.load(path, weights_only=True)
+    blob = load_torch(path, keys=("config", "state_dict"), stage="train_encoder")
     model = DMEEncoder(EncoderConfig(**blob["config"]))
     model.load_state_dict(blob["state_dict"])
     return model.eval()
@@ -81,7 +63,7 @@ def retrieval(ds: ProcessedDataset, dtw: np.ndarray, pair_emb: np.ndarray, demo_
     return expert, nn
 
 
-def baselines(ds: ProcessedDataset, expert: np.ndarray, nn: np.ndarray, seed: int, draws: int = 10) -> dict:
+def baselines(ds: ProcessedDataset, expert: np.ndarray, nn: np.ndarray, seed: int) -> dict:
     """Rows "Chance" and "Nearest Neighbour" of Tables 5-4 and 5-5 on the test pairs, at the
     decoder's resolution (25 waypoints) so they compare with the generated trajectories."""
     test = np.flatnonzero((ds.pairs["split"].to_numpy() == "test") & (expert >= 0))
@@ -89,37 +71,40 @@ def baselines(ds: ProcessedDataset, expert: np.ndarray, nn: np.ndarray, seed: in
         return {}
     train = ds.split_index("train")
     expert_traj = ds.traj25[expert[test]]
-    chance_idx = train[chance_baseline(len(test), len(train), n_draws=draws, seed=seed)]  # (draws, n)
-    out = {"n_test_pairs": len(test)}
-    for name, trajs in (("nn", ds.traj25[nn[test]]), ("chance", ds.traj25[chance_idx])):
-        r = evaluate_retrieval(trajs, expert_traj)
-        out[f"{name}/dtw_mt"], out[f"{name}/accuracy"] = r["dtw_mt_mean"], r["accuracy"]
-        diff = share_difference(np.swapaxes(trajs, 0, 1) if trajs.ndim == 4 else trajs, expert_traj)
-        out.update({f"{name}/share_diff_{s}": float(v) for s, v in zip(("open", "close", "hold"), diff)})
-    return out
+    chance_idx = train[chance_baseline(len(test), len(train), seed=seed)]  # (n, draws)
+    return {"n_test_pairs": len(test), **retrieval_baselines(ds.traj25[nn[test]], ds.traj25[chance_idx], expert_traj)}
 
 
-def run_train_encoder(c: Config, ds: ProcessedDataset, *, dtw_path: Path, model_path: Path, checkpoint: Path,
-                      log: Callable | None = None) -> dict:
-    """Train the DME (Section 4-4), save it, and evaluate the two retrieval baselines."""
-    dtw = dtw_matrix(ds.traj15, dtw_path)
+def run_train_encoder(c: Config, run: StageRunContext) -> dict:
+    """Train the DME (Section 4-4), save it, evaluate the two retrieval baselines; write the
+    metrics, the training curves and their figure, each recorded in the stage's run. Returns
+    the metrics."""
+    from ..plots.embedding import plot_curves
+
+    ds = ProcessedDataset.load(c.paths.processed)
+    dtw = load_dtw_matrix(Path(c.paths.dtw) / DTW_FILE, ds.traj15)
     torch.manual_seed(c.seed)
     model = DMEEncoder(encoder_config(c, ds)).to(resolve_device(c.device))
-    t = c.train_encoder
-    result = train_encoder(model, EncoderData.from_processed(ds), dtw, iterations=t.iterations, batch_size=t.batch_size,
-                           lr=t.lr, lr_decay=t.lr_decay, decay_every=t.decay_every, negatives=t.negatives, t_s=t.t_s,
-                           t_d=t.t_d, margin_scale=t.margin_scale, seed=c.seed, eval_every=t.eval_every,
-                           checkpoint_path=checkpoint, checkpoint_every=t.checkpoint_every, log_fn=log)
+    result = train_encoder(model, EncoderData.from_processed(ds), dtw, c.train_encoder, seed=c.seed,
+                           checkpoint_path=run.checkpoints / "encoder.pt", log_fn=run.log_metrics)
     model.cpu()  # saved and evaluated on the CPU, wherever it trained
-    save_encoder(model, model_path)
+    save_encoder(model, Path(c.paths.models) / "encoder" / "encoder.pt")
     pair_emb, demo_emb = embed(model, ds)
     expert, nn = retrieval(ds, dtw, pair_emb, demo_emb)
     metrics = {**result["metrics"], **baselines(ds, expert, nn, c.seed), "seconds": result["seconds"],
                "steps": result["step"]}
-    return {"metrics": metrics, "history": pd.DataFrame(result["history"])}
+    history = pd.DataFrame(result["history"])
+    write_json(Path(c.paths.metrics) / "encoder.json", {k: v for k, v in metrics.items() if k != "seconds"})
+    write_json(Path(c.paths.reports) / "plots" / "encoder_curves.json", history.to_dict(orient="records"))
+    figure = plot_curves(history, "step", {"hinge loss": ["train/loss", "test/loss"], "constraints satisfied":
+                         ["train/constraints_satisfied", "test/constraints_satisfied"]},
+                         Path(c.paths.figures) / "encoder" / "curves.png")
+    run.log_metrics({k: v for k, v in metrics.items() if not k.startswith(("train/", "test/"))})
+    run.log_artifact(figure)
+    return metrics
 
 
-def run_export_contexts(ds: ProcessedDataset, model: DMEEncoder, dtw: np.ndarray) -> Contexts:
+def export_contexts(ds: ProcessedDataset, model: DMEEncoder, dtw: np.ndarray) -> Contexts:
     """Thesis 3-2: every pair's embedding, every demonstration's start pose, expert and NN ids."""
     pair_emb, demo_emb = embed(model, ds)
     expert, nn = retrieval(ds, dtw, pair_emb, demo_emb)
@@ -135,32 +120,14 @@ def run_export_contexts(ds: ProcessedDataset, model: DMEEncoder, dtw: np.ndarray
     return Contexts(pairs, demos)
 
 
-def dominant_gripper(ds: ProcessedDataset) -> np.ndarray:
-    """Per pair, the gripper status its demonstrations hold most ("" for none): the colour of
-    the real export's t-SNE, whose words are unknown (hold separates the hold-below family)."""
-    status = np.argmax(ds.traj25[..., :3], axis=-1)  # (D, T)
-    counts = np.zeros((len(ds.pairs), 3))
-    np.add.at(counts, ds.demos["pair_id"].to_numpy(), np.stack([(status == k).sum(1) for k in range(3)], axis=1))
-    names = np.array(["open", "close", "hold"])
-    return np.where(counts.sum(1) > 0, names[counts.argmax(1)], "")
 
-
-def run_tsne(ctx: Contexts, ds: ProcessedDataset, seed: int, n_examples: int = 5) -> tuple[pd.DataFrame, dict]:
-    """scikit-learn t-SNE of the pair embeddings (perplexity 5, learning rate 10, Section 5-5-1)
-    and, per k-means cluster of the map, a few instructions where the words are known."""
-    from sklearn.cluster import KMeans
-    from sklearn.manifold import TSNE
-
-    emb = ctx.pair_embedding.astype(np.float64)
-    perplexity = float(min(5.0, max(1.0, len(emb) - 1.0)))  # t-SNE needs perplexity < n
-    xy = TSNE(n_components=2, perplexity=perplexity, learning_rate=10.0, init="pca", random_state=seed).fit_transform(emb)
-    families = ctx.pairs["family"].to_numpy()
-    colour_by = "family" if (families != "").any() else "dominant_gripper"
-    labels = families if colour_by == "family" else dominant_gripper(ds)
-    k = int(min(max(2, len(set(labels) - {""})), len(emb)))
-    clusters = KMeans(n_clusters=k, n_init=10, random_state=seed).fit_predict(xy)
-    table = pd.DataFrame({"pair_id": ctx.pairs["pair_id"], "x": xy[:, 0], "y": xy[:, 1], "label": labels,
-                          "cluster": clusters, "split": ctx.pairs["split"], "instruction": ctx.pairs["instruction"]})
-    listing = {int(cl): [s for s in table.loc[table.cluster == cl, "instruction"] if s][:n_examples]
-               for cl in sorted(set(clusters))}
-    return table, {"colour_by": colour_by, "clusters": listing, "perplexity": perplexity}
+def run_export_contexts(c: Config, run: StageRunContext) -> dict:
+    """The contexts of the trained encoder, written to ``paths.contexts``; returns their sizes,
+    also recorded in the stage's run."""
+    ds = ProcessedDataset.load(c.paths.processed)
+    model = load_encoder(Path(c.paths.models) / "encoder" / "encoder.pt")
+    ctx = export_contexts(ds, model, load_dtw_matrix(Path(c.paths.dtw) / DTW_FILE, ds.traj15))
+    ctx.save(c.paths.contexts)
+    sizes = {"n_pairs": len(ctx.pairs), "n_demos": len(ctx.demos), "embedding_dim": len(ctx.embedding_columns)}
+    run.log_metrics(sizes)
+    return sizes

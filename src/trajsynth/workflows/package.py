@@ -6,6 +6,7 @@ from __future__ import annotations
 import shutil
 import tempfile
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -15,8 +16,12 @@ from ..data.processed import ProcessedDataset
 from ..evaluation.synthesis import Generator
 from ..generation.bundle import DefaultDecoding, ModelBundle, build_library
 from ..generation.query import Query
+from ..io import read_csv
 from .decoder import load_model
 from .encoder import load_encoder
+
+if TYPE_CHECKING:
+    from ..stage import StageRunContext
 
 CARD_BASELINES = ("stand_still", "dme_nn", "nn_replay", "raw_feature_nn", "raw_pool_mbr", "chance",
                   "oracle_retrieval", "same_pair")
@@ -44,7 +49,7 @@ def card_scores(reports: Path, variant: str, decoding: str | None) -> tuple[pd.D
     pipeline wrote one, else the synthesis table of train_decoder (Table 5-3 with its baselines)."""
     headline = reports / "headline.csv"
     if headline.exists():
-        h = pd.read_csv(headline)
+        h = read_csv(headline, stage="headline")
         h = h[h["protocol"] == "fair"].pivot_table(index="method", columns="metric", values=["mean", "ci_low",
                                                                                              "ci_high"])
         row = f"rnn_mdn_{variant}_{decoding}" if decoding and f"rnn_mdn_{variant}_{decoding}" in h.index \
@@ -56,7 +61,7 @@ def card_scores(reports: Path, variant: str, decoding: str | None) -> tuple[pd.D
                                "accuracy": h.loc[keep, ("mean", "accuracy")].to_numpy()})
         return scores, "Cross-validated (5 grouped folds, fair protocol, test pairs; the packaged model itself" \
                        " was trained once on the pipeline's split with the same recipe).", row
-    t = pd.read_csv(reports / "tables" / "decoder" / "table_5_3.csv")
+    t = read_csv(reports / "tables" / "decoder" / "table_5_3.csv", stage="train_decoder")
     scores = pd.DataFrame({"method": t["model"].map(lambda m: m if m in CARD_BASELINES else f"rnn_mdn_{m}"),
                            "dtw_mt": t["dtw_mt"], "ci_low": t["dtw_mt_ci_low"], "ci_high": t["dtw_mt_ci_high"],
                            "accuracy": t["accuracy"]})
@@ -124,22 +129,28 @@ def _requirements() -> list[str]:
                                             "matplotlib", "plotly", "pyyaml")]
 
 
-def run_package(c: Config, ds: ProcessedDataset, *, data_hash: str, config_yaml: str, uri: str, run_id: str,
-                commit: str) -> dict:
-    """The stage: bundle (paths.bundle), model card (also reports/model_card.md), the logged and
-    registered MLflow model, reports/registered_model.json; returns what was registered."""
+def run_package(c: Config, run: StageRunContext) -> dict:
+    """The stage: bundle (paths.bundle), model card (also reports/model_card.md), the MLflow model
+    logged to the stage's run and registered, reports/registered_model.json; returns what was
+    registered."""
+    from omegaconf import OmegaConf
+
     from ..generation.card import model_card
     from ..generation.pyfunc import input_example
     from ..io import write_json, write_text
+    from ..stage import git_commit
 
-    bundle = build_bundle(c, ds, models=Path(c.paths.models), data_hash=data_hash, config_yaml=config_yaml)
+    ds = ProcessedDataset.load(c.paths.processed)
+    commit = git_commit(c.paths.root)
+    bundle = build_bundle(c, ds, models=Path(c.paths.models), data_hash=run.data_hash,
+                          config_yaml=OmegaConf.to_yaml(run.raw_cfg, resolve=True))
     reports = Path(c.paths.reports)
     scores, scores_from, row = card_scores(reports, c.package.variant, decoding_name(c))
     card = model_card(bundle, scores, scores_from=scores_from, row=row, commit=commit)
     bundle.save(c.paths.bundle, card)
     write_text(reports / "model_card.md", card)
     example = input_example(bundle, example_query(ds, bundle, Path(c.paths.raw)))
-    registered = log_and_register(Path(c.paths.bundle), example, uri=uri, run_id=run_id,
+    registered = log_and_register(Path(c.paths.bundle), example, uri=run.uri, run_id=run.run_id,
                                   name=c.package.registered_name,
                                   tags={"data_source": c.data.source, "git_commit": commit})
     write_json(reports / "registered_model.json", registered)

@@ -1,12 +1,20 @@
-"""Stage report: reports/report.md and a self-contained reports/report.html."""
+"""Stage report: reports/report.md, a self-contained reports/report.html, and reports/summary.json
+(the pipeline's headline numbers, its DVC metrics)."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from ..io import write_text
-from ..report.build import build_sections, latest_runs
+from ..config.schema import Config
+from ..io import write_json, write_text
+from ..report.build import STAGES, build_sections
 from ..report.render import to_html, to_markdown
+from ..report.summary import summary_metrics
+from ..tracking.provenance import recorded_runs
+
+if TYPE_CHECKING:
+    from ..stage import StageRunContext
 
 TITLE = "trajsynth: results beside the thesis"
 
@@ -30,9 +38,16 @@ def _gather_figures(sections, folder: Path) -> None:
         s.figures = kept
 
 
-def run_report(root: Path, reports: Path, uri: str, experiment: str, *, commit: str,
-               real_reports: Path | None = None, data_source: str | None = None) -> dict:
-    runs = latest_runs(uri, experiment, data_source)
+def run_report(c: Config, run: StageRunContext) -> dict:
+    """reports/report.md and reports/report.html (with the real pipeline's section where its
+    reports exist), citing the run each stage recorded beside its outputs, and reports/summary.json;
+    each recorded in the stage's run. Returns their paths and what they hold."""
+    from ..stage import git_commit
+
+    root, reports = Path(c.paths.root), Path(c.paths.reports)
+    real_reports = reports / "real" if c.data.source != "dme_npy" else None  # the real pipeline's own report has none
+    commit = git_commit(c.paths.root)
+    runs = recorded_runs([reports, *([real_reports] if real_reports is not None else [])], STAGES)
     params_text = (root / "params.yaml").read_text() if (root / "params.yaml").exists() else ""
     sections = build_sections(root, reports, runs, params_text, real_reports)
     _gather_figures(sections, reports / "figures" / "report")
@@ -42,5 +57,10 @@ def run_report(root: Path, reports: Path, uri: str, experiment: str, *, commit: 
     md, page = reports / "report.md", reports / "report.html"
     write_text(md, to_markdown(TITLE, intro, sections, reports))
     write_text(page, to_html(TITLE, intro, sections))
-    return {"markdown": md, "html": page, "run_ids": list(runs["run_id"]) if len(runs) else [],
-            "sections": len(sections)}
+    summary = reports / "summary.json"
+    write_json(summary, summary_metrics(reports))
+    run_ids = list(runs["run_id"])
+    for path in (md, page, summary):
+        run.log_artifact(path)
+    run.log_metrics({"sections": len(sections), "runs_cited": len(run_ids)})
+    return {"markdown": md, "html": page, "summary": summary, "run_ids": run_ids, "sections": len(sections)}

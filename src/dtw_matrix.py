@@ -1,0 +1,30 @@
+"""Stage `dtw_matrix`: the DTW-MT distance (thesis Section 4-3) between every two demonstrations of
+data/processed, into data/dtw/dtw_mt.npz: the loss train_encoder's hinge is augmented with and the
+measure export_contexts and crossval find each pair's expert by.
+
+    python src/dtw_matrix.py [experiment=real_data]
+"""
+
+import logging
+
+import hydra
+from omegaconf import DictConfig
+
+from trajsynth.stage import run_stage
+
+log = logging.getLogger(__name__)
+
+
+@hydra.main(config_path="../conf", config_name="dtw_matrix", version_base="1.3")
+def main(cfg: DictConfig) -> float:
+    with run_stage(cfg, inputs=[cfg.paths.processed]) as (c, run):
+        from trajsynth.workflows.dtw import run_dtw_matrix
+
+        out = run_dtw_matrix(c, run)
+        log.info(f"[dtw_matrix] {out['n_demos']} x {out['n_demos']} DTW-MT matrix -> {c.paths.dtw} "
+                 f"in {out['seconds']:.1f}s")
+    return float(out["n_demos"])
+
+
+if __name__ == "__main__":
+    main()
