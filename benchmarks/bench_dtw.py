@@ -117,7 +117,10 @@ def main() -> None:
     rows.append(("matrix, 100 waypoints", len(subset_100), 100, pairs, seconds, ref_100))
 
     print()
-    header = f"{'case':34s} {'trajs':>6s} {'wp':>4s} {'pairs':>10s} {'seconds':>9s} {'pairs/s':>11s} {'us/pair':>9s} {'x loop':>8s}"
+    header = (
+        f"{'case':34s} {'trajs':>6s} {'wp':>4s} {'pairs':>10s} {'seconds':>9s} {'pairs/s':>11s} {'us/pair':>9s}"
+        f" {'x loop':>8s}"
+    )
     print(header)
     print("-" * len(header))
     for case, n_trajs, waypoints, pairs, seconds, ref in rows:
@@ -142,8 +145,10 @@ def main() -> None:
         c, p = clean[upper], public[upper]
         differ = ~np.isclose(c, p, rtol=1e-12, atol=0.0)
         ratio = np.divide(p, c, out=np.ones_like(p), where=c > 0)
-        print(f"public variant vs clean on these pairs: {differ.mean():.1%} differ, "
-              f"at most {ratio.max() - 1:.0%} higher, accuracy(<10) {np.mean(c < 10):.3f} clean vs {np.mean(p < 10):.3f} public")  # fmt: skip
+        print(
+            f"public variant vs clean on these pairs: {differ.mean():.1%} differ, at most {ratio.max() - 1:.0%} "
+            f"higher, accuracy(<10) {np.mean(c < 10):.3f} clean vs {np.mean(p < 10):.3f} public"
+        )
     print(f"load average after: {os.getloadavg()[0]:.2f}")
 
 

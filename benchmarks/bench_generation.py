@@ -53,8 +53,10 @@ def main() -> None:
     weights = [np.full(args.pool, 1.0 / args.pool)]
     decode(gen, decodings[-1], emb, start, list(pool), weights, bias=0.0, seed=0)  # warm-up: compile the kernel
     load = os.getloadavg()[0]
-    print(f"{model.num_parameters():,} parameters, 1 thread, {args.pairs} pairs one at a time, "
-          f"pool of {args.pool}, load average {load:.2f}")
+    print(
+        f"{model.num_parameters():,} parameters, 1 thread, {args.pairs} pairs one at a time, "
+        f"pool of {args.pool}, load average {load:.2f}"
+    )
     for d in decodings:
         times = []
         for k in range(args.pairs):
@@ -62,8 +64,10 @@ def main() -> None:
             out = decode(gen, d, emb, start, list(pool), weights, bias=1.0, seed=k)
             times.append(time.perf_counter() - t0)
         ms = 1000 * np.array(times)
-        print(f"{d.name:>18} (start {d.start}, selection {d.selection}, {d.n_candidates:>3} samples): "
-              f"median {np.median(ms):6.1f} ms, p95 {np.percentile(ms, 95):6.1f} ms per pair -> {out.shape}")
+        print(
+            f"{d.name:>18} (start {d.start}, selection {d.selection}, {d.n_candidates:>3} samples): "
+            f"median {np.median(ms):6.1f} ms, p95 {np.percentile(ms, 95):6.1f} ms per pair -> {out.shape}"
+        )
 
 
 if __name__ == "__main__":

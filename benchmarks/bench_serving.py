@@ -65,10 +65,14 @@ def main() -> None:
         wall = time.perf_counter() - start
     lat = np.array([r[0] for r in results]) * 1000
     errors = sum(not r[1] for r in results)
-    print(f"model {model}, {a.requests} requests, {a.concurrency} at a time, {a.n_samples} trajectory each, "
-          f"{a.workers} worker(s), load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} cores")
-    print(f"throughput {a.requests / wall:.2f} requests/s; latency p50 {np.percentile(lat, 50):.0f} ms, "
-          f"p99 {np.percentile(lat, 99):.0f} ms; errors {errors}")
+    print(
+        f"model {model}, {a.requests} requests, {a.concurrency} at a time, {a.n_samples} trajectory each, "
+        f"{a.workers} worker(s), load average {os.getloadavg()[0]:.2f}, {os.cpu_count()} cores"
+    )
+    print(
+        f"throughput {a.requests / wall:.2f} requests/s; latency p50 {np.percentile(lat, 50):.0f} ms, "
+        f"p99 {np.percentile(lat, 99):.0f} ms; errors {errors}"
+    )
 
 
 if __name__ == "__main__":

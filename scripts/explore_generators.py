@@ -64,10 +64,13 @@ def main() -> None:
     print(f"pool pick (raw_pool_mbr): {score(t25[r.pool_mbr]):.2f}")
     for n in (30, 100, 300):
         d = Decoding(f"pool{n}", start="pool", selection="pool", n_candidates=n)
-        print(f"full decoder, pool start, pool selection of {n}: "
-              f"{score(decode(gen, d, fitted.pair_emb[val], start, pools, r.pool_weights, bias=bias, seed=1)):.2f}")
-    samples = gen.generate(fitted.pair_emb[val], start[:, POSE], np.argmax(start[:, GRIPPER], 1), n_samples=30,
-                           bias=bias, seed=1)
+        print(
+            f"full decoder, pool start, pool selection of {n}: "
+            f"{score(decode(gen, d, fitted.pair_emb[val], start, pools, r.pool_weights, bias=bias, seed=1)):.2f}"
+        )
+    samples = gen.generate(
+        fitted.pair_emb[val], start[:, POSE], np.argmax(start[:, GRIPPER], 1), n_samples=30, bias=bias, seed=1
+    )
     union = mbr_select([np.concatenate([x, p]) for x, p in zip(samples, pools)], pools, r.pool_weights)
     print(f"30 samples and the pool's demonstrations as candidates: {score(union):.2f}")
 

@@ -16,8 +16,20 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-TOP_LEVEL_SKIP = {".venv", ".git", "data", "models", "mutants", "mlartifacts", "mlflow.db", "logs", "reports",
-                  ".hypothesis", ".pytest_cache", ".dvc"}
+TOP_LEVEL_SKIP = {
+    ".venv",
+    ".git",
+    "data",
+    "models",
+    "mutants",
+    "mlartifacts",
+    "mlflow.db",
+    "logs",
+    "reports",
+    ".hypothesis",
+    ".pytest_cache",
+    ".dvc",
+}
 
 
 def IGNORE(folder: str, names: list[str]) -> set[str]:
@@ -25,28 +37,71 @@ def IGNORE(folder: str, names: list[str]) -> set[str]:
     top = TOP_LEVEL_SKIP if Path(folder) == ROOT else set()
     return {n for n in names if n in top or n == "__pycache__" or n.startswith("mlflow.db")}
 
+
 # (name, file, [(old, new), ...], test files that must fail)
 BUGS = [
-    ("Table 5-5's gripper-share columns permuted", "src/trajsynth/evaluation/synthesis.py",
-     [('"close": d[1], "hold": d[2]', '"close": d[2], "hold": d[1]')], ["tests/test_published_numbers.py"]),
-    ("the sweep summary drops unfinished jobs", "src/trajsynth/tracking/sweep.py",
-     [("    if runs.empty:\n        return runs\n",
-       "    if runs.empty:\n        return runs\n    runs = runs[runs.status == \"FINISHED\"]\n")],
-     ["tests/test_sweep_summary.py"]),
-    ("the logged encoder loss not averaged like hinge_loss", "src/trajsynth/training/encoder_training.py",
-     [("loss += float(((torch.relu(excess) * mask).sum(1) / n_dissimilar.clamp_min(1)).sum())",
-       "loss += float((torch.relu(excess) * mask).sum(1).sum())")], ["tests/test_training_numbers.py"]),
-    ("rotation offsets in the other convention, in both directions", "src/trajsynth/data/offsets.py",
-     [("(Rotation.from_quat(q[1:]) * Rotation.from_quat(q[:-1]).inv())",
-       "(Rotation.from_quat(q[:-1]).inv() * Rotation.from_quat(q[1:]))"),
-      ("q = Rotation.from_quat(dq) * q", "q = q * Rotation.from_quat(dq)")], ["tests/test_training_numbers.py"]),
-    ("the resume guard compares only the seed", "src/trajsynth/training/checkpoint.py",
-     [("    for key, value in now.items():\n        if key not in saved",
-       "    for key, value in {\"seed\": now.get(\"seed\")}.items():\n        if key not in saved")],
-     ["tests/test_training_numbers.py"]),
-    ("a paired difference taken b - a", "src/trajsynth/evaluation/statistics.py",
-     [("np.asarray(a, dtype=float) - np.asarray(b, dtype=float)", "np.asarray(b, dtype=float) - np.asarray(a, dtype=float)")],
-     ["tests/test_published_numbers.py", "tests/test_evaluation.py"]),
+    (
+        "Table 5-5's gripper-share columns permuted",
+        "src/trajsynth/evaluation/synthesis.py",
+        [('"close": d[1], "hold": d[2]', '"close": d[2], "hold": d[1]')],
+        ["tests/test_published_numbers.py"],
+    ),
+    (
+        "the sweep summary drops unfinished jobs",
+        "src/trajsynth/tracking/sweep.py",
+        [
+            (
+                "    if runs.empty:\n        return runs\n",
+                '    if runs.empty:\n        return runs\n    runs = runs[runs.status == "FINISHED"]\n',
+            )
+        ],
+        ["tests/test_sweep_summary.py"],
+    ),
+    (
+        "the logged encoder loss not averaged like hinge_loss",
+        "src/trajsynth/training/encoder_training.py",
+        [
+            (
+                "loss += float(((torch.relu(excess) * mask).sum(1) / n_dissimilar.clamp_min(1)).sum())",
+                "loss += float((torch.relu(excess) * mask).sum(1).sum())",
+            )
+        ],
+        ["tests/test_training_numbers.py"],
+    ),
+    (
+        "rotation offsets in the other convention, in both directions",
+        "src/trajsynth/data/offsets.py",
+        [
+            (
+                "(Rotation.from_quat(q[1:]) * Rotation.from_quat(q[:-1]).inv())",
+                "(Rotation.from_quat(q[:-1]).inv() * Rotation.from_quat(q[1:]))",
+            ),
+            ("q = Rotation.from_quat(dq) * q", "q = q * Rotation.from_quat(dq)"),
+        ],
+        ["tests/test_training_numbers.py"],
+    ),
+    (
+        "the resume guard compares only the seed",
+        "src/trajsynth/training/checkpoint.py",
+        [
+            (
+                "    for key, value in now.items():\n        if key not in saved",
+                '    for key, value in {"seed": now.get("seed")}.items():\n        if key not in saved',
+            )
+        ],
+        ["tests/test_training_numbers.py"],
+    ),
+    (
+        "a paired difference taken b - a",
+        "src/trajsynth/evaluation/statistics.py",
+        [
+            (
+                "np.asarray(a, dtype=float) - np.asarray(b, dtype=float)",
+                "np.asarray(b, dtype=float) - np.asarray(a, dtype=float)",
+            )
+        ],
+        ["tests/test_published_numbers.py", "tests/test_evaluation.py"],
+    ),
 ]
 
 
@@ -62,8 +117,13 @@ def check(name: str, file: str, edits: list[tuple[str, str]], tests: list[str]) 
             text = text.replace(old, new)
         path.write_text(text)
         env = {**os.environ, "PYTHONPATH": str(copy / "src"), "OMP_NUM_THREADS": "1"}
-        run = subprocess.run([sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests],
-                             cwd=copy, env=env, capture_output=True, text=True)
+        run = subprocess.run(
+            [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests],
+            cwd=copy,
+            env=env,
+            capture_output=True,
+            text=True,
+        )
     if not edits:  # the control: the unbroken copy must pass, or a "caught" above means nothing
         print(f"control, no bug: pytest exit {run.returncode} ({' '.join(tests)})", flush=True)
         return run.returncode == 0

@@ -26,9 +26,14 @@ def main() -> None:
     out = ROOT / "reports" / "use_the_model"
     out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
-        cmd = [str(Path(sys.executable).parent / "trajsynth-generate"), f"paths.root={ROOT}",
-               f"generate.point_cloud={ROOT / POINT_CLOUD}", f"generate.instruction='{INSTRUCTION}'",
-               "generate.n_samples=5", f"generate.out={tmp}/generated"]
+        cmd = [
+            str(Path(sys.executable).parent / "trajsynth-generate"),
+            f"paths.root={ROOT}",
+            f"generate.point_cloud={ROOT / POINT_CLOUD}",
+            f"generate.instruction='{INSTRUCTION}'",
+            "generate.n_samples=5",
+            f"generate.out={tmp}/generated",
+        ]
         start = time.perf_counter()
         subprocess.run(cmd, check=True, cwd=ROOT)
         print(f"trajsynth-generate took {time.perf_counter() - start:.1f} s (process start included)")

@@ -23,8 +23,10 @@ def main(cfg: DictConfig) -> float:
         from trajsynth.workflows.ablations import run_ablations
 
         metrics = run_ablations(c, run)
-        log.info(f"[ablations] {c.ablation}: validation DTW-MT {metrics.get('val/dtw_mt_from_nn', float('nan')):.2f} "
-                 f"(test {metrics.get('test/dtw_mt_from_nn', float('nan')):.2f})")
+        log.info(
+            f"[ablations] {c.ablation}: validation DTW-MT {metrics.get('val/dtw_mt_from_nn', float('nan')):.2f} "
+            f"(test {metrics.get('test/dtw_mt_from_nn', float('nan')):.2f})"
+        )
     # a sweeper optimises the validation score, never the test one
     return metrics.get("val/dtw_mt_from_nn", float("nan"))
 

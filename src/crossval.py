@@ -24,9 +24,19 @@ def main(cfg: DictConfig) -> float:
         from trajsynth.workflows.crossval import run_crossval
 
         metrics = run_crossval(c, run)
-        log.info(f"[crossval] fold {c.evaluate.fold}: " + ", ".join(
-            f"{m} {metrics.get(f'fair/{m}/dtw_mt', float('nan')):.2f}" for m in (
-                "stand_still", "dme_nn", "raw_feature_nn", "raw_pool_mbr", *(f"rnn_mdn_{v}" for v in c.evaluate.models))))
+        log.info(
+            f"[crossval] fold {c.evaluate.fold}: "
+            + ", ".join(
+                f"{m} {metrics.get(f'fair/{m}/dtw_mt', float('nan')):.2f}"
+                for m in (
+                    "stand_still",
+                    "dme_nn",
+                    "raw_feature_nn",
+                    "raw_pool_mbr",
+                    *(f"rnn_mdn_{v}" for v in c.evaluate.models),
+                )
+            )
+        )
     return metrics.get(f"fair/rnn_mdn_{c.evaluate.models[-1]}/dtw_mt", float("nan"))
 
 

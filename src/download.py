@@ -1,8 +1,8 @@
 """Stage `download`: put the raw data of the chosen source under data/raw.
 
-    python src/download.py                 # synthetic (default), seeded
-    python src/download.py data=dme_npy    # the real DME export, checksums verified
-    python src/download.py data=robobarista data.path=/path/to/copy   (or data.url + data.sha256)
+python src/download.py                 # synthetic (default), seeded
+python src/download.py data=dme_npy    # the real DME export, checksums verified
+python src/download.py data=robobarista data.path=/path/to/copy   (or data.url + data.sha256)
 """
 
 import logging

@@ -21,8 +21,9 @@ def main(cfg: DictConfig) -> float:
         from trajsynth.workflows.dtw import run_dtw_matrix
 
         out = run_dtw_matrix(c, run)
-        log.info(f"[dtw_matrix] {out['n_demos']} x {out['n_demos']} DTW-MT matrix -> {c.paths.dtw} "
-                 f"in {out['seconds']:.1f}s")
+        log.info(
+            f"[dtw_matrix] {out['n_demos']} x {out['n_demos']} DTW-MT matrix -> {c.paths.dtw} in {out['seconds']:.1f}s"
+        )
     return float(out["n_demos"])
 
 

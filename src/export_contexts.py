@@ -16,8 +16,9 @@ log = logging.getLogger(__name__)
 
 @hydra.main(config_path="../conf", config_name="export_contexts", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    with run_stage(cfg, inputs=[cfg.paths.processed, Path(cfg.paths.models) / "encoder" / "encoder.pt"],
-                   use_torch=True) as (c, run):
+    with run_stage(
+        cfg, inputs=[cfg.paths.processed, Path(cfg.paths.models) / "encoder" / "encoder.pt"], use_torch=True
+    ) as (c, run):
         from trajsynth.workflows.encoder import run_export_contexts
 
         sizes = run_export_contexts(c, run)

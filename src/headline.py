@@ -26,8 +26,10 @@ def main(cfg: DictConfig) -> float:
         log.info("[headline] fair protocol:\n%s", out["wide"]["fair"].to_string())
         if out["target"]:
             t = out["target"]
-            for metric, what in (("dtw_mt_paired_diff_nn", "the best nearest neighbour"),
-                                 ("dtw_mt_paired_diff", "every retrieval baseline")):
+            for metric, what in (
+                ("dtw_mt_paired_diff_nn", "the best nearest neighbour"),
+                ("dtw_mt_paired_diff", "every retrieval baseline"),
+            ):
                 log.info(f"[headline] {t['model']} (chosen on validation), {verdict_text(t[metric], what)}")
     model = out["target"]["model"] if out["target"] else f"rnn_mdn_{c.evaluate.models[-1]}"
     return out["metrics"].get(f"{model}/dtw_mt_paired_diff", float("nan"))

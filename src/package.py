@@ -19,7 +19,10 @@ log = logging.getLogger(__name__)
 @hydra.main(config_path="../conf", config_name="package", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     models = Path(cfg.paths.models)
-    with run_stage(cfg, inputs=[cfg.paths.processed, models / "encoder", models / "decoder"], use_torch=True) as (c, run):
+    with run_stage(cfg, inputs=[cfg.paths.processed, models / "encoder", models / "decoder"], use_torch=True) as (
+        c,
+        run,
+    ):
         from trajsynth.workflows.package import run_package
 
         registered = run_package(c, run)

@@ -34,8 +34,10 @@ def main(cfg: DictConfig) -> float:
         write_json(card_path, card)
         run.log_metrics({"seconds": seconds, **{k: v for k, v in card.items() if isinstance(v, (int, float))}})
         run.log_artifact(card_path)
-        log.info(f"[preprocess] {card['n_pairs']} pairs, {card['n_demos']} demos "
-                 f"({card['n_skipped']} skipped) -> {c.paths.processed} in {seconds:.1f}s")
+        log.info(
+            f"[preprocess] {card['n_pairs']} pairs, {card['n_demos']} demos "
+            f"({card['n_skipped']} skipped) -> {c.paths.processed} in {seconds:.1f}s"
+        )
     return float(card["n_skipped"])
 
 

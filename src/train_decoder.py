@@ -5,7 +5,6 @@
     python src/train_decoder.py -m dropout=0,0.2     # a sweep: one MLflow child run per job
 """
 
-
 import logging
 
 import hydra
@@ -22,8 +21,10 @@ def main(cfg: DictConfig) -> float:
         from trajsynth.workflows.decoder import run_train_decoder
 
         metrics = run_train_decoder(c, run)
-        log.info(f"[train_decoder] {c.context}: test DTW-MT {metrics.get('test/dtw_mt', float('nan')):.2f}, "
-                 f"accuracy {metrics.get('test/accuracy', float('nan')):.3f}")
+        log.info(
+            f"[train_decoder] {c.context}: test DTW-MT {metrics.get('test/dtw_mt', float('nan')):.2f}, "
+            f"accuracy {metrics.get('test/accuracy', float('nan')):.3f}"
+        )
     return metrics.get("test/dtw_mt", float("nan"))
 
 

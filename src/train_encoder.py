@@ -20,8 +20,10 @@ def main(cfg: DictConfig) -> float:
         from trajsynth.workflows.encoder import run_train_encoder
 
         metrics = run_train_encoder(c, run)
-        log.info(f"[train_encoder] {metrics['steps']} steps in {metrics['seconds']:.0f}s; nearest neighbour DTW-MT "
-                 f"{metrics.get('nn/dtw_mt', float('nan')):.2f} vs chance {metrics.get('chance/dtw_mt', float('nan')):.2f}")
+        log.info(
+            f"[train_encoder] {metrics['steps']} steps in {metrics['seconds']:.0f}s; nearest neighbour DTW-MT "
+            f"{metrics.get('nn/dtw_mt', float('nan')):.2f} vs chance {metrics.get('chance/dtw_mt', float('nan')):.2f}"
+        )
     return metrics.get("nn/dtw_mt", float("nan"))
 
 

@@ -29,14 +29,17 @@ def straight_trajectory(direction: int, length: float = 0.1, gripper: int = 0, T
 
 def test_expert_is_the_demo_closest_on_average_to_its_pair():
     # pair 0: demos 0, 1, 2 with demo 2 in the middle; pair 1: demo 3 alone; pair 2: demos 4, 5
-    dtw = np.array([
-        [0, 9, 4, 30, 30, 30],
-        [9, 0, 5, 30, 30, 30],
-        [4, 5, 0, 30, 30, 30],
-        [30, 30, 30, 0, 30, 30],
-        [30, 30, 30, 30, 0, 2],
-        [30, 30, 30, 30, 3, 0],
-    ], dtype=float)
+    dtw = np.array(
+        [
+            [0, 9, 4, 30, 30, 30],
+            [9, 0, 5, 30, 30, 30],
+            [4, 5, 0, 30, 30, 30],
+            [30, 30, 30, 0, 30, 30],
+            [30, 30, 30, 30, 0, 2],
+            [30, 30, 30, 30, 3, 0],
+        ],
+        dtype=float,
+    )
     demo_pair = np.array([0, 0, 0, 1, 2, 2])
     # row sums within the pair: demo 0: 13, demo 1: 14, demo 2: 9; demo 4: 2, demo 5: 3
     assert expert_demos(dtw, demo_pair, np.array([0, 1, 2])).tolist() == [2, 3, 4]
@@ -47,11 +50,13 @@ def test_expert_is_the_demo_closest_on_average_to_its_pair():
 
 def test_nearest_neighbour_takes_the_largest_dot_product():
     train_traj_emb = np.array([[1.0, 0.0], [0.0, 1.0], [3.0, 3.0], [-5.0, 0.0]])
-    pair_emb = np.array([
-        [1.0, -1.0],  # sims 1, -1, 0, -5 -> row 0
-        [-1.0, 0.2],  # sims -1, 0.2, -2.4, 5 -> row 3
-        [0.5, 0.5],  # sims 0.5, 0.5, 3, -2.5 -> row 2 (largest dot product, not the closest direction)
-    ])
+    pair_emb = np.array(
+        [
+            [1.0, -1.0],  # sims 1, -1, 0, -5 -> row 0
+            [-1.0, 0.2],  # sims -1, 0.2, -2.4, 5 -> row 3
+            [0.5, 0.5],  # sims 0.5, 0.5, 3, -2.5 -> row 2 (largest dot product, not the closest direction)
+        ]
+    )
     assert nearest_neighbour(pair_emb, train_traj_emb).tolist() == [0, 3, 2]
     # ties go to the lower row
     assert nearest_neighbour(np.array([[1.0, 1.0]]), np.array([[1.0, 0.0], [0.0, 1.0]])).tolist() == [0]
@@ -94,11 +99,17 @@ def test_baselines_end_to_end_with_dtw_mt():
     """Two task kinds; the nearest neighbour in a made-up embedding retrieves the right kind, chance does not."""
     rng = np.random.default_rng(0)
     # training demos: 5 "push along +y" (close gripper), 5 "lift along +z" (hold gripper)
-    train = np.stack([straight_trajectory(1, 0.10 + 0.002 * i, gripper=1) for i in range(5)]
-                     + [straight_trajectory(2, 0.10 + 0.002 * i, gripper=2) for i in range(5)])
-    train_emb = np.concatenate([np.tile([1.0, 0.0], (5, 1)), np.tile([0.0, 1.0], (5, 1))]) + rng.normal(0, 0.01, (10, 2))
+    train = np.stack(
+        [straight_trajectory(1, 0.10 + 0.002 * i, gripper=1) for i in range(5)]
+        + [straight_trajectory(2, 0.10 + 0.002 * i, gripper=2) for i in range(5)]
+    )
+    train_emb = np.concatenate([np.tile([1.0, 0.0], (5, 1)), np.tile([0.0, 1.0], (5, 1))]) + rng.normal(
+        0, 0.01, (10, 2)
+    )
     # test pairs: two pushes, one lift; their embeddings point at their kind
-    experts = np.stack([straight_trajectory(1, 0.105, 1), straight_trajectory(1, 0.095, 1), straight_trajectory(2, 0.1, 2)])
+    experts = np.stack(
+        [straight_trajectory(1, 0.105, 1), straight_trajectory(1, 0.095, 1), straight_trajectory(2, 0.1, 2)]
+    )
     pair_emb = np.array([[2.0, 0.1], [1.0, -0.2], [0.0, 1.0]])
     nn = nearest_neighbour(pair_emb, train_emb)
     assert (nn[:2] < 5).all() and nn[2] >= 5

@@ -16,8 +16,19 @@ from trajsynth.paths import ROOT
 
 from .helpers.project import compose_config
 
-STAGES = ("download", "preprocess", "dtw_matrix", "train_encoder", "export_contexts", "tsne", "train_decoder", "ablations", "report",
-          "package", "generate")
+STAGES = (
+    "download",
+    "preprocess",
+    "dtw_matrix",
+    "train_encoder",
+    "export_contexts",
+    "tsne",
+    "train_decoder",
+    "ablations",
+    "report",
+    "package",
+    "generate",
+)
 
 
 @pytest.mark.parametrize("stage", STAGES)
@@ -65,37 +76,40 @@ def test_top_level_sweep_keys():
     assert (c.dropout, c.n_mix_trans, c.alpha, c.context) == (0.2, 10, 0.0, "none")
 
 
-@pytest.mark.parametrize("override, key", [
-    ("dropout=-0.1", "dropout"),
-    ("dropout=1.5", "dropout"),
-    ("n_mix_trans=0", "n_mix_trans"),
-    ("n_mix_rot=0", "n_mix_rot"),
-    ("context=everything", "context"),
-    ("train_encoder.negatives=some", "train_encoder.negatives"),
-    ("train_encoder.batch_size=0", "train_encoder.batch_size"),
-    ("train_encoder.lr_decay=1.01", "train_encoder.lr_decay"),
-    ("train_encoder.margin_scale=-0.1", "train_encoder.margin_scale"),
-    ("train_decoder.epochs=0", "train_decoder.epochs"),
-    ("train_decoder.lr=0", "train_decoder.lr"),
-    ("train_decoder.lr_decay=0", "train_decoder.lr_decay"),
-    ("train_decoder.clip=0", "train_decoder.clip"),
-    ("gamma=-0.1", "gamma"),
-    ("encoder.activation=swish", "encoder.activation"),
-    ("data.test_fraction=1.0", "data.test_fraction"),
-    ("train_encoder.t_s=12", "train_encoder.t_s"),
-    ("data.synthetic.min_waypoints=2", "data.synthetic.min_waypoints"),
-    ("evaluate.decodings.0.selection=best", "evaluate.decodings[0].selection"),
-    ("evaluate.decodings.3.n_candidates=0", "evaluate.decodings[3].n_candidates"),
-    ("evaluate.pool_temperature=0", "evaluate.pool_temperature"),
-    ("evaluate.decodings.1.name=mbr", "evaluate.decodings"),  # two decodings named mbr
-    ("package.selection=best", "package.selection"),
-    ("package.n_candidates=0", "package.n_candidates"),
-    ("generate.selection=best", "generate.selection"),
-    ("generate.n_candidates=0", "generate.n_candidates"),
-    ("generate.bias=-1", "generate.bias"),
-    ("generate.n_samples=0", "generate.n_samples"),
-    ("device=tpu", "device"),
-])
+@pytest.mark.parametrize(
+    "override, key",
+    [
+        ("dropout=-0.1", "dropout"),
+        ("dropout=1.5", "dropout"),
+        ("n_mix_trans=0", "n_mix_trans"),
+        ("n_mix_rot=0", "n_mix_rot"),
+        ("context=everything", "context"),
+        ("train_encoder.negatives=some", "train_encoder.negatives"),
+        ("train_encoder.batch_size=0", "train_encoder.batch_size"),
+        ("train_encoder.lr_decay=1.01", "train_encoder.lr_decay"),
+        ("train_encoder.margin_scale=-0.1", "train_encoder.margin_scale"),
+        ("train_decoder.epochs=0", "train_decoder.epochs"),
+        ("train_decoder.lr=0", "train_decoder.lr"),
+        ("train_decoder.lr_decay=0", "train_decoder.lr_decay"),
+        ("train_decoder.clip=0", "train_decoder.clip"),
+        ("gamma=-0.1", "gamma"),
+        ("encoder.activation=swish", "encoder.activation"),
+        ("data.test_fraction=1.0", "data.test_fraction"),
+        ("train_encoder.t_s=12", "train_encoder.t_s"),
+        ("data.synthetic.min_waypoints=2", "data.synthetic.min_waypoints"),
+        ("evaluate.decodings.0.selection=best", "evaluate.decodings[0].selection"),
+        ("evaluate.decodings.3.n_candidates=0", "evaluate.decodings[3].n_candidates"),
+        ("evaluate.pool_temperature=0", "evaluate.pool_temperature"),
+        ("evaluate.decodings.1.name=mbr", "evaluate.decodings"),  # two decodings named mbr
+        ("package.selection=best", "package.selection"),
+        ("package.n_candidates=0", "package.n_candidates"),
+        ("generate.selection=best", "generate.selection"),
+        ("generate.n_candidates=0", "generate.n_candidates"),
+        ("generate.bias=-1", "generate.bias"),
+        ("generate.n_samples=0", "generate.n_samples"),
+        ("device=tpu", "device"),
+    ],
+)
 def test_range_errors_name_the_key_and_what_is_allowed(override, key):
     with pytest.raises(ConfigError) as err:
         stage = "generate" if key.startswith("generate.") else "train_decoder"  # the only config with generate:
@@ -124,17 +138,25 @@ def test_robobarista_needs_a_url_or_a_path():
         validate(compose_config("download", ["data=robobarista"]))
 
 
-@pytest.mark.parametrize("override, expected", [
-    ("dropout=-1", "dropout"),
-    ("n_mix_trans=0", "n_mix_trans"),
-    ("data=imagenet", "imagenet"),
-    ("data=dme_npy data.path=/dev/null", "data.path"),  # a file, not the export's folder
-    ("data=dme_npy data.path=null data.dme_commit=master", "data.dme_commit"),
-])
+@pytest.mark.parametrize(
+    "override, expected",
+    [
+        ("dropout=-1", "dropout"),
+        ("n_mix_trans=0", "n_mix_trans"),
+        ("data=imagenet", "imagenet"),
+        ("data=dme_npy data.path=/dev/null", "data.path"),  # a file, not the export's folder
+        ("data=dme_npy data.path=null data.dme_commit=master", "data.dme_commit"),
+    ],
+)
 def test_stage_script_fails_fast_with_one_line(tmp_path, override, expected):
     """A config error stops the stage in under 2 s, before any work, naming the key."""
-    cmd = [sys.executable, str(ROOT / "src" / "download.py"), *override.split(),
-           f"paths.root={tmp_path}", f"tracking.uri=sqlite:///{tmp_path}/mlflow.db"]
+    cmd = [
+        sys.executable,
+        str(ROOT / "src" / "download.py"),
+        *override.split(),
+        f"paths.root={tmp_path}",
+        f"tracking.uri=sqlite:///{tmp_path}/mlflow.db",
+    ]
     start = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=tmp_path)
     elapsed = time.perf_counter() - start
@@ -158,8 +180,9 @@ def test_stage_help_says_what_the_stage_does_reads_and_writes():
 
 
 def test_help_flag_opens_with_the_stage_description():
-    proc = subprocess.run([sys.executable, "src/package.py", "--help"], cwd=ROOT, capture_output=True, text=True,
-                          timeout=120)
+    proc = subprocess.run(
+        [sys.executable, "src/package.py", "--help"], cwd=ROOT, capture_output=True, text=True, timeout=120
+    )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.startswith("Stage `package`:") and "Writes: models/bundle" in proc.stdout
     assert "== Config (the values this run would use) ==" in proc.stdout and "registered_name: trajsynth" in proc.stdout

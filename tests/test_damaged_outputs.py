@@ -44,10 +44,18 @@ def tiny_processed() -> ProcessedDataset:
     rng = np.random.default_rng(0)
     pairs = pd.DataFrame({"object_id": [0, 1], "instruction": ["push", "pull"], "split": ["train", "test"]})
     demos = pd.DataFrame({"pair_id": [0, 0, 1], "split": ["train", "train", "test"]})
-    return ProcessedDataset(pairs=pairs, demos=demos, pc_grid=rng.random((2, 8), dtype=np.float32),
-                            bow=rng.random((2, 5), dtype=np.float32), traj15=rng.random((3, 15, 10)),
-                            traj25=rng.random((3, 25, 10)), dec_inputs=rng.random((3, 25, 10), dtype=np.float32),
-                            norm_mean=np.zeros(7), norm_std=np.ones(7), meta={"source": "test"})
+    return ProcessedDataset(
+        pairs=pairs,
+        demos=demos,
+        pc_grid=rng.random((2, 8), dtype=np.float32),
+        bow=rng.random((2, 5), dtype=np.float32),
+        traj15=rng.random((3, 15, 10)),
+        traj25=rng.random((3, 25, 10)),
+        dec_inputs=rng.random((3, 25, 10), dtype=np.float32),
+        norm_mean=np.zeros(7),
+        norm_std=np.ones(7),
+        meta={"source": "test"},
+    )
 
 
 @pytest.mark.parametrize("keep", [0.0, 0.5])
@@ -72,8 +80,9 @@ def test_an_array_missing_from_the_npz_is_damage(tmp_path):
 
 def test_a_missing_processed_dataset_names_preprocess(tmp_path):
     path = tmp_path / "processed" / "arrays.npz"
-    message = one_line_error(lambda: ProcessedDataset.load(tmp_path / "processed"), path, "preprocess",
-                             kind=MissingStageOutputError)
+    message = one_line_error(
+        lambda: ProcessedDataset.load(tmp_path / "processed"), path, "preprocess", kind=MissingStageOutputError
+    )
     assert message == f"{path} is missing: run the preprocess stage (dvc repro preprocess)"
 
 
@@ -98,10 +107,12 @@ def test_a_truncated_or_foreign_model_names_its_stage(tmp_path, load, stage):
 def test_report_readers_name_the_file(tmp_path):
     (tmp_path / "m.json").write_text('{"nn/dtw_mt": 1.5, "chan')
     (tmp_path / "t.csv").write_text("")
-    assert "JSONDecodeError" in one_line_error(lambda: read_json(tmp_path / "m.json", "train_encoder"),
-                                               tmp_path / "m.json", "train_encoder")
-    assert "EmptyDataError" in one_line_error(lambda: read_csv(tmp_path / "t.csv", "headline"),
-                                              tmp_path / "t.csv", "headline")
+    assert "JSONDecodeError" in one_line_error(
+        lambda: read_json(tmp_path / "m.json", "train_encoder"), tmp_path / "m.json", "train_encoder"
+    )
+    assert "EmptyDataError" in one_line_error(
+        lambda: read_csv(tmp_path / "t.csv", "headline"), tmp_path / "t.csv", "headline"
+    )
 
 
 def test_a_truncated_checkpoint_is_one_line_saying_what_to_do(tmp_path):
@@ -113,15 +124,21 @@ def test_a_truncated_checkpoint_is_one_line_saying_what_to_do(tmp_path):
         load_checkpoint(path, model=model)
     message = str(info.value)
     assert isinstance(info.value, TrajsynthError) and "\n" not in message
-    assert message.startswith(f"{path}: not a readable checkpoint (") and message.endswith("delete it to start the run afresh")
+    assert message.startswith(f"{path}: not a readable checkpoint (") and message.endswith(
+        "delete it to start the run afresh"
+    )
 
 
 # --------------------------------------------------------------------------- which stage, which pipeline
 
+
 def test_the_stage_named_is_the_one_whose_outs_hold_the_file():
     assert writer_of(ROOT / "data" / "processed" / "arrays.npz") == (ROOT, "dvc.yaml", "preprocess")
-    assert writer_of(ROOT / "data" / "real" / "processed" / "arrays.npz") == (ROOT, "pipelines/real/dvc.yaml",
-                                                                             "preprocess")
+    assert writer_of(ROOT / "data" / "real" / "processed" / "arrays.npz") == (
+        ROOT,
+        "pipelines/real/dvc.yaml",
+        "preprocess",
+    )
     assert writer_of(ROOT / "models" / "bundle" / "decoder.pt") == (ROOT, "dvc.yaml", "package")
     assert writer_of(ROOT / "src" / "preprocess.py") is None  # no stage writes it
 
@@ -130,7 +147,9 @@ def test_in_a_project_the_message_has_the_project_path_and_pipeline(tmp_path):
     (tmp_path / "dvc.yaml").write_text("stages:\n  make:\n    cmd: make\n    outs:\n      - out\n")
     (tmp_path / "pipelines" / "real").mkdir(parents=True)
     (tmp_path / "pipelines" / "real" / "dvc.yaml").write_text(
-        "stages:\n  make_real:\n    wdir: ../..\n    cmd: make\n    metrics:\n      - real/m.json:\n          cache: false\n")
+        "stages:\n  make_real:\n    wdir: ../..\n    cmd: make\n"
+        "    metrics:\n      - real/m.json:\n          cache: false\n"
+    )
     for rel in ("out/a/m.json", "real/m.json"):
         (tmp_path / rel).parent.mkdir(parents=True, exist_ok=True)
         (tmp_path / rel).write_text("{")
@@ -145,17 +164,26 @@ def test_in_a_project_the_message_has_the_project_path_and_pipeline(tmp_path):
 
 # --------------------------------------------------------------------------- a stage script
 
+
 def test_a_stage_given_a_truncated_arrays_npz_ends_with_one_line(tmp_path, store_template):
     seed_store(tmp_path, store_template)
     shutil.copy2(ROOT / "dvc.yaml", tmp_path / "dvc.yaml")  # the project's own stages, as in a clone
     tiny_processed().save(tmp_path / "data" / "processed")
     truncate(tmp_path / "data" / "processed" / "arrays.npz", 0.5)
     env = {k: v for k, v in os.environ.items() if k != "MLFLOW_TRACKING_URI"}
-    proc = subprocess.run([sys.executable, str(ROOT / "src" / "train_encoder.py"), f"paths.root={tmp_path}"],
-                          cwd=tmp_path, capture_output=True, text=True, env=env, timeout=300)
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "src" / "train_encoder.py"), f"paths.root={tmp_path}"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=300,
+    )
     lines = [line for line in proc.stderr.splitlines() if line.strip()]
     assert proc.returncode == 2, proc.stderr[-3000:]
     assert "Traceback" not in proc.stderr and "Set the environment variable HYDRA_FULL_ERROR" not in proc.stderr
-    assert lines[-1] == ("error: data/processed/arrays.npz is damaged (BadZipFile: File is not a zip file): "
-                         "rerun the preprocess stage (dvc repro preprocess)"), proc.stderr[-3000:]
+    assert lines[-1] == (
+        "error: data/processed/arrays.npz is damaged (BadZipFile: File is not a zip file): "
+        "rerun the preprocess stage (dvc repro preprocess)"
+    ), proc.stderr[-3000:]
     assert json.loads((tmp_path / "data" / "processed" / "meta.json").read_text()) == {"source": "test"}

@@ -42,8 +42,10 @@ def test_default_parameter_count_near_thesis():
     counts = {
         v: TrajectoryDecoder(decoder_config(context_dim=context_dim_for(v))).num_parameters() for v in ("none", "full")
     }
-    print(f"\ndecoder parameters at the defaults: {counts['full']:,} with context (32), "
-          f"{counts['none']:,} without; thesis: ~{THESIS_PARAMETERS:,}")
+    print(
+        f"\ndecoder parameters at the defaults: {counts['full']:,} with context (32), "
+        f"{counts['none']:,} without; thesis: ~{THESIS_PARAMETERS:,}"
+    )
     assert counts["full"] == TrajectoryDecoder(decoder_config()).num_parameters()
     for count in counts.values():
         assert abs(count - THESIS_PARAMETERS) / THESIS_PARAMETERS < 0.10
@@ -209,8 +211,16 @@ def test_sampled_offsets_integrate_to_the_trajectories():
     model = tiny()
     n = 5
     pose = start_poses(n, seed=1)
-    out = sample_trajectories(model, n, 25, start_pose=pose, first_gripper=np.array([0, 1, 2, 0, 1]),
-                              norm_mean=NORM_MEAN, norm_std=NORM_STD, bias=0.5)
+    out = sample_trajectories(
+        model,
+        n,
+        25,
+        start_pose=pose,
+        first_gripper=np.array([0, 1, 2, 0, 1]),
+        norm_mean=NORM_MEAN,
+        norm_std=NORM_STD,
+        bias=0.5,
+    )
     real = out["offsets"].copy()
     real[..., 3:] = real[..., 3:] * NORM_STD + NORM_MEAN
     traj = out["trajectories"]
@@ -229,8 +239,13 @@ def test_sampled_offsets_integrate_to_the_trajectories():
 def test_greedy_sampling_follows_the_most_probable_mean():
     model = tiny(context_dim=32)
     n = 4
-    kw = dict(context=np.random.default_rng(0).normal(size=(n, 32)), start_pose=start_poses(n),
-              first_gripper="open", norm_mean=NORM_MEAN, norm_std=NORM_STD)
+    kw = dict(
+        context=np.random.default_rng(0).normal(size=(n, 32)),
+        start_pose=start_poses(n),
+        first_gripper="open",
+        norm_mean=NORM_MEAN,
+        norm_std=NORM_STD,
+    )
     greedy = sample_trajectories(model, n, 25, bias=math.inf, bias_gripper=True, seed=0, **kw)
     # The next position is the plotted mean of the most probable translation component.
     best = greedy["mean_weights"].argmax(-1)  # (n, 24)

@@ -17,9 +17,9 @@ from trajsynth.models.mdn import mixture_mode
 from trajsynth.models.sampling import sample_trajectories
 from trajsynth.training.checkpoint import load_checkpoint, save_checkpoint
 from trajsynth.training.decoder_training import (
-    evaluate_loss,
     TrainingDivergedError,
     epoch_generator,
+    evaluate_loss,
     teacher_forced_predictions,
     train_decoder,
 )
@@ -70,8 +70,17 @@ def normalise(offsets):
 def reproduction_errors(model, traj, x, mean, std):
     """Teacher-forced RMSE (normalised units) and greedy-generation errors against the demo."""
     pred = teacher_forced_predictions(model, x, None).numpy()[0]
-    out = sample_trajectories(model, 1, len(traj), start_pose=traj[0, 3:], first_gripper="open",
-                              norm_mean=mean, norm_std=std, bias=math.inf, bias_gripper=True)
+    out = sample_trajectories(
+        model,
+        1,
+        len(traj),
+        start_pose=traj[0, 3:],
+        first_gripper="open",
+        norm_mean=mean,
+        norm_std=std,
+        bias=math.inf,
+        bias_gripper=True,
+    )
     gen = out["trajectories"][0]
     angle = (Rotation.from_quat(gen[:, 6:]) * Rotation.from_quat(traj[:, 6:]).inv()).magnitude()
     return {
@@ -89,8 +98,17 @@ def test_learns_one_demonstration():
     x, mean, std = normalise(to_offsets(traj)[None])
     model = tiny(hidden_size=64)
     before = reproduction_errors(model, traj, x, mean, std)
-    train_decoder(model, x, None, None, None, decoder_training(epochs=300, batch_size=1, lr=1e-2, lr_decay=0.99),
-                  **LOSS_WEIGHTS, seed=0, progress=False)
+    train_decoder(
+        model,
+        x,
+        None,
+        None,
+        None,
+        decoder_training(epochs=300, batch_size=1, lr=1e-2, lr_decay=0.99),
+        **LOSS_WEIGHTS,
+        seed=0,
+        progress=False,
+    )
     after = reproduction_errors(model, traj, x, mean, std)
     print(f"\nbefore training {before}\nafter 300 steps {after}")
     # Teacher forcing: normalised offsets have std 1, so an RMSE of 0.4 is a tight fit.
@@ -112,8 +130,18 @@ def test_degenerate_data_stays_finite():
     x[..., 0] = 1.0  # always open
     model = tiny()
     history = []
-    final = train_decoder(model, x, None, x, None, decoder_training(epochs=25, batch_size=3, lr=2e-2), **LOSS_WEIGHTS,
-                          seed=0, progress=False, log_fn=lambda m, step: history.append(m))
+    final = train_decoder(
+        model,
+        x,
+        None,
+        x,
+        None,
+        decoder_training(epochs=25, batch_size=3, lr=2e-2),
+        **LOSS_WEIGHTS,
+        seed=0,
+        progress=False,
+        log_fn=lambda m, step: history.append(m),
+    )
     assert len(history) == 25
     assert all(math.isfinite(v) for m in history for v in m.values())
     assert all(torch.isfinite(p).all() for p in model.parameters())
@@ -135,12 +163,34 @@ def test_loss_falls_and_logging(tmp_path):
         evals.append((epoch, m.training))
         return {"test/rmse": 0.5 / epoch}
 
-    final = train_decoder(model, x_train, c_train, x_test, c_test, decoder_training(epochs=8, batch_size=4, lr=1e-2,
-                          lr_decay=0.9), alpha=1.0, beta=1.0, gamma=100.0, seed=0,
-                          log_fn=lambda m, step: logged.append((step, m)), eval_fn=eval_fn, progress=False)
+    final = train_decoder(
+        model,
+        x_train,
+        c_train,
+        x_test,
+        c_test,
+        decoder_training(epochs=8, batch_size=4, lr=1e-2, lr_decay=0.9),
+        alpha=1.0,
+        beta=1.0,
+        gamma=100.0,
+        seed=0,
+        log_fn=lambda m, step: logged.append((step, m)),
+        eval_fn=eval_fn,
+        progress=False,
+    )
     assert [s for s, _ in logged] == list(range(1, 9)) and [e for e, _ in evals] == list(range(1, 9))
-    keys = {"train/loss", "train/nll_trans", "train/nll_rot", "train/nll_gripper",
-            "test/loss", "test/nll_trans", "test/nll_rot", "test/nll_gripper", "lr", "test/rmse"}
+    keys = {
+        "train/loss",
+        "train/nll_trans",
+        "train/nll_rot",
+        "train/nll_gripper",
+        "test/loss",
+        "test/nll_trans",
+        "test/nll_rot",
+        "test/nll_gripper",
+        "lr",
+        "test/rmse",
+    }
     assert all(set(m) == keys for _, m in logged)
     np.testing.assert_allclose([m["lr"] for _, m in logged], 1e-2 * 0.9 ** np.arange(8), rtol=1e-9)
     assert logged[-1][1]["train/loss"] < logged[0][1]["train/loss"]
@@ -160,15 +210,19 @@ def test_early_stopping_keeps_the_best_validation_epoch(tmp_path):
     kw = dict(**LOSS_WEIGHTS, seed=0, progress=False, patience=3)
     logged = []
     model = tiny()
-    final = train_decoder(model, x_train, None, x_val, None, settings,
-                          log_fn=lambda m, step: logged.append(m["test/loss"]), **kw)
+    final = train_decoder(
+        model, x_train, None, x_val, None, settings, log_fn=lambda m, step: logged.append(m["test/loss"]), **kw
+    )
     best = int(np.argmin(logged)) + 1
     assert final["best_epoch"] == best and final["epochs_run"] == len(logged) == best + 3 < 40
     assert final["test/loss"] == pytest.approx(min(logged))
-    assert evaluate_loss(model, x_val, **LOSS_WEIGHTS)["loss"] == pytest.approx(min(logged), rel=1e-5)  # the best weights
+    assert evaluate_loss(model, x_val, **LOSS_WEIGHTS)["loss"] == pytest.approx(
+        min(logged), rel=1e-5
+    )  # the best weights
     ckpt = tmp_path / "es.pt"
-    train_decoder(tiny(), x_train, None, x_val, None, dataclasses.replace(settings, epochs=best + 1),
-                  checkpoint_path=ckpt, **kw)
+    train_decoder(
+        tiny(), x_train, None, x_val, None, dataclasses.replace(settings, epochs=best + 1), checkpoint_path=ckpt, **kw
+    )
     resumed = tiny()
     again = train_decoder(resumed, x_train, None, x_val, None, settings, checkpoint_path=ckpt, **kw)
     assert again["best_epoch"] == best and again["epochs_run"] == best + 3
@@ -189,13 +243,23 @@ def test_resume_equals_uninterrupted_run(tmp_path):
 
     ckpt = tmp_path / "b.pt"
     first = tiny(context_dim=32, dropout=0.3)
-    train_decoder(first, x_train, c_train, x_test, c_test, dataclasses.replace(six, epochs=3), checkpoint_path=ckpt,
-                  **kw)
+    train_decoder(
+        first, x_train, c_train, x_test, c_test, dataclasses.replace(six, epochs=3), checkpoint_path=ckpt, **kw
+    )
     torch.rand(1000)  # the process moves on: the checkpoint's RNG state must win
     resumed = tiny(context_dim=32, dropout=0.3, seed=99)  # a "new process" with another init
     steps = []
-    final_resumed = train_decoder(resumed, x_train, c_train, x_test, c_test, six, checkpoint_path=ckpt,
-                                  log_fn=lambda m, step: steps.append(step), **kw)
+    final_resumed = train_decoder(
+        resumed,
+        x_train,
+        c_train,
+        x_test,
+        c_test,
+        six,
+        checkpoint_path=ckpt,
+        log_fn=lambda m, step: steps.append(step),
+        **kw,
+    )
     assert steps == [4, 5, 6]
     assert final_resumed == final_full
     for (name, a), b in zip(full.named_parameters(), resumed.parameters()):
@@ -204,13 +268,33 @@ def test_resume_equals_uninterrupted_run(tmp_path):
     assert state["epoch"] == 6 and [h["epoch"] for h in state["history"]] == [1, 2, 3, 4, 5, 6]
     # Done already: nothing more is trained or logged, the last metrics come back.
     again = []
-    assert train_decoder(resumed, x_train, c_train, x_test, c_test, six, checkpoint_path=ckpt,
-                         log_fn=lambda m, step: again.append(step), **kw) == final_full
+    assert (
+        train_decoder(
+            resumed,
+            x_train,
+            c_train,
+            x_test,
+            c_test,
+            six,
+            checkpoint_path=ckpt,
+            log_fn=lambda m, step: again.append(step),
+            **kw,
+        )
+        == final_full
+    )
     assert again == []
     # Another seed would not continue the same run.
     with pytest.raises(ConfigError, match="seed"):
-        train_decoder(resumed, x_train, c_train, x_test, c_test, dataclasses.replace(six, epochs=7), checkpoint_path=ckpt,
-                      **{**kw, "seed": 12})
+        train_decoder(
+            resumed,
+            x_train,
+            c_train,
+            x_test,
+            c_test,
+            dataclasses.replace(six, epochs=7),
+            checkpoint_path=ckpt,
+            **{**kw, "seed": 12},
+        )
 
 
 def test_nan_loss_stops_with_a_clear_error(tmp_path):
@@ -219,8 +303,18 @@ def test_nan_loss_stops_with_a_clear_error(tmp_path):
     seed, bs = 3, 2
     position = int(torch.nonzero(torch.randperm(7, generator=epoch_generator(seed, 1)) == 5))
     with pytest.raises(TrainingDivergedError, match=r"epoch 1, batch \d+: non-finite.*nll_trans") as err:
-        train_decoder(tiny(), x, None, None, None, decoder_training(epochs=2, batch_size=bs), **LOSS_WEIGHTS, seed=seed,
-                      checkpoint_path=tmp_path / "c.pt", progress=False)
+        train_decoder(
+            tiny(),
+            x,
+            None,
+            None,
+            None,
+            decoder_training(epochs=2, batch_size=bs),
+            **LOSS_WEIGHTS,
+            seed=seed,
+            checkpoint_path=tmp_path / "c.pt",
+            progress=False,
+        )
     assert err.value.epoch == 1 and err.value.batch == position // bs + 1
     assert "nll_trans" in err.value.terms and "loss" in err.value.terms
     assert not (tmp_path / "c.pt").exists()  # a diverged epoch is never checkpointed
@@ -233,8 +327,15 @@ def test_checkpoint_round_trip(tmp_path):
     model(torch.zeros(1, 3, 10), None, torch.zeros(1, 3, 10))[1]["loss"].backward()
     opt.step()
     sched.step()
-    save_checkpoint(tmp_path / "x.pt", model=model, epoch=4, optimizer=opt, scheduler=sched,
-                    history=[{"epoch": 4, "train/loss": 1.5}], extra={"settings": {"seed": 1}})
+    save_checkpoint(
+        tmp_path / "x.pt",
+        model=model,
+        epoch=4,
+        optimizer=opt,
+        scheduler=sched,
+        history=[{"epoch": 4, "train/loss": 1.5}],
+        extra={"settings": {"seed": 1}},
+    )
     expected_draw = torch.rand(5)
     other = tiny(seed=7)
     opt2 = torch.optim.Adam(other.parameters(), lr=1e-3)
@@ -268,7 +369,16 @@ def test_bad_arguments_are_refused():
     with pytest.raises(ValueError, match="train_context is None"):
         train_decoder(tiny(context_dim=32), x, None, None, None, one, **LOSS_WEIGHTS, seed=0, progress=False)
     with pytest.raises(ValueError, match="test_context"):
-        train_decoder(tiny(context_dim=32), x, np.zeros((4, 32)), x, np.zeros((3, 32)), one, **LOSS_WEIGHTS, seed=0,
-                      progress=False)
+        train_decoder(
+            tiny(context_dim=32),
+            x,
+            np.zeros((4, 32)),
+            x,
+            np.zeros((3, 32)),
+            one,
+            **LOSS_WEIGHTS,
+            seed=0,
+            progress=False,
+        )
     with pytest.raises(ValueError, match="train_inputs"):
         train_decoder(tiny(), x[..., :9], None, None, None, one, **LOSS_WEIGHTS, seed=0, progress=False)

@@ -56,9 +56,14 @@ def test_mbr_refuses_what_it_cannot_choose_from():
         mbr_select([still(0)[None], still(1)[None]], [still(0)[None]])
 
 
-@pytest.mark.parametrize("field, value, message", [("start", "expert", "start must be one of"),
-                                                   ("selection", "best", "selection must be one of"),
-                                                   ("n_candidates", 0, "n_candidates must be >= 1")])
+@pytest.mark.parametrize(
+    "field, value, message",
+    [
+        ("start", "expert", "start must be one of"),
+        ("selection", "best", "selection must be one of"),
+        ("n_candidates", 0, "n_candidates must be >= 1"),
+    ],
+)
 def test_a_decoding_refuses_unknown_settings(field, value, message):
     with pytest.raises(ValueError, match=message):
         Decoding("x", **{field: value})
@@ -70,11 +75,20 @@ def test_decode_returns_samples_or_the_chosen_one():
     samples = decode(gen, Decoding("all", n_candidates=3), np.zeros((1, 2)), start, [], [], bias=0.5, seed=3)
     assert samples.shape == (1, 3, 5, 10)  # all of them, scored as a set
     assert gen.calls[-1]["first_gripper"].tolist() == [GRIPPER["close"]] and gen.calls[-1]["seed"] == 3
-    one = decode(gen, Decoding("self", selection="self", n_candidates=3), np.zeros((1, 2)), start, [], [],
-                 bias=0.5, seed=3)
+    one = decode(
+        gen, Decoding("self", selection="self", n_candidates=3), np.zeros((1, 2)), start, [], [], bias=0.5, seed=3
+    )
     np.testing.assert_allclose(one, still(15, steps=5, gripper="close")[None], atol=1e-12)  # 7.5, 15, 22.5
-    pool = decode(gen, Decoding("pool", selection="pool", n_candidates=3), np.zeros((1, 2)), start,
-                  [np.stack([still(25, steps=5, gripper="close")])], [np.ones(1)], bias=0.5, seed=3)
+    pool = decode(
+        gen,
+        Decoding("pool", selection="pool", n_candidates=3),
+        np.zeros((1, 2)),
+        start,
+        [np.stack([still(25, steps=5, gripper="close")])],
+        [np.ones(1)],
+        bias=0.5,
+        seed=3,
+    )
     np.testing.assert_allclose(pool, still(22.5, steps=5, gripper="close")[None], atol=1e-12)
 
 
@@ -98,26 +112,35 @@ def _table(rows):
 
 
 def test_the_deployed_generator_is_chosen_on_validation():
-    val = _table([("rnn_mdn_full", "fair", "dtw_mt", 12.0, 11, 13, 5, 40),
-                  ("rnn_mdn_full_mbr", "fair", "dtw_mt", 10.0, 9, 11, 5, 40),
-                  ("rnn_mdn_none_mbr", "fair", "dtw_mt", 10.0, 9, 11, 5, 40),
-                  ("raw_pool_mbr", "fair", "dtw_mt", 8.0, 7, 9, 5, 40),
-                  ("rnn_mdn_full_mbr", "fair", "accuracy", 0.1, 0, 1, 5, 40)])
+    val = _table(
+        [
+            ("rnn_mdn_full", "fair", "dtw_mt", 12.0, 11, 13, 5, 40),
+            ("rnn_mdn_full_mbr", "fair", "dtw_mt", 10.0, 9, 11, 5, 40),
+            ("rnn_mdn_none_mbr", "fair", "dtw_mt", 10.0, 9, 11, 5, 40),
+            ("raw_pool_mbr", "fair", "dtw_mt", 8.0, 7, 9, 5, 40),
+            ("rnn_mdn_full_mbr", "fair", "accuracy", 0.1, 0, 1, 5, 40),
+        ]
+    )
     assert best_generator(val) == "rnn_mdn_full_mbr"  # never a baseline; the first of a tie
 
 
 def _scores(model, nn, pool):
     rows = []
     for name, (dtw, a, i) in {"rnn_mdn_full_mbr": model, "raw_feature_nn": nn, "raw_pool_mbr": pool}.items():
-        rows += [(name, "fair", "dtw_mt", dtw, dtw - 1, dtw + 1, 5, 100), (name, "fair", "accuracy", a, 0, 1, 5, 100),
-                 (name, "fair", "interaction_translation_cm", i, 0, 9, 5, 100)]
+        rows += [
+            (name, "fair", "dtw_mt", dtw, dtw - 1, dtw + 1, 5, 100),
+            (name, "fair", "accuracy", a, 0, 1, 5, 100),
+            (name, "fair", "interaction_translation_cm", i, 0, 9, 5, 100),
+        ]
     return rows
 
 
 def test_target_verdict_against_both_baselines():
     rows = _scores(model=(8.9, 0.60, 3.0), nn=(10.0, 0.50, 3.5), pool=(8.0, 0.65, 2.0))
-    rows += [("rnn_mdn_full_mbr", "fair", "dtw_mt_paired_diff_nn", -1.0, -1.5, -0.5, 5, 100),
-             ("rnn_mdn_full_mbr", "fair", "dtw_mt_paired_diff", 1.0, 0.5, 1.5, 5, 100)]
+    rows += [
+        ("rnn_mdn_full_mbr", "fair", "dtw_mt_paired_diff_nn", -1.0, -1.5, -0.5, 5, 100),
+        ("rnn_mdn_full_mbr", "fair", "dtw_mt_paired_diff", 1.0, 0.5, 1.5, 5, 100),
+    ]
     val = _table([("rnn_mdn_full_mbr", "fair", "dtw_mt", 9.0, 8, 10, 5, 40)])
     v = target_verdict(_table(rows), val)
     assert v["model"] == "rnn_mdn_full_mbr"
@@ -130,14 +153,21 @@ def test_target_verdict_against_both_baselines():
     assert strict["met"] is False
 
 
-@pytest.mark.parametrize("model, ci_high", [((9.1, 0.60, 3.0), -0.5),   # 9% lower: short of 10%
-                                            ((8.9, 0.54, 3.0), -0.5),   # accuracy +4 points
-                                            ((8.9, 0.60, 3.6), -0.5),   # interaction error worse
-                                            ((8.9, 0.60, 3.0), 0.1)])   # interval reaches 0
+@pytest.mark.parametrize(
+    "model, ci_high",
+    [
+        ((9.1, 0.60, 3.0), -0.5),  # 9% lower: short of 10%
+        ((8.9, 0.54, 3.0), -0.5),  # accuracy +4 points
+        ((8.9, 0.60, 3.6), -0.5),  # interaction error worse
+        ((8.9, 0.60, 3.0), 0.1),
+    ],
+)  # interval reaches 0
 def test_target_verdict_fails_when_any_condition_fails(model, ci_high):
     rows = _scores(model=model, nn=(10.0, 0.50, 3.5), pool=(11.0, 0.4, 4.0))
-    rows += [("rnn_mdn_full_mbr", "fair", m, -1.0, -1.5, ci_high, 5, 100)
-             for m in ("dtw_mt_paired_diff_nn", "dtw_mt_paired_diff")]
+    rows += [
+        ("rnn_mdn_full_mbr", "fair", m, -1.0, -1.5, ci_high, 5, 100)
+        for m in ("dtw_mt_paired_diff_nn", "dtw_mt_paired_diff")
+    ]
     val = _table([("rnn_mdn_full_mbr", "fair", "dtw_mt", 9.0, 8, 10, 5, 40)])
     assert target_verdict(_table(rows), val)["dtw_mt_paired_diff_nn"]["met"] is False
 
@@ -147,8 +177,10 @@ def test_the_report_names_the_deployed_generator_and_the_verdict(tmp_path):
     from trajsynth.report.build import generator_section
 
     rows = _scores(model=(8.9, 0.60, 3.0), nn=(10.0, 0.50, 3.5), pool=(8.2, 0.65, 2.0))
-    rows += [("rnn_mdn_full_mbr", "fair", "dtw_mt_paired_diff_nn", -1.1, -1.5, -0.5, 5, 100),
-             ("rnn_mdn_full_mbr", "fair", "dtw_mt_paired_diff", 0.9, 0.5, 1.5, 5, 100)]
+    rows += [
+        ("rnn_mdn_full_mbr", "fair", "dtw_mt_paired_diff_nn", -1.1, -1.5, -0.5, 5, 100),
+        ("rnn_mdn_full_mbr", "fair", "dtw_mt_paired_diff", 0.9, 0.5, 1.5, 5, 100),
+    ]
     table = _table(rows)
     val = _table([("rnn_mdn_full_mbr", "fair", "dtw_mt", 9.5, 8, 10, 5, 40)])
     assert generator_section(tmp_path) is None  # nothing to report yet
@@ -159,7 +191,7 @@ def test_the_report_names_the_deployed_generator_and_the_verdict(tmp_path):
     text = " ".join(s.text)
     assert "**rnn_mdn_full_mbr**" in text and "11.0% lower" in text and "target met" in text
     assert "raw_pool_mbr, 8.20): 8.90, 8.5% higher" in text and "target not met" in text
-    (title, t), = s.tables
+    ((title, t),) = s.tables
     assert t.index.tolist() == ["rnn_mdn_full_mbr", "raw_feature_nn", "raw_pool_mbr"]
     assert t.loc["rnn_mdn_full_mbr", "validation DTW-MT"] == "9.50 [8.00, 10.00]"
     assert t.loc["rnn_mdn_full_mbr", "minus raw_feature_nn"] == "-1.10 [-1.50, -0.50]"
@@ -173,8 +205,9 @@ def _guided_generator(steps=5):
     from trajsynth.models.decoder import TrajectoryDecoder
 
     torch.manual_seed(0)
-    model = TrajectoryDecoder(decoder_config(hidden_size=8, num_layers=1, n_mix_trans=2, n_mix_rot=2,
-                                            context_dim=2 + 7 + steps * 10))
+    model = TrajectoryDecoder(
+        decoder_config(hidden_size=8, num_layers=1, n_mix_trans=2, n_mix_rot=2, context_dim=2 + 7 + steps * 10)
+    )
     return Generator(model.eval(), "full", np.zeros(7), np.full(7, 0.1), steps=steps, guided=True)
 
 
@@ -209,10 +242,15 @@ def test_training_guides_never_come_from_the_demonstrations_own_pair():
     traj = np.stack([still(0), still(10), still(20), still(30), still(40), still(50)])
     demos = pd.DataFrame({"pair_id": [0, 0, 1, 1, 2, 2]})
     dtw = np.array([[abs(a - b) / 3.75 for b in range(0, 60, 10)] for a in range(0, 60, 10)])
-    ds = SimpleNamespace(traj25=traj, demos=demos, pc_grid=np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]),
-                         bow=np.array([[1.0], [1.0], [1.0]]))
-    s = crossval.FoldSettings(encoder=None, encoder_training=None, decoder=None, decoder_training=None,
-                              loss_weights=None, pool_pairs=1)
+    ds = SimpleNamespace(
+        traj25=traj,
+        demos=demos,
+        pc_grid=np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]),
+        bow=np.array([[1.0], [1.0], [1.0]]),
+    )
+    s = crossval.FoldSettings(
+        encoder=None, encoder_training=None, decoder=None, decoder_training=None, loss_weights=None, pool_pairs=1
+    )
     picks = crossval.leave_pair_out_picks(ds, dtw, np.arange(6), np.array([0, 1, 2]), s)
     assert (demos.pair_id.to_numpy()[picks] != demos.pair_id.to_numpy()).all()
     assert picks.tolist() == [2, 2, 0, 0, 0, 0]  # 0 <-> 1 (their twin), 2 -> pair 0 (tie with 1: the lower row)

@@ -49,8 +49,7 @@ def server(tmp_path):
     """(base URL, folder it serves, list of request paths) of a server on 127.0.0.1."""
     root = tmp_path / "www"
     root.mkdir()
-    httpd = http.server.ThreadingHTTPServer(
-        ("127.0.0.1", 0), lambda *a, **kw: _Handler(*a, directory=str(root), **kw))
+    httpd = http.server.ThreadingHTTPServer(("127.0.0.1", 0), lambda *a, **kw: _Handler(*a, directory=str(root), **kw))
     httpd.requests = []
     thread = threading.Thread(target=httpd.serve_forever, daemon=True)
     thread.start()
@@ -78,8 +77,15 @@ def published(tmp_path, server):
 def _data(base, checksums, path=None):
     """The project's dme_npy config (conf/data/dme_npy.yaml), pointed at the local server."""
     c = validate(compose_config("download", ["data=dme_npy"]))
-    return dataclasses.replace(c.data, path=path, file_sha256=dict(checksums), dme_repo=REPO,
-                               dme_commit=COMMIT, dme_dir=FOLDER, dme_base_url=base)
+    return dataclasses.replace(
+        c.data,
+        path=path,
+        file_sha256=dict(checksums),
+        dme_repo=REPO,
+        dme_commit=COMMIT,
+        dme_dir=FOLDER,
+        dme_base_url=base,
+    )
 
 
 def _listing(folder: Path) -> list[str]:
@@ -176,20 +182,27 @@ def test_the_project_config_pins_the_public_repository():
     c = validate(compose_config("download", ["data=dme_npy", "data.path=null"]))
     d = c.data
     assert (d.dme_repo, d.dme_commit, d.dme_dir) == (
-        "cjerry1243/Deep_Multimodal_Embedding", "5cb42497eaf5027da10b053dbd9c2c6b1e452545", "Processed_data")
+        "cjerry1243/Deep_Multimodal_Embedding",
+        "5cb42497eaf5027da10b053dbd9c2c6b1e452545",
+        "Processed_data",
+    )
     assert d.file_sha256 == DME_SHA256
     check_source(d)  # valid download settings, no network call
     assert dme_urls(d.dme_base_url, d.dme_repo, d.dme_commit, d.dme_dir)["l_data_248.npy"] == (
         "https://raw.githubusercontent.com/cjerry1243/Deep_Multimodal_Embedding/"
-        "5cb42497eaf5027da10b053dbd9c2c6b1e452545/Processed_data/l_data_248.npy")
+        "5cb42497eaf5027da10b053dbd9c2c6b1e452545/Processed_data/l_data_248.npy"
+    )
 
 
-@pytest.mark.parametrize("field, value, key", [
-    ("dme_commit", None, "data.dme_commit"),
-    ("dme_repo", None, "data.dme_repo"),
-    ("dme_base_url", None, "data.dme_base_url"),
-    ("file_sha256", {}, "data.file_sha256"),
-])
+@pytest.mark.parametrize(
+    "field, value, key",
+    [
+        ("dme_commit", None, "data.dme_commit"),
+        ("dme_repo", None, "data.dme_repo"),
+        ("dme_base_url", None, "data.dme_base_url"),
+        ("file_sha256", {}, "data.file_sha256"),
+    ],
+)
 def test_validate_needs_the_download_settings_without_a_path(field, value, key):
     c = validate(compose_config("download", ["data=dme_npy", "data.path=null"]))
     c.data = dataclasses.replace(c.data, **{field: value})
@@ -198,15 +211,19 @@ def test_validate_needs_the_download_settings_without_a_path(field, value, key):
     assert err.value.key == key
 
 
-@pytest.mark.parametrize("field, value, key", [
-    ("dme_commit", "master", "data.dme_commit"),
-    ("dme_repo", "not a repo", "data.dme_repo"),
-    ("dme_base_url", "ftp://mirror.invalid", "data.dme_base_url"),
-    ("file_sha256", {"traj_data_1225.npy": "0" * 64}, "data.file_sha256.l_data_1225.npy"),
-])
+@pytest.mark.parametrize(
+    "field, value, key",
+    [
+        ("dme_commit", "master", "data.dme_commit"),
+        ("dme_repo", "not a repo", "data.dme_repo"),
+        ("dme_base_url", "ftp://mirror.invalid", "data.dme_base_url"),
+        ("file_sha256", {"traj_data_1225.npy": "0" * 64}, "data.file_sha256.l_data_1225.npy"),
+    ],
+)
 def test_bad_download_settings_fail_before_any_work(tmp_path, field, value, key):
-    data = dataclasses.replace(_data("http://127.0.0.1:9", DME_SHA256, path=str(tmp_path / "missing")),
-                               **{field: value})
+    data = dataclasses.replace(
+        _data("http://127.0.0.1:9", DME_SHA256, path=str(tmp_path / "missing")), **{field: value}
+    )
     with pytest.raises(ConfigError) as err:
         acquire(data, 0, tmp_path / "raw", progress=False)
     assert err.value.key == key and not (tmp_path / "raw").exists()

@@ -83,8 +83,7 @@ def test_gripper_must_be_one_hot(tmp_path, gripper):
 @pytest.mark.parametrize("key", list(DME_FILES))
 def test_nan_names_file_and_row(tmp_path, key):
     folder, traj = write_export(tmp_path / "dme")
-    arrays = {"traj": traj.reshape(8, -1), "traj_lang": DEMO_LANG, "pair_lang": PAIR_LANG,
-              "pair_pc": np.ones((6, G))}
+    arrays = {"traj": traj.reshape(8, -1), "traj_lang": DEMO_LANG, "pair_lang": PAIR_LANG, "pair_pc": np.ones((6, G))}
     bad = arrays[key].copy()
     bad[4, 1] = np.nan
     np.save(folder / DME_FILES[key], bad)
@@ -204,6 +203,7 @@ def test_export_like_fabricated_export(tmp_path):
 
 # --------------------------------------------------------------------------- fuzzing
 
+
 def _npy_bytes(array) -> bytes:
     buffer = io.BytesIO()
     np.save(buffer, array)
@@ -223,7 +223,9 @@ def _apply(data: bytes, edits) -> bytearray:
     return out
 
 
-header_edits = st.lists(st.tuples(st.integers(0, 127), st.sampled_from(b"0123456789(),' <>fiuSOb|:{}")), min_size=1, max_size=4)
+header_edits = st.lists(
+    st.tuples(st.integers(0, 127), st.sampled_from(b"0123456789(),' <>fiuSOb|:{}")), min_size=1, max_size=4
+)
 small_arrays = hnp.arrays(
     dtype=st.one_of(hnp.floating_dtypes(), hnp.integer_dtypes(), hnp.boolean_dtypes(), hnp.byte_string_dtypes()),
     shape=hnp.array_shapes(min_dims=1, max_dims=3, min_side=0, max_side=10),

@@ -92,8 +92,13 @@ def _tar(path: Path, members: list[tuple], mode: str = "w:gz") -> Path:
                 info.size = len(payload)
                 tf.addfile(info, io.BytesIO(payload))
                 continue
-            info.type = {"dir": tarfile.DIRTYPE, "sym": tarfile.SYMTYPE, "lnk": tarfile.LNKTYPE,
-                         "chr": tarfile.CHRTYPE, "fifo": tarfile.FIFOTYPE}[kind]
+            info.type = {
+                "dir": tarfile.DIRTYPE,
+                "sym": tarfile.SYMTYPE,
+                "lnk": tarfile.LNKTYPE,
+                "chr": tarfile.CHRTYPE,
+                "fifo": tarfile.FIFOTYPE,
+            }[kind]
             if kind == "dir":
                 info.mode = 0o755
             if kind in ("sym", "lnk"):
@@ -124,7 +129,9 @@ GOOD = [
 ]
 
 
-@pytest.mark.parametrize("mode, suffix", [("w", ".tar"), ("w:gz", ".tar.gz"), ("w:bz2", ".tar.bz2"), ("w:xz", ".tar.xz")])
+@pytest.mark.parametrize(
+    "mode, suffix", [("w", ".tar"), ("w:gz", ".tar.gz"), ("w:bz2", ".tar.bz2"), ("w:xz", ".tar.xz")]
+)
 def test_good_tar_extracts(tmp_path, mode, suffix):
     archive = _tar(tmp_path / f"good{suffix}", GOOD, mode)
     dest = safe_extract(archive, tmp_path / "dest")
@@ -136,8 +143,10 @@ def test_good_tar_extracts(tmp_path, mode, suffix):
 
 
 def test_good_zip_extracts_and_strip_top_level(tmp_path):
-    archive = _zip(tmp_path / "good.zip", [("top/a.txt", "file", b"alpha"), ("top/s/b.txt", "file", b"beta"),
-                                           ("top/link", "sym", "a.txt")])
+    archive = _zip(
+        tmp_path / "good.zip",
+        [("top/a.txt", "file", b"alpha"), ("top/s/b.txt", "file", b"beta"), ("top/link", "sym", "a.txt")],
+    )
     dest = safe_extract(archive, tmp_path / "dest", strip_top_level=True)
     assert (dest / "a.txt").read_bytes() == b"alpha" and (dest / "s" / "b.txt").read_bytes() == b"beta"
     assert (dest / "link").is_symlink() and (dest / "link").read_bytes() == b"alpha"
@@ -251,7 +260,9 @@ def test_prepare_keeps_a_single_object_folder(tmp_path):
 
 def test_prepare_from_url(tmp_path):
     archive = _zip(tmp_path / "robobarista.zip", _raw_members("robobarista/"))
-    dest = prepare_robobarista(url=archive.as_uri(), sha256=sha256_file(archive), dest_dir=tmp_path / "raw", progress=False)
+    dest = prepare_robobarista(
+        url=archive.as_uri(), sha256=sha256_file(archive), dest_dir=tmp_path / "raw", progress=False
+    )
     _check_raw(dest)
     assert {p.name for p in tmp_path.iterdir()} == {"robobarista.zip", "raw"}  # download removed
     with pytest.raises(DownloadError, match="mismatch"):

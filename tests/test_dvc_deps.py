@@ -15,7 +15,6 @@ import yaml
 from trajsynth.paths import PIPELINES, ROOT
 
 
-
 def stages():
     for pipeline in PIPELINES:
         for name, entry in yaml.safe_load((ROOT / pipeline).read_text())["stages"].items():
@@ -67,6 +66,7 @@ def imported_modules(script: Path) -> list[str]:
 def test_every_imported_module_is_a_dependency(pipeline, name, entry):
     script = ROOT / entry["cmd"].split()[1]
     deps = [d for d in entry.get("deps", []) if isinstance(d, str)]
-    missing = [m for m in imported_modules(script)
-               if not any(m == d or m.startswith(d.rstrip("/") + "/") for d in deps)]
+    missing = [
+        m for m in imported_modules(script) if not any(m == d or m.startswith(d.rstrip("/") + "/") for d in deps)
+    ]
     assert not missing, f"{pipeline}:{name} imports modules its deps do not list: {missing}"

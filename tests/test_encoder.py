@@ -26,9 +26,6 @@ from trajsynth.training.encoder_training import (
     train_encoder,
 )
 
-
-
-
 # --------------------------------------------------------------------------- a toy dataset
 
 
@@ -46,8 +43,8 @@ def toy_dataset(seed: int = 0, pairs_per_family: int = 8, demos_per_pair: int = 
     pc = rng.uniform(0, 0.2, (P, pc_dim))
     bow = (rng.uniform(size=(P, lang_dim)) < 0.1).astype(float)
     for p, f in enumerate(fam_of_pair):
-        pc[p, f * 10:(f + 1) * 10] += rng.uniform(0.6, 1.0, 10)
-        bow[p, f * 4:(f + 1) * 4] = 1
+        pc[p, f * 10 : (f + 1) * 10] += rng.uniform(0.6, 1.0, 10)
+        bow[p, f * 4 : (f + 1) * 4] = 1
     demo_pair = np.repeat(np.arange(P), demos_per_pair)
     D = len(demo_pair)
     traj = np.zeros((D, T, 10))
@@ -64,9 +61,14 @@ def toy_dataset(seed: int = 0, pairs_per_family: int = 8, demos_per_pair: int = 
     for f in range(n_fam):
         is_test[np.flatnonzero(fam_of_pair == f)[:test_per_family]] = True
     data = EncoderData(
-        pc_grid=pc.astype(np.float32), bow=bow.astype(np.float32), traj15=traj.astype(np.float32), demo_pair=demo_pair,
-        train_pairs=np.flatnonzero(~is_test), test_pairs=np.flatnonzero(is_test),
-        train_demos=np.flatnonzero(~is_test[demo_pair]), test_demos=np.flatnonzero(is_test[demo_pair]),
+        pc_grid=pc.astype(np.float32),
+        bow=bow.astype(np.float32),
+        traj15=traj.astype(np.float32),
+        demo_pair=demo_pair,
+        train_pairs=np.flatnonzero(~is_test),
+        test_pairs=np.flatnonzero(is_test),
+        train_demos=np.flatnonzero(~is_test[demo_pair]),
+        test_demos=np.flatnonzero(is_test[demo_pair]),
     )
     return data, dtw
 
@@ -114,13 +116,13 @@ def test_config_refuses_bad_values():
     assert isinstance(DMEEncoder(encoder_config(pc_dim=10, lang_dim=5, activation="tanh")).pc_layer[1], torch.nn.Tanh)
 
 
-
 @pytest.mark.parametrize("name", ACTIVATIONS)
 def test_every_activation_the_config_allows_builds_its_layer(name):
     """The schema's ACTIVATIONS is the one list of names; the encoder has a layer for each, and no other."""
     assert set(ACTIVATION_LAYERS) == set(ACTIVATIONS)
     layer = DMEEncoder(encoder_config(pc_dim=10, lang_dim=5, activation=name)).pc_layer[1]
     assert isinstance(layer, ACTIVATION_LAYERS[name])
+
 
 def test_trajectory_normalisation_leaves_the_gripper_as_is():
     rng = np.random.default_rng(1)
@@ -146,13 +148,26 @@ def test_gradients_reach_both_networks():
     bow = torch.as_tensor(data.bow[c.pair_idx])
     traj = torch.as_tensor(data.traj15[c.demo_idx])
     rows, cols = pos[:, 0], pos[:, 1]
-    loss = hinge_loss(model.embed_pairs(pc[rows], bow[rows]), model.embed_trajs(traj), rows, cols,
-                      torch.as_tensor(c.dissimilar), torch.as_tensor(c.delta))
+    loss = hinge_loss(
+        model.embed_pairs(pc[rows], bow[rows]),
+        model.embed_trajs(traj),
+        rows,
+        cols,
+        torch.as_tensor(c.dissimilar),
+        torch.as_tensor(c.delta),
+    )
     assert loss > 0  # an untrained model violates the margins of 14+
     loss.backward()
     for name, p in model.named_parameters():
         assert p.grad is not None and p.grad.abs().sum() > 0, name
-    assert {n.split(".")[0] for n, _ in model.named_parameters()} == {"pc_layer", "lang_layer", "pair_layer", "pair_out", "traj_layers", "traj_out"}
+    assert {n.split(".")[0] for n, _ in model.named_parameters()} == {
+        "pc_layer",
+        "lang_layer",
+        "pair_layer",
+        "pair_out",
+        "traj_layers",
+        "traj_out",
+    }
 
 
 # --------------------------------------------------------------------------- constraints (Eq. 4-2)
@@ -160,14 +175,16 @@ def test_gradients_reach_both_networks():
 
 def test_optimal_demo_and_thresholds():
     # pair 0: demos 0, 1, 2 (demo 1 is the medoid); pair 1: demo 3 only; pair 2: demos 4, 5 (test)
-    dtw = np.array([
-        [0, 2, 6, 7.99, 8, 30],
-        [2, 0, 3, 10, 10.01, 30],
-        [6, 3, 0, 20, 9, 30],
-        [7.99, 10, 20, 0, 12, 30],
-        [8, 10.01, 9, 12, 0, 1],
-        [30, 30, 30, 30, 1, 0],
-    ])
+    dtw = np.array(
+        [
+            [0, 2, 6, 7.99, 8, 30],
+            [2, 0, 3, 10, 10.01, 30],
+            [6, 3, 0, 20, 9, 30],
+            [7.99, 10, 20, 0, 12, 30],
+            [8, 10.01, 9, 12, 0, 1],
+            [30, 30, 30, 30, 1, 0],
+        ]
+    )
     demo_pair = np.array([0, 0, 0, 1, 2, 2])
     assert optimal_demos(dtw, demo_pair, np.array([0, 1, 2])).tolist() == [1, 3, 4]
     assert optimal_demos(dtw, demo_pair, np.array([2]), demo_idx=np.array([5])).tolist() == [5]
@@ -237,11 +254,14 @@ def test_most_violating_follows_equation_4_3():
     pair_emb, traj_emb, rows, cols, dissimilar, delta = _hand_case(10.0)
     sims = pair_emb @ traj_emb.T
     assert most_violating(sims, delta[cols], dissimilar[rows], 0.2).tolist() == [1]
-    assert hinge_loss(pair_emb, traj_emb, rows, cols, dissimilar, delta, negatives="most_violating").item() == pytest.approx(11 + 4 - 10)
+    assert hinge_loss(
+        pair_emb, traj_emb, rows, cols, dissimilar, delta, negatives="most_violating"
+    ).item() == pytest.approx(11 + 4 - 10)
     # a larger loss scale makes the far demo 2 the most violating: 4 + 11 = 15 < 1 + 20 = 21
     assert most_violating(sims, delta[cols], dissimilar[rows], 1.0).tolist() == [2]
-    assert hinge_loss(pair_emb, traj_emb, rows, cols, dissimilar, delta, negatives="most_violating",
-                      margin_scale=1.0).item() == pytest.approx(20 + 1 - 10)
+    assert hinge_loss(
+        pair_emb, traj_emb, rows, cols, dissimilar, delta, negatives="most_violating", margin_scale=1.0
+    ).item() == pytest.approx(20 + 1 - 10)
     # the highest-similarity demo is not picked when it is not dissimilar
     assert most_violating(sims, delta[cols], torch.tensor([[False, False, True]]), 0.2).tolist() == [2]
 
@@ -284,7 +304,9 @@ def test_constraints_satisfied_counts_every_triple():
 def test_encoder_data_from_processed_tables():
     pairs = pd.DataFrame({"split": ["train", "test", "train"]})
     demos = pd.DataFrame({"pair_id": [0, 0, 1, 2], "split": ["train", "train", "test", "train"]})
-    ds = SimpleNamespace(pairs=pairs, demos=demos, pc_grid=np.zeros((3, 8)), bow=np.zeros((3, 4)), traj15=np.zeros((4, 15, 10)))
+    ds = SimpleNamespace(
+        pairs=pairs, demos=demos, pc_grid=np.zeros((3, 8)), bow=np.zeros((3, 4)), traj15=np.zeros((4, 15, 10))
+    )
     data = EncoderData.from_processed(ds)
     assert data.train_pairs.tolist() == [0, 2] and data.test_pairs.tolist() == [1]
     assert data.train_demos.tolist() == [0, 1, 3] and data.test_demos.tolist() == [2]
@@ -298,8 +320,15 @@ def test_training_raises_the_share_of_satisfied_constraints(one_thread):
     torch.manual_seed(0)
     model = DMEEncoder(small_config(data))
     logged = []
-    out = train_encoder(model, data, dtw, encoder_training(iterations=300, batch_size=64, lr=3e-3, eval_every=100),
-                        seed=0, progress=False, log_fn=lambda metrics, step: logged.append((step, metrics)))
+    out = train_encoder(
+        model,
+        data,
+        dtw,
+        encoder_training(iterations=300, batch_size=64, lr=3e-3, eval_every=100),
+        seed=0,
+        progress=False,
+        log_fn=lambda metrics, step: logged.append((step, metrics)),
+    )
     assert [s for s, _ in logged] == [0, 100, 200, 300]
     assert set(logged[0][1]) == {"train/loss", "train/constraints_satisfied", "test/loss", "test/constraints_satisfied"}
     before, after = logged[0][1], out["metrics"]
@@ -314,8 +343,14 @@ def test_most_violating_training_also_learns(one_thread):
     data, dtw = toy_dataset(seed=1)
     torch.manual_seed(1)
     model = DMEEncoder(small_config(data))
-    out = train_encoder(model, data, dtw, encoder_training(iterations=300, batch_size=64, lr=3e-3, eval_every=0,
-                                                           negatives="most_violating"), seed=0, progress=False)
+    out = train_encoder(
+        model,
+        data,
+        dtw,
+        encoder_training(iterations=300, batch_size=64, lr=3e-3, eval_every=0, negatives="most_violating"),
+        seed=0,
+        progress=False,
+    )
     first, last = out["history"][0], out["history"][-1]
     assert [h["step"] for h in out["history"]] == [0, 300]
     assert last["train/constraints_satisfied"] > first["train/constraints_satisfied"] + 0.4
@@ -356,8 +391,14 @@ def test_resume_from_checkpoint_equals_uninterrupted_run(tmp_path, one_thread):
 
     # a checkpoint from other settings is refused, naming the setting
     with pytest.raises(ConfigError, match="negatives"):
-        train_encoder(DMEEncoder(config), data, dtw, dataclasses.replace(settings, negatives="most_violating"),
-                      checkpoint_path=ckpt, **kw)
+        train_encoder(
+            DMEEncoder(config),
+            data,
+            dtw,
+            dataclasses.replace(settings, negatives="most_violating"),
+            checkpoint_path=ckpt,
+            **kw,
+        )
 
 
 def test_train_encoder_refuses_data_without_a_training_sample():

@@ -19,11 +19,10 @@ from trajsynth.evaluation.statistics import mean_ci, paired_difference_ci
 from trajsynth.metrics import dtw_mt, dtw_mt_matrix
 from trajsynth.metrics.interaction import gripper_agreement, interaction_error, interaction_index
 
-
 from .helpers.fold_data import line, tiny_dataset, tiny_settings
 
-
 # ----------------------------------------------------------------------------- interaction metric
+
 
 def test_interaction_pose_is_the_waypoint_closest_to_the_part():
     a = line([0.3, 0, 0], [-0.1, 0, 0], T=5)  # passes x = 0.0 at index 3
@@ -51,6 +50,7 @@ def test_gripper_agreement_by_hand():
 
 
 # ----------------------------------------------------------------------------- floors and ceilings
+
 
 def test_stand_still_of_a_straight_line_holds_its_first_waypoint():
     a = line([0, 0, 0], [0.2, 0, 0])
@@ -127,6 +127,7 @@ def test_score_method_long_table_keeps_pair_ids_and_names():
 
 # ----------------------------------------------------------------------------- groups and folds
 
+
 def test_export_groups_rule():
     rng = np.random.default_rng(0)
     base = rng.random((6, 50))
@@ -161,6 +162,7 @@ def test_too_few_groups_is_refused():
 
 # ----------------------------------------------------------------------------- intervals
 
+
 def test_bootstrap_interval_covers_the_true_mean_about_95_percent():
     rng = np.random.default_rng(0)
     trials = 300
@@ -182,13 +184,19 @@ def test_mean_ci_ignores_nan_and_paired_difference_pairs():
 
 # ----------------------------------------------------------------------------- headline table
 
+
 def _scores():
     rows = []
     for fold in (0, 1):
         for pair in range(10):
             pid = fold * 10 + pair
-            for method, v in (("dme_nn", 10.0), ("knn_medoid", 8.0 + pair % 2), ("raw_feature_nn", 12.0),
-                              ("rnn_mdn_full", 7.0), ("stand_still", 15.0)):
+            for method, v in (
+                ("dme_nn", 10.0),
+                ("knn_medoid", 8.0 + pair % 2),
+                ("raw_feature_nn", 12.0),
+                ("rnn_mdn_full", 7.0),
+                ("stand_still", 15.0),
+            ):
                 rows.append((fold, pid, method, "fair", "dtw_mt", v))
                 rows.append((fold, pid, method, "fair", "accuracy", float(v < 10)))
     return pd.DataFrame(rows, columns=["fold", "pair_id", "method", "protocol", "metric", "value"])
@@ -214,6 +222,7 @@ def test_headline_table_means_counts_and_paired_difference():
 
 # ----------------------------------------------------------------------------- the fair protocol
 
+
 def test_fair_protocol_never_reads_the_test_trajectories():
     """The test pairs' demonstrations replaced by NaN: every fair answer is generated and is
     exactly what it was with the real demonstrations (they never entered)."""
@@ -235,9 +244,24 @@ def test_fair_protocol_never_reads_the_test_trajectories():
     for data, d in ((ds, dtw), (blind, blind_dtw)):
         fitted = fit_fold(data, d, split, s)
         answers.append(fair_answers(data, d, fitted, split, split.test_pairs, s)[1])
-    assert set(answers[0]) == {"stand_still", "nn_replay", "dme_nn", "knn_medoid", "raw_feature_nn", "raw_pool_mbr",
-                               "chance", "rnn_mdn_none", "rnn_mdn_full", "rnn_mdn_none_mbr", "rnn_mdn_full_mbr", "rnn_mdn_none_rstart_rmbr", "rnn_mdn_full_rstart_rmbr",
-                               "rnn_mdn_guided", "rnn_mdn_guided_mbr", "rnn_mdn_guided_rstart_rmbr"}
+    assert set(answers[0]) == {
+        "stand_still",
+        "nn_replay",
+        "dme_nn",
+        "knn_medoid",
+        "raw_feature_nn",
+        "raw_pool_mbr",
+        "chance",
+        "rnn_mdn_none",
+        "rnn_mdn_full",
+        "rnn_mdn_none_mbr",
+        "rnn_mdn_full_mbr",
+        "rnn_mdn_none_rstart_rmbr",
+        "rnn_mdn_full_rstart_rmbr",
+        "rnn_mdn_guided",
+        "rnn_mdn_guided_mbr",
+        "rnn_mdn_guided_rstart_rmbr",
+    }
     for name, a in answers[1].items():
         assert np.isfinite(a).all(), name
         assert np.array_equal(a, answers[0][name]), name
@@ -259,22 +283,46 @@ def test_run_fold_scores_every_method_under_both_protocols():
 
     crossval.answers = recording_answers
     try:
-        res = run_fold(ds, dtw_mt_matrix(list(ds.traj15), progress=False), split, tiny_settings(ds),
-                       log=lambda metrics, step: logged.append(set(metrics)))
+        res = run_fold(
+            ds,
+            dtw_mt_matrix(list(ds.traj15), progress=False),
+            split,
+            tiny_settings(ds),
+            log=lambda metrics, step: logged.append(set(metrics)),
+        )
     finally:
         crossval.answers = real_answers
     # validation, test (fair) and test (thesis) answers each draw from their own seed
     assert seeds == [("fair", 0), ("fair", 1000), ("thesis", 2000)]
     logged_keys = set().union(*logged)
-    assert any(k.startswith("encoder/") for k in logged_keys) and any(k.startswith("rnn_mdn_full/") for k in logged_keys)
+    assert any(k.startswith("encoder/") for k in logged_keys) and any(
+        k.startswith("rnn_mdn_full/") for k in logged_keys
+    )
     sc = res.scores
     assert list(sc.columns) == ["fold", "pair_id", "method", "protocol", "metric", "value"]
     assert list(res.val_scores.columns) == list(sc.columns) and set(res.val_scores.fold) == {3}
     assert set(sc.protocol) == {"fair", "thesis"} and set(sc.fold) == {3}
     assert set(sc.pair_id) == set(split.test_pairs)
-    expected = {"stand_still", "nn_replay", "dme_nn", "knn_medoid", "raw_feature_nn", "raw_pool_mbr", "chance",
-                "oracle_retrieval", "same_pair", "rnn_mdn_none", "rnn_mdn_full", "rnn_mdn_none_mbr", "rnn_mdn_full_mbr", "rnn_mdn_none_rstart_rmbr", "rnn_mdn_full_rstart_rmbr",
-                               "rnn_mdn_guided", "rnn_mdn_guided_mbr", "rnn_mdn_guided_rstart_rmbr"}
+    expected = {
+        "stand_still",
+        "nn_replay",
+        "dme_nn",
+        "knn_medoid",
+        "raw_feature_nn",
+        "raw_pool_mbr",
+        "chance",
+        "oracle_retrieval",
+        "same_pair",
+        "rnn_mdn_none",
+        "rnn_mdn_full",
+        "rnn_mdn_none_mbr",
+        "rnn_mdn_full_mbr",
+        "rnn_mdn_none_rstart_rmbr",
+        "rnn_mdn_full_rstart_rmbr",
+        "rnn_mdn_guided",
+        "rnn_mdn_guided_mbr",
+        "rnn_mdn_guided_rstart_rmbr",
+    }
     assert set(sc.method) == expected
     dtw = sc[sc.metric == "dtw_mt"].pivot_table(index="method", columns="protocol", values="value")
     # the oracle is the best any retrieval can do; the retrieval rows ignore the protocol
@@ -283,8 +331,18 @@ def test_run_fold_scores_every_method_under_both_protocols():
     # fair: replaying the neighbour from its own start is the neighbour
     assert dtw.loc["nn_replay", "fair"] == pytest.approx(dtw.loc["dme_nn", "fair"])
     assert set(res.val_scores.pair_id) == set(split.val_pairs)
-    assert set(res.choices) == {"dme", "rnn_mdn_none", "rnn_mdn_full", "rnn_mdn_none_mbr", "rnn_mdn_full_mbr", "rnn_mdn_none_rstart_rmbr", "rnn_mdn_full_rstart_rmbr",
-                               "rnn_mdn_guided", "rnn_mdn_guided_mbr", "rnn_mdn_guided_rstart_rmbr"}
+    assert set(res.choices) == {
+        "dme",
+        "rnn_mdn_none",
+        "rnn_mdn_full",
+        "rnn_mdn_none_mbr",
+        "rnn_mdn_full_mbr",
+        "rnn_mdn_none_rstart_rmbr",
+        "rnn_mdn_full_rstart_rmbr",
+        "rnn_mdn_guided",
+        "rnn_mdn_guided_mbr",
+        "rnn_mdn_guided_rstart_rmbr",
+    }
     assert set(res.choices["dme"]) == {"encoder_best_step", "encoder_val_nn_dtw_mt"}
     for model in ("rnn_mdn_none_mbr", "rnn_mdn_full_rstart_rmbr"):  # a decoding's bias is chosen on validation too
         c = res.choices[model]
@@ -296,8 +354,10 @@ def test_run_fold_scores_every_method_under_both_protocols():
         assert c["bias"] in (0.0, 1.0) and 1 <= c["best_epoch"] <= c["epochs_run"] <= 3
         assert np.isfinite(c["val_loss"]) and set(c["val_dtw_mt_by_bias"]) == {0.0, 1.0}
         assert c["val_dtw_mt_by_bias"][c["bias"]] == min(c["val_dtw_mt_by_bias"].values())
-    assert set(sc.method) - {"oracle_retrieval", "same_pair"} == set(res.val_scores.method) - {"oracle_retrieval",
-                                                                                               "same_pair"}
+    assert set(sc.method) - {"oracle_retrieval", "same_pair"} == set(res.val_scores.method) - {
+        "oracle_retrieval",
+        "same_pair",
+    }
     assert set(res.val_scores.protocol) == {"fair"}
     assert any(k.startswith("rnn_mdn_none/") for k in logged_keys)
 
@@ -314,5 +374,10 @@ def test_difficulty_of_a_dataset_whose_inputs_give_the_family_away():
     # demonstrations of one pair are noisy copies of one line: far closer than two pairs' (mostly other kinds)
     assert 0 < d["spread_ratio_m"] < 0.5
     ds.pairs["family"] = ""
-    assert set(difficulty(ds)) == {"within_pair_m", "between_pairs_m", "within_pair_deg", "between_pairs_deg",
-                                   "spread_ratio_m"}
+    assert set(difficulty(ds)) == {
+        "within_pair_m",
+        "between_pairs_m",
+        "within_pair_deg",
+        "between_pairs_deg",
+        "spread_ratio_m",
+    }

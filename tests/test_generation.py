@@ -16,8 +16,8 @@ import pytest
 
 from trajsynth.data.raw_reader import parse_demonstration, read_point_cloud
 
-from .helpers.project import VENV_BIN, run_in
 from .helpers.browser import chromium, coloured_share, open_page, screenshot
+from .helpers.project import VENV_BIN, run_in
 
 INSTRUCTION_EXTRA = " zzqx"  # a word no vocabulary has: the CLI must warn and go on
 
@@ -38,16 +38,22 @@ test_pair.__test__ = False  # a helper, not a test
 
 def generate_cli(root, *overrides, script: bool = False, check: bool = True):
     cmd = [str(VENV_BIN / "trajsynth-generate")] if script else ["python", "src/generate.py"]
-    return run_in(root, *cmd, f"paths.root={root}", f"tracking.uri={store(root)}", *overrides, check=check,
-                  timeout=300)
+    return run_in(root, *cmd, f"paths.root={root}", f"tracking.uri={store(root)}", *overrides, check=check, timeout=300)
 
 
 @pytest.fixture(scope="module")
 def generated(tiny_pipeline):
     cloud, instruction = test_pair(tiny_pipeline)
-    proc = generate_cli(tiny_pipeline, f"generate.point_cloud={cloud}",
-                        f"generate.instruction='{instruction}{INSTRUCTION_EXTRA}'", "generate.n_samples=3",
-                        "seed=7", "threads=1", "generate.out=generated", script=True)
+    proc = generate_cli(
+        tiny_pipeline,
+        f"generate.point_cloud={cloud}",
+        f"generate.instruction='{instruction}{INSTRUCTION_EXTRA}'",
+        "generate.n_samples=3",
+        "seed=7",
+        "threads=1",
+        "generate.out=generated",
+        script=True,
+    )
     return tiny_pipeline / "generated", proc, cloud, instruction
 
 
@@ -72,8 +78,10 @@ def test_package_registered_a_version_with_its_card(tiny_pipeline, tmp_path):
 
 def test_generate_writes_every_output_and_reads_back(generated):
     out, proc, _, _ = generated
-    assert f"warning: instruction: words not in the model's vocabulary, ignored: {INSTRUCTION_EXTRA.strip()}" \
+    assert (
+        f"warning: instruction: words not in the model's vocabulary, ignored: {INSTRUCTION_EXTRA.strip()}"
         in proc.stderr
+    )
     doc = json.loads((out / "trajectories.json").read_text())
     assert len(doc["trajectories"]) == 3 and doc["seed"] == 7
     for i, t in enumerate(doc["trajectories"]):
@@ -94,33 +102,39 @@ def test_the_mlflow_model_gives_the_cli_trajectories(tiny_pipeline, generated, o
     mlflow.set_tracking_uri(store(tiny_pipeline))
     mlflow.set_registry_uri(store(tiny_pipeline))
     model = mlflow.pyfunc.load_model(reg["model_uri"])
-    request = pd.DataFrame([{"point_cloud": read_point_cloud(cloud)[:, :3].tolist(),
-                             "instruction": instruction + INSTRUCTION_EXTRA}])
+    request = pd.DataFrame(
+        [{"point_cloud": read_point_cloud(cloud)[:, :3].tolist(), "instruction": instruction + INSTRUCTION_EXTRA}]
+    )
     answer = model.predict(request, params={"n_samples": 3, "seed": 7})
     cli = json.loads((out / "trajectories.json").read_text())["trajectories"]
     assert answer.to_dict(orient="records") == cli
 
 
-@pytest.mark.parametrize("case, message", [
-    ("missing", "no_such_cloud.csv"),
-    ("empty", "empty.csv: no points"),
-    ("nan", "nan.csv:2: non-finite number"),
-    ("unknown_words", "no word is in the model's vocabulary"),
-    ("too_many", "n_samples: 101 is outside 1..100"),
-    ("bad_model", "decoder.pt: does not load"),
-    ("no_model", "neither a model bundle nor an MLflow model"),
-])
+@pytest.mark.parametrize(
+    "case, message",
+    [
+        ("missing", "no_such_cloud.csv"),
+        ("empty", "empty.csv: no points"),
+        ("nan", "nan.csv:2: non-finite number"),
+        ("unknown_words", "no word is in the model's vocabulary"),
+        ("too_many", "n_samples: 101 is outside 1..100"),
+        ("bad_model", "decoder.pt: does not load"),
+        ("no_model", "neither a model bundle nor an MLflow model"),
+    ],
+)
 def test_bad_input_is_one_line_and_exit_status_2(tiny_pipeline, tmp_path, case, message):
     cloud, instruction = test_pair(tiny_pipeline)
     (tmp_path / "empty.csv").write_text("")
     (tmp_path / "nan.csv").write_text("0.1,0.2,0.3\n0.1,nan,0.3\n")
-    args = {"missing": [f"generate.point_cloud={tmp_path / 'no_such_cloud.csv'}"],
-            "empty": [f"generate.point_cloud={tmp_path / 'empty.csv'}"],
-            "nan": [f"generate.point_cloud={tmp_path / 'nan.csv'}"],
-            "unknown_words": ["generate.instruction='zzqx wibble'"],
-            "too_many": ["generate.n_samples=101"],
-            "bad_model": [f"generate.model={tmp_path / 'bundle'}"],
-            "no_model": [f"generate.model={tmp_path}"]}[case]
+    args = {
+        "missing": [f"generate.point_cloud={tmp_path / 'no_such_cloud.csv'}"],
+        "empty": [f"generate.point_cloud={tmp_path / 'empty.csv'}"],
+        "nan": [f"generate.point_cloud={tmp_path / 'nan.csv'}"],
+        "unknown_words": ["generate.instruction='zzqx wibble'"],
+        "too_many": ["generate.n_samples=101"],
+        "bad_model": [f"generate.model={tmp_path / 'bundle'}"],
+        "no_model": [f"generate.model={tmp_path}"],
+    }[case]
     shutil.copytree(tiny_pipeline / "models" / "bundle", tmp_path / "bundle")
     (tmp_path / "bundle" / "decoder.pt").write_bytes(b"\x80\x02 truncated")
     base = [f"generate.point_cloud={cloud}", f"generate.instruction='{instruction}'", f"generate.out={tmp_path / 'o'}"]
@@ -134,9 +148,15 @@ def test_bad_input_is_one_line_and_exit_status_2(tiny_pipeline, tmp_path, case, 
 def test_generate_reads_a_runs_uri(tiny_pipeline, tmp_path):
     cloud, instruction = test_pair(tiny_pipeline)
     reg = json.loads((tiny_pipeline / "reports" / "registered_model.json").read_text())
-    generate_cli(tiny_pipeline, f"generate.model={reg['run_uri']}", f"generate.point_cloud={cloud}",
-                 f"generate.instruction='{instruction}'", "generate.n_samples=1", "generate.figures=false",
-                 f"generate.out={tmp_path / 'o'}")
+    generate_cli(
+        tiny_pipeline,
+        f"generate.model={reg['run_uri']}",
+        f"generate.point_cloud={cloud}",
+        f"generate.instruction='{instruction}'",
+        "generate.n_samples=1",
+        "generate.figures=false",
+        f"generate.out={tmp_path / 'o'}",
+    )
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == ["trajectories.json", "trajectory_0"]
 
 
@@ -149,19 +169,30 @@ def test_the_served_model_answers_and_refuses_with_4xx(tiny_pipeline, generated)
     reg = json.loads((tiny_pipeline / "reports" / "registered_model.json").read_text())
     points = read_point_cloud(cloud)[:, :3].tolist()
     with served(reg["model_uri"], store(tiny_pipeline), log=tiny_pipeline / "serve.log") as url:
-        ok = requests.post(f"{url}/invocations", timeout=300, json={
-            "dataframe_records": [{"point_cloud": points, "instruction": instruction}], "params": {"n_samples": 2}})
+        ok = requests.post(
+            f"{url}/invocations",
+            timeout=300,
+            json={
+                "dataframe_records": [{"point_cloud": points, "instruction": instruction}],
+                "params": {"n_samples": 2},
+            },
+        )
         assert ok.status_code == 200, ok.text[:500]
         predictions = ok.json()["predictions"]
         assert [p["sample"] for p in predictions] == [0, 1] and len(predictions[0]["waypoints"]) == 25
-        bad = {"no instruction": {"dataframe_records": [{"point_cloud": points}]},
-               "too many": {"dataframe_records": [{"point_cloud": points, "instruction": instruction}],
-                            "params": {"n_samples": 1000}},
-               "wrong type": {"dataframe_records": [{"point_cloud": "abc", "instruction": instruction}]},
-               "ragged cloud": {"dataframe_records": [{"point_cloud": [[0.0, 0.1, 0.2], [0.3, 0.4]],
-                                                       "instruction": instruction}]},
-               "NaN cloud": {"dataframe_records": [{"point_cloud": [[0.0, 0.1, None]], "instruction": instruction}]},
-               "empty cloud": {"dataframe_records": [{"point_cloud": [], "instruction": instruction}]}}
+        bad = {
+            "no instruction": {"dataframe_records": [{"point_cloud": points}]},
+            "too many": {
+                "dataframe_records": [{"point_cloud": points, "instruction": instruction}],
+                "params": {"n_samples": 1000},
+            },
+            "wrong type": {"dataframe_records": [{"point_cloud": "abc", "instruction": instruction}]},
+            "ragged cloud": {
+                "dataframe_records": [{"point_cloud": [[0.0, 0.1, 0.2], [0.3, 0.4]], "instruction": instruction}]
+            },
+            "NaN cloud": {"dataframe_records": [{"point_cloud": [[0.0, 0.1, None]], "instruction": instruction}]},
+            "empty cloud": {"dataframe_records": [{"point_cloud": [], "instruction": instruction}]},
+        }
         for name, body in bad.items():
             r = requests.post(f"{url}/invocations", json=body, timeout=60)
             assert 400 <= r.status_code < 500, (name, r.status_code, r.text[:300])
@@ -181,8 +212,7 @@ def test_pages_render_in_headless_chromium(tiny_pipeline, generated, tmp_path):
         assert coloured_share(screenshot(driver, tmp_path / "view.png")) > 0.002  # the lines were drawn
         errors = open_page(driver, tiny_pipeline / "reports" / "report.html")
         assert errors == []
-        images = driver.execute_script(
-            "return Array.from(document.images).map(i => [i.complete, i.naturalWidth])")
+        images = driver.execute_script("return Array.from(document.images).map(i => [i.complete, i.naturalWidth])")
         assert images and all(done and width > 0 for done, width in images)
         text = driver.find_element("tag name", "body").text
         assert "Table 5-3" in text

@@ -83,8 +83,9 @@ def test_bundle_round_trip_generates_the_same(made, tmp_path):
     again = ModelBundle.load(tmp_path / "b")
     assert (tmp_path / "b" / "MODEL_CARD.md").read_text() == "# card\n"
     q = point_cloud_query(cloud, instruction, bundle.grid, bundle.vocabulary)
-    np.testing.assert_array_equal(generate(bundle, q, n_samples=2, seed=1).trajectories,
-                                  generate(again, q, n_samples=2, seed=1).trajectories)
+    np.testing.assert_array_equal(
+        generate(bundle, q, n_samples=2, seed=1).trajectories, generate(again, q, n_samples=2, seed=1).trajectories
+    )
 
 
 def test_outputs_read_back_through_the_raw_reader(made, tmp_path):
@@ -113,11 +114,14 @@ def test_unknown_words_warn_and_no_known_word_is_refused(made):
         instruction_bow("push", [])
 
 
-@pytest.mark.parametrize("text, message", [
-    ("", "no points"),
-    ("0.1,0.2,0.3\n0.1,nan,0.3\n", r"cloud.csv:2: non-finite number"),
-    ("0.1,0.2\n", "need at least x,y,z"),
-])
+@pytest.mark.parametrize(
+    "text, message",
+    [
+        ("", "no points"),
+        ("0.1,0.2,0.3\n0.1,nan,0.3\n", r"cloud.csv:2: non-finite number"),
+        ("0.1,0.2\n", "need at least x,y,z"),
+    ],
+)
 def test_bad_point_cloud_files_name_the_file(made, tmp_path, text, message):
     bundle, *_ = made
     f = tmp_path / "cloud.csv"

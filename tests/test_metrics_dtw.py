@@ -470,7 +470,10 @@ def with_quaternion(row: int, quat, n: int = 6) -> np.ndarray:
         (with_gripper(0, [0, 0, 0]), r"trajectory b: waypoint 0 gripper is not one-hot: \[0, 0, 0\]"),
         (with_gripper(1, [0.5, 0.5, 0]), r"trajectory b: waypoint 1 gripper is not one-hot: \[0.5, 0.5, 0\]"),
         (with_gripper(1, [0, 2, 0]), r"trajectory b: waypoint 1 gripper is not one-hot: \[0, 2, 0\]"),
-        (with_quaternion(4, [0, 0, 0, 0]), r"trajectory b: waypoint 4 quaternion has \(near\) zero norm 0: \[0, 0, 0, 0\]"),
+        (
+            with_quaternion(4, [0, 0, 0, 0]),
+            r"trajectory b: waypoint 4 quaternion has \(near\) zero norm 0: \[0, 0, 0, 0\]",
+        ),
         (with_quaternion(2, [1e-13, 0, 0, 0]), r"trajectory b: waypoint 2 quaternion has \(near\) zero norm 1e-13"),
         ([["a"] * 10], r"trajectory b: cannot be read as a float array"),
     ],
@@ -502,7 +505,9 @@ def test_matrix_errors_name_the_set_and_index():
         dtw_mt_matrix(good_traj())
     array = np.stack(trajs[:3])
     array[2, 1, 7] = np.inf
-    with pytest.raises(ValueError, match=r"trajectory 2 \(trajs_a\[2\]\): waypoint 1 has a non-finite value inf in column 7"):
+    with pytest.raises(
+        ValueError, match=r"trajectory 2 \(trajs_a\[2\]\): waypoint 1 has a non-finite value inf in column 7"
+    ):
         dtw_mt_matrix(array)
 
 

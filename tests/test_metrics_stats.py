@@ -159,12 +159,16 @@ def test_trajectory_table_matches_the_single_functions():
     assert len(table) == 4
     for k, traj in enumerate(trajs):
         row = table.iloc[k]
-        np.testing.assert_allclose(row[["pct_open", "pct_close", "pct_hold"]].to_numpy(float), 100 * np.array(gripper_shares(traj)))
+        np.testing.assert_allclose(
+            row[["pct_open", "pct_close", "pct_hold"]].to_numpy(float), 100 * np.array(gripper_shares(traj))
+        )
         assert row["transitions"] == gripper_transitions(traj)
         assert row["translation_m"] == pytest.approx(total_translation(traj))
         assert row["rotation_rad"] == pytest.approx(total_rotation(traj))
         assert row["initial_gripper"] == ("open", "close", "hold")[int(np.argmax(traj[0, :3]))]
-    pd.testing.assert_frame_equal(trajectory_table(np.stack([trajs[2], trajs[2]])), table.iloc[[2, 2]].reset_index(drop=True))
+    pd.testing.assert_frame_equal(
+        trajectory_table(np.stack([trajs[2], trajs[2]])), table.iloc[[2, 2]].reset_index(drop=True)
+    )
 
 
 def test_trajectory_table_names_a_bad_trajectory():

@@ -2,12 +2,11 @@
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 from trajsynth.data.offsets import integrate_offsets, make_sign_continuous, to_offsets
-from hypothesis import given, settings
-from hypothesis import strategies as st
-
 from trajsynth.data.resample import arc_length, densify, resample, resample_arclength, rotation_angles
 
 
@@ -143,8 +142,7 @@ def test_leading_copies_of_the_export_are_not_kept():
 # Derandomized: a fresh draw per CI run found a real bug (below) after three green runs, and a
 # test that fails one run in several blocks every landing without saying more than this one does.
 @settings(max_examples=60, deadline=None, derandomize=True)
-@given(seed=st.integers(0, 10_000), m=st.integers(3, 20), n=st.sampled_from([15, 25]),
-       n_changes=st.integers(0, 3))
+@given(seed=st.integers(0, 10_000), m=st.integers(3, 20), n=st.sampled_from([15, 25]), n_changes=st.integers(0, 3))
 def test_property_no_repeated_waypoint_and_gripper_changes_kept(seed, m, n, n_changes):
     check_resampling(seed, m, n, n_changes)
 

@@ -20,9 +20,23 @@ PROFILES = [None, *profile_names()]
 # Not tracked as params: where things are (paths), where runs are recorded (tracking), which stage
 # this is, and the data source's location, checksums and name, set by the data group file that
 # each stage declares as a dependency (conf/data/*.yaml).
-UNTRACKED = ("paths", "tracking", "stage", "ablation", "sweep_summary", "generate", "data.source", "data.url",
-             "data.sha256", "data.path", "data.file_sha256", "data.dme_repo", "data.dme_commit", "data.dme_dir",
-             "data.dme_base_url")
+UNTRACKED = (
+    "paths",
+    "tracking",
+    "stage",
+    "ablation",
+    "sweep_summary",
+    "generate",
+    "data.source",
+    "data.url",
+    "data.sha256",
+    "data.path",
+    "data.file_sha256",
+    "data.dme_repo",
+    "data.dme_commit",
+    "data.dme_dir",
+    "data.dme_base_url",
+)
 
 
 def untracked(key: str) -> bool:
@@ -113,7 +127,9 @@ def test_params_yaml_holds_every_value_a_stage_composes(dvc_file, name, stage):
     for key, value in leaves(cfg):
         if untracked(key):
             continue
-        assert key.split(".")[0] in params and lookup(params, key) == value, f"{name}: {key}={value!r} not from params.yaml"
+        assert key.split(".")[0] in params and lookup(params, key) == value, (
+            f"{name}: {key}={value!r} not from params.yaml"
+        )
 
 
 def test_a_profile_written_into_params_changes_only_values_and_keeps_comments(tmp_path):

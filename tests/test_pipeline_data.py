@@ -7,8 +7,8 @@ import yaml
 
 from trajsynth.data.processed import ProcessedDataset
 
-from .helpers.project import DME_EXPORT_DIR, needs_real_data, run_in
 from .helpers.dme_export import fabricate_export, sha256_override
+from .helpers.project import DME_EXPORT_DIR, needs_real_data, run_in
 
 
 def test_dvc_repro_preprocess_then_params_change_reruns_exactly_what_changed(project):

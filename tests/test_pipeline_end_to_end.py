@@ -17,23 +17,40 @@ STAGE_OUTPUTS = {
     "download": ["data/raw/folds.json"],
     "preprocess": ["data/processed/arrays.npz", "reports/metrics/data_card.json"],
     "dtw_matrix": ["data/dtw/dtw_mt.npz"],
-    "train_encoder": ["models/encoder/encoder.pt", "reports/metrics/encoder.json",
-                      "reports/plots/encoder_curves.json", "reports/figures/encoder/curves.png"],
+    "train_encoder": [
+        "models/encoder/encoder.pt",
+        "reports/metrics/encoder.json",
+        "reports/plots/encoder_curves.json",
+        "reports/figures/encoder/curves.png",
+    ],
     "export_contexts": ["data/contexts/pairs.parquet", "data/contexts/demos.parquet"],
     "tsne": ["reports/figures/tsne/tsne.png", "reports/figures/tsne/tsne.csv", "reports/plots/tsne.json"],
-    "train_decoder": ["models/decoder/full.pt", "models/decoder/none.pt", "reports/metrics/decoder.json",
-                      "reports/tables/decoder/table_5_3.csv", "reports/figures/decoder/synthesis.png",
-                      "reports/plots/decoder_curves.json"],
+    "train_decoder": [
+        "models/decoder/full.pt",
+        "models/decoder/none.pt",
+        "reports/metrics/decoder.json",
+        "reports/tables/decoder/table_5_3.csv",
+        "reports/figures/decoder/synthesis.png",
+        "reports/plots/decoder_curves.json",
+    ],
     "ablations": ["reports/ablations.csv", "reports/metrics/ablations.json"],
     "report": ["reports/report.md", "reports/report.html", "reports/summary.json"],
-    "package": ["models/bundle/bundle.json", "models/bundle/MODEL_CARD.md", "reports/model_card.md",
-                "reports/registered_model.json"],
+    "package": [
+        "models/bundle/bundle.json",
+        "models/bundle/MODEL_CARD.md",
+        "reports/model_card.md",
+        "reports/registered_model.json",
+    ],
 }
 
 
 def test_every_stage_wrote_its_outputs(tiny_pipeline):
-    missing = [f"{stage}: {p}" for stage, paths in STAGE_OUTPUTS.items() for p in [*paths, f"reports/runs/{stage}.json"]
-               if not (tiny_pipeline / p).exists()]
+    missing = [
+        f"{stage}: {p}"
+        for stage, paths in STAGE_OUTPUTS.items()
+        for p in [*paths, f"reports/runs/{stage}.json"]
+        if not (tiny_pipeline / p).exists()
+    ]
     assert not missing, missing
     assert "didn't change" not in (tiny_pipeline / "repro.log").read_text().split("Running stage 'download'")[0]
 
@@ -58,14 +75,22 @@ def _recorded_run(root, stage: str) -> str:
 def test_report_names_the_run_ids_it_used_and_sets_thesis_figures_beside_ours(tiny_pipeline):
     md = (tiny_pipeline / "reports" / "report.md").read_text()
     client = MlflowClient(f"sqlite:///{tiny_pipeline}/mlflow.db")
-    for stage in ("download", "preprocess", "dtw_matrix", "train_encoder", "export_contexts", "tsne", "train_decoder",
-                  "ablations"):
+    for stage in (
+        "download",
+        "preprocess",
+        "dtw_matrix",
+        "train_encoder",
+        "export_contexts",
+        "tsne",
+        "train_decoder",
+        "ablations",
+    ):
         run = client.get_run(_recorded_run(tiny_pipeline, stage))  # the run that wrote the stage's outputs
         assert run.data.tags["stage"] == stage and run.info.status == "FINISHED"
         assert run.info.run_id in md, stage
     assert "dtw_mt (thesis)" in md and "Table 5-4" in md and "Ablations" in md
     html = (tiny_pipeline / "reports" / "report.html").read_text()
-    assert "data:image/png;base64," in html and "<img src=\"figures" not in html  # self-contained
+    assert "data:image/png;base64," in html and '<img src="figures' not in html  # self-contained
     for png in (tiny_pipeline / "reports" / "figures" / "report").glob("*.png"):
         assert png.stat().st_size < 400_000, png
 
@@ -113,8 +138,12 @@ def test_report_cites_the_runs_behind_the_outputs_not_newer_ad_hoc_runs(tiny_pip
     run_in(root, "python", "src/preprocess.py", "-m", "seed=1", *redirect)
     client = MlflowClient(f"sqlite:///{root}/mlflow.db")
     exp = client.get_experiment_by_name("trajsynth")
-    newer = [r.info.run_id for r in client.search_runs([exp.experiment_id], "tags.stage = 'preprocess'",
-                                                       order_by=["attributes.start_time DESC"])][:3]
+    newer = [
+        r.info.run_id
+        for r in client.search_runs(
+            [exp.experiment_id], "tags.stage = 'preprocess'", order_by=["attributes.start_time DESC"]
+        )
+    ][:3]
     assert len(newer) == 3 and before not in newer  # the single run, the sweep's parent and its job
     assert _recorded_run(root, "preprocess") == before
     assert json.loads((elsewhere / "reports" / "runs" / "preprocess.json").read_text())["run_id"] in newer
@@ -152,7 +181,9 @@ def test_pushed_results_pull_into_a_fresh_clone_up_to_date(tiny_pipeline, tmp_pa
     fresh = tmp_path / "fresh"
     assert not (fresh / "models").exists() and not (fresh / "data").exists()
     run_in(fresh, "dvc", "pull")
-    assert (fresh / "models" / "decoder" / "full.pt").read_bytes() == (project / "models" / "decoder" / "full.pt").read_bytes()
+    assert (fresh / "models" / "decoder" / "full.pt").read_bytes() == (
+        project / "models" / "decoder" / "full.pt"
+    ).read_bytes()
     status = run_in(fresh, "dvc", "status").stdout
     assert "Data and pipelines are up to date" in status, status
     dry = run_in(fresh, "dvc", "repro", "--dry").stdout

@@ -18,8 +18,8 @@ from scipy.spatial.transform import Rotation
 
 from tests.helpers.params import decoder_config
 from trajsynth.evaluation import crossval, methods
-from trajsynth.evaluation.decoding import Decoding
 from trajsynth.evaluation.baselines import evaluate_retrieval, retrieval_distances
+from trajsynth.evaluation.decoding import Decoding
 from trajsynth.evaluation.headline import COLUMNS, best_retrieval, headline_table, wide
 from trajsynth.evaluation.scoring import METRICS, score_method, score_set
 from trajsynth.evaluation.statistics import mean_ci, paired_difference_ci
@@ -47,12 +47,22 @@ class FakeGenerator:
 
     def generate(self, embedding, start_pose, first_gripper, *, n_samples, bias, seed):
         start_pose, first_gripper = np.asarray(start_pose, float), np.asarray(first_gripper)
-        self.calls.append({"start_pose": start_pose.copy(), "first_gripper": first_gripper.copy(),
-                           "n_samples": n_samples, "bias": bias, "seed": seed, "embedding": np.asarray(embedding)})
+        self.calls.append(
+            {
+                "start_pose": start_pose.copy(),
+                "first_gripper": first_gripper.copy(),
+                "n_samples": n_samples,
+                "bias": bias,
+                "seed": seed,
+                "embedding": np.asarray(embedding),
+            }
+        )
         out = np.zeros((len(start_pose), n_samples, self.steps, 10))
         for i, (pose, g) in enumerate(zip(start_pose, first_gripper)):
             for s in range(n_samples):
-                turned = (Rotation.from_euler("z", 7.5 * (s + 1), degrees=True) * Rotation.from_quat(pose[3:])).as_quat()
+                turned = (
+                    Rotation.from_euler("z", 7.5 * (s + 1), degrees=True) * Rotation.from_quat(pose[3:])
+                ).as_quat()
                 out[i, s, :, int(g)] = 1.0
                 out[i, s, :, 3:6] = pose[:3]
                 out[i, s, :, 6:] = turned
@@ -124,8 +134,14 @@ def test_mean_ci_is_the_seeded_percentile_bootstrap_of_the_mean():
     from scipy.stats import bootstrap
 
     x = np.array([1.0, 2.0, 2.5, 7.0, 9.0, 30.0])  # skewed: percentile and BCa intervals differ
-    want = bootstrap((x,), np.mean, confidence_level=0.95, n_resamples=2000, method="percentile",
-                     random_state=np.random.default_rng(3)).confidence_interval
+    want = bootstrap(
+        (x,),
+        np.mean,
+        confidence_level=0.95,
+        n_resamples=2000,
+        method="percentile",
+        random_state=np.random.default_rng(3),
+    ).confidence_interval
     assert mean_ci(x, seed=3) == (pytest.approx(x.mean()), pytest.approx(want.low), pytest.approx(want.high), 6)
     assert mean_ci(x, seed=3) == mean_ci(x, seed=3) != mean_ci(x, seed=4)
     assert mean_ci(x, n_resamples=500, seed=3)[1] != mean_ci(x, seed=3)[1]
@@ -187,8 +203,12 @@ def test_headline_paired_difference_aligns_pairs_not_rows():
 
 
 def test_headline_rows_keep_first_appearance_order_and_are_reproducible():
-    rows = [(0, p, m, "fair", k, float(p * len(m) % 7)) for m in ("stand_still", "dme_nn", "rnn_mdn_full")
-            for k in ("dtw_mt", "accuracy") for p in range(6)]
+    rows = [
+        (0, p, m, "fair", k, float(p * len(m) % 7))
+        for m in ("stand_still", "dme_nn", "rnn_mdn_full")
+        for k in ("dtw_mt", "accuracy")
+        for p in range(6)
+    ]
     scores = _long(rows)
     t = headline_table(scores, n_resamples=300, seed=2)
     assert t.method.tolist()[:6] == ["stand_still", "stand_still", "dme_nn", "dme_nn", "rnn_mdn_full", "rnn_mdn_full"]
@@ -204,18 +224,30 @@ def test_headline_rows_keep_first_appearance_order_and_are_reproducible():
 
 
 def test_best_retrieval_reads_only_its_protocol_and_dtw_rows():
-    rows = [("dme_nn", "fair", "dtw_mt", 5.0), ("raw_feature_nn", "fair", "dtw_mt", 6.0),
-            ("raw_feature_nn", "fair", "accuracy", 0.1), ("knn_medoid", "thesis", "dtw_mt", 1.0),
-            ("nn_replay", "thesis", "dtw_mt", 2.0), ("oracle_retrieval", "fair", "dtw_mt", 0.5)]
+    rows = [
+        ("dme_nn", "fair", "dtw_mt", 5.0),
+        ("raw_feature_nn", "fair", "dtw_mt", 6.0),
+        ("raw_feature_nn", "fair", "accuracy", 0.1),
+        ("knn_medoid", "thesis", "dtw_mt", 1.0),
+        ("nn_replay", "thesis", "dtw_mt", 2.0),
+        ("oracle_retrieval", "fair", "dtw_mt", 0.5),
+    ]
     t = pd.DataFrame([(m, p, k, v, v, v, 1, 1) for m, p, k, v in rows], columns=COLUMNS)
     assert best_retrieval(t, "fair") == "dme_nn"
     assert best_retrieval(t, "thesis") == "knn_medoid"
 
 
 def test_wide_formats_mean_and_interval_and_sorts_by_dtw():
-    t = pd.DataFrame([("a", "fair", "dtw_mt", 9.0, 8.0, 10.0, 1, 4), ("b", "fair", "dtw_mt", 3.0, np.nan, np.nan, 1, 1),
-                      ("a", "fair", "accuracy", 0.25, 0.0, 0.5, 1, 4), ("b", "fair", "accuracy", 1.0, 1.0, 1.0, 1, 1),
-                      ("c", "thesis", "dtw_mt", 1.0, 1.0, 1.0, 1, 1)], columns=COLUMNS)
+    t = pd.DataFrame(
+        [
+            ("a", "fair", "dtw_mt", 9.0, 8.0, 10.0, 1, 4),
+            ("b", "fair", "dtw_mt", 3.0, np.nan, np.nan, 1, 1),
+            ("a", "fair", "accuracy", 0.25, 0.0, 0.5, 1, 4),
+            ("b", "fair", "accuracy", 1.0, 1.0, 1.0, 1, 1),
+            ("c", "thesis", "dtw_mt", 1.0, 1.0, 1.0, 1, 1),
+        ],
+        columns=COLUMNS,
+    )
     w = wide(t, "fair", metrics=("dtw_mt", "accuracy"))
     assert w.index.tolist() == ["b", "a"] and w.columns.tolist() == ["dtw_mt", "accuracy"]
     assert w.loc["a", "dtw_mt"] == "9.00 [8.00, 10.00]" and w.loc["b", "dtw_mt"] == "3.00"
@@ -231,8 +263,9 @@ def test_raw_feature_nn_is_cosine_not_dot_product():
 
 
 def test_raw_features_normalise_each_half():
-    f = methods.raw_features(np.array([[0.0, 2.0], [0.0, 0.0], [0.0, 0.5]]),
-                             np.array([[3.0, 4.0], [1.0, 0.0], [0.3, 0.4]]))
+    f = methods.raw_features(
+        np.array([[0.0, 2.0], [0.0, 0.0], [0.0, 0.5]]), np.array([[3.0, 4.0], [1.0, 0.0], [0.3, 0.4]])
+    )
     np.testing.assert_allclose(f, [[0.6, 0.8, 0.0, 1.0], [1.0, 0.0, 0.0, 0.0], [0.6, 0.8, 0.0, 1.0]])
     short = np.array([[0.3, 0.0], [0.0, 0.5]])  # training rows shorter than 1 are normalised too
     assert methods.raw_feature_nn(np.array([[1.0, 1.1]]), short).tolist() == [1]
@@ -259,7 +292,9 @@ def test_chance_draws_edges():
 
 
 def test_neighbours_and_medoid_break_ties_towards_the_first():
-    assert methods.neighbours(np.array([[1.0, 0.0]]), np.array([[1.0, 0.0], [1.0, 0.0], [2.0, 0.0]]), 3).tolist() == [[2, 0, 1]]
+    assert methods.neighbours(np.array([[1.0, 0.0]]), np.array([[1.0, 0.0], [1.0, 0.0], [2.0, 0.0]]), 3).tolist() == [
+        [2, 0, 1]
+    ]
     dtw = np.array([[0, 1, 1], [1, 0, 1], [1, 1, 0.0]])  # every candidate equally central
     assert methods.medoid(np.array([[2, 0, 1]]), dtw).tolist() == [2]
     dtw = np.array([[0, 1, 5], [1, 0, 1], [5, 1, 0.0]])  # 1 is the middle one
@@ -326,19 +361,35 @@ def test_gripper_share_difference_pairs_samples_with_their_expert_and_keeps_colu
     experts = np.stack([with_statuses(["open"] * 4), with_statuses(["close"] * 4)])
     one = np.stack([with_statuses(["open", "open", "close", "hold"]), with_statuses(["close"] * 4)])
     np.testing.assert_allclose(gripper_share_difference(one, experts), [0.25, 0.125, 0.125])  # pair 0: .5 .25 .25
-    samples = np.stack([np.stack([with_statuses(["close"] * 4), with_statuses(["open"] * 4)]),
-                        np.stack([with_statuses(["hold"] * 4), with_statuses(["close"] * 4)])])  # (2, 2, 4, 10)
+    samples = np.stack(
+        [
+            np.stack([with_statuses(["close"] * 4), with_statuses(["open"] * 4)]),
+            np.stack([with_statuses(["hold"] * 4), with_statuses(["close"] * 4)]),
+        ]
+    )  # (2, 2, 4, 10)
     # cases: (close vs open) 1 1 0, (open vs open) 0 0 0, (hold vs close) 0 1 1, (close vs close) 0 0 0
     np.testing.assert_allclose(gripper_share_difference(samples, experts), [0.25, 0.5, 0.25])
 
 
 def test_statistics_rows_group_by_initial_status():
-    trajs = np.stack([with_statuses(["open", "open", "close", "close"]), with_statuses(["open", "hold", "hold", "hold"]),
-                      with_statuses(["close", "close", "close", "close"])])
+    trajs = np.stack(
+        [
+            with_statuses(["open", "open", "close", "close"]),
+            with_statuses(["open", "hold", "hold", "hold"]),
+            with_statuses(["close", "close", "close", "close"]),
+        ]
+    )
     rows = statistics_rows(trajs, "train")
     assert rows.index.tolist() == ["open (train)", "close (train)"]  # no trajectory starts with hold
-    assert rows.columns.tolist() == ["n", "pct_open", "pct_close", "pct_hold", "transitions", "translation_m",
-                                     "rotation_rad"]
+    assert rows.columns.tolist() == [
+        "n",
+        "pct_open",
+        "pct_close",
+        "pct_hold",
+        "transitions",
+        "translation_m",
+        "rotation_rad",
+    ]
     assert rows.loc["open (train)", "n"] == 2 and rows.loc["close (train)", "n"] == 1
     assert rows.loc["open (train)", ["pct_open", "pct_close", "pct_hold"]].tolist() == [37.5, 25.0, 37.5]
     assert rows.loc["open (train)", "transitions"] == 1.0 and rows.loc["close (train)", "transitions"] == 0.0
@@ -352,7 +403,13 @@ def test_hallucination_tables_ask_for_every_status_with_its_own_seed():
     assert [c["status"] for c in gen.calls] == ["open", "close", "hold"]
     assert [c["seed"] for c in gen.calls] == [10, 11, 12] and {c["bias"] for c in gen.calls} == {2.0}
     assert list(samples) == ["open", "close", "hold"] and samples["close"].shape == (3, 4, 10)
-    assert table.index.tolist() == ["open (sampled)", "close (sampled)", "hold (sampled)", "hold (train)", "close (test)"]
+    assert table.index.tolist() == [
+        "open (sampled)",
+        "close (sampled)",
+        "hold (sampled)",
+        "hold (train)",
+        "close (test)",
+    ]
     assert table.loc["close (sampled)", "n"] == 3 and table.loc["close (sampled)", "pct_hold"] == 50.0
 
 
@@ -360,8 +417,15 @@ def test_summary_row_by_hand():
     experts = np.stack([still(0), still(15)])
     sets = np.stack([np.stack([still(7.5), still(45)]), np.stack([still(15), still(15)])])  # pair means 7 and 0
     row = summary_row("m", sets, experts)
-    assert list(row) == ["model", "dtw_mt", "dtw_mt_ci_low", "dtw_mt_ci_high", "accuracy",
-                         "interaction_translation_cm", "interaction_rotation_deg"]
+    assert list(row) == [
+        "model",
+        "dtw_mt",
+        "dtw_mt_ci_low",
+        "dtw_mt_ci_high",
+        "accuracy",
+        "interaction_translation_cm",
+        "interaction_rotation_deg",
+    ]
     assert row["model"] == "m" and row["dtw_mt"] == pytest.approx(3.5)
     assert 0.0 <= row["dtw_mt_ci_low"] <= 3.5 <= row["dtw_mt_ci_high"] <= 7.0
     assert row["accuracy"] == pytest.approx((0.5 + 1.0) / 2)
@@ -409,17 +473,29 @@ def test_synthesis_tables_by_hand():
     assert t55.loc["rnn_full"].tolist() == [1.0, 1.0, 0.0]  # starts from the neighbour's closed gripper
     assert out["expert"].shape == (2, T, 10) and (out["nn"] == traj25[nn_ids]).all()
     assert out["generated"]["full"].shape == (2, 2, T, 10) and out["from_nn"]["none"].shape == (2, 2, T, 10)
-    assert all(c["bias"] == 1.0 and c["embedding"] is not None and c["embedding"].shape == (2, 3)
-               for g in gens.values() for c in g.calls)
+    assert all(
+        c["bias"] == 1.0 and c["embedding"] is not None and c["embedding"].shape == (2, 3)
+        for g in gens.values()
+        for c in g.calls
+    )
 
 
 def test_synthesis_tables_without_the_unconditioned_model_still_score_the_main_one():
     traj25, emb, expert_ids, nn_ids, chance_ids = _synthesis_inputs()
-    out = synthesis_tables({"full": FakeGenerator("full")}, "full", traj25, emb, expert_ids, nn_ids, chance_ids,
-                           n_samples=1, bias=0.0, seed=0)
+    out = synthesis_tables(
+        {"full": FakeGenerator("full")},
+        "full",
+        traj25,
+        emb,
+        expert_ids,
+        nn_ids,
+        chance_ids,
+        n_samples=1,
+        bias=0.0,
+        seed=0,
+    )
     assert out["table_5_4"].model.tolist() == ["nearest_neighbour", "stand_still", "rnn_full"]
     assert out["table_5_5"].model.tolist() == ["chance", "nearest_neighbour", "rnn_full"]
-
 
 
 def test_encoder_baselines_score_the_rows_the_synthesis_tables_publish():
@@ -430,8 +506,18 @@ def test_encoder_baselines_score_the_rows_the_synthesis_tables_publish():
     traj25, emb, expert_ids, nn_ids, _ = _synthesis_inputs()
     traj25 = np.concatenate([traj25, still(10, gripper="close")[None]])
     chance_ids = np.array([[3, 4, 2], [4, 3, 0]])  # (n, draws): not every draw the same, so the layout matters
-    out = synthesis_tables({"full": FakeGenerator("full")}, "full", traj25, emb, expert_ids, nn_ids, chance_ids,
-                           n_samples=1, bias=0.0, seed=0)
+    out = synthesis_tables(
+        {"full": FakeGenerator("full")},
+        "full",
+        traj25,
+        emb,
+        expert_ids,
+        nn_ids,
+        chance_ids,
+        n_samples=1,
+        bias=0.0,
+        seed=0,
+    )
     got = retrieval_baselines(traj25[nn_ids], traj25[chance_ids], traj25[expert_ids])
     t54, t55 = out["table_5_4"].set_index("model"), out["table_5_5"].set_index("model")
     assert got["nn/dtw_mt"] == t54.loc["nearest_neighbour", "dtw_mt"]
@@ -475,12 +561,18 @@ def test_score_generator_both_ways():
 
 def _fold_dataset():
     # pairs 0, 1 train (demos 0-2 and 3-4), pair 2 test (demos 5, 6)
-    traj = np.stack([still(0), still(7.5), still(60), still(30, gripper="hold"), still(37.5, gripper="hold"),
-                     still(5), still(50)])
+    traj = np.stack(
+        [still(0), still(7.5), still(60), still(30, gripper="hold"), still(37.5, gripper="hold"), still(5), still(50)]
+    )
     demos = pd.DataFrame({"pair_id": [0, 0, 0, 1, 1, 2, 2]})
     dtw = np.array([[dtw_mt(a, b) for b in traj] for a in traj])
-    ds = SimpleNamespace(traj25=traj, traj15=traj, demos=demos,
-                         pc_grid=np.array([[1.0, 0.0], [0.0, 1.0], [0.1, 1.0]]), bow=np.array([[1.0], [1.0], [1.0]]))
+    ds = SimpleNamespace(
+        traj25=traj,
+        traj15=traj,
+        demos=demos,
+        pc_grid=np.array([[1.0, 0.0], [0.0, 1.0], [0.1, 1.0]]),
+        bow=np.array([[1.0], [1.0], [1.0]]),
+    )
     return ds, dtw
 
 
@@ -495,9 +587,16 @@ def test_optimal_among_reads_only_the_candidates():
 
 def test_retrieve_maps_every_answer_to_dataset_demos():
     ds, dtw = _fold_dataset()
-    s = crossval.FoldSettings(encoder=None, encoder_training=None, decoder=None, decoder_training=None,
-                              loss_weights=None, k=2,
-                              chance_draws=3, seed=5)
+    s = crossval.FoldSettings(
+        encoder=None,
+        encoder_training=None,
+        decoder=None,
+        decoder_training=None,
+        loss_weights=None,
+        k=2,
+        chance_draws=3,
+        seed=5,
+    )
     train_demos = np.arange(5)
     train_emb = np.array([[0.0, 1.0], [0.0, 2.0], [0.0, 0.5], [1.0, 0.0], [3.0, 0.0]])
     pair_emb = np.array([[9.0, 9.0], [9.0, 9.0], [1.0, 0.1]])  # pair 2 looks like demos 4 then 3
@@ -520,32 +619,75 @@ def test_pool_pick_is_the_weighted_medoid(temperature, pick):
     # yaws 0, 7.5, 60 (open) and 30, 37.5 (hold): summed DTW-MT 54, 44, 58, 46, 50, so demo 1 when both
     # pairs weigh alike; when pair 1 (demos 3, 4) dominates, demos 3 and 4 tie at 2 + w0 * (44 vs 48): demo 3
     ds, dtw = _fold_dataset()
-    s = crossval.FoldSettings(encoder=None, encoder_training=None, decoder=None, decoder_training=None,
-                              loss_weights=None, k=2,
-                              pool_pairs=2, pool_temperature=temperature)
+    s = crossval.FoldSettings(
+        encoder=None,
+        encoder_training=None,
+        decoder=None,
+        decoder_training=None,
+        loss_weights=None,
+        k=2,
+        pool_pairs=2,
+        pool_temperature=temperature,
+    )
     r = crossval.retrieve(ds, dtw, np.array([2]), np.ones((3, 2)), np.ones((5, 2)), np.arange(5), np.array([0, 1]), s)
     assert r.pool_mbr.tolist() == [pick]
-    one = crossval.FoldSettings(encoder=None, encoder_training=None, decoder=None, decoder_training=None,
-                                loss_weights=None, k=2,
-                                pool_pairs=1, pool_temperature=temperature)
-    r1 = crossval.retrieve(ds, dtw, np.array([2]), np.ones((3, 2)), np.ones((5, 2)), np.arange(5), np.array([0, 1]), one)
+    one = crossval.FoldSettings(
+        encoder=None,
+        encoder_training=None,
+        decoder=None,
+        decoder_training=None,
+        loss_weights=None,
+        k=2,
+        pool_pairs=1,
+        pool_temperature=temperature,
+    )
+    r1 = crossval.retrieve(
+        ds, dtw, np.array([2]), np.ones((3, 2)), np.ones((5, 2)), np.arange(5), np.array([0, 1]), one
+    )
     assert r1.pool[0].tolist() == [3, 4] and r1.pool_weights[0].tolist() == [0.5, 0.5]  # the nearest pair alone
 
 
 def test_answers_give_each_method_its_own_trajectories():
     ds, _ = _fold_dataset()
-    r = crossval.Retrieval(nn=np.array([3]), knn_medoid=np.array([1]), raw_nn=np.array([2]), chance=np.array([[0, 4]]),
-                           pool=[np.array([0, 1])], pool_weights=[np.array([0.5, 0.5])], pool_mbr=np.array([0]))
-    s = crossval.FoldSettings(encoder=None, encoder_training=None, decoder=None, decoder_training=None,
-                              loss_weights=None, n_samples=2,
-                              decodings=[Decoding("rmbr", start="pool", selection="pool", n_candidates=2),
-                                         Decoding("mbr", start="nn", selection="self", n_candidates=3)])
+    r = crossval.Retrieval(
+        nn=np.array([3]),
+        knn_medoid=np.array([1]),
+        raw_nn=np.array([2]),
+        chance=np.array([[0, 4]]),
+        pool=[np.array([0, 1])],
+        pool_weights=[np.array([0.5, 0.5])],
+        pool_mbr=np.array([0]),
+    )
+    s = crossval.FoldSettings(
+        encoder=None,
+        encoder_training=None,
+        decoder=None,
+        decoder_training=None,
+        loss_weights=None,
+        n_samples=2,
+        decodings=[
+            Decoding("rmbr", start="pool", selection="pool", n_candidates=2),
+            Decoding("mbr", start="nn", selection="self", n_candidates=3),
+        ],
+    )
     gens = {"none": FakeGenerator("none"), "full": FakeGenerator("full")}
     bias = {"none": 0.0, "full": 3.0, "none_rmbr": 0.5, "none_mbr": 1.5, "full_rmbr": 2.5, "full_mbr": 3.5}
     out = crossval.answers(ds, r, np.zeros((1, 2)), gens, bias, s, "fair", seed=7)
-    assert list(out) == ["stand_still", "nn_replay", "dme_nn", "knn_medoid", "raw_feature_nn", "raw_pool_mbr",
-                         "chance", "rnn_mdn_none", "rnn_mdn_full", "rnn_mdn_none_rmbr", "rnn_mdn_none_mbr",
-                         "rnn_mdn_full_rmbr", "rnn_mdn_full_mbr"]
+    assert list(out) == [
+        "stand_still",
+        "nn_replay",
+        "dme_nn",
+        "knn_medoid",
+        "raw_feature_nn",
+        "raw_pool_mbr",
+        "chance",
+        "rnn_mdn_none",
+        "rnn_mdn_full",
+        "rnn_mdn_none_rmbr",
+        "rnn_mdn_none_mbr",
+        "rnn_mdn_full_rmbr",
+        "rnn_mdn_full_mbr",
+    ]
     assert (out["dme_nn"] == ds.traj25[[3]]).all() and (out["knn_medoid"] == ds.traj25[[1]]).all()
     assert (out["raw_feature_nn"] == ds.traj25[[2]]).all() and (out["chance"] == ds.traj25[[[0, 4]]]).all()
     assert (out["raw_pool_mbr"] == ds.traj25[[0]]).all()
@@ -584,11 +726,25 @@ class BiasedGenerator(FakeGenerator):
 
 def test_choose_bias_takes_the_lowest_validation_score():
     ds, _ = _fold_dataset()
-    r = crossval.Retrieval(nn=np.array([0]), knn_medoid=np.array([0]), raw_nn=np.array([0]), chance=np.array([[0]]),
-                           pool=[np.array([3])], pool_weights=[np.array([1.0])], pool_mbr=np.array([3]))
-    s = crossval.FoldSettings(encoder=None, encoder_training=None, decoder=None, decoder_training=None,
-                              loss_weights=None,
-                              bias_grid=[0.0, 1.0, 2.0, 3.0], n_samples=2, seed=4)
+    r = crossval.Retrieval(
+        nn=np.array([0]),
+        knn_medoid=np.array([0]),
+        raw_nn=np.array([0]),
+        chance=np.array([[0]]),
+        pool=[np.array([3])],
+        pool_weights=[np.array([1.0])],
+        pool_mbr=np.array([3]),
+    )
+    s = crossval.FoldSettings(
+        encoder=None,
+        encoder_training=None,
+        decoder=None,
+        decoder_training=None,
+        loss_weights=None,
+        bias_grid=[0.0, 1.0, 2.0, 3.0],
+        n_samples=2,
+        seed=4,
+    )
     gen = BiasedGenerator("full")
     bias, per = crossval.choose_bias(gen, ds, r, np.zeros((1, 2)), np.array([0]), s)
     assert bias == 2.0
@@ -596,8 +752,15 @@ def test_choose_bias_takes_the_lowest_validation_score():
     assert {c["n_samples"] for c in gen.calls} == {2} and {c["seed"] for c in gen.calls} == {4}
     # a decoding is chosen the same way, from its own start (the pool pick, demo 3: hold) with its own samples
     gen = BiasedGenerator("full")
-    bias, per = crossval.choose_bias(gen, ds, r, np.zeros((1, 2)), np.array([0]), s,
-                                     decoding=Decoding("d", start="pool", selection="self", n_candidates=3))
+    bias, per = crossval.choose_bias(
+        gen,
+        ds,
+        r,
+        np.zeros((1, 2)),
+        np.array([0]),
+        s,
+        decoding=Decoding("d", start="pool", selection="self", n_candidates=3),
+    )
     assert bias == 2.0 and per[0.0] == pytest.approx(8.0)  # yaw 15 off (4) and hold against open (x 2)
     assert {c["n_samples"] for c in gen.calls} == {3} and gen.calls[0]["first_gripper"].tolist() == [GRIPPER["hold"]]
 
@@ -607,8 +770,9 @@ def test_score_fold_adds_the_two_ceilings():
     answers = {"fair": {"dme_nn": ds.traj25[[3]]}, "thesis": {"dme_nn": ds.traj25[[3]]}}
     t = crossval.score_fold(ds, answers, np.array([2]), np.array([5]), oracle_pool=np.arange(5))
     dtw = t[t.metric == "dtw_mt"].set_index(["protocol", "method"])["value"]
-    assert sorted(dtw.index) == sorted((p, m) for p in ("fair", "thesis")
-                                       for m in ("dme_nn", "oracle_retrieval", "same_pair"))
+    assert sorted(dtw.index) == sorted(
+        (p, m) for p in ("fair", "thesis") for m in ("dme_nn", "oracle_retrieval", "same_pair")
+    )
     assert dtw[("fair", "dme_nn")] == pytest.approx(2 * 25 / 3.75)  # hold vs open, 25 degrees
     assert dtw[("fair", "oracle_retrieval")] == pytest.approx(2.5 / 3.75)  # demo 1: 2.5 degrees off
     assert dtw[("thesis", "same_pair")] == pytest.approx(45 / 3.75)  # the pair's other demo: 50 vs 5
@@ -625,8 +789,9 @@ def _tiny_generator(variant: str):
     from trajsynth.models.decoder import TrajectoryDecoder, context_dim_for
 
     torch.manual_seed(0)
-    model = TrajectoryDecoder(decoder_config(hidden_size=8, num_layers=1, n_mix_trans=2, n_mix_rot=2,
-                                            context_dim=context_dim_for(variant, 3)))
+    model = TrajectoryDecoder(
+        decoder_config(hidden_size=8, num_layers=1, n_mix_trans=2, n_mix_rot=2, context_dim=context_dim_for(variant, 3))
+    )
     return Generator(model.eval(), variant, np.zeros(7), np.full(7, 0.01), steps=4)
 
 
@@ -647,8 +812,9 @@ def test_hallucination_starts_at_the_identity_pose_and_needs_the_unconditioned_m
     gen = _tiny_generator("none")
     out = gen.hallucinate(2, "hold", bias=0.5, seed=3)
     assert out.shape == (2, 4, 10)
-    direct = gen.generate(np.zeros((2, 0)), np.tile([0, 0, 0, 0, 0, 0, 1.0], (2, 1)), ["hold"] * 2, n_samples=1,
-                          bias=0.5, seed=3)[:, 0]
+    direct = gen.generate(
+        np.zeros((2, 0)), np.tile([0, 0, 0, 0, 0, 0, 1.0], (2, 1)), ["hold"] * 2, n_samples=1, bias=0.5, seed=3
+    )[:, 0]
     np.testing.assert_array_equal(out, direct)
     np.testing.assert_allclose(out[:, 0, 3:10], np.tile([0, 0, 0, 0, 0, 0, 1.0], (2, 1)), atol=1e-6)
     assert (out[:, 0, GRIPPER["hold"]] == 1).all()
@@ -669,17 +835,28 @@ def test_metrics_name_the_bad_trajectory_and_handle_edges():
     with pytest.raises(ValueError, match=r"^trajectory 1 \(trajs\[1\]\): waypoint 1"):
         gripper_share_difference([still(0), bad], [still(0), still(0)])
     empty = trajectory_table([])
-    assert len(empty) == 0 and empty.columns.tolist() == ["initial_gripper", "pct_open", "pct_close", "pct_hold",
-                                                         "transitions", "translation_m", "rotation_rad"]
+    assert len(empty) == 0 and empty.columns.tolist() == [
+        "initial_gripper",
+        "pct_open",
+        "pct_close",
+        "pct_hold",
+        "transitions",
+        "translation_m",
+        "rotation_rad",
+    ]
     assert translation_rmse(np.array([0.0, 3.0, 4.0]), np.zeros(3)) == pytest.approx(5.0)  # one step, (3,)
 
 
 def test_encoder_data_refuses_a_pair_index_past_the_end():
     from trajsynth.training.encoder_training import EncoderData
 
-    ds = SimpleNamespace(pairs=pd.DataFrame({"split": ["train", "test"]}),
-                         demos=pd.DataFrame({"pair_id": [0, 2], "split": ["train", "test"]}),
-                         pc_grid=np.ones((2, 3)), bow=np.ones((2, 2)), traj15=np.stack([still(0, 15)] * 2))
+    ds = SimpleNamespace(
+        pairs=pd.DataFrame({"split": ["train", "test"]}),
+        demos=pd.DataFrame({"pair_id": [0, 2], "split": ["train", "test"]}),
+        pc_grid=np.ones((2, 3)),
+        bow=np.ones((2, 2)),
+        traj15=np.stack([still(0, 15)] * 2),
+    )
     with pytest.raises(ValueError, match=r"pair_id must lie in \[0, 2\)"):
         EncoderData.from_processed(ds)
     ds.demos["pair_id"] = [0, 1]
@@ -699,13 +876,19 @@ def test_fold_encoder_keeps_the_snapshot_with_the_best_validation_neighbours():
 
     torch.set_num_threads(1)
     ds = tiny_dataset(2)
-    split = crossval.FoldSplit(fold=0, train_pairs=np.arange(0, 10), val_pairs=np.arange(10, 13),
-                               test_pairs=np.arange(13, 16))
+    split = crossval.FoldSplit(
+        fold=0, train_pairs=np.arange(0, 10), val_pairs=np.arange(10, 13), test_pairs=np.arange(13, 16)
+    )
     s = tiny_settings(ds)
     s.encoder_training = dataclasses.replace(s.encoder_training, iterations=20, eval_every=5)
     logged = []
-    model, choice = crossval.train_fold_encoder(ds, dtw_mt_matrix(list(ds.traj15), progress=False), split, s,
-                                                log=lambda metrics, step: logged.append((step, dict(metrics))))
+    model, choice = crossval.train_fold_encoder(
+        ds,
+        dtw_mt_matrix(list(ds.traj15), progress=False),
+        split,
+        s,
+        log=lambda metrics, step: logged.append((step, dict(metrics))),
+    )
     by_step = {step: m["val/nn_dtw_mt"] for step, m in logged}
     assert sorted(by_step) == [0, 5, 10, 15, 20] and all("train/loss" in m for _, m in logged)
     best = min(by_step, key=lambda k: (by_step[k], k))  # the first of equals: a later one must be better
@@ -773,8 +956,9 @@ def test_per_sample_metrics_keep_pairs_and_samples_apart():
     experts = np.stack([with_statuses(["open"] * 4), with_statuses(["close"] * 4)])
     single = np.stack([with_statuses(["open", "open", "close", "close"]), with_statuses(["close"] * 4)])
     assert gripper_agreement(single, experts).tolist() == [0.5, 1.0]
-    samples = np.stack([np.stack([still(0, 4), still(30, 4), still(60, 4)]),
-                        np.stack([still(10, 4), still(10, 4), still(10, 4)])])  # (2 pairs, 3 samples)
+    samples = np.stack(
+        [np.stack([still(0, 4), still(30, 4), still(60, 4)]), np.stack([still(10, 4), still(10, 4), still(10, 4)])]
+    )  # (2 pairs, 3 samples)
     trans, rot = interaction_error(samples, np.stack([still(0, 4), still(10, 4)]))
     assert trans.shape == rot.shape == (2, 3)
     np.testing.assert_allclose(rot, [[0, 30, 60], [0, 0, 0]], atol=1e-6)

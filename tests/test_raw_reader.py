@@ -25,7 +25,10 @@ from trajsynth.errors import DataFormatError
 
 FUZZ = settings(max_examples=200, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
-DEMO_A = '"open"\n[0.1, 0.2, 0.3, 0, 0, 0, 1]\n\'close\'\n[0.4,0.5,0.6,0,0,1,0]\nhold 0.3 0.1\n[ 0.7 , 0.8 , 0.9 , 0 , 1 , 0 , 0 ]\n'
+DEMO_A = (
+    "\"open\"\n[0.1, 0.2, 0.3, 0, 0, 0, 1]\n'close'\n[0.4,0.5,0.6,0,0,1,0]\n"
+    "hold 0.3 0.1\n[ 0.7 , 0.8 , 0.9 , 0 , 1 , 0 , 0 ]\n"
+)
 DEMO_A_ARRAY = np.array(
     [
         [1, 0, 0, 0.1, 0.2, 0.3, 0, 0, 0, 1],
@@ -70,7 +73,8 @@ def make_dataset(root: Path) -> Path:
     write(o2 / "pointcloud_obj002_knob", "0,0,0\n1,1,1\n2,2,2\n")
     write(
         o2 / "user_input" / "z.yaml",
-        "entries:\n  d3: {part: knob, uuid: ccc, family: turn}\n  d4: {part: knob, uuid: ddd, step: 1, family: twist}\n",
+        "entries:\n  d3: {part: knob, uuid: ccc, family: turn}\n"
+        "  d4: {part: knob, uuid: ddd, step: 1, family: twist}\n",
     )
     write(o2 / "user_input" / "ccc", GOOD_DEMO)
     write(o2 / "user_input" / "ddd", GOOD_DEMO.replace("open", "hold 1 2 3"))
@@ -217,10 +221,24 @@ def _break(root: Path, rel: str, old: str, new: str) -> Path:
 
 SKIPS = [
     # (file to edit, old, new, file named in the skip, line, reason)
-    ("obj001/user_input/bbb", "[.5, 0., -0.25, 1, 0, 0, 0]", "[.5, 0., -0.25, 1, 0, 0]", "obj001/user_input/bbb", 5, "6 numbers"),
+    (
+        "obj001/user_input/bbb",
+        "[.5, 0., -0.25, 1, 0, 0, 0]",
+        "[.5, 0., -0.25, 1, 0, 0]",
+        "obj001/user_input/bbb",
+        5,
+        "6 numbers",
+    ),
     ("obj001/user_input/u1.yaml", "uuid: bbb", "uuid: nofile", "obj001/user_input/u1.yaml", 3, "missing"),
     ("obj001/user_input/u1.yaml", "part: part2", "part: part9", "obj001/user_input/u1.yaml", 3, "step 1 is part"),
-    ("obj002/user_input/z.yaml", "part: knob, uuid: ccc", "part: lid, uuid: ccc", "obj002/user_input/z.yaml", 2, "no manual step"),
+    (
+        "obj002/user_input/z.yaml",
+        "part: knob, uuid: ccc",
+        "part: lid, uuid: ccc",
+        "obj002/user_input/z.yaml",
+        2,
+        "no manual step",
+    ),
     ("obj002/user_input/z.yaml", "step: 1", "step: 5", "obj002/user_input/z.yaml", 3, "not in the manual"),
 ]
 
@@ -293,8 +311,17 @@ def test_non_utf8_yaml_and_csv_are_data_format_errors(tmp_path):
 # --------------------------------------------------------------------------- fuzzing
 
 VALID_LINES = [
-    "open", "close", "hold", '"open"', "'close'", "hold 0.3 0.1", "", "\r",
-    "[0.1, 0.2, 0.3, 0, 0, 0, 1]", "[1,2,3,0.6,0,0,0.8]", "[0, 0, 0, 0, 0, 0, 1.005]",
+    "open",
+    "close",
+    "hold",
+    '"open"',
+    "'close'",
+    "hold 0.3 0.1",
+    "",
+    "\r",
+    "[0.1, 0.2, 0.3, 0, 0, 0, 1]",
+    "[1,2,3,0.6,0,0,0.8]",
+    "[0, 0, 0, 0, 0, 0, 1.005]",
 ]
 demo_text = st.lists(st.one_of(st.sampled_from(VALID_LINES), st.text(max_size=40)), max_size=12).map("\n".join)
 
@@ -329,14 +356,37 @@ structured_yaml = st.one_of(
     yaml_values,
     st.fixed_dictionaries({"steps": yaml_values}),
     st.fixed_dictionaries({"entries": yaml_values}),
-    st.fixed_dictionaries({"entries": st.dictionaries(st.text(max_size=4), st.dictionaries(
-        st.sampled_from(["part", "uuid", "step", "user", "family"]), yaml_values, max_size=5), max_size=3)}),
+    st.fixed_dictionaries(
+        {
+            "entries": st.dictionaries(
+                st.text(max_size=4),
+                st.dictionaries(st.sampled_from(["part", "uuid", "step", "user", "family"]), yaml_values, max_size=5),
+                max_size=3,
+            )
+        }
+    ),
     # nearly valid files, to reach past the first structure check
-    st.fixed_dictionaries({"steps": st.lists(st.lists(st.one_of(st.text(max_size=5), st.integers()), min_size=1, max_size=3), max_size=3)}),
-    st.fixed_dictionaries({"entries": st.dictionaries(st.text(max_size=4), st.fixed_dictionaries(
-        {"part": st.sampled_from(["knob", "lid", 3]), "uuid": st.sampled_from(["ccc", "ddd", "../x", "nofile", 12])},
-        optional={"step": st.one_of(st.none(), st.integers(-1, 3)), "family": st.one_of(st.none(), st.text(max_size=3))}),
-        max_size=3)}),
+    st.fixed_dictionaries(
+        {"steps": st.lists(st.lists(st.one_of(st.text(max_size=5), st.integers()), min_size=1, max_size=3), max_size=3)}
+    ),
+    st.fixed_dictionaries(
+        {
+            "entries": st.dictionaries(
+                st.text(max_size=4),
+                st.fixed_dictionaries(
+                    {
+                        "part": st.sampled_from(["knob", "lid", 3]),
+                        "uuid": st.sampled_from(["ccc", "ddd", "../x", "nofile", 12]),
+                    },
+                    optional={
+                        "step": st.one_of(st.none(), st.integers(-1, 3)),
+                        "family": st.one_of(st.none(), st.text(max_size=3)),
+                    },
+                ),
+                max_size=3,
+            )
+        }
+    ),
 ).map(lambda v: yaml.safe_dump(v, allow_unicode=True))
 
 

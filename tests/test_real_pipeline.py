@@ -30,6 +30,8 @@ def test_real_headline_has_every_floor_and_ceiling_from_five_folds_under_both_pr
     for protocol in ("fair", "thesis"):
         rows = t[(t.protocol == protocol) & (t.metric == "dtw_mt")]
         assert set(FLOORS) | set(CEILINGS) <= set(rows.method), protocol
-        assert (rows.n_folds >= 5).all() and (rows.ci_low <= rows["mean"]).all() and (rows["mean"] <= rows.ci_high).all()
+        assert (
+            (rows.n_folds >= 5).all() and (rows.ci_low <= rows["mean"]).all() and (rows["mean"] <= rows.ci_high).all()
+        )
         assert any(m.startswith("rnn_mdn_") for m in rows.method)
     assert (t.metric == "dtw_mt_paired_diff").any()

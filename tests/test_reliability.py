@@ -29,9 +29,13 @@ def _runs(root: Path, stage: str):
 
 # --------------------------------------------------------------------------- same inputs, same outputs
 
+
 def _snapshot(root: Path) -> dict[str, bytes]:
-    files = [*sorted((root / "data" / "processed").glob("*")), *sorted((root / "reports" / "metrics").glob("*.json")),
-             root / "data" / "dtw" / "dtw_mt.npz"]
+    files = [
+        *sorted((root / "data" / "processed").glob("*")),
+        *sorted((root / "reports" / "metrics").glob("*.json")),
+        root / "data" / "dtw" / "dtw_mt.npz",
+    ]
     return {str(p.relative_to(root)): p.read_bytes() for p in files}
 
 
@@ -64,9 +68,16 @@ def test_changing_the_seed_changes_the_results(tiny_cfg, tmp_path):
 
 # --------------------------------------------------------------------------- a crash loses nothing
 
+
 def _start(root: Path, *args: str) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, *args], cwd=root, env=project_env(root), stdout=subprocess.DEVNULL,
-                            stderr=subprocess.DEVNULL, start_new_session=True)
+    return subprocess.Popen(
+        [sys.executable, *args],
+        cwd=root,
+        env=project_env(root),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
 
 
 def _kill_when(proc: subprocess.Popen, ready, timeout: float = 240) -> None:
@@ -92,14 +103,28 @@ def _checkpoint_epoch(root: Path, stage: str, name: str) -> int:
     return 0
 
 
-@pytest.mark.parametrize("stage, args, checkpoint, at, metric", [
-    ("train_encoder", ["train_encoder.iterations=600", "train_encoder.checkpoint_every=40", "train_encoder.eval_every=40"],
-     "encoder.pt", 200, "test/constraints_satisfied"),
-    ("train_decoder", ["train_decoder.epochs=6", "train_decoder.variants=[full]", "train_decoder.n_samples=1"],
-     "full.pt", 2, "full/test/loss"),
-])
-def test_sigkill_midway_then_resume_matches_an_uninterrupted_run(tmp_path, prepared_project, stage, args, checkpoint,
-                                                                 at, metric):
+@pytest.mark.parametrize(
+    "stage, args, checkpoint, at, metric",
+    [
+        (
+            "train_encoder",
+            ["train_encoder.iterations=600", "train_encoder.checkpoint_every=40", "train_encoder.eval_every=40"],
+            "encoder.pt",
+            200,
+            "test/constraints_satisfied",
+        ),
+        (
+            "train_decoder",
+            ["train_decoder.epochs=6", "train_decoder.variants=[full]", "train_decoder.n_samples=1"],
+            "full.pt",
+            2,
+            "full/test/loss",
+        ),
+    ],
+)
+def test_sigkill_midway_then_resume_matches_an_uninterrupted_run(
+    tmp_path, prepared_project, stage, args, checkpoint, at, metric
+):
     roots = {name: clone(prepared_project, tmp_path / name) for name in ("straight", "killed")}
     before = {r.info.run_id for r in _runs(prepared_project, stage)[1]}
     new_runs = lambda root: [r for r in _runs(root, stage)[1] if r.info.run_id not in before]  # noqa: E731
@@ -116,8 +141,10 @@ def test_sigkill_midway_then_resume_matches_an_uninterrupted_run(tmp_path, prepa
     assert runs[0].info.status == "FINISHED"
     (straight,) = new_runs(roots["straight"])
     clients = {k: MlflowClient(f"sqlite:///{roots[k]}/mlflow.db") for k in roots}
-    history = {k: sorted(clients[k].get_metric_history(r.info.run_id, metric), key=lambda m: m.step)
-               for k, r in (("straight", straight), ("killed", runs[0]))}
+    history = {
+        k: sorted(clients[k].get_metric_history(r.info.run_id, metric), key=lambda m: m.step)
+        for k, r in (("straight", straight), ("killed", runs[0]))
+    }
     steps = {k: sorted({m.step for m in h}) for k, h in history.items()}
     assert steps["killed"] == steps["straight"]  # same step count
     final = {k: [m.value for m in h if m.step == steps[k][-1]][-1] for k, h in history.items()}
@@ -130,10 +157,19 @@ def test_sigkill_midway_then_resume_matches_an_uninterrupted_run(tmp_path, prepa
 
 
 def test_killed_dvc_repro_leaves_no_half_written_output(project):
-    proc = subprocess.Popen(["dvc", "repro", "train_encoder"], cwd=project, env=project_env(project),
-                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
-    _kill_when(proc, lambda: (project / "data" / "processed").exists() or
-               any((project / "data").glob(".processed.*")), timeout=180)
+    proc = subprocess.Popen(
+        ["dvc", "repro", "train_encoder"],
+        cwd=project,
+        env=project_env(project),
+        stdout=subprocess.DEVNULL,
+        stderr=subprocess.DEVNULL,
+        start_new_session=True,
+    )
+    _kill_when(
+        proc,
+        lambda: (project / "data" / "processed").exists() or any((project / "data").glob(".processed.*")),
+        timeout=180,
+    )
     # whatever exists under its final name is complete
     if (project / "data" / "processed").exists():
         ProcessedDataset.load(project / "data" / "processed")
@@ -151,12 +187,23 @@ def test_killed_dvc_repro_leaves_no_half_written_output(project):
 
 # --------------------------------------------------------------------------- parallel sweeps
 
+
 def test_four_parallel_jobs_record_every_run_and_point(prepared):
     project = prepared
     steps = 150
-    run_in(project, "python", "src/train_encoder.py", "-m", "seed=0,1,2,3", "hydra/launcher=joblib",
-           "hydra.launcher.n_jobs=4", f"train_encoder.iterations={steps}", "train_encoder.eval_every=1",
-           "train_encoder.checkpoint_every=1000", timeout=900)
+    run_in(
+        project,
+        "python",
+        "src/train_encoder.py",
+        "-m",
+        "seed=0,1,2,3",
+        "hydra/launcher=joblib",
+        "hydra.launcher.n_jobs=4",
+        f"train_encoder.iterations={steps}",
+        "train_encoder.eval_every=1",
+        "train_encoder.checkpoint_every=1000",
+        timeout=900,
+    )
     client, runs = _runs(project, "train_encoder")
     children = [r for r in runs if "mlflow.parentRunId" in r.data.tags]
     parents = [r for r in runs if r.data.tags.get("sweep_parent") == "true"]
@@ -177,6 +224,7 @@ def test_four_parallel_jobs_record_every_run_and_point(prepared):
 
 # --------------------------------------------------------------------------- the tracking store is down
 
+
 def _silent_server():
     """A socket that accepts connections and never answers."""
     s = socket.socket()
@@ -195,8 +243,13 @@ def test_unreachable_tracking_server_fails_fast_with_one_line(tmp_path, kind):
     try:
         env = {**os.environ, "MLFLOW_TRACKING_URI": uri}
         start = time.perf_counter()
-        proc = subprocess.run([sys.executable, str(ROOT / "src" / "preprocess.py"), f"paths.root={tmp_path}"],
-                              capture_output=True, text=True, env=env, timeout=60)
+        proc = subprocess.run(
+            [sys.executable, str(ROOT / "src" / "preprocess.py"), f"paths.root={tmp_path}"],
+            capture_output=True,
+            text=True,
+            env=env,
+            timeout=60,
+        )
         elapsed = time.perf_counter() - start
     finally:
         sock.close()
@@ -215,11 +268,24 @@ def test_fallback_local_records_locally_and_says_where(tmp_path, store_template)
     sock, uri = _silent_server()
     sock.close()
     env = {**os.environ, "MLFLOW_TRACKING_URI": uri}
-    proc = subprocess.run([sys.executable, str(ROOT / "src" / "download.py"), "profile=tiny", f"paths.root={tmp_path}",
-                           "tracking.fallback_local=true"], capture_output=True, text=True, env=env, timeout=120)
+    proc = subprocess.run(
+        [
+            sys.executable,
+            str(ROOT / "src" / "download.py"),
+            "profile=tiny",
+            f"paths.root={tmp_path}",
+            "tracking.fallback_local=true",
+        ],
+        capture_output=True,
+        text=True,
+        env=env,
+        timeout=120,
+    )
     assert proc.returncode == 0, proc.stderr
     # a log line (WARNING), on the console through Hydra's job logging
-    assert "[WARNING]" in proc.stdout and "recording locally" in proc.stdout and str(tmp_path / "mlflow.db") in proc.stdout
+    assert (
+        "[WARNING]" in proc.stdout and "recording locally" in proc.stdout and str(tmp_path / "mlflow.db") in proc.stdout
+    )
     client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
     exp = client.get_experiment_by_name("trajsynth")
     assert len(client.search_runs([exp.experiment_id])) == 1

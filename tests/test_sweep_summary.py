@@ -29,6 +29,7 @@ NAN = float("nan")
 
 # --------------------------------------------------------------------------- summarise
 
+
 def search_runs_frame() -> pd.DataFrame:
     """Four child runs shaped like ``mlflow.search_runs`` output, given out of their sorted order.
 
@@ -41,27 +42,29 @@ def search_runs_frame() -> pd.DataFrame:
       seed             0 everywhere                     -> constant: dropped
     metrics: val/loss, test/dtw_mt, epochs (final values) and epoch/loss, epoch/val_loss (series).
     """
-    return pd.DataFrame({
-        "run_id": ["r0", "r1", "r2", "r3"],
-        "experiment_id": ["1", "1", "1", "1"],
-        "status": ["KILLED", "FAILED", "FINISHED", "FINISHED"],
-        "artifact_uri": ["file:///a/r0", "file:///a/r1", "file:///a/r2", "file:///a/r3"],
-        "start_time": pd.to_datetime([4, 3, 2, 1], unit="s", utc=True),
-        "metrics.val/loss": [0.4, NAN, 0.2, 0.3],
-        "metrics.epoch/loss": [9.0, 8.0, 7.0, 6.0],
-        "metrics.test/dtw_mt": [1.25, NAN, 2.5, 3.75],
-        "metrics.epochs": [10.0, 2.0, 10.0, 10.0],
-        "metrics.epoch/val_loss": [5.0, 5.0, 5.0, 5.0],
-        "params.seed": ["0", "0", "0", "0"],
-        "params.hidden": ["64", None, "64", "64"],
-        "params.decoder.dropout": ["0.0", "0.2", "0.0", "0.2"],
-        "params.ablation": ["no_mdn", "full", "full", "full"],
-        "params.notes": [None, None, None, None],
-        "params.K": ["3", "5", "5", "3"],
-        "tags.mlflow.runName": ["a", "b", "c", "d"],
-        "tags.mlflow.parentRunId": ["p", "p", "p", "p"],
-        "tags.stage": ["train_decoder"] * 4,
-    })
+    return pd.DataFrame(
+        {
+            "run_id": ["r0", "r1", "r2", "r3"],
+            "experiment_id": ["1", "1", "1", "1"],
+            "status": ["KILLED", "FAILED", "FINISHED", "FINISHED"],
+            "artifact_uri": ["file:///a/r0", "file:///a/r1", "file:///a/r2", "file:///a/r3"],
+            "start_time": pd.to_datetime([4, 3, 2, 1], unit="s", utc=True),
+            "metrics.val/loss": [0.4, NAN, 0.2, 0.3],
+            "metrics.epoch/loss": [9.0, 8.0, 7.0, 6.0],
+            "metrics.test/dtw_mt": [1.25, NAN, 2.5, 3.75],
+            "metrics.epochs": [10.0, 2.0, 10.0, 10.0],
+            "metrics.epoch/val_loss": [5.0, 5.0, 5.0, 5.0],
+            "params.seed": ["0", "0", "0", "0"],
+            "params.hidden": ["64", None, "64", "64"],
+            "params.decoder.dropout": ["0.0", "0.2", "0.0", "0.2"],
+            "params.ablation": ["no_mdn", "full", "full", "full"],
+            "params.notes": [None, None, None, None],
+            "params.K": ["3", "5", "5", "3"],
+            "tags.mlflow.runName": ["a", "b", "c", "d"],
+            "tags.mlflow.parentRunId": ["p", "p", "p", "p"],
+            "tags.stage": ["train_decoder"] * 4,
+        }
+    )
 
 
 def test_summarise_keeps_varying_params_ablation_first_then_sorted_metrics_run_id_status():
@@ -72,8 +75,17 @@ def test_summarise_keeps_varying_params_ablation_first_then_sorted_metrics_run_i
     slash, so it is a final metric and stays), then run_id and status; prefixes stripped
     (``params.decoder.dropout`` -> ``decoder.dropout``); no tags, times or artifact URIs."""
     table = summarise(search_runs_frame())
-    assert list(table.columns) == ["ablation", "K", "decoder.dropout", "hidden",
-                                   "epochs", "test/dtw_mt", "val/loss", "run_id", "status"]
+    assert list(table.columns) == [
+        "ablation",
+        "K",
+        "decoder.dropout",
+        "hidden",
+        "epochs",
+        "test/dtw_mt",
+        "val/loss",
+        "run_id",
+        "status",
+    ]
 
 
 def test_summarise_sorts_rows_by_the_varying_params_in_column_order_and_keeps_failed_jobs():
@@ -82,17 +94,19 @@ def test_summarise_sorts_rows_by_the_varying_params_in_column_order_and_keeps_fa
     no_mdn/3/0.0 (r0). The FAILED and KILLED jobs are kept with their NaN metrics; every value
     stays with its own run; the index is 0..3."""
     table = summarise(search_runs_frame())
-    expected = pd.DataFrame({
-        "ablation": ["full", "full", "full", "no_mdn"],
-        "K": ["3", "5", "5", "3"],
-        "decoder.dropout": ["0.2", "0.0", "0.2", "0.0"],
-        "hidden": ["64", "64", None, "64"],
-        "epochs": [10.0, 10.0, 2.0, 10.0],
-        "test/dtw_mt": [3.75, 2.5, NAN, 1.25],
-        "val/loss": [0.3, 0.2, NAN, 0.4],
-        "run_id": ["r3", "r2", "r1", "r0"],
-        "status": ["FINISHED", "FINISHED", "FAILED", "KILLED"],
-    })
+    expected = pd.DataFrame(
+        {
+            "ablation": ["full", "full", "full", "no_mdn"],
+            "K": ["3", "5", "5", "3"],
+            "decoder.dropout": ["0.2", "0.0", "0.2", "0.0"],
+            "hidden": ["64", "64", None, "64"],
+            "epochs": [10.0, 10.0, 2.0, 10.0],
+            "test/dtw_mt": [3.75, 2.5, NAN, 1.25],
+            "val/loss": [0.3, 0.2, NAN, 0.4],
+            "run_id": ["r3", "r2", "r1", "r0"],
+            "status": ["FINISHED", "FINISHED", "FAILED", "KILLED"],
+        }
+    )
     assert list(table["run_id"]) == ["r3", "r2", "r1", "r0"]
     assert list(table["status"]) == ["FINISHED", "FINISHED", "FAILED", "KILLED"]
     assert list(table.index) == [0, 1, 2, 3]
@@ -103,41 +117,49 @@ def test_summarise_without_varying_params_sorts_by_run_id_and_drops_a_constant_a
     """Pins the fallback: when no param varies (seed and ablation are the same in every run) no
     param column is kept -- a constant ablation is dropped like any other -- and the rows are
     ordered by run id (given as b, c, a)."""
-    runs = pd.DataFrame({
-        "run_id": ["b", "c", "a"],
-        "status": ["FINISHED", "FAILED", "FINISHED"],
-        "metrics.test/dtw_mt": [2.0, 3.0, 1.0],
-        "metrics.epoch/loss": [0.5, 0.5, 0.5],
-        "params.ablation": ["full", "full", "full"],
-        "params.seed": ["7", "7", "7"],
-        "tags.stage": ["crossval"] * 3,
-    })
+    runs = pd.DataFrame(
+        {
+            "run_id": ["b", "c", "a"],
+            "status": ["FINISHED", "FAILED", "FINISHED"],
+            "metrics.test/dtw_mt": [2.0, 3.0, 1.0],
+            "metrics.epoch/loss": [0.5, 0.5, 0.5],
+            "params.ablation": ["full", "full", "full"],
+            "params.seed": ["7", "7", "7"],
+            "tags.stage": ["crossval"] * 3,
+        }
+    )
     table = summarise(runs)
-    expected = pd.DataFrame({
-        "test/dtw_mt": [1.0, 2.0, 3.0],
-        "run_id": ["a", "b", "c"],
-        "status": ["FINISHED", "FINISHED", "FAILED"],
-    })
+    expected = pd.DataFrame(
+        {
+            "test/dtw_mt": [1.0, 2.0, 3.0],
+            "run_id": ["a", "b", "c"],
+            "status": ["FINISHED", "FINISHED", "FAILED"],
+        }
+    )
     pd.testing.assert_frame_equal(table, expected)
 
 
 def test_summarise_with_one_varying_param_and_no_ablation():
     """Pins the common case ``-m dropout=0.2,0.0``: one varying param named without prefix, sorted
     as the strings MLflow stores ("0.0" before "0.2"), with the seed dropped and no ablation."""
-    runs = pd.DataFrame({
-        "run_id": ["x1", "x2"],
-        "status": ["FAILED", "FINISHED"],
-        "metrics.test/dtw_mt": [NAN, 0.5],
-        "params.dropout": ["0.2", "0.0"],
-        "params.seed": ["0", "0"],
-    })
+    runs = pd.DataFrame(
+        {
+            "run_id": ["x1", "x2"],
+            "status": ["FAILED", "FINISHED"],
+            "metrics.test/dtw_mt": [NAN, 0.5],
+            "params.dropout": ["0.2", "0.0"],
+            "params.seed": ["0", "0"],
+        }
+    )
     table = summarise(runs)
-    expected = pd.DataFrame({
-        "dropout": ["0.0", "0.2"],
-        "test/dtw_mt": [0.5, NAN],
-        "run_id": ["x2", "x1"],
-        "status": ["FINISHED", "FAILED"],
-    })
+    expected = pd.DataFrame(
+        {
+            "dropout": ["0.0", "0.2"],
+            "test/dtw_mt": [0.5, NAN],
+            "run_id": ["x2", "x1"],
+            "status": ["FINISHED", "FAILED"],
+        }
+    )
     pd.testing.assert_frame_equal(table, expected)
 
 
@@ -150,20 +172,23 @@ def test_summarise_of_no_runs_is_empty():
 
 # --------------------------------------------------------------------------- publish
 
+
 def test_publish_writes_the_csv_and_metrics_keyed_by_ablation(tmp_path):
     """Pins publish on a summarise-shaped table: the CSV is the table exactly (no index column,
     NaN as an empty field, columns in order); the metrics JSON is keyed by the ablation name and
     holds only the numeric columns (epochs as a float, not the string params, run id or status),
     with the NaN metric of the failed job left out rather than written as NaN."""
-    table = pd.DataFrame({
-        "ablation": ["full", "no_mdn"],
-        "decoder.dropout": ["0.0", "0.2"],
-        "epochs": np.array([3, 4], dtype="int64"),
-        "test/dtw_mt": [1.5, NAN],
-        "val/loss": [0.25, 0.75],
-        "run_id": ["r1", "r2"],
-        "status": ["FINISHED", "FAILED"],
-    })
+    table = pd.DataFrame(
+        {
+            "ablation": ["full", "no_mdn"],
+            "decoder.dropout": ["0.0", "0.2"],
+            "epochs": np.array([3, 4], dtype="int64"),
+            "test/dtw_mt": [1.5, NAN],
+            "val/loss": [0.25, 0.75],
+            "run_id": ["r1", "r2"],
+            "status": ["FINISHED", "FAILED"],
+        }
+    )
     csv_path, metrics_path = tmp_path / "reports" / "sweep.csv", tmp_path / "metrics" / "train_decoder.json"
     publish(table, csv_path, metrics_path)
     assert csv_path.read_text() == (
@@ -186,33 +211,50 @@ def test_publish_writes_the_csv_and_metrics_keyed_by_ablation(tmp_path):
 def test_publish_keys_by_ablation_even_when_it_is_not_the_first_column(tmp_path):
     """Pins that an ``ablation`` column is the key wherever it stands: here K comes first and
     its values ("3", "5") must not be the keys."""
-    table = pd.DataFrame({"K": ["3", "5"], "ablation": ["no_offsets", "full"],
-                          "test/dtw_mt": [4.0, 2.0], "run_id": ["a", "b"], "status": ["FINISHED"] * 2})
+    table = pd.DataFrame(
+        {
+            "K": ["3", "5"],
+            "ablation": ["no_offsets", "full"],
+            "test/dtw_mt": [4.0, 2.0],
+            "run_id": ["a", "b"],
+            "status": ["FINISHED"] * 2,
+        }
+    )
     publish(table, tmp_path / "s.csv", tmp_path / "m.json")
-    assert json.loads((tmp_path / "m.json").read_text()) == {"no_offsets": {"test/dtw_mt": 4.0},
-                                                            "full": {"test/dtw_mt": 2.0}}
+    assert json.loads((tmp_path / "m.json").read_text()) == {
+        "no_offsets": {"test/dtw_mt": 4.0},
+        "full": {"test/dtw_mt": 2.0},
+    }
 
 
 def test_publish_keys_by_the_first_swept_value_without_ablation(tmp_path):
     """Pins the key without an ablation column: the first column's value, as written in the table
     (the string "0.2", not a row number); rows keep their own metrics."""
-    table = pd.DataFrame({"dropout": ["0.2", "0.0"], "test/dtw_mt": [0.5, NAN], "val/loss": [1.0, 2.0],
-                          "run_id": ["a", "b"], "status": ["FINISHED", "FAILED"]})
+    table = pd.DataFrame(
+        {
+            "dropout": ["0.2", "0.0"],
+            "test/dtw_mt": [0.5, NAN],
+            "val/loss": [1.0, 2.0],
+            "run_id": ["a", "b"],
+            "status": ["FINISHED", "FAILED"],
+        }
+    )
     publish(table, tmp_path / "s.csv", tmp_path / "m.json")
     assert json.loads((tmp_path / "m.json").read_text()) == {
         "0.2": {"test/dtw_mt": 0.5, "val/loss": 1.0},
         "0.0": {"val/loss": 2.0},
     }
-    assert (tmp_path / "s.csv").read_text() == ("dropout,test/dtw_mt,val/loss,run_id,status\n"
-                                               "0.2,0.5,1.0,a,FINISHED\n"
-                                               "0.0,,2.0,b,FAILED\n")
+    assert (tmp_path / "s.csv").read_text() == (
+        "dropout,test/dtw_mt,val/loss,run_id,status\n0.2,0.5,1.0,a,FINISHED\n0.0,,2.0,b,FAILED\n"
+    )
 
 
 def test_publish_keys_by_row_number_when_no_param_varies(tmp_path):
     """Pins the key when the table starts with run_id (nothing swept): the row number "0", "1", ...
     -- not the run id -- and a row whose only metric is NaN gets an empty dict, not no entry."""
-    table = pd.DataFrame({"test/dtw_mt": [1.0, NAN], "run_id": ["id-a", "id-b"],
-                          "status": ["FINISHED", "FAILED"]})[["run_id", "test/dtw_mt", "status"]]
+    table = pd.DataFrame({"test/dtw_mt": [1.0, NAN], "run_id": ["id-a", "id-b"], "status": ["FINISHED", "FAILED"]})[
+        ["run_id", "test/dtw_mt", "status"]
+    ]
     publish(table, tmp_path / "s.csv", tmp_path / "m.json")
     assert json.loads((tmp_path / "m.json").read_text()) == {"0": {"test/dtw_mt": 1.0}, "1": {}}
     assert (tmp_path / "s.csv").read_text() == "run_id,test/dtw_mt,status\nid-a,1.0,FINISHED\nid-b,,FAILED\n"
@@ -221,13 +263,21 @@ def test_publish_keys_by_row_number_when_no_param_varies(tmp_path):
 def test_publish_writes_integer_columns_as_floats(tmp_path):
     """Pins the float conversion: with only integer metric columns (a row of them stays int64)
     the JSON still holds 10.0 and 3.0, not 10 and 3."""
-    table = pd.DataFrame({"ablation": ["full"], "epochs": np.array([10], dtype="int64"),
-                          "n_pairs": np.array([3], dtype="int64"), "run_id": ["a"], "status": ["FINISHED"]})
+    table = pd.DataFrame(
+        {
+            "ablation": ["full"],
+            "epochs": np.array([10], dtype="int64"),
+            "n_pairs": np.array([3], dtype="int64"),
+            "run_id": ["a"],
+            "status": ["FINISHED"],
+        }
+    )
     publish(table, tmp_path / "s.csv", tmp_path / "m.json")
     assert (tmp_path / "m.json").read_text() == '{\n  "full": {\n    "epochs": 10.0,\n    "n_pairs": 3.0\n  }\n}\n'
 
 
 # --------------------------------------------------------------------------- SweepCallback
+
 
 @pytest.fixture
 def mlflow_globals():
@@ -251,13 +301,16 @@ def sweep_cfg(tmp_path, store_template, mlflow_globals):
     seed_store(root, store_template)
 
     def make(**extra):
-        return OmegaConf.create({
-            "hydra": {"sweep": {"dir": str(tmp_path / "multirun" / "2024-01-01" / "12-00-00")}},
-            "tracking": {"uri": f"sqlite:///{root}/mlflow.db", "experiment": "trajsynth"},
-            "paths": {"root": str(root), "metrics": str(root / "metrics")},
-            "stage": "train_decoder",
-            **extra,
-        })
+        return OmegaConf.create(
+            {
+                "hydra": {"sweep": {"dir": str(tmp_path / "multirun" / "2024-01-01" / "12-00-00")}},
+                "tracking": {"uri": f"sqlite:///{root}/mlflow.db", "experiment": "trajsynth"},
+                "paths": {"root": str(root), "metrics": str(root / "metrics")},
+                "stage": "train_decoder",
+                **extra,
+            }
+        )
+
     return make
 
 
@@ -293,7 +346,10 @@ def test_multirun_start_opens_one_running_parent_and_writes_its_id(sweep_cfg):
     assert run.info.status == "RUNNING" and run.info.experiment_id == exp_id
     assert run.info.run_name == "train_decoder-sweep"
     assert {k: run.data.tags[k] for k in ("stage", "sweep", "sweep_parent")} == {
-        "stage": "train_decoder", "sweep": "12-00-00", "sweep_parent": "true"}
+        "stage": "train_decoder",
+        "sweep": "12-00-00",
+        "sweep_parent": "true",
+    }
 
 
 def test_multirun_end_with_a_failed_job_fails_the_parent_and_keeps_both_rows(sweep_cfg):
@@ -316,9 +372,9 @@ def test_multirun_end_with_a_failed_job_fails_the_parent_and_keeps_both_rows(swe
     assert run.data.tags["n_jobs"] == "2"
     assert [a.path for a in client.list_artifacts(parent)] == ["summary.csv"]
     summary = Path(cfg.hydra.sweep.dir) / "summary.csv"
-    assert summary.read_text() == ("dropout,test/dtw_mt,run_id,status\n"
-                                   f"0.0,1.5,{finished},FINISHED\n"
-                                   f"0.2,2.5,{failed},FAILED\n")
+    assert summary.read_text() == (
+        f"dropout,test/dtw_mt,run_id,status\n0.0,1.5,{finished},FINISHED\n0.2,2.5,{failed},FAILED\n"
+    )
     assert not (Path(cfg.paths.root) / "metrics").exists()
 
 
@@ -375,6 +431,7 @@ def test_multirun_end_never_leaves_the_parent_running_when_summarising_fails(swe
 
     def broken(runs):
         raise RuntimeError("summary broke")
+
     monkeypatch.setattr(sweep, "summarise", broken)
     with pytest.raises(RuntimeError, match="summary broke"):
         SweepCallback().on_multirun_end(cfg)
@@ -409,8 +466,14 @@ def test_only_a_stages_own_finished_sweep_records_its_parent_as_the_run_behind_t
     ``<paths.reports>/runs/<stage>.json`` naming the parent run; an ad-hoc ``-m`` sweep does not,
     so the report keeps citing the run that produced the pipeline's outputs."""
     reports = tmp_path / "reports"
-    extra = {"paths": {"root": str(tmp_path / "root"), "metrics": str(tmp_path / "root" / "metrics"),
-                       "reports": str(reports)}, "data": {"source": "synthetic"}}
+    extra = {
+        "paths": {
+            "root": str(tmp_path / "root"),
+            "metrics": str(tmp_path / "root" / "metrics"),
+            "reports": str(reports),
+        },
+        "data": {"source": "synthetic"},
+    }
     record = reports / "runs" / "train_decoder.json"
     for hparams_search in (None, "ablations"):
         cfg = sweep_cfg(**extra)

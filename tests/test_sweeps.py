@@ -9,8 +9,9 @@ from .helpers.project import run_in
 
 
 def test_decoder_sweep_runs_two_jobs_under_one_parent_with_a_summary(prepared):
-    out = run_in(prepared, "python", "src/train_decoder.py", "-m", "dropout=0,0.2", "train_decoder.variants=[full]",
-                 timeout=900).stdout
+    out = run_in(
+        prepared, "python", "src/train_decoder.py", "-m", "dropout=0,0.2", "train_decoder.variants=[full]", timeout=900
+    ).stdout
     client = MlflowClient(f"sqlite:///{prepared}/mlflow.db")
     exp = client.get_experiment_by_name("trajsynth")
     runs = client.search_runs([exp.experiment_id], "tags.stage = 'train_decoder'")
@@ -66,12 +67,29 @@ def test_crossval_folds_run_as_sweep_jobs_and_the_headline_pools_them(prepared):
     run_in(prepared, "python", "src/headline.py", timeout=300)
     table = pd.read_csv(prepared / "reports" / "headline.csv")
     assert list(table.columns) == ["method", "protocol", "metric", "mean", "ci_low", "ci_high", "n_folds", "n_pairs"]
-    models = {f"rnn_mdn_{v}{d}" for v in ("none", "full", "guided") for d in ("", "_mbr", "_rstart_rmbr")}  # tiny profile
-    methods = {"stand_still", "nn_replay", "knn_medoid", "raw_feature_nn", "raw_pool_mbr", "dme_nn", "chance",
-               "oracle_retrieval", "same_pair"} | models
+    models = {
+        f"rnn_mdn_{v}{d}" for v in ("none", "full", "guided") for d in ("", "_mbr", "_rstart_rmbr")
+    }  # tiny profile
+    methods = {
+        "stand_still",
+        "nn_replay",
+        "knn_medoid",
+        "raw_feature_nn",
+        "raw_pool_mbr",
+        "dme_nn",
+        "chance",
+        "oracle_retrieval",
+        "same_pair",
+    } | models
     assert set(table.method) == methods and set(table.protocol) == {"fair", "thesis"}
-    assert {"dtw_mt", "accuracy", "interaction_translation_cm", "interaction_rotation_deg",
-            "dtw_mt_paired_diff", "dtw_mt_paired_diff_nn"} <= set(table.metric)
+    assert {
+        "dtw_mt",
+        "accuracy",
+        "interaction_translation_cm",
+        "interaction_rotation_deg",
+        "dtw_mt_paired_diff",
+        "dtw_mt_paired_diff_nn",
+    } <= set(table.metric)
     assert (table.n_folds == 2).all()
     assert set(table[table.metric == "dtw_mt_paired_diff"].method) == models
     assert set(table[table.metric == "dtw_mt_paired_diff_nn"].method) == models

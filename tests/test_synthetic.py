@@ -25,7 +25,6 @@ from trajsynth.data.records import GRIPPER_STATES
 from trajsynth.data.synthetic import FAMILIES, GRIPPER_PATTERNS, POSITION_LIMIT, generate_synthetic
 from trajsynth.data.synthetic.vocabulary import VOCABULARY, load_vocabulary
 from trajsynth.errors import ConfigError
-from trajsynth.paths import ROOT
 
 from .helpers.project import compose_config
 
@@ -101,8 +100,10 @@ def test_same_seed_same_dataset_other_seed_different():
     a, b, c = (generate_synthetic(**synthetic_args(**TINY, seed=s)) for s in (3, 3, 4))
     assert _same(_fingerprint(a), _fingerprint(b))
     hard = dict(family_overlap=0.8, user_style=2.5, instruction_ambiguity=0.7, part_pose_spread=150.0)
-    assert _same(_fingerprint(generate_synthetic(**synthetic_args(**MID, **hard, seed=3))),
-                 _fingerprint(generate_synthetic(**synthetic_args(**MID, **hard, seed=3))))
+    assert _same(
+        _fingerprint(generate_synthetic(**synthetic_args(**MID, **hard, seed=3))),
+        _fingerprint(generate_synthetic(**synthetic_args(**MID, **hard, seed=3))),
+    )
     assert not np.array_equal(a.demos[0].waypoints, c.demos[0].waypoints)
     assert [d.uuid for d in a.demos] != [d.uuid for d in c.demos]
     assert not np.array_equal(a.clouds[0].points, c.clouds[0].points)
@@ -330,8 +331,11 @@ def test_vocabulary_size(default_ds):
 @pytest.mark.parametrize(
     "old, new, entry",
     [
-        ("{hold_below: 3, press_button: 3, rotate_knob: 1}", "{hold_below: 3, press_buton: 3, rotate_knob: 1}",
-         "object_kinds[0].families"),
+        (
+            "{hold_below: 3, press_button: 3, rotate_knob: 1}",
+            "{hold_below: 3, press_buton: 3, rotate_knob: 1}",
+            "object_kinds[0].families",
+        ),
         ('      pull_lever: ["staple the paper"', '      pul_lever: ["staple the paper"', "object_kinds[7].purposes"),
         ('  squeeze_trigger: ["spray"]\n', "", "generic_purposes"),
         ("  red: [200, 30, 35]", "  red: [200, 30, 350]", "colours"),
@@ -363,8 +367,9 @@ def _held_out(ds):
 def _family_from_instruction(ds) -> float:
     train, test = _held_out(ds)
     bow = CountVectorizer(token_pattern=r"[a-z']+")
-    clf = LogisticRegression(max_iter=2000).fit(bow.fit_transform([p.instruction for p in train]),
-                                                [p.family for p in train])
+    clf = LogisticRegression(max_iter=2000).fit(
+        bow.fit_transform([p.instruction for p in train]), [p.family for p in train]
+    )
     predicted = clf.predict(bow.transform([p.instruction for p in test]))
     return float(np.mean(predicted == np.array([p.family for p in test])))
 
@@ -398,8 +403,10 @@ def test_family_learnable_from_point_cloud(default_ds, easy_ds):
     """Without difficulty each family has its own shape; look-alike parts (family_overlap) and
     turned parts (part_pose_spread) make the shape a weaker hint."""
     easy, hard = _family_from_point_cloud(easy_ds), _family_from_point_cloud(default_ds)
-    print(f"\nfamily from a 3 cm voxel histogram on held-out objects: {easy:.3f} without difficulty, "
-          f"{hard:.3f} at default")
+    print(
+        f"\nfamily from a 3 cm voxel histogram on held-out objects: {easy:.3f} without difficulty, "
+        f"{hard:.3f} at default"
+    )
     assert easy > 0.9
     assert 0.3 < hard < easy - 0.1
 
@@ -430,7 +437,10 @@ def test_user_style_makes_users_differ_and_habits_persist():
     differ only by per-demonstration noise; on, they start and hold the gripper differently.
     The habits persist: one user's holds agree in orientation more than two users' do."""
     kw = dict(MID, family_overlap=0.0, instruction_ambiguity=0.0, part_pose_spread=0.0, sloppy_fraction=0.0, seed=11)
-    off, on = generate_synthetic(**synthetic_args(**kw, user_style=0.0)), generate_synthetic(**synthetic_args(**kw, user_style=1.0))
+    off, on = (
+        generate_synthetic(**synthetic_args(**kw, user_style=0.0)),
+        generate_synthetic(**synthetic_args(**kw, user_style=1.0)),
+    )
 
     def between_users(ds):
         starts, angles = [], []
@@ -442,8 +452,10 @@ def test_user_style_makes_users_differ_and_habits_persist():
         return np.mean(starts), np.mean(angles)
 
     (start_off, angle_off), (start_on, angle_on) = between_users(off), between_users(on)
-    print(f"\nbetween users of one pair: start {start_off:.3f} -> {start_on:.3f} m, "
-          f"final orientation {angle_off:.1f} -> {angle_on:.1f} degrees")
+    print(
+        f"\nbetween users of one pair: start {start_off:.3f} -> {start_on:.3f} m, "
+        f"final orientation {angle_off:.1f} -> {angle_on:.1f} degrees"
+    )
     assert start_on > 1.3 * start_off and angle_on > 1.5 * angle_off
     # Persistence: the final orientation of a hold is the user's own (plus a few degrees).
     holds = [d for d in on.demos if d.family == "hold_below"]
@@ -466,7 +478,10 @@ def test_family_overlap_shares_shapes_and_gripper_patterns():
     them are pushed down with a closed gripper like a button; every button is shaped like a
     knob (deep along y); 0: none of it."""
     kw = dict(MID, instruction_ambiguity=0.0, part_pose_spread=0.0, seed=12)
-    none, full = generate_synthetic(**synthetic_args(**kw, family_overlap=0.0)), generate_synthetic(**synthetic_args(**kw, family_overlap=1.0))
+    none, full = (
+        generate_synthetic(**synthetic_args(**kw, family_overlap=0.0)),
+        generate_synthetic(**synthetic_args(**kw, family_overlap=1.0)),
+    )
     family_of = {(p.object_id, p.part_id): p.family for p in none.pairs}
 
     def shapes(ds, family, axis):
@@ -506,7 +521,10 @@ def test_instruction_ambiguity_words_steps_vaguely():
 
 def test_part_pose_spread_turns_each_part_and_its_demonstrations_about_the_vertical():
     kw = dict(MID, seed=14)
-    flat, turned = generate_synthetic(**synthetic_args(**kw, part_pose_spread=0.0)), generate_synthetic(**synthetic_args(**kw, part_pose_spread=90.0))
+    flat, turned = (
+        generate_synthetic(**synthetic_args(**kw, part_pose_spread=0.0)),
+        generate_synthetic(**synthetic_args(**kw, part_pose_spread=90.0)),
+    )
     turn_of = {}
     for a, b in zip(flat.clouds, turned.clouds):
         assert np.array_equal(a.points[:, 3:], b.points[:, 3:])  # colour unchanged
@@ -533,6 +551,7 @@ def test_part_pose_spread_turns_each_part_and_its_demonstrations_about_the_verti
 def test_difficulty_makes_nearest_pairs_less_alike():
     """All knobs on, the demonstrations of a pair's nearest other pair of the same family are
     further from its own than without difficulty: retrieval by family alone stops working."""
+
     def distance_to_family(ds):
         by_pair = _by_pair(ds)
         first = {k: np.mean([d.waypoints[-1, 3:6] for d in v], axis=0) for k, v in by_pair.items()}
@@ -635,7 +654,12 @@ def test_round_trip_through_the_project_reader(default_ds, written):
     for d in back.demos:
         original = demos[d.uuid]
         assert (d.object_id, d.part_id, d.step, d.user, d.family) == (
-            original.object_id, original.part_id, original.step, original.user, original.family)
+            original.object_id,
+            original.part_id,
+            original.step,
+            original.user,
+            original.family,
+        )
         assert np.array_equal(d.waypoints[:, :3], original.waypoints[:, :3])
         assert np.abs(d.waypoints[:, 3:] - original.waypoints[:, 3:]).max() < 1e-8
 
@@ -663,4 +687,3 @@ def test_writer_is_atomic_and_refuses_bad_records(tmp_path):
     with pytest.raises(ValueError, match="twice"):
         write_raw_dataset(ds, tmp_path / "other")
     assert not (tmp_path / "other").exists()
-

@@ -30,9 +30,9 @@ from trajsynth.training.decoder_training import train_decoder
 from trajsynth.training.encoder_training import (
     Constraints,
     EncoderData,
-    _SplitTensors,
     _checkpoint_run,
     _scan_split,
+    _SplitTensors,
     build_constraints,
     constraints_satisfied,
     evaluate_encoder,
@@ -86,12 +86,15 @@ def hinge_case():
     return pair_emb, traj_emb, rows, cols, dissimilar, delta
 
 
-@pytest.mark.parametrize("negatives, margin_scale, per_sample", [
-    ("all", 0.2, [2.25, 0.0, 1.25, 0.0]),
-    ("all", 1.0, [2.25, 0.0, 1.25, 0.0]),  # alpha only picks the negative; "all" takes every one
-    ("most_violating", 0.2, [1.5, 0.0, 1.0, 0.0]),
-    ("most_violating", 1.0, [3.0, 0.0, 1.5, 0.0]),
-])
+@pytest.mark.parametrize(
+    "negatives, margin_scale, per_sample",
+    [
+        ("all", 0.2, [2.25, 0.0, 1.25, 0.0]),
+        ("all", 1.0, [2.25, 0.0, 1.25, 0.0]),  # alpha only picks the negative; "all" takes every one
+        ("most_violating", 0.2, [1.5, 0.0, 1.0, 0.0]),
+        ("most_violating", 1.0, [3.0, 0.0, 1.5, 0.0]),
+    ],
+)
 def test_hinge_loss_hand_values_for_every_reduction(negatives, margin_scale, per_sample):
     case = hinge_case()
     kw = dict(negatives=negatives, margin_scale=margin_scale)
@@ -108,9 +111,12 @@ def test_hinge_loss_defaults_are_all_negatives_and_alpha_0_2():
     # a float 0/1 dissimilar mask gives the same numbers as a bool one
     pair_emb, traj_emb, rows, cols, dissimilar, delta = case
     for negatives in ("all", "most_violating"):
-        assert torch.equal(hinge_loss(pair_emb, traj_emb, rows, cols, dissimilar.float(), delta, negatives=negatives,
-                                      reduction="none"),
-                           hinge_loss(*case, negatives=negatives, reduction="none"))
+        assert torch.equal(
+            hinge_loss(
+                pair_emb, traj_emb, rows, cols, dissimilar.float(), delta, negatives=negatives, reduction="none"
+            ),
+            hinge_loss(*case, negatives=negatives, reduction="none"),
+        )
 
 
 def test_hinge_loss_divides_by_the_number_of_dissimilar_demos():
@@ -121,8 +127,9 @@ def test_hinge_loss_divides_by_the_number_of_dissimilar_demos():
         assert hinge_loss(*a, torch.tensor([mask]), delta, reduction="none").tolist() == [expected]
     # "most_violating" with one dissimilar demo takes that one; with both, d2 (alpha 0.2)
     for mask, expected in (([False, False, True], 1.5), ([False, True, False], 3.0), ([False, True, True], 1.5)):
-        assert hinge_loss(*a, torch.tensor([mask]), delta, negatives="most_violating",
-                          reduction="none").tolist() == [expected]
+        assert hinge_loss(*a, torch.tensor([mask]), delta, negatives="most_violating", reduction="none").tolist() == [
+            expected
+        ]
     # a pair without any dissimilar demo: 0, not 0 / 0
     out = hinge_loss(*a, torch.tensor([[False, False, False]]), delta, reduction="none")
     assert out.tolist() == [0.0]
@@ -139,8 +146,9 @@ def test_hinge_loss_gradient_is_the_mean_of_the_active_hinges():
     assert emb.grad.tolist() == [[-0.5, 1.0]]
     # "most_violating" at alpha 0.2 picks d2 only: gradient d2 - d0 = (0, 1)
     emb.grad = None
-    hinge_loss(emb, traj_emb, torch.tensor([0]), torch.tensor([0]), dissimilar, delta,
-               negatives="most_violating").backward()
+    hinge_loss(
+        emb, traj_emb, torch.tensor([0]), torch.tensor([0]), dissimilar, delta, negatives="most_violating"
+    ).backward()
     assert emb.grad.tolist() == [[0.0, 1.0]]
 
 
@@ -204,8 +212,17 @@ def test_scan_split_hand_values(chunk_size):
     rows, cols = torch.tensor([0, 0, 1]), torch.tensor([0, 3, 2])
 
     def scan(negatives, margin_scale=0.2, mask=dissimilar):
-        return _scan_split(pair_emb, traj_emb, rows, cols, mask, delta, negatives=negatives,
-                           margin_scale=margin_scale, chunk_size=chunk_size)
+        return _scan_split(
+            pair_emb,
+            traj_emb,
+            rows,
+            cols,
+            mask,
+            delta,
+            negatives=negatives,
+            margin_scale=margin_scale,
+            chunk_size=chunk_size,
+        )
 
     assert scan("all") == (2.5, 1)
     assert scan("most_violating") == (2.0, 1)
@@ -221,19 +238,27 @@ def test_scan_split_sums_rather_than_averages_each_chunk():
     pair_emb, traj_emb, dissimilar, delta, _ = scan_case()
     rows, cols = torch.tensor([0, 0, 0]), torch.tensor([0, 0, 0])
     for chunk_size in (1, 2, 3):
-        assert _scan_split(pair_emb, traj_emb, rows, cols, dissimilar, delta, negatives="all", margin_scale=0.2,
-                           chunk_size=chunk_size) == (6.75, 0)
+        assert _scan_split(
+            pair_emb, traj_emb, rows, cols, dissimilar, delta, negatives="all", margin_scale=0.2, chunk_size=chunk_size
+        ) == (6.75, 0)
     # no sample at all: nothing summed
     none = torch.zeros(0, dtype=torch.long)
-    assert _scan_split(pair_emb, traj_emb, none, none, dissimilar, delta, negatives="all", margin_scale=0.2,
-                       chunk_size=2) == (0.0, 0)
+    assert _scan_split(
+        pair_emb, traj_emb, none, none, dissimilar, delta, negatives="all", margin_scale=0.2, chunk_size=2
+    ) == (0.0, 0)
 
 
 def hand_constraints(dissimilar=None) -> Constraints:
     _, _, d, delta, similar = scan_case()
     d = d.numpy() > 0 if dissimilar is None else dissimilar
-    return Constraints(pair_idx=np.array([0, 1]), demo_idx=np.arange(4), optimal=np.array([0, 2]),
-                       similar=similar, dissimilar=d, delta=delta.numpy())
+    return Constraints(
+        pair_idx=np.array([0, 1]),
+        demo_idx=np.arange(4),
+        optimal=np.array([0, 2]),
+        similar=similar,
+        dissimilar=d,
+        delta=delta.numpy(),
+    )
 
 
 def test_constraints_satisfied_hand_count_with_a_tie():
@@ -272,9 +297,15 @@ class FixedEmbeddings(torch.nn.Module):
 def test_evaluate_encoder_hand_values():
     pair_emb, traj_emb, dissimilar, delta, _ = scan_case()
     c = hand_constraints()
-    split = _SplitTensors(pc=torch.zeros(2, 1), bow=torch.zeros(2, 1), traj=torch.zeros(4, 15, 10),
-                          dissimilar=dissimilar, delta=delta,
-                          pos_rows=torch.tensor([0, 0]), pos_cols=torch.tensor([0, 3]))
+    split = _SplitTensors(
+        pc=torch.zeros(2, 1),
+        bow=torch.zeros(2, 1),
+        traj=torch.zeros(4, 15, 10),
+        dissimilar=dissimilar,
+        delta=delta,
+        pos_rows=torch.tensor([0, 0]),
+        pos_cols=torch.tensor([0, 3]),
+    )
     model = FixedEmbeddings(pair_emb, traj_emb)
     model.train()
     # loss: the summed hinge over the split's 2 samples, divided by 2; 1 of 4 triples satisfied
@@ -292,8 +323,9 @@ def test_evaluate_encoder_hand_values():
     # a split without samples or triples: NaN for both, not 0
     none = torch.zeros(0, dtype=torch.long)
     empty_split = dataclasses.replace(split, dissimilar=torch.zeros(2, 4), pos_rows=none, pos_cols=none)
-    out = evaluate_encoder(model, empty_split, hand_constraints(dissimilar=np.zeros((2, 4), dtype=bool)),
-                           negatives="all", margin_scale=0.2)
+    out = evaluate_encoder(
+        model, empty_split, hand_constraints(dissimilar=np.zeros((2, 4), dtype=bool)), negatives="all", margin_scale=0.2
+    )
     assert np.isnan(out["loss"]) and np.isnan(out["constraints_satisfied"])
 
 
@@ -318,9 +350,12 @@ def tiny_encoder_data(demo_pair, train_pairs, seed=0, pc_dim=4, lang_dim=3) -> E
     return EncoderData(
         pc_grid=rng.normal(size=(n_pairs, pc_dim)).astype(np.float32),
         bow=rng.normal(size=(n_pairs, lang_dim)).astype(np.float32),
-        traj15=traj, demo_pair=demo_pair,
-        train_pairs=np.flatnonzero(train), test_pairs=np.flatnonzero(~train),
-        train_demos=np.flatnonzero(train[demo_pair]), test_demos=np.flatnonzero(~train[demo_pair]),
+        traj15=traj,
+        demo_pair=demo_pair,
+        train_pairs=np.flatnonzero(train),
+        test_pairs=np.flatnonzero(~train),
+        train_demos=np.flatnonzero(train[demo_pair]),
+        test_demos=np.flatnonzero(~train[demo_pair]),
     )
 
 
@@ -376,11 +411,29 @@ def test_evaluated_loss_is_the_mean_hinge_over_every_sample(negatives, margin_sc
         rows, cols = split.pos_rows, split.pos_cols
         pair_emb = model.embed_pairs(split.pc, split.bow)
         traj_emb = model.embed_trajs(split.traj)
-        per_sample = [hinge_loss(pair_emb[r:r + 1], traj_emb, rows[n:n + 1], cols[n:n + 1], split.dissimilar,
-                                 split.delta, negatives=negatives, margin_scale=margin_scale).item()
-                      for n, r in enumerate(rows.tolist())]
-        batched = hinge_loss(pair_emb[rows], traj_emb, rows, cols, split.dissimilar, split.delta,
-                             negatives=negatives, margin_scale=margin_scale)
+        per_sample = [
+            hinge_loss(
+                pair_emb[r : r + 1],
+                traj_emb,
+                rows[n : n + 1],
+                cols[n : n + 1],
+                split.dissimilar,
+                split.delta,
+                negatives=negatives,
+                margin_scale=margin_scale,
+            ).item()
+            for n, r in enumerate(rows.tolist())
+        ]
+        batched = hinge_loss(
+            pair_emb[rows],
+            traj_emb,
+            rows,
+            cols,
+            split.dissimilar,
+            split.delta,
+            negatives=negatives,
+            margin_scale=margin_scale,
+        )
     assert len(per_sample) == 7  # more than chunk_size=2: the scan goes in 4 chunks
     assert max(per_sample) > 0 and len(set(per_sample)) > 3  # not a degenerate case
     assert out["loss"] == pytest.approx(np.mean(per_sample), rel=1e-6)
@@ -396,17 +449,37 @@ def test_train_encoder_logs_the_mean_hinge_of_both_splits():
     for negatives, margin_scale in (("all", 0.2), ("most_violating", 1.0)):
         model = tiny_encoder(data)
         logged = []
-        out = train_encoder(model, data, dtw, encoder_training(iterations=0, negatives=negatives,
-                                                               margin_scale=margin_scale), seed=0, progress=False, log_fn=lambda m, step: logged.append((step, m)))
+        out = train_encoder(
+            model,
+            data,
+            dtw,
+            encoder_training(iterations=0, negatives=negatives, margin_scale=margin_scale),
+            seed=0,
+            progress=False,
+            log_fn=lambda m, step, logged=logged: logged.append((step, m)),
+        )
         assert [s for s, _ in logged] == [0] and out["history"] == [{"step": 0, **logged[0][1]}]
-        for name, pairs, demos in (("train", data.train_pairs, data.train_demos), ("test", data.test_pairs, data.test_demos)):
+        for name, pairs, demos in (
+            ("train", data.train_pairs, data.train_demos),
+            ("test", data.test_pairs, data.test_demos),
+        ):
             c = build_constraints(dtw, data.demo_pair, demos, pairs)
             with torch.no_grad():
-                pair_emb = model.embed_pairs(torch.as_tensor(data.pc_grid[c.pair_idx]), torch.as_tensor(data.bow[c.pair_idx]))
+                pair_emb = model.embed_pairs(
+                    torch.as_tensor(data.pc_grid[c.pair_idx]), torch.as_tensor(data.bow[c.pair_idx])
+                )
                 traj_emb = model.embed_trajs(torch.as_tensor(data.traj15[c.demo_idx]))
                 pos = torch.as_tensor(c.positives)
-                expected = hinge_loss(pair_emb[pos[:, 0]], traj_emb, pos[:, 0], pos[:, 1], torch.as_tensor(c.dissimilar),
-                                      torch.as_tensor(c.delta), negatives=negatives, margin_scale=margin_scale).item()
+                expected = hinge_loss(
+                    pair_emb[pos[:, 0]],
+                    traj_emb,
+                    pos[:, 0],
+                    pos[:, 1],
+                    torch.as_tensor(c.dissimilar),
+                    torch.as_tensor(c.delta),
+                    negatives=negatives,
+                    margin_scale=margin_scale,
+                ).item()
             assert expected > 0
             assert logged[0][1][f"{name}/loss"] == pytest.approx(expected, rel=1e-6), name
             assert logged[0][1][f"{name}/constraints_satisfied"] == constraints_satisfied(pair_emb, traj_emb, c)
@@ -429,8 +502,11 @@ def rot(axis: str, degrees: float) -> Rotation:
 
 
 def test_rotation_offset_of_a_yaw_from_30_to_50_degrees():
-    traj = waypoints([[0.1, 0.2, 0.3], [0.4, 0.0, 0.3], [0.4, -0.5, 1.3]],
-                     [rot("z", 30).as_quat(), rot("z", 50).as_quat(), rot("z", 50).as_quat()], [0, 1, 2])
+    traj = waypoints(
+        [[0.1, 0.2, 0.3], [0.4, 0.0, 0.3], [0.4, -0.5, 1.3]],
+        [rot("z", 30).as_quat(), rot("z", 50).as_quat(), rot("z", 50).as_quat()],
+        [0, 1, 2],
+    )
     off = to_offsets(traj)
     np.testing.assert_allclose(off[1, 6:], [0.0, 0.0, SIN10, COS10], atol=1e-12)  # 20 degrees about z
     np.testing.assert_allclose(off[2, 6:], [0.0, 0.0, 0.0, 1.0], atol=1e-12)  # no turn
@@ -475,8 +551,9 @@ def test_integrate_offsets_applies_q_prime_times_q():
     out = integrate_offsets(off, [1.0, 2.0, 3.0], start_q)
     np.testing.assert_allclose(out[:, 3:6], [[1.0, 2.0, 3.0], [1.1, 2.0, 2.8], [1.1, 2.5, 2.8]], atol=1e-12)
     # q_1 = Rz(90) Rx(90) = (.5, .5, .5, .5); the other order Rx(90) Rz(90) would be (.5, -.5, .5, .5)
-    np.testing.assert_allclose(out[:, 6:], [[ROOT_HALF, 0, 0, ROOT_HALF], [0.5, 0.5, 0.5, 0.5], [0.5, 0.5, 0.5, 0.5]],
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        out[:, 6:], [[ROOT_HALF, 0, 0, ROOT_HALF], [0.5, 0.5, 0.5, 0.5], [0.5, 0.5, 0.5, 0.5]], atol=1e-12
+    )
     assert out[:, :3].tolist() == [[1, 0, 0], [0, 1, 0], [0, 1, 0]]
     # the start quaternion is normalised too
     np.testing.assert_allclose(integrate_offsets(off, [1.0, 2.0, 3.0], 4 * start_q), out, atol=1e-12)
@@ -514,7 +591,9 @@ def test_check_resume_names_the_first_setting_that_differs(tmp_path):
 
 def tiny_decoder(seed=0, **kw) -> TrajectoryDecoder:
     torch.manual_seed(seed)
-    return TrajectoryDecoder(decoder_config(context_dim=0, hidden_size=4, num_layers=1, n_mix_trans=1, n_mix_rot=1, **kw))
+    return TrajectoryDecoder(
+        decoder_config(context_dim=0, hidden_size=4, num_layers=1, n_mix_trans=1, n_mix_rot=1, **kw)
+    )
 
 
 def decoder_sequences(n, seed=0, T=4):
@@ -531,8 +610,10 @@ X_TRAIN, X_TEST = decoder_sequences(4), decoder_sequences(2, seed=1)
 def decoder_args(run: dict, epochs: int) -> tuple:
     """A DECODER_RUN-like dict as train_decoder takes it: the typed settings, then the keywords."""
     optimiser = ("batch_size", "lr", "lr_decay", "clip")
-    return (decoder_training(epochs=epochs, **{k: run[k] for k in optimiser}),
-            {k: v for k, v in run.items() if k not in optimiser})
+    return (
+        decoder_training(epochs=epochs, **{k: run[k] for k in optimiser}),
+        {k: v for k, v in run.items() if k not in optimiser},
+    )
 
 
 @pytest.fixture(scope="module")
@@ -550,20 +631,23 @@ def decoder_ckpt(decoder_checkpoint, tmp_path):
     return path
 
 
-@pytest.mark.parametrize("key, change", [
-    ("batch_size", {"batch_size": 3}),
-    ("lr", {"lr": 2e-3}),
-    ("lr_decay", {"lr_decay": 0.8}),
-    ("clip", {"clip": 4.0}),
-    ("alpha", {"alpha": 0.5}),
-    ("beta", {"beta": 0.5}),
-    ("gamma", {"gamma": 50.0}),
-    ("seed", {"seed": 1}),
-    ("model_config", {"model": {"dropout": 0.1}}),
-    ("model_config", {"model": {"eps": 1e-3}}),
-    ("n_train", {"x_train": X_TRAIN[:3]}),
-    ("patience", {"patience": 2}),
-])
+@pytest.mark.parametrize(
+    "key, change",
+    [
+        ("batch_size", {"batch_size": 3}),
+        ("lr", {"lr": 2e-3}),
+        ("lr_decay", {"lr_decay": 0.8}),
+        ("clip", {"clip": 4.0}),
+        ("alpha", {"alpha": 0.5}),
+        ("beta", {"beta": 0.5}),
+        ("gamma", {"gamma": 50.0}),
+        ("seed", {"seed": 1}),
+        ("model_config", {"model": {"dropout": 0.1}}),
+        ("model_config", {"model": {"eps": 1e-3}}),
+        ("n_train", {"x_train": X_TRAIN[:3]}),
+        ("patience", {"patience": 2}),
+    ],
+)
 def test_decoder_resume_refuses_a_changed_setting(decoder_ckpt, key, change):
     change = dict(change)
     model = tiny_decoder(**change.pop("model", {}))
@@ -571,8 +655,18 @@ def test_decoder_resume_refuses_a_changed_setting(decoder_ckpt, key, change):
     logged = []
     with pytest.raises(ConfigError, match=re.escape(key)) as err:
         settings, kw = decoder_args({**DECODER_RUN, **change}, epochs=2)
-        train_decoder(model, x_train, None, X_TEST, None, settings, checkpoint_path=decoder_ckpt, progress=False,
-                      log_fn=lambda m, step: logged.append(step), **kw)
+        train_decoder(
+            model,
+            x_train,
+            None,
+            X_TEST,
+            None,
+            settings,
+            checkpoint_path=decoder_ckpt,
+            progress=False,
+            log_fn=lambda m, step: logged.append(step),
+            **kw,
+        )
     assert err.value.key == key
     assert str(decoder_ckpt) in str(err.value)
     assert logged == []  # refused before any epoch
@@ -582,13 +676,27 @@ def test_decoder_resume_refuses_a_changed_setting(decoder_ckpt, key, change):
 def test_decoder_resume_with_more_epochs_goes_on(decoder_ckpt):
     logged = []
     settings, kw = decoder_args(DECODER_RUN, epochs=3)
-    out = train_decoder(tiny_decoder(seed=5), X_TRAIN, None, X_TEST, None, settings, checkpoint_path=decoder_ckpt,
-                        progress=False, log_fn=lambda m, step: logged.append(step), **kw)
+    out = train_decoder(
+        tiny_decoder(seed=5),
+        X_TRAIN,
+        None,
+        X_TEST,
+        None,
+        settings,
+        checkpoint_path=decoder_ckpt,
+        progress=False,
+        log_fn=lambda m, step: logged.append(step),
+        **kw,
+    )
     assert logged == [2, 3] and out["epoch"] == 3
     state = load_checkpoint(decoder_ckpt, model=tiny_decoder(), restore_rng=False)
     assert state["epoch"] == 3 and [h["epoch"] for h in state["history"]] == [1, 2, 3]
     assert state["extra"]["settings"] == {
-        **DECODER_RUN, "model_config": dataclasses.asdict(tiny_decoder().config), "n_train": 4, "patience": None}
+        **DECODER_RUN,
+        "model_config": dataclasses.asdict(tiny_decoder().config),
+        "n_train": 4,
+        "patience": None,
+    }
 
 
 # =========================================================================== encoder resume guard
@@ -604,8 +712,9 @@ def resume_dtw() -> np.ndarray:
 
 
 RESUME_DATA = tiny_encoder_data(np.repeat(np.arange(4), 3), train_pairs=[0, 1], seed=2)
-ENCODER_RUN = dict(batch_size=4, lr=1e-3, lr_decay=0.9, decay_every=10000, negatives="all", t_s=8.0, t_d=10.0,
-                   margin_scale=0.2, seed=0)
+ENCODER_RUN = dict(
+    batch_size=4, lr=1e-3, lr_decay=0.9, decay_every=10000, negatives="all", t_s=8.0, t_d=10.0, margin_scale=0.2, seed=0
+)
 
 
 def encoder_args(run: dict, iterations: int, **settings) -> tuple:
@@ -637,8 +746,9 @@ def dtw_fewer_test_triples():
 def encoder_checkpoint(tmp_path_factory):
     path = tmp_path_factory.mktemp("encoder") / "encoder.pt"
     settings, kw = encoder_args(ENCODER_RUN, iterations=1, eval_every=0)
-    out = train_encoder(tiny_encoder(RESUME_DATA), RESUME_DATA, resume_dtw(), settings, checkpoint_path=path,
-                        progress=False, **kw)
+    out = train_encoder(
+        tiny_encoder(RESUME_DATA), RESUME_DATA, resume_dtw(), settings, checkpoint_path=path, progress=False, **kw
+    )
     assert (out["n_train_samples"], out["train_triples"], out["test_triples"]) == (6, 18, 18)
     return path
 
@@ -650,22 +760,25 @@ def encoder_ckpt(encoder_checkpoint, tmp_path):
     return path
 
 
-@pytest.mark.parametrize("key, change", [
-    ("batch_size", {"batch_size": 3}),
-    ("lr", {"lr": 2e-3}),
-    ("lr_decay", {"lr_decay": 0.8}),
-    ("decay_every", {"decay_every": 5000}),
-    ("negatives", {"negatives": "most_violating"}),
-    ("t_s", {"t_s": 7.0}),
-    ("t_d", {"t_d": 12.0}),
-    ("margin_scale", {"margin_scale": 0.3}),
-    ("seed", {"seed": 1}),
-    ("n_train_samples", {"dtw": dtw_fewer_samples}),
-    ("train_triples", {"dtw": dtw_fewer_train_triples}),
-    ("test_triples", {"dtw": dtw_fewer_test_triples}),
-    ("model", {"model": {"dropout": 0.1}}),
-    ("model", {"model": {"normalise_traj": False}}),
-])
+@pytest.mark.parametrize(
+    "key, change",
+    [
+        ("batch_size", {"batch_size": 3}),
+        ("lr", {"lr": 2e-3}),
+        ("lr_decay", {"lr_decay": 0.8}),
+        ("decay_every", {"decay_every": 5000}),
+        ("negatives", {"negatives": "most_violating"}),
+        ("t_s", {"t_s": 7.0}),
+        ("t_d", {"t_d": 12.0}),
+        ("margin_scale", {"margin_scale": 0.3}),
+        ("seed", {"seed": 1}),
+        ("n_train_samples", {"dtw": dtw_fewer_samples}),
+        ("train_triples", {"dtw": dtw_fewer_train_triples}),
+        ("test_triples", {"dtw": dtw_fewer_test_triples}),
+        ("model", {"model": {"dropout": 0.1}}),
+        ("model", {"model": {"normalise_traj": False}}),
+    ],
+)
 def test_encoder_resume_refuses_a_changed_setting(encoder_ckpt, key, change):
     change = dict(change)
     model = tiny_encoder(RESUME_DATA, **change.pop("model", {}))
@@ -684,8 +797,12 @@ def test_encoder_resume_refuses_a_changed_setting(encoder_ckpt, key, change):
 
 def test_the_changed_data_cases_change_only_their_own_count():
     counts = {}
-    for name, make in (("base", resume_dtw), ("samples", dtw_fewer_samples), ("train", dtw_fewer_train_triples),
-                       ("test", dtw_fewer_test_triples)):
+    for name, make in (
+        ("base", resume_dtw),
+        ("samples", dtw_fewer_samples),
+        ("train", dtw_fewer_train_triples),
+        ("test", dtw_fewer_test_triples),
+    ):
         d = make()
         train = build_constraints(d, RESUME_DATA.demo_pair, RESUME_DATA.train_demos, RESUME_DATA.train_pairs)
         test = build_constraints(d, RESUME_DATA.demo_pair, RESUME_DATA.test_demos, RESUME_DATA.test_pairs)
@@ -696,13 +813,26 @@ def test_the_changed_data_cases_change_only_their_own_count():
 def test_encoder_resume_with_more_iterations_goes_on(encoder_ckpt):
     logged = []
     settings, kw = encoder_args(ENCODER_RUN, iterations=2, eval_every=0)
-    out = train_encoder(tiny_encoder(RESUME_DATA, seed=5), RESUME_DATA, resume_dtw(), settings,
-                        checkpoint_path=encoder_ckpt, progress=False, log_fn=lambda m, step: logged.append(step), **kw)
+    out = train_encoder(
+        tiny_encoder(RESUME_DATA, seed=5),
+        RESUME_DATA,
+        resume_dtw(),
+        settings,
+        checkpoint_path=encoder_ckpt,
+        progress=False,
+        log_fn=lambda m, step: logged.append(step),
+        **kw,
+    )
     assert logged == [2] and out["step"] == 2
     assert [h["step"] for h in out["history"]] == [0, 1, 2]
     run = _checkpoint_run(encoder_ckpt)
-    assert run == {**ENCODER_RUN, "n_train_samples": 6, "train_triples": 18, "test_triples": 18,
-                   "model": tiny_encoder(RESUME_DATA).config.to_dict()}
+    assert run == {
+        **ENCODER_RUN,
+        "n_train_samples": 6,
+        "train_triples": 18,
+        "test_triples": 18,
+        "model": tiny_encoder(RESUME_DATA).config.to_dict(),
+    }
 
 
 def test_train_encoder_refuses_a_decoder_checkpoint(decoder_checkpoint, tmp_path):
@@ -710,8 +840,9 @@ def test_train_encoder_refuses_a_decoder_checkpoint(decoder_checkpoint, tmp_path
     shutil.copy2(decoder_checkpoint, path)
     with pytest.raises(RuntimeError, match=re.escape(f"{path}: not an encoder checkpoint")):
         settings, kw = encoder_args(ENCODER_RUN, iterations=2)
-        train_encoder(tiny_encoder(RESUME_DATA), RESUME_DATA, resume_dtw(), settings, checkpoint_path=path,
-                      progress=False, **kw)
+        train_encoder(
+            tiny_encoder(RESUME_DATA), RESUME_DATA, resume_dtw(), settings, checkpoint_path=path, progress=False, **kw
+        )
 
 
 # =========================================================================== checkpoint reader
@@ -721,8 +852,15 @@ def saved_checkpoint(path, with_optimizer=True, with_scheduler=True):
     model = tiny_decoder()
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
     sched = torch.optim.lr_scheduler.ExponentialLR(opt, gamma=0.5)
-    save_checkpoint(path, model=model, epoch=2, optimizer=opt if with_optimizer else None,
-                    scheduler=sched if with_scheduler else None, history=[{"epoch": 2}], extra={"k": 1})
+    save_checkpoint(
+        path,
+        model=model,
+        epoch=2,
+        optimizer=opt if with_optimizer else None,
+        scheduler=sched if with_scheduler else None,
+        history=[{"epoch": 2}],
+        extra={"k": 1},
+    )
     return path
 
 
@@ -738,7 +876,10 @@ def test_a_saved_checkpoint_has_the_format_version(tmp_path):
     assert set(payload) == {"format_version", "epoch", "model", "optimizer", "scheduler", "rng", "history", "extra"}
     model, opt, sched = fresh()
     assert load_checkpoint(tmp_path / "a.pt", model=model, optimizer=opt, scheduler=sched) == {
-        "epoch": 2, "history": [{"epoch": 2}], "extra": {"k": 1}}
+        "epoch": 2,
+        "history": [{"epoch": 2}],
+        "extra": {"k": 1},
+    }
 
 
 @pytest.mark.parametrize("reader", ["load_checkpoint", "_checkpoint_run"])
@@ -832,10 +973,15 @@ def test_dtw_sets_are_checked():
     from .helpers.trajectories import still
 
     np.testing.assert_allclose(dtw_mt_matrix(np.stack([still(0), still(7.5)]), progress=False), [[0, 2], [2, 0]])
-    np.testing.assert_allclose(dtw_mt_matrix((t for t in [still(0), still(7.5, steps=3)]), progress=False),
-                               [[0, 2], [2, 0]])  # any iterable of trajectories
-    for bad, match in ((np.zeros((2, 3, 9)), r"shape \(K, n, 10\)"), (np.zeros((2, 0, 10)), r"n >= 1"),
-                       (np.zeros((1, 2, 3, 10)), "wrap a single trajectory"), (still(0), "wrap a single trajectory")):
+    np.testing.assert_allclose(
+        dtw_mt_matrix((t for t in [still(0), still(7.5, steps=3)]), progress=False), [[0, 2], [2, 0]]
+    )  # any iterable of trajectories
+    for bad, match in (
+        (np.zeros((2, 3, 9)), r"shape \(K, n, 10\)"),
+        (np.zeros((2, 0, 10)), r"n >= 1"),
+        (np.zeros((1, 2, 3, 10)), "wrap a single trajectory"),
+        (still(0), "wrap a single trajectory"),
+    ):
         with pytest.raises(ValueError, match=match):
             dtw_mt_matrix(bad, progress=False)
     assert dtw_mt_matrix([], progress=False).shape == (0, 0)

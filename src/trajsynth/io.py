@@ -15,9 +15,10 @@ import pickle
 import shutil
 import tempfile
 import zipfile
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any, Iterator, Sequence
+from typing import Any
 
 from .errors import DamagedStageOutputError, MissingStageOutputError, why
 from .paths import PIPELINES

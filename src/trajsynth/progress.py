@@ -5,7 +5,7 @@ stays in the log as a line of its own."""
 from __future__ import annotations
 
 import sys
-from typing import Iterable
+from collections.abc import Iterable
 
 from tqdm.auto import tqdm
 

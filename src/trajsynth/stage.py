@@ -20,9 +20,9 @@ import os
 import random
 import subprocess
 import sys
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Callable, Iterator, Sequence
 
 from omegaconf import DictConfig, OmegaConf
 
@@ -96,9 +96,21 @@ def git_commit(root: str | Path) -> str:
         sha = head.stdout.strip() if head.returncode == 0 else ""
         # the pipeline's own outputs (dvc.lock files, reports/) change as it runs: only changed
         # sources and configs make a commit dirty
-        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
-                                *(f":(exclude,glob){p}" for p in DIRTY_IGNORED)], cwd=root,
-                               capture_output=True, text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(
+            [
+                "git",
+                "status",
+                "--porcelain",
+                "--untracked-files=no",
+                "--",
+                ".",
+                *(f":(exclude,glob){p}" for p in DIRTY_IGNORED),
+            ],
+            cwd=root,
+            capture_output=True,
+            text=True,
+            timeout=10,
+        ).stdout.strip()
     except (OSError, subprocess.SubprocessError):
         return "unknown"
     return (sha or "unknown") + ("-dirty" if dirty else "")
@@ -192,9 +204,14 @@ def output_dirs(c: Config) -> tuple[Path, Path]:
 
 
 @contextmanager
-def run_stage(cfg: DictConfig, *, inputs: Sequence[str | Path] = (), resumable: bool = False,
-              use_torch: bool = False, preflight: Callable[[Config], None] | None = None
-              ) -> Iterator[tuple[Config, "StageRunContext"]]:
+def run_stage(
+    cfg: DictConfig,
+    *,
+    inputs: Sequence[str | Path] = (),
+    resumable: bool = False,
+    use_torch: bool = False,
+    preflight: Callable[[Config], None] | None = None,
+) -> Iterator[tuple[Config, StageRunContext]]:
     """Validate ``cfg`` (and run ``preflight``, the stage's own cheap input checks), pin
     threads, seed, and open the stage's MLflow run around the body."""
     try:
@@ -251,9 +268,15 @@ class StageRunContext:
         resume = run_id_file.read_text().strip() if self.resumable and run_id_file.exists() else None
         parent, sweep = _sweep_parent()
         commit = self.commit = git_commit(self.c.paths.root)
-        tags = {"stage": self.c.stage, "dvc_stage": self.c.stage, "git_commit": commit,
-                "data_hash": self.data_hash, "data_source": self.c.data.source, "config_hash": self.checkpoints.name,
-                **mlflow_system_tags(self.c.paths.root, commit)}
+        tags = {
+            "stage": self.c.stage,
+            "dvc_stage": self.c.stage,
+            "git_commit": commit,
+            "data_hash": self.data_hash,
+            "data_source": self.c.data.source,
+            "config_hash": self.checkpoints.name,
+            **mlflow_system_tags(self.c.paths.root, commit),
+        }
         if parent:
             tags["mlflow.parentRunId"] = parent
         if sweep:
@@ -295,9 +318,14 @@ class StageRunContext:
                 from .tracking.provenance import record_run
 
                 # beside the outputs this run wrote: the report cites this run for them
-                record_run(output_dirs(self.c)[1], stage=self.c.stage, run_id=self.run.run_id,
-                           experiment=self.c.tracking.experiment, git_commit=self.commit,
-                           data_source=self.c.data.source)
+                record_run(
+                    output_dirs(self.c)[1],
+                    stage=self.c.stage,
+                    run_id=self.run.run_id,
+                    experiment=self.c.tracking.experiment,
+                    git_commit=self.commit,
+                    data_source=self.c.data.source,
+                )
         finally:
             if status == "FINISHED" and self.resumable:
                 import shutil

@@ -19,13 +19,20 @@ def chromium():
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
-    assert Path(CHROMIUM).exists() and Path(DRIVER).exists(), \
+    assert Path(CHROMIUM).exists() and Path(DRIVER).exists(), (
         "Chromium and its driver are missing: bash scripts/setup.sh installs them (apt: chromium chromium-driver)"
+    )
     options = webdriver.ChromeOptions()
     options.binary_location = CHROMIUM
     # software WebGL (SwiftShader): plotly's 3-D scenes need WebGL, and there is no GPU here
-    for arg in ("--headless=new", "--no-sandbox", "--disable-dev-shm-usage", "--window-size=1200,900",
-                "--enable-unsafe-swiftshader", "--use-angle=swiftshader"):
+    for arg in (
+        "--headless=new",
+        "--no-sandbox",
+        "--disable-dev-shm-usage",
+        "--window-size=1200,900",
+        "--enable-unsafe-swiftshader",
+        "--use-angle=swiftshader",
+    ):
         options.add_argument(arg)
     options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     driver = webdriver.Chrome(options=options, service=Service(DRIVER))

@@ -10,8 +10,7 @@ from pathlib import Path
 
 import torch
 
-from tests.helpers.params import decoder_config, encoder_config
-from tests.helpers.params import synthetic_args
+from tests.helpers.params import decoder_config, encoder_config, synthetic_args
 from trajsynth.data.preprocess import PreprocessSettings, preprocess_raw
 from trajsynth.data.raw_writer import write_raw_dataset
 from trajsynth.data.synthetic import generate_synthetic
@@ -24,8 +23,9 @@ GRID = {"cells": 10, "voxel_sizes": [0.01, 0.025]}
 
 
 def tiny_raw(folder: Path):
-    raw = generate_synthetic(**synthetic_args(n_objects=6, n_parts=8, n_instructions=8, n_demos=32, n_users=4, points_per_part=80,
-                             seed=0))
+    raw = generate_synthetic(
+        **synthetic_args(n_objects=6, n_parts=8, n_instructions=8, n_demos=32, n_users=4, points_per_part=80, seed=0)
+    )
     write_raw_dataset(raw, folder)
     return raw
 
@@ -48,12 +48,30 @@ def export_bundle(export_dir: Path) -> tuple[ModelBundle, object]:
 
 def _untrained(ds, grid, variant: str = "full") -> ModelBundle:
     torch.manual_seed(0)
-    enc = DMEEncoder(encoder_config(pc_dim=ds.pc_grid.shape[1], lang_dim=ds.bow.shape[1], h_pc=16, h_lang=16,
-                                   h_pair=16, h_traj1=16, h_traj2=16, embed_dim=8)).eval()
+    enc = DMEEncoder(
+        encoder_config(
+            pc_dim=ds.pc_grid.shape[1],
+            lang_dim=ds.bow.shape[1],
+            h_pc=16,
+            h_lang=16,
+            h_pair=16,
+            h_traj1=16,
+            h_traj2=16,
+            embed_dim=8,
+        )
+    ).eval()
     dec = TrajectoryDecoder(decoder_config(context_dim=context_dim_for(variant, 8), hidden_size=16)).eval()
-    return ModelBundle(enc, Generator(dec, variant, ds.norm_mean, ds.norm_std), build_library(ds, enc),
-                       str(ds.meta.get("source")), list(ds.meta["vocabulary"]), grid, pool_pairs=2,
-                       decoding=DefaultDecoding("pool", "pool", 6, 0.0), max_samples=20)
+    return ModelBundle(
+        enc,
+        Generator(dec, variant, ds.norm_mean, ds.norm_std),
+        build_library(ds, enc),
+        str(ds.meta.get("source")),
+        list(ds.meta["vocabulary"]),
+        grid,
+        pool_pairs=2,
+        decoding=DefaultDecoding("pool", "pool", 6, 0.0),
+        max_samples=20,
+    )
 
 
 def cloud_file(raw_folder: Path, ds) -> tuple[Path, str]:

@@ -70,8 +70,12 @@ def save_export(folder: Path, traj, demo_lang, pair_lang, pair_pc, flat: bool = 
     folder = Path(folder)
     folder.mkdir(parents=True, exist_ok=True)
     traj = np.asarray(traj)
-    arrays = {"traj": traj.reshape(len(traj), -1) if flat else traj, "traj_lang": demo_lang,
-              "pair_lang": pair_lang, "pair_pc": pair_pc}
+    arrays = {
+        "traj": traj.reshape(len(traj), -1) if flat else traj,
+        "traj_lang": demo_lang,
+        "pair_lang": pair_lang,
+        "pair_pc": pair_pc,
+    }
     for key, array in arrays.items():
         np.save(folder / DME_FILES[key], np.asarray(array))
     return folder
@@ -143,5 +147,12 @@ def fabricate_export(
         pair_pc[j, cells] = rng.uniform(0.05, 2.07, len(cells))
     traj = export_like_trajectories(len(written_for), rng)
     save_export(folder, traj, demo_lang, pair_lang, pair_pc)
-    return FabricatedExport(folder=Path(folder), traj=traj, demo_lang=demo_lang, pair_lang=pair_lang,
-                            pair_pc=pair_pc, demo_pair=owner[written_for], checksums=export_checksums(folder))
+    return FabricatedExport(
+        folder=Path(folder),
+        traj=traj,
+        demo_lang=demo_lang,
+        pair_lang=pair_lang,
+        pair_pc=pair_pc,
+        demo_pair=owner[written_for],
+        checksums=export_checksums(folder),
+    )

@@ -14,8 +14,13 @@ PARAMS = yaml.safe_load((ROOT / "params.yaml").read_text())
 
 def decoder_config(**changes) -> DecoderConfig:
     """The decoder params.yaml trains (the thesis's 2 x 256 LSTM, 5 + 5 mixtures), with ``changes``."""
-    sizes = dict(context_dim=context_dim_for(PARAMS["context"], PARAMS["encoder"]["embed_dim"]), **PARAMS["decoder"],
-                 n_mix_trans=PARAMS["n_mix_trans"], n_mix_rot=PARAMS["n_mix_rot"], dropout=PARAMS["dropout"])
+    sizes = dict(
+        context_dim=context_dim_for(PARAMS["context"], PARAMS["encoder"]["embed_dim"]),
+        **PARAMS["decoder"],
+        n_mix_trans=PARAMS["n_mix_trans"],
+        n_mix_rot=PARAMS["n_mix_rot"],
+        dropout=PARAMS["dropout"],
+    )
     return DecoderConfig(**{**sizes, **changes})
 
 

@@ -41,8 +41,9 @@ def make_project_copy(dest: Path, profile: str = "tiny") -> Path:
     for name in PROJECT_FILES:
         src = ROOT / name
         if src.is_dir():
-            shutil.copytree(src, dest / name, symlinks=True,
-                            ignore=shutil.ignore_patterns("__pycache__", "tmp", "cache"))
+            shutil.copytree(
+                src, dest / name, symlinks=True, ignore=shutil.ignore_patterns("__pycache__", "tmp", "cache")
+            )
         elif src.exists():
             shutil.copy2(src, dest / name)
     apply_profile(dest / "params.yaml", profile, dest / "conf" / "profile")  # as users do: DVC records it
@@ -62,10 +63,11 @@ def project_env(root: Path) -> dict:
 
 
 def run_in(root: Path, *cmd: str, timeout: float = 600, check: bool = True) -> subprocess.CompletedProcess:
-    proc = subprocess.run(list(cmd), cwd=root, env=project_env(root), capture_output=True, text=True,
-                          timeout=timeout)
+    proc = subprocess.run(list(cmd), cwd=root, env=project_env(root), capture_output=True, text=True, timeout=timeout)
     if check and proc.returncode != 0:
-        raise AssertionError(f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}")
+        raise AssertionError(
+            f"{' '.join(cmd)} failed ({proc.returncode}):\n{proc.stdout[-3000:]}\n{proc.stderr[-3000:]}"
+        )
     return proc
 
 

@@ -27,8 +27,11 @@ def stage_help(stage: str, root: Path = ROOT) -> str:
         return ", ".join(p for p in paths if not (data_only and (p.startswith(("src/", "conf/")) or "/runs/" in p)))
 
     outs = [*entry.get("outs", []), *entry.get("metrics", []), *entry.get("plots", [])]
-    lines += ["", f"Stage of {pipeline} ({entry['cmd']}).",
-              f"Reads:  {names(entry.get('deps'), data_only=True) or '(nothing but code and config)'}",
-              f"Writes: {names(outs)}",
-              f"Tracked values (params.yaml; `dvc params diff` shows a change): {names(entry.get('params'))}"]
+    lines += [
+        "",
+        f"Stage of {pipeline} ({entry['cmd']}).",
+        f"Reads:  {names(entry.get('deps'), data_only=True) or '(nothing but code and config)'}",
+        f"Writes: {names(outs)}",
+        f"Tracked values (params.yaml; `dvc params diff` shows a change): {names(entry.get('params'))}",
+    ]
     return "\n".join(lines)

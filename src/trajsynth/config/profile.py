@@ -75,7 +75,9 @@ def apply_profile(params_path: Path, name: str, profile_dir: Path = PROFILE_DIR)
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m trajsynth.config.profile", description=__doc__.split("\n\n")[0])
     parser.add_argument("profile", help=f"one of: {', '.join(profile_names())}")
-    parser.add_argument("--params", type=Path, default=ROOT / "params.yaml", help="the params file (default: %(default)s)")
+    parser.add_argument(
+        "--params", type=Path, default=ROOT / "params.yaml", help="the params file (default: %(default)s)"
+    )
     args = parser.parse_args(argv)
     try:
         changed = apply_profile(args.params, args.profile)

@@ -9,7 +9,7 @@ one line naming the key and what is allowed.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, is_dataclass
-from typing import Any, Optional
+from typing import Any
 
 from omegaconf import MISSING, DictConfig, OmegaConf
 
@@ -61,10 +61,16 @@ class SyntheticConfig:
     # Difficulty: without it the six families separate cleanly and retrieval on synthetic data
     # is near perfect, so synthetic results would predict nothing about real ones. The
     # defaults bring the DME's nearest-neighbour accuracy close to the real export's.
-    family_overlap: float = spec(ge=0.0, le=1.0)  # share of look-alike parts (half that of push-down levers): geometry alone does not tell the motion
-    user_style: float = spec(ge=0.0, le=3.0)  # spread of each user's persistent habits (0: all alike, 1: a real-like crowd): demos of one part differ
+    family_overlap: float = spec(
+        ge=0.0, le=1.0
+    )  # share of look-alike parts (half that of push-down levers): geometry alone does not tell the motion
+    user_style: float = spec(
+        ge=0.0, le=3.0
+    )  # spread of each user's persistent habits (0: all alike, 1: a real-like crowd): demos of one part differ
     instruction_ambiguity: float = spec(ge=0.0, le=1.0)  # share of vague steps whose wording fits several families
-    part_pose_spread: float = spec(ge=0.0, le=180.0)  # degrees a part may turn about the vertical: parts do not all face the robot
+    part_pose_spread: float = spec(
+        ge=0.0, le=180.0
+    )  # degrees a part may turn about the vertical: parts do not all face the robot
 
 
 @dataclass
@@ -73,18 +79,18 @@ class DataConfig:
     strict: bool = MISSING  # true: a malformed demonstration is an error, not a skipped file
     test_fraction: float = spec(gt=0.0, lt=1.0)  # share of objects (or pairs) held out when no folds.json
     synthetic: SyntheticConfig = field(default_factory=SyntheticConfig)
-    url: Optional[str] = None  # robobarista: archive to download
-    sha256: Optional[str] = None  # robobarista: the archive's checksum (required with url)
-    path: Optional[str] = None  # robobarista: a copy on disk; dme_npy: the export folder (null or missing: download)
+    url: str | None = None  # robobarista: archive to download
+    sha256: str | None = None  # robobarista: the archive's checksum (required with url)
+    path: str | None = None  # robobarista: a copy on disk; dme_npy: the export folder (null or missing: download)
     file_sha256: dict[str, str] = field(default_factory=dict)  # dme_npy: checksum per file, local or downloaded
     # dme_npy download, used when `path` is null or its folder is not there;
     # URL = <dme_base_url>/<dme_repo>/<dme_commit>/<dme_dir>/<file>, each file checked by file_sha256
-    dme_repo: Optional[str] = None  # owner/name on GitHub: the export's public home
-    dme_commit: Optional[str] = None  # pinned, 40 hex digits: the same bytes on every machine
+    dme_repo: str | None = None  # owner/name on GitHub: the export's public home
+    dme_commit: str | None = None  # pinned, 40 hex digits: the same bytes on every machine
     dme_dir: str = ""  # the four files' folder in that repository ("" = its root)
     # raw-file host (https://raw.githubusercontent.com); a mirror, GitHub's LFS host
     # (https://media.githubusercontent.com/media) or a test's local server instead
-    dme_base_url: Optional[str] = None
+    dme_base_url: str | None = None
 
 
 @dataclass
@@ -218,24 +224,24 @@ class PackageConfig:
 class GenerateConfig:
     # `python src/generate.py` / `trajsynth-generate`: trajectories for one point cloud and instruction.
     model: str = MISSING  # default: the pipeline's paths.bundle; a bundle folder; models:/trajsynth/3; runs:/<id>/model
-    point_cloud: Optional[str] = None  # a point-cloud CSV in the raw Robobarista format (x,y,z[,r,g,b])
-    instruction: Optional[str] = None  # the instruction as text
-    grid: Optional[str] = None  # export models: a .npy/.csv of grid rows (the export's pc_data_248.npy works)
+    point_cloud: str | None = None  # a point-cloud CSV in the raw Robobarista format (x,y,z[,r,g,b])
+    instruction: str | None = None  # the instruction as text
+    grid: str | None = None  # export models: a .npy/.csv of grid rows (the export's pc_data_248.npy works)
     grid_row: int = spec(ge=0)
-    bow: Optional[str] = None  # export models: a .npy/.csv of bag-of-words rows (l_data_248.npy)
+    bow: str | None = None  # export models: a .npy/.csv of bag-of-words rows (l_data_248.npy)
     bow_row: int = spec(ge=0)
     n_samples: int = spec(ge=1)  # trajectories written (at most the model's max_samples)
-    start: Optional[str] = None  # null: the model's; nn | pool
-    selection: Optional[str] = None  # null: the model's; none | self | pool
-    n_candidates: Optional[int] = None  # null: the model's
-    bias: Optional[float] = None  # null: the model's
+    start: str | None = None  # null: the model's; nn | pool
+    selection: str | None = None  # null: the model's; none | self | pool
+    n_candidates: int | None = None  # null: the model's
+    bias: float | None = None  # null: the model's
     out: str = MISSING  # output folder (relative to where the command runs)
     figures: bool = MISSING  # the 3-D figure and the interactive page
 
 
 @dataclass
 class TrackingConfig:
-    uri: Optional[str] = MISSING  # null: MLFLOW_TRACKING_URI, else the embedded SQLite store
+    uri: str | None = MISSING  # null: MLFLOW_TRACKING_URI, else the embedded SQLite store
     experiment: str = MISSING
     connect_timeout_s: float = spec(gt=0.0)  # an unreachable server fails within this
     fallback_local: bool = MISSING  # true: record locally when the server is down
@@ -258,9 +264,9 @@ class Config:
     ablations: AblationsConfig = field(default_factory=AblationsConfig)
     evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
     package: PackageConfig = field(default_factory=PackageConfig)
-    generate: Optional[GenerateConfig] = None  # only the generate entry point (conf/generate.yaml) sets it
+    generate: GenerateConfig | None = None  # only the generate entry point (conf/generate.yaml) sets it
     ablation: str = "default"  # the name of the ablation a job runs (set by conf/ablation/*.yaml)
-    sweep_summary: Optional[str] = None  # where a multirun also writes its summary table
+    sweep_summary: str | None = None  # where a multirun also writes its summary table
     # Decoder knobs a sweep varies, top-level so `-m dropout=0,0.2` works as written.
     alpha: float = spec(ge=0.0)  # weight of NLL_trans (Equation 3-15)
     beta: float = spec(ge=0.0)  # weight of NLL_rot
@@ -292,8 +298,10 @@ def _ok(value: Any, meta: dict) -> bool:
         return all(v in meta["choices_each"] for v in value)
     values = value if isinstance(value, (list, tuple)) else [value]
     return len(values) > 0 and all(
-        ("ge" not in meta or v >= meta["ge"]) and ("gt" not in meta or v > meta["gt"])
-        and ("le" not in meta or v <= meta["le"]) and ("lt" not in meta or v < meta["lt"])
+        ("ge" not in meta or v >= meta["ge"])
+        and ("gt" not in meta or v > meta["gt"])
+        and ("le" not in meta or v <= meta["le"])
+        and ("lt" not in meta or v < meta["lt"])
         for v in values
     )
 
@@ -313,10 +321,12 @@ def _walk(obj: Any, prefix: str = "") -> None:
 
 def _check_generate(g: GenerateConfig) -> None:
     """generate's optional overrides of the model's decoding: null, or a value the decodings allow."""
-    for key, ok, allowed in (("start", g.start in (None, "nn", "pool"), "nn | pool"),
-                             ("selection", g.selection in (None, "none", "self", "pool"), "none | self | pool"),
-                             ("n_candidates", g.n_candidates is None or g.n_candidates >= 1, "x >= 1"),
-                             ("bias", g.bias is None or g.bias >= 0, "x >= 0.0")):
+    for key, ok, allowed in (
+        ("start", g.start in (None, "nn", "pool"), "nn | pool"),
+        ("selection", g.selection in (None, "none", "self", "pool"), "none | self | pool"),
+        ("n_candidates", g.n_candidates is None or g.n_candidates >= 1, "x >= 1"),
+        ("bias", g.bias is None or g.bias >= 0, "x >= 0.0"),
+    ):
         if not ok:
             raise ConfigError(f"generate.{key}", f"got {getattr(g, key)!r}; allowed: null (the model's) or {allowed}")
 
@@ -332,10 +342,15 @@ def validate(cfg: DictConfig | Config) -> Config:
     if s.min_waypoints > s.max_waypoints:
         raise ConfigError("data.synthetic.min_waypoints", f"got {s.min_waypoints} > max_waypoints {s.max_waypoints}")
     if s.n_parts < s.n_objects:
-        raise ConfigError("data.synthetic.n_parts", f"got {s.n_parts} < n_objects {s.n_objects}; every object has a part")
+        raise ConfigError(
+            "data.synthetic.n_parts", f"got {s.n_parts} < n_objects {s.n_objects}; every object has a part"
+        )
     if not s.n_parts <= s.n_instructions <= 2 * s.n_parts:
-        raise ConfigError("data.synthetic.n_instructions", f"got {s.n_instructions}; allowed: n_parts ({s.n_parts}) to "
-                          f"2 * n_parts (a part has one or two manual steps)")
+        raise ConfigError(
+            "data.synthetic.n_instructions",
+            f"got {s.n_instructions}; allowed: n_parts ({s.n_parts}) to "
+            f"2 * n_parts (a part has one or two manual steps)",
+        )
     if s.n_users > s.n_demos:
         raise ConfigError("data.synthetic.n_users", f"got {s.n_users} > n_demos {s.n_demos}; every user gives a demo")
     if t.t_s > t.t_d:
@@ -343,7 +358,9 @@ def validate(cfg: DictConfig | Config) -> Config:
     if c.alpha + c.beta + c.gamma <= 0:
         raise ConfigError("alpha", "alpha + beta + gamma must be > 0 (Equation 3-15)")
     if c.evaluate.fold >= c.evaluate.n_folds:
-        raise ConfigError("evaluate.fold", f"got {c.evaluate.fold}; allowed: 0 <= fold < evaluate.n_folds ({c.evaluate.n_folds})")
+        raise ConfigError(
+            "evaluate.fold", f"got {c.evaluate.fold}; allowed: 0 <= fold < evaluate.n_folds ({c.evaluate.n_folds})"
+        )
     if c.generate is not None:  # only the generate entry point has this section
         _check_generate(c.generate)
     names = [x.name for x in c.evaluate.decodings]
@@ -356,16 +373,21 @@ def validate(cfg: DictConfig | Config) -> Config:
     if d.source == "dme_npy" and not d.path:  # no local copy: the download settings must be there
         for key in ("dme_repo", "dme_commit", "dme_base_url", "file_sha256"):
             if not getattr(d, key):
-                raise ConfigError(f"data.{key}", "data=dme_npy without data.path downloads the export and needs it"
-                                  " (conf/data/dme_npy.yaml sets it)")
+                raise ConfigError(
+                    f"data.{key}",
+                    "data=dme_npy without data.path downloads the export and needs it (conf/data/dme_npy.yaml sets it)",
+                )
     return c
 
 
 def flatten(obj: Any, prefix: str = "") -> dict[str, Any]:
     """Dotted-key view of a config, for MLflow params."""
     out: dict[str, Any] = {}
-    items = ((f.name, getattr(obj, f.name)) for f in fields(obj)) if is_dataclass(obj) else (
-        obj.items() if isinstance(obj, dict) else [])
+    items = (
+        ((f.name, getattr(obj, f.name)) for f in fields(obj))
+        if is_dataclass(obj)
+        else (obj.items() if isinstance(obj, dict) else [])
+    )
     for k, v in items:
         key = f"{prefix}{k}"
         if is_dataclass(v) or isinstance(v, dict):

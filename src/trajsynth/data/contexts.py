@@ -59,8 +59,10 @@ class Contexts:
             self.demos.to_parquet(tmp / "demos.parquet", index=False)
 
     @classmethod
-    def load(cls, folder: str | Path) -> "Contexts":
+    def load(cls, folder: str | Path) -> Contexts:
         """A missing or damaged file is one line naming it and the export_contexts stage (trajsynth.io)."""
         folder = Path(folder)
-        return cls(read_parquet(folder / "pairs.parquet", stage="export_contexts"),
-                   read_parquet(folder / "demos.parquet", stage="export_contexts"))
+        return cls(
+            read_parquet(folder / "pairs.parquet", stage="export_contexts"),
+            read_parquet(folder / "demos.parquet", stage="export_contexts"),
+        )

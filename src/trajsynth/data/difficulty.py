@@ -29,14 +29,25 @@ def difficulty(ds: ProcessedDataset, n_between: int = 4000, seed: int = 0) -> di
     d, p = ds.demos, ds.pairs
     out: dict = {}
     demo_pair = d["pair_id"].to_numpy()
-    same = [(i, j) for members in pd.Series(np.arange(len(d))).groupby(demo_pair).agg(list)
-            for k, i in enumerate(members) for j in members[k + 1:]]
+    same = [
+        (i, j)
+        for members in pd.Series(np.arange(len(d))).groupby(demo_pair).agg(list)
+        for k, i in enumerate(members)
+        for j in members[k + 1 :]
+    ]
     a, b = np.random.default_rng(seed).integers(len(d), size=(2, n_between)) if len(d) else (np.zeros(0, int),) * 2
     other = demo_pair[a] != demo_pair[b]
     if same and other.any():
         (w_m, w_deg), (b_m, b_deg) = _spread(ds, *map(np.array, zip(*same))), _spread(ds, a[other], b[other])
-        out.update({"within_pair_m": w_m, "between_pairs_m": b_m, "within_pair_deg": w_deg,
-                    "between_pairs_deg": b_deg, "spread_ratio_m": w_m / b_m if b_m else None})
+        out.update(
+            {
+                "within_pair_m": w_m,
+                "between_pairs_m": b_m,
+                "within_pair_deg": w_deg,
+                "between_pairs_deg": b_deg,
+                "spread_ratio_m": w_m / b_m if b_m else None,
+            }
+        )
     families = p["family"].to_numpy()
     if (families != "").all() and len(p) > 1:
         for name, features in (("words", ds.bow), ("shape", ds.pc_grid)):

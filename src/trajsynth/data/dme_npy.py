@@ -66,9 +66,7 @@ class DmeExport:
         return np.flatnonzero(self.demos_per_pair == 0)
 
 
-def import_dme_npy(
-    src_dir: str | Path, dest_dir: str | Path, sha256: dict[str, str] | None = DME_SHA256
-) -> Path:
+def import_dme_npy(src_dir: str | Path, dest_dir: str | Path, sha256: dict[str, str] | None = DME_SHA256) -> Path:
     """Copy the four export files from ``src_dir`` into ``dest_dir`` after checking them.
 
     Each file's sha256 must equal ``sha256[file name]`` (``None``: no checksum check) and the
@@ -245,6 +243,10 @@ def load_dme_npy(folder: str | Path) -> DmeExport:
     n_empty = len(export.pairs_without_demos)
     log.info(
         "DME export %s: %d demonstrations assigned to %d of %d pairs (%d pairs without any)",
-        folder, len(traj), len(pair_lang) - n_empty, len(pair_lang), n_empty,
+        folder,
+        len(traj),
+        len(pair_lang) - n_empty,
+        len(pair_lang),
+        n_empty,
     )
     return export

@@ -256,8 +256,7 @@ def looks_like_raw_layout(folder: str | Path) -> bool:
     if not folder.is_dir():
         return False
     return any(
-        obj.is_dir() and obj.name.startswith("obj") and any(obj.glob("manual_*.yaml"))
-        for obj in folder.iterdir()
+        obj.is_dir() and obj.name.startswith("obj") and any(obj.glob("manual_*.yaml")) for obj in folder.iterdir()
     )
 
 

@@ -21,8 +21,14 @@ from scipy.sparse.csgraph import connected_components
 from sklearn.model_selection import GroupKFold, GroupShuffleSplit
 
 
-def export_groups(pc_grid: np.ndarray, bow: np.ndarray, *, adjacent_corr: float = 0.9, duplicate_corr: float = 0.999,
-                  same_instruction: bool = True) -> np.ndarray:
+def export_groups(
+    pc_grid: np.ndarray,
+    bow: np.ndarray,
+    *,
+    adjacent_corr: float = 0.9,
+    duplicate_corr: float = 0.999,
+    same_instruction: bool = True,
+) -> np.ndarray:
     """(P,) group label of every pair of the export (labels 0..G-1 in order of first appearance)."""
     pc = np.asarray(pc_grid, dtype=float)
     z = pc - pc.mean(axis=0)

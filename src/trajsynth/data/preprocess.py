@@ -75,41 +75,61 @@ def _finish(pairs: pd.DataFrame, demos: pd.DataFrame, pc_grid, bow, traj15, traj
         raise ValueError("preprocess: the training split is empty (too few objects or pairs?)")
     inputs, mean, std = decoder_inputs(traj25, train_idx)
     meta = {**meta, "norm_features": ["dtx", "dty", "dtz", "dqx", "dqy", "dqz", "dqw"]}
-    return ProcessedDataset(pairs=pairs, demos=demos, pc_grid=pc_grid, bow=bow, traj15=traj15,
-                            traj25=traj25, dec_inputs=inputs, norm_mean=mean, norm_std=std, meta=meta)
+    return ProcessedDataset(
+        pairs=pairs,
+        demos=demos,
+        pc_grid=pc_grid,
+        bow=bow,
+        traj15=traj15,
+        traj25=traj25,
+        dec_inputs=inputs,
+        norm_mean=mean,
+        norm_std=std,
+        meta=meta,
+    )
 
 
 def preprocess_raw(raw: RawDataset, s: PreprocessSettings, source: str) -> ProcessedDataset:
     """Process a dataset in the raw Robobarista layout (synthetic or real)."""
     clouds = {(c.object_id, c.part_id): c.points for c in raw.clouds}
     pair_key = {(p.object_id, p.step): i for i, p in enumerate(raw.pairs)}
-    pairs = pd.DataFrame({
-        "object_id": [p.object_id for p in raw.pairs],
-        "part_id": [p.part_id for p in raw.pairs],
-        "step": [p.step for p in raw.pairs],
-        "instruction": [p.instruction for p in raw.pairs],
-        "family": [p.family or "" for p in raw.pairs],
-    })
+    pairs = pd.DataFrame(
+        {
+            "object_id": [p.object_id for p in raw.pairs],
+            "part_id": [p.part_id for p in raw.pairs],
+            "step": [p.step for p in raw.pairs],
+            "instruction": [p.instruction for p in raw.pairs],
+            "family": [p.family or "" for p in raw.pairs],
+        }
+    )
     pairs["split"] = split_groups(pairs["object_id"], s.test_fraction, s.seed, raw.folds)
     vocab = build_vocabulary(pairs["instruction"])
     bow = bag_of_words(list(pairs["instruction"]), vocab)
     empty = np.zeros((0, 3))
-    pc_grid = np.stack([occupancy_grids(clouds.get((p.object_id, p.part_id), empty), s.grid_cells, s.voxel_sizes)
-                        for p in raw.pairs])
+    pc_grid = np.stack(
+        [occupancy_grids(clouds.get((p.object_id, p.part_id), empty), s.grid_cells, s.voxel_sizes) for p in raw.pairs]
+    )
     pair_of_demo = [pair_key[(d.object_id, d.step)] for d in raw.demos]
-    demos = pd.DataFrame({
-        "uuid": [d.uuid for d in raw.demos],
-        "pair_id": pair_of_demo,
-        "object_id": [d.object_id for d in raw.demos],
-        "user": [d.user or "" for d in raw.demos],
-        "family": [d.family or pairs["family"].iat[j] for d, j in zip(raw.demos, pair_of_demo)],
-        "split": pairs["split"].to_numpy()[pair_of_demo] if len(pair_of_demo) else [],
-        "n_raw": [len(d.waypoints) for d in raw.demos],
-    })
+    demos = pd.DataFrame(
+        {
+            "uuid": [d.uuid for d in raw.demos],
+            "pair_id": pair_of_demo,
+            "object_id": [d.object_id for d in raw.demos],
+            "user": [d.user or "" for d in raw.demos],
+            "family": [d.family or pairs["family"].iat[j] for d, j in zip(raw.demos, pair_of_demo)],
+            "split": pairs["split"].to_numpy()[pair_of_demo] if len(pair_of_demo) else [],
+            "n_raw": [len(d.waypoints) for d in raw.demos],
+        }
+    )
     traj15, traj25 = _resample_all([d.waypoints for d in raw.demos], s)
-    meta = {"source": source, "vocabulary": vocab, "seed": s.seed, "skipped": raw.skipped,
-            "pc_grid": f"{len(s.voxel_sizes)} occupancy grids of {s.grid_cells}^3 voxels, sizes {list(s.voxel_sizes)} m",
-            "split_by": "fold of folds.json" if raw.folds else "object (GroupShuffleSplit)"}
+    meta = {
+        "source": source,
+        "vocabulary": vocab,
+        "seed": s.seed,
+        "skipped": raw.skipped,
+        "pc_grid": f"{len(s.voxel_sizes)} occupancy grids of {s.grid_cells}^3 voxels, sizes {list(s.voxel_sizes)} m",
+        "split_by": "fold of folds.json" if raw.folds else "object (GroupShuffleSplit)",
+    }
     return _finish(pairs, demos, pc_grid, bow, traj15, traj25, meta)
 
 
@@ -118,25 +138,48 @@ def preprocess_dme(export, s: PreprocessSettings) -> ProcessedDataset:
     bags-of-words are its own (sizes taken from the data); objects are unknown, so the split
     groups by pair."""
     n_pairs = len(export.pair_pc)
-    pairs = pd.DataFrame({
-        "object_id": [f"pair{j:03d}" for j in range(n_pairs)],  # no object ids were exported
-        "part_id": "", "step": 0, "instruction": "", "family": "",
-    })
+    pairs = pd.DataFrame(
+        {
+            "object_id": [f"pair{j:03d}" for j in range(n_pairs)],  # no object ids were exported
+            "part_id": "",
+            "step": 0,
+            "instruction": "",
+            "family": "",
+        }
+    )
     pairs["split"] = split_groups(pairs["object_id"], s.test_fraction, s.seed)
     demo_pair = np.asarray(export.demo_pair)
-    demos = pd.DataFrame({
-        "uuid": [f"row{i:04d}" for i in range(len(demo_pair))],
-        "pair_id": demo_pair, "object_id": pairs["object_id"].to_numpy()[demo_pair],
-        "user": "", "family": "", "split": pairs["split"].to_numpy()[demo_pair], "n_raw": -1,
-    })
+    demos = pd.DataFrame(
+        {
+            "uuid": [f"row{i:04d}" for i in range(len(demo_pair))],
+            "pair_id": demo_pair,
+            "object_id": pairs["object_id"].to_numpy()[demo_pair],
+            "user": "",
+            "family": "",
+            "split": pairs["split"].to_numpy()[demo_pair],
+            "n_raw": -1,
+        }
+    )
     # The export's 15 waypoints repeat the first one where the sequence was short: resampled
     # along the arc length, those copies carry no length, so both resolutions are unpadded.
     traj15, traj25 = _resample_all(np.asarray(export.traj, dtype=float), s)
-    meta = {"source": "dme_npy", "vocabulary": [], "seed": s.seed, "skipped": [],
-            "pc_grid": "the export's own grid (10^3 blocks of a smeared 100^3 count grid)",
-            "split_by": "pair (GroupShuffleSplit; the export has no object ids)"}
-    return _finish(pairs, demos, np.asarray(export.pair_pc, np.float32), np.asarray(export.pair_lang, np.float32),
-                   traj15, traj25, meta)
+    meta = {
+        "source": "dme_npy",
+        "vocabulary": [],
+        "seed": s.seed,
+        "skipped": [],
+        "pc_grid": "the export's own grid (10^3 blocks of a smeared 100^3 count grid)",
+        "split_by": "pair (GroupShuffleSplit; the export has no object ids)",
+    }
+    return _finish(
+        pairs,
+        demos,
+        np.asarray(export.pair_pc, np.float32),
+        np.asarray(export.pair_lang, np.float32),
+        traj15,
+        traj25,
+        meta,
+    )
 
 
 def data_card(ds: ProcessedDataset) -> dict:
@@ -145,20 +188,30 @@ def data_card(ds: ProcessedDataset) -> dict:
     grip = ds.traj25[..., :3].reshape(-1, 3).mean(axis=0)
     card = {
         "source": ds.meta.get("source"),
-        "n_pairs": len(p), "n_demos": len(d), "n_objects": int(p["object_id"].nunique()),
+        "n_pairs": len(p),
+        "n_demos": len(d),
+        "n_objects": int(p["object_id"].nunique()),
         "n_users": int(d.loc[d["user"] != "", "user"].nunique()),
         "vocabulary_size": len(ds.meta.get("vocabulary", [])) or int(ds.bow.shape[1]),
         "pc_grid_size": int(ds.pc_grid.shape[1]),
         "n_skipped": len(ds.meta.get("skipped", [])),
         "skipped": ds.meta.get("skipped", []),
         "gripper_share_25": {"open": grip[0], "close": grip[1], "hold": grip[2]},
-        "split": {s: {"pairs": int((p["split"] == s).sum()), "demos": int((d["split"] == s).sum()),
-                      "objects": int(p.loc[p["split"] == s, "object_id"].nunique())} for s in ("train", "test")},
+        "split": {
+            s: {
+                "pairs": int((p["split"] == s).sum()),
+                "demos": int((d["split"] == s).sum()),
+                "objects": int(p.loc[p["split"] == s, "object_id"].nunique()),
+            }
+            for s in ("train", "test")
+        },
         "pairs_without_demos": int(len(set(range(len(p))) - set(d["pair_id"]))),
     }
     if (d["family"] != "").any():
-        card["family"] = {f: {s: int(((d["family"] == f) & (d["split"] == s)).sum()) for s in ("train", "test")}
-                          for f in sorted(set(d["family"]) - {""})}
+        card["family"] = {
+            f: {s: int(((d["family"] == f) & (d["split"] == s)).sum()) for s in ("train", "test")}
+            for f in sorted(set(d["family"]) - {""})
+        }
     if (d["n_raw"] > 0).any():
         card["raw_waypoints_histogram"] = {int(k): int(v) for k, v in sorted(Counter(d["n_raw"]).items())}
     return card

@@ -79,7 +79,7 @@ class ProcessedDataset:
             (tmp / "meta.json").write_text(json.dumps(self.meta, indent=2, sort_keys=True) + "\n")
 
     @classmethod
-    def load(cls, folder: str | Path) -> "ProcessedDataset":
+    def load(cls, folder: str | Path) -> ProcessedDataset:
         """A missing or damaged file is one line naming it and the preprocess stage (trajsynth.io)."""
         folder = Path(folder)
         arrays = load_arrays(folder / "arrays.npz", ARRAY_KEYS, stage="preprocess")

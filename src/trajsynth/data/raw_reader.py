@@ -124,9 +124,7 @@ def _parse_waypoint(text: str, path: Path, line: int) -> list[float]:
     if norm == 0.0:
         raise DataFormatError(path, "zero quaternion", line)
     if not math.isfinite(norm) or abs(norm - 1.0) > QUAT_NORM_TOLERANCE:
-        raise DataFormatError(
-            path, f"quaternion norm {norm:.6g} is not within {QUAT_NORM_TOLERANCE} of 1", line
-        )
+        raise DataFormatError(path, f"quaternion norm {norm:.6g} is not within {QUAT_NORM_TOLERANCE} of 1", line)
     return values[:3] + [q / norm for q in quat]
 
 

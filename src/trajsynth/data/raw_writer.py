@@ -150,6 +150,11 @@ def write_raw_dataset(ds: RawDataset, folder: str | Path) -> None:
             entries = {}
             for k, d in enumerate(demos, start=1):
                 (user_dir / d.uuid).write_text(demonstration_text(d.waypoints, f"demonstration {d.uuid}"))
-                entries[f"demo{k}"] = {"part": d.part_id, "uuid": d.uuid, "step": int(d.step), "user": d.user,
-                                       "family": d.family}
+                entries[f"demo{k}"] = {
+                    "part": d.part_id,
+                    "uuid": d.uuid,
+                    "step": int(d.step),
+                    "user": d.user,
+                    "family": d.family,
+                }
             (user_dir / f"{file_user}.yaml").write_text(_dump_yaml({"entries": entries}))

@@ -41,8 +41,9 @@ def densify(waypoints: np.ndarray, step_m: float = 0.01, step_deg: float = 5.0) 
     for i in range(len(wp) - 1):
         pa, pb = wp[i, POSITION], wp[i + 1, POSITION]
         qa, qb = quats[i], quats[i + 1]
-        k = int(max(1, np.ceil(np.linalg.norm(pb - pa) / step_m - 1e-9),
-                    np.ceil(rotation_angles(qa, qb) / step_rad - 1e-9)))
+        k = int(
+            max(1, np.ceil(np.linalg.norm(pb - pa) / step_m - 1e-9), np.ceil(rotation_angles(qa, qb) / step_rad - 1e-9))
+        )
         f = np.arange(1, k + 1) / k  # (k,) fractions of the segment, ending at b
         seg = np.empty((k, 10))
         seg[:, POSITION] = pa + f[:, None] * (pb - pa)
@@ -88,8 +89,9 @@ def _place_changes(s: np.ndarray, change_idx: np.ndarray, n: int) -> dict[int, i
     return dict(zip(sorted(taken), change_idx[: len(taken)].tolist()))
 
 
-def resample_arclength(dense: np.ndarray, changes: np.ndarray, n: int, step_m: float = 0.01,
-                       step_deg: float = 5.0) -> np.ndarray:
+def resample_arclength(
+    dense: np.ndarray, changes: np.ndarray, n: int, step_m: float = 0.01, step_deg: float = 5.0
+) -> np.ndarray:
     """(L, 10) dense path -> (n, 10) waypoints evenly spaced along its arc length.
 
     The first and last waypoints are the path's ends. Every gripper change gets a waypoint of

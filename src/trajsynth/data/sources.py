@@ -15,7 +15,6 @@ import time
 import urllib.parse
 from dataclasses import asdict
 from pathlib import Path
-
 from typing import TYPE_CHECKING
 
 from ..config.schema import DataConfig, PreprocessConfig
@@ -38,8 +37,10 @@ def check_source(data: DataConfig) -> None:
         raise ConfigError("data.path", f"{data.path} does not exist; allowed: a raw-layout folder or an archive")
     if data.source == "dme_npy":
         if data.path and Path(data.path).exists() and not Path(data.path).is_dir():
-            raise ConfigError("data.path", f"{data.path} is not a folder; allowed: the folder of the DME export,"
-                              " or null to download it")
+            raise ConfigError(
+                "data.path",
+                f"{data.path} is not a folder; allowed: the folder of the DME export, or null to download it",
+            )
         if dme_downloads(data):
             _check_dme_download(data)
 
@@ -63,8 +64,10 @@ def _check_dme_download(data: DataConfig) -> None:
     for name in DME_FILES.values():
         digest = (data.file_sha256 or {}).get(name)
         if not (digest and HEX64.fullmatch(str(digest))):
-            raise ConfigError(f"data.file_sha256.{name}", f"got {digest!r}; allowed: the file's sha256, 64 hex digits"
-                              " (a download is always checked)")
+            raise ConfigError(
+                f"data.file_sha256.{name}",
+                f"got {digest!r}; allowed: the file's sha256, 64 hex digits (a download is always checked)",
+            )
 
 
 def acquire(data: DataConfig, seed: int, dest: str | Path, progress: bool = True) -> dict:
@@ -106,16 +109,22 @@ def acquire(data: DataConfig, seed: int, dest: str | Path, progress: bool = True
     return summary
 
 
-def settings(p: PreprocessConfig, data: DataConfig, seed: int) -> "PreprocessSettings":
+def settings(p: PreprocessConfig, data: DataConfig, seed: int) -> PreprocessSettings:
     from .preprocess import PreprocessSettings
 
-    return PreprocessSettings(grid_cells=p.grid_cells, voxel_sizes=tuple(p.voxel_sizes),
-                              interp_step_m=p.interp_step_m, interp_step_deg=p.interp_step_deg,
-                              encoder_waypoints=p.encoder_waypoints, decoder_waypoints=p.decoder_waypoints,
-                              test_fraction=data.test_fraction, seed=seed)
+    return PreprocessSettings(
+        grid_cells=p.grid_cells,
+        voxel_sizes=tuple(p.voxel_sizes),
+        interp_step_m=p.interp_step_m,
+        interp_step_deg=p.interp_step_deg,
+        encoder_waypoints=p.encoder_waypoints,
+        decoder_waypoints=p.decoder_waypoints,
+        test_fraction=data.test_fraction,
+        seed=seed,
+    )
 
 
-def process(data: DataConfig, raw_dir: str | Path, s: "PreprocessSettings") -> "ProcessedDataset":
+def process(data: DataConfig, raw_dir: str | Path, s: PreprocessSettings) -> ProcessedDataset:
     """Read what :func:`acquire` wrote and build the processed dataset."""
     from .preprocess import preprocess_dme, preprocess_raw
 

@@ -2,14 +2,15 @@
 
 from __future__ import annotations
 
-from typing import Mapping, Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 from sklearn.model_selection import GroupShuffleSplit
 
 
-def split_groups(groups: Sequence, test_fraction: float, seed: int,
-                 folds: Mapping[str, int] | None = None) -> np.ndarray:
+def split_groups(
+    groups: Sequence, test_fraction: float, seed: int, folds: Mapping[str, int] | None = None
+) -> np.ndarray:
     """Return a (n,) array of "train"/"test" for items labelled by ``groups``.
 
     With ``folds`` (object -> fold, from folds.json) one fold, drawn with the seed, is the

@@ -16,7 +16,7 @@ threshold (10 for retrieval, Section 5-3). The gripper share differences of Tabl
 
 from __future__ import annotations
 
-from typing import Callable
+from collections.abc import Callable
 
 import numpy as np
 import torch
@@ -37,7 +37,9 @@ def expert_demos(dtw: np.ndarray, demo_pair: np.ndarray, pair_idx: np.ndarray) -
     experts = optimal_demos(dtw, demo_pair, pair_idx)
     missing = np.asarray(pair_idx)[experts < 0]
     if missing.size:
-        raise ValueError(f"pairs {missing[:10].tolist()} have no demonstration, so no expert; leave them out of the evaluation")
+        raise ValueError(
+            f"pairs {missing[:10].tolist()} have no demonstration, so no expert; leave them out of the evaluation"
+        )
     return experts
 
 
@@ -51,15 +53,19 @@ def nearest_neighbour(pair_emb: np.ndarray | torch.Tensor, train_traj_emb: np.nd
     pair_emb = torch.as_tensor(pair_emb, dtype=torch.float64)
     train_traj_emb = torch.as_tensor(train_traj_emb, dtype=torch.float64)
     if pair_emb.ndim != 2 or train_traj_emb.ndim != 2 or pair_emb.shape[1] != train_traj_emb.shape[1]:
-        raise ValueError(f"nearest_neighbour: need (P, M) and (D, M) embeddings, got {tuple(pair_emb.shape)} and {tuple(train_traj_emb.shape)}")
+        raise ValueError(
+            f"nearest_neighbour: need (P, M) and (D, M) embeddings, got {tuple(pair_emb.shape)} and "
+            f"{tuple(train_traj_emb.shape)}"
+        )
     if train_traj_emb.shape[0] == 0:
         raise ValueError("nearest_neighbour: no training demonstration to retrieve")
     sims = pair_emb @ train_traj_emb.T  # (P, D_train)
     return sims.argmax(1).numpy()
 
 
-def chance_baseline(n_queries: int, n_train: int, *, n_draws: int = CHANCE_DRAWS, seed: int = 0,
-                    pair_major: bool = False) -> np.ndarray:
+def chance_baseline(
+    n_queries: int, n_train: int, *, n_draws: int = CHANCE_DRAWS, seed: int = 0, pair_major: bool = False
+) -> np.ndarray:
     """Random training demonstrations: (n_queries, n_draws) row indices in [0, n_train), each
     query pair's draws; every index uniformly at random, the same seed giving the same draws.
 
@@ -132,8 +138,10 @@ def retrieval_baselines(nn_trajs: np.ndarray, chance_trajs: np.ndarray, expert_t
     nn = summary_row("nearest_neighbour", nn_trajs, expert_trajs)
     chance = evaluate_retrieval(np.swapaxes(chance_trajs, 0, 1), expert_trajs)  # (draws, n, T, 10)
     out = {}
-    for name, trajs, dtw_mt_mean, acc in (("nn", nn_trajs, nn["dtw_mt"], nn["accuracy"]),
-                                           ("chance", chance_trajs, chance["dtw_mt_mean"], chance["accuracy"])):
+    for name, trajs, dtw_mt_mean, acc in (
+        ("nn", nn_trajs, nn["dtw_mt"], nn["accuracy"]),
+        ("chance", chance_trajs, chance["dtw_mt_mean"], chance["accuracy"]),
+    ):
         out[f"{name}/dtw_mt"], out[f"{name}/accuracy"] = dtw_mt_mean, acc
         diff = gripper_share_difference(trajs, expert_trajs)
         out.update({f"{name}/share_diff_{s}": float(v) for s, v in zip(GRIPPER_STATES, diff)})

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Callable
 
 import numpy as np
 import pandas as pd
@@ -84,8 +84,9 @@ def optimal_among(dtw15: np.ndarray, demo_pair: np.ndarray, pairs: np.ndarray, c
     return np.where(local >= 0, candidates[np.maximum(local, 0)], -1)
 
 
-def train_fold_encoder(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit, s: FoldSettings,
-                       log: Callable | None = None) -> tuple[DMEEncoder, dict]:
+def train_fold_encoder(
+    ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit, s: FoldSettings, log: Callable | None = None
+) -> tuple[DMEEncoder, dict]:
     """The DME trained on the training pairs; of its snapshots (every ``eval_every`` steps) the
     one whose nearest neighbours are closest to the validation pairs' experts is kept (mean
     DTW-MT at 25 waypoints). Only training and validation demonstrations enter."""
@@ -94,11 +95,16 @@ def train_fold_encoder(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit
     local = {d: i for i, d in enumerate(known)}
     train_demos = _demos_of(demo_pair, split.train_pairs)
     val_demos = _demos_of(demo_pair, split.val_pairs)
-    data = EncoderData(pc_grid=ds.pc_grid.astype(np.float32), bow=ds.bow.astype(np.float32),
-                       traj15=ds.traj15[known].astype(np.float32), demo_pair=demo_pair[known].astype(np.int64),
-                       train_pairs=np.asarray(split.train_pairs), test_pairs=np.asarray(split.val_pairs),
-                       train_demos=np.array([local[d] for d in train_demos]),
-                       test_demos=np.array([local[d] for d in val_demos]))
+    data = EncoderData(
+        pc_grid=ds.pc_grid.astype(np.float32),
+        bow=ds.bow.astype(np.float32),
+        traj15=ds.traj15[known].astype(np.float32),
+        demo_pair=demo_pair[known].astype(np.int64),
+        train_pairs=np.asarray(split.train_pairs),
+        test_pairs=np.asarray(split.val_pairs),
+        train_demos=np.array([local[d] for d in train_demos]),
+        test_demos=np.array([local[d] for d in val_demos]),
+    )
     val_pairs = split.val_pairs[np.isin(split.val_pairs, demo_pair)]
     val_experts = ds.traj25[optimal_among(dtw15, demo_pair, val_pairs, val_demos)]
     torch.manual_seed(s.seed)
@@ -110,22 +116,31 @@ def train_fold_encoder(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit
             was_training = model.training
             model.eval()
             with torch.no_grad():
-                pair_emb = model.embed_pairs(torch.as_tensor(ds.pc_grid[val_pairs], dtype=torch.float32, device=s.device),
-                                             torch.as_tensor(ds.bow[val_pairs], dtype=torch.float32, device=s.device))
-                demo_emb = model.embed_trajs(torch.as_tensor(ds.traj15[train_demos], dtype=torch.float32,
-                                                             device=s.device))
+                pair_emb = model.embed_pairs(
+                    torch.as_tensor(ds.pc_grid[val_pairs], dtype=torch.float32, device=s.device),
+                    torch.as_tensor(ds.bow[val_pairs], dtype=torch.float32, device=s.device),
+                )
+                demo_emb = model.embed_trajs(
+                    torch.as_tensor(ds.traj15[train_demos], dtype=torch.float32, device=s.device)
+                )
                 pair_emb, demo_emb = pair_emb.cpu().numpy(), demo_emb.cpu().numpy()
             model.train(was_training)
             nn = train_demos[methods.neighbours(pair_emb, demo_emb, 1)[:, 0]]
             metrics["val/nn_dtw_mt"] = float(np.mean([dtw_mt(a, b) for a, b in zip(ds.traj25[nn], val_experts)]))
             if metrics["val/nn_dtw_mt"] < best["val/nn_dtw_mt"]:
-                best.update({"val/nn_dtw_mt": metrics["val/nn_dtw_mt"], "step": step,
-                             "state": {k: v.detach().clone() for k, v in model.state_dict().items()}})
+                best.update(
+                    {
+                        "val/nn_dtw_mt": metrics["val/nn_dtw_mt"],
+                        "step": step,
+                        "state": {k: v.detach().clone() for k, v in model.state_dict().items()},
+                    }
+                )
         if log is not None:
             log(metrics, step)
 
-    train_encoder(model, data, dtw15[np.ix_(known, known)], s.encoder_training, seed=s.seed, log_fn=select,
-                  progress=False)
+    train_encoder(
+        model, data, dtw15[np.ix_(known, known)], s.encoder_training, seed=s.seed, log_fn=select, progress=False
+    )
     if best["state"] is not None:
         model.load_state_dict(best["state"])
     return model.cpu().eval(), {"encoder_best_step": best["step"], "encoder_val_nn_dtw_mt": best["val/nn_dtw_mt"]}
@@ -134,13 +149,21 @@ def train_fold_encoder(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit
 def _contexts(emb: np.ndarray, start_pose: np.ndarray, variant: str) -> np.ndarray | None:
     if variant == "none":
         return None
-    return build_context(torch.as_tensor(emb), torch.as_tensor(start_pose, dtype=torch.float32), variant,
-                         embedding_dim=emb.shape[1]).numpy()
+    return build_context(
+        torch.as_tensor(emb), torch.as_tensor(start_pose, dtype=torch.float32), variant, embedding_dim=emb.shape[1]
+    ).numpy()
 
 
-def train_fold_decoder(variant: str, ds: ProcessedDataset, pair_emb: np.ndarray, train_demos: np.ndarray,
-                       val_demos: np.ndarray, s: FoldSettings, log: Callable | None = None,
-                       guides: np.ndarray | None = None) -> tuple[Generator, dict]:
+def train_fold_decoder(
+    variant: str,
+    ds: ProcessedDataset,
+    pair_emb: np.ndarray,
+    train_demos: np.ndarray,
+    val_demos: np.ndarray,
+    s: FoldSettings,
+    log: Callable | None = None,
+    guides: np.ndarray | None = None,
+) -> tuple[Generator, dict]:
     """One RNN-MDN on the training demonstrations (offsets normalised with their statistics),
     early-stopped on the validation demonstrations' loss. ``guides`` (dataset demo ids, one per
     training then validation demonstration) makes it retrieval-conditioned: each demonstration's
@@ -159,9 +182,21 @@ def train_fold_decoder(variant: str, ds: ProcessedDataset, pair_emb: np.ndarray,
     width = context_dim_for(variant, pair_emb.shape[1]) + (0 if guides is None else gen.steps * 10)
     model = TrajectoryDecoder(dataclasses.replace(s.decoder, context_dim=width)).to(s.device)
     alpha, beta, gamma = s.loss_weights
-    final = train_decoder(model, inputs[:n], None if ctx is None else ctx[:n], inputs[n:],
-                          None if ctx is None else ctx[n:], s.decoder_training, alpha=alpha, beta=beta, gamma=gamma,
-                          seed=s.seed, patience=s.patience, progress=False, log_fn=log)
+    final = train_decoder(
+        model,
+        inputs[:n],
+        None if ctx is None else ctx[:n],
+        inputs[n:],
+        None if ctx is None else ctx[n:],
+        s.decoder_training,
+        alpha=alpha,
+        beta=beta,
+        gamma=gamma,
+        seed=s.seed,
+        patience=s.patience,
+        progress=False,
+        log_fn=log,
+    )
     return dataclasses.replace(gen, model=model.cpu().eval()), final
 
 
@@ -178,8 +213,16 @@ class Retrieval:
     pool_mbr: np.ndarray  # (n,) the pool's weighted medoid
 
 
-def retrieve(ds: ProcessedDataset, dtw15: np.ndarray, pairs: np.ndarray, pair_emb: np.ndarray, train_demo_emb: np.ndarray,
-             train_demos: np.ndarray, train_pairs: np.ndarray, s: FoldSettings) -> Retrieval:
+def retrieve(
+    ds: ProcessedDataset,
+    dtw15: np.ndarray,
+    pairs: np.ndarray,
+    pair_emb: np.ndarray,
+    train_demo_emb: np.ndarray,
+    train_demos: np.ndarray,
+    train_pairs: np.ndarray,
+    s: FoldSettings,
+) -> Retrieval:
     demo_pair = ds.demos["pair_id"].to_numpy()
     near = train_demos[methods.neighbours(pair_emb[pairs], train_demo_emb, s.k)]  # (n, k) dataset demo ids
     feats = methods.raw_features(ds.pc_grid, ds.bow)
@@ -188,12 +231,25 @@ def retrieve(ds: ProcessedDataset, dtw15: np.ndarray, pairs: np.ndarray, pair_em
     raw_nn = optimal_among(dtw15, demo_pair, nearest_pair, train_demos)
     chance = train_demos[chance_baseline(len(pairs), len(train_demos), n_draws=s.chance_draws, seed=s.seed)]
     pool, pool_w, pool_mbr = retrieved_pools(ds, dtw15, pairs, train_demos, train_pairs, s)
-    return Retrieval(nn=near[:, 0], knn_medoid=methods.medoid(near, dtw15), raw_nn=raw_nn, chance=chance,
-                     pool=pool, pool_weights=pool_w, pool_mbr=pool_mbr)
+    return Retrieval(
+        nn=near[:, 0],
+        knn_medoid=methods.medoid(near, dtw15),
+        raw_nn=raw_nn,
+        chance=chance,
+        pool=pool,
+        pool_weights=pool_w,
+        pool_mbr=pool_mbr,
+    )
 
 
-def retrieved_pools(ds: ProcessedDataset, dtw15: np.ndarray, pairs: np.ndarray, train_demos: np.ndarray,
-                    train_pairs: np.ndarray, s: FoldSettings) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]:
+def retrieved_pools(
+    ds: ProcessedDataset,
+    dtw15: np.ndarray,
+    pairs: np.ndarray,
+    train_demos: np.ndarray,
+    train_pairs: np.ndarray,
+    s: FoldSettings,
+) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]:
     """For each of ``pairs``: the demonstrations of its ``pool_pairs`` raw-feature nearest
     ``train_pairs`` (dataset demo ids), their weights (each demo its pair's, summing to 1) and
     the pool's weighted medoid."""
@@ -210,8 +266,9 @@ def retrieved_pools(ds: ProcessedDataset, dtw15: np.ndarray, pairs: np.ndarray, 
     return pool, pool_w, pool_mbr
 
 
-def leave_pair_out_picks(ds: ProcessedDataset, dtw15: np.ndarray, train_demos: np.ndarray,
-                         train_pairs: np.ndarray, s: FoldSettings) -> np.ndarray:
+def leave_pair_out_picks(
+    ds: ProcessedDataset, dtw15: np.ndarray, train_demos: np.ndarray, train_pairs: np.ndarray, s: FoldSettings
+) -> np.ndarray:
     """(len(train_demos),) the pool pick of each training demonstration's pair, retrieved from
     the *other* training pairs: a guided decoder trained on its own pair's pick could learn to copy."""
     demo_pair = ds.demos["pair_id"].to_numpy()
@@ -223,29 +280,60 @@ def leave_pair_out_picks(ds: ProcessedDataset, dtw15: np.ndarray, train_demos: n
     return np.array([pick[p] for p in demo_pair[train_demos]], dtype=int)
 
 
-def answers(ds: ProcessedDataset, r: Retrieval, pair_emb: np.ndarray, generators: dict[str, Generator],
-            bias: dict[str, float], s: FoldSettings, protocol: str, expert_traj: np.ndarray | None = None, *,
-            seed: int) -> dict[str, np.ndarray]:
+def answers(
+    ds: ProcessedDataset,
+    r: Retrieval,
+    pair_emb: np.ndarray,
+    generators: dict[str, Generator],
+    bias: dict[str, float],
+    s: FoldSettings,
+    protocol: str,
+    expert_traj: np.ndarray | None = None,
+    *,
+    seed: int,
+) -> dict[str, np.ndarray]:
     """Every method's trajectories for n pairs under ``protocol``; reads demonstrations of the
     pairs themselves only for the ``thesis`` protocol's start pose (``expert_traj``)."""
     t25 = ds.traj25
     nn = t25[r.nn]
     start = methods.start_waypoints(protocol, nn, expert_traj)
-    out = {"stand_still": methods.stand_still(start, t25.shape[1]), "nn_replay": methods.replay(nn, start),
-           "dme_nn": nn, "knn_medoid": t25[r.knn_medoid], "raw_feature_nn": t25[r.raw_nn],
-           "raw_pool_mbr": t25[r.pool_mbr], "chance": t25[r.chance]}
+    out = {
+        "stand_still": methods.stand_still(start, t25.shape[1]),
+        "nn_replay": methods.replay(nn, start),
+        "dme_nn": nn,
+        "knn_medoid": t25[r.knn_medoid],
+        "raw_feature_nn": t25[r.raw_nn],
+        "raw_pool_mbr": t25[r.pool_mbr],
+        "chance": t25[r.chance],
+    }
     first = np.argmax(start[:, GRIPPER], axis=1)
     for k, (variant, gen) in enumerate(generators.items()):
-        out[f"rnn_mdn_{variant}"] = gen.generate(pair_emb, start[:, POSE], first, n_samples=s.n_samples,
-                                                 bias=bias[variant], seed=seed + k, **_guide(gen, t25, r))
+        out[f"rnn_mdn_{variant}"] = gen.generate(
+            pair_emb,
+            start[:, POSE],
+            first,
+            n_samples=s.n_samples,
+            bias=bias[variant],
+            seed=seed + k,
+            **_guide(gen, t25, r),
+        )
     if s.decodings:
         starts = {"nn": start, "pool": methods.start_waypoints(protocol, t25[r.pool_mbr], expert_traj)}
         pool_trajs = [t25[p] for p in r.pool]
         for k, (variant, gen) in enumerate(generators.items()):
             for j, d in enumerate(s.decodings):
                 name = f"{variant}_{d.name}"
-                out[f"rnn_mdn_{name}"] = decode(gen, d, pair_emb, starts[d.start], pool_trajs, r.pool_weights,
-                                                bias=bias[name], seed=seed + 100 * (j + 1) + k, **_guide(gen, t25, r))
+                out[f"rnn_mdn_{name}"] = decode(
+                    gen,
+                    d,
+                    pair_emb,
+                    starts[d.start],
+                    pool_trajs,
+                    r.pool_weights,
+                    bias=bias[name],
+                    seed=seed + 100 * (j + 1) + k,
+                    **_guide(gen, t25, r),
+                )
     return out
 
 
@@ -254,8 +342,15 @@ def _guide(gen, t25: np.ndarray, r: Retrieval) -> dict:
     return {"guide": t25[r.pool_mbr]} if getattr(gen, "guided", False) else {}
 
 
-def choose_bias(gen: Generator, ds: ProcessedDataset, r: Retrieval, pair_emb: np.ndarray, experts: np.ndarray,
-                s: FoldSettings, decoding: Decoding | None = None) -> tuple[float, dict]:
+def choose_bias(
+    gen: Generator,
+    ds: ProcessedDataset,
+    r: Retrieval,
+    pair_emb: np.ndarray,
+    experts: np.ndarray,
+    s: FoldSettings,
+    decoding: Decoding | None = None,
+) -> tuple[float, dict]:
     """The sampling bias with the lowest mean DTW-MT on the validation pairs (fair protocol),
     for ``decoding`` (default: all ``n_samples`` samples from the nearest neighbour's start)."""
     d = decoding or Decoding("samples", n_candidates=s.n_samples)
@@ -263,20 +358,33 @@ def choose_bias(gen: Generator, ds: ProcessedDataset, r: Retrieval, pair_emb: np
     pool_trajs = [ds.traj25[p] for p in r.pool]
     val = {}
     for b in s.bias_grid:
-        g = decode(gen, d, pair_emb, start, pool_trajs, r.pool_weights, bias=b, seed=s.seed, **_guide(gen, ds.traj25, r))
-        val[float(b)] = float(score_method(g, ds.traj25[experts], range(len(experts)), "m", "fair")
-                              .query("metric == 'dtw_mt'")["value"].mean())
+        g = decode(
+            gen, d, pair_emb, start, pool_trajs, r.pool_weights, bias=b, seed=s.seed, **_guide(gen, ds.traj25, r)
+        )
+        val[float(b)] = float(
+            score_method(g, ds.traj25[experts], range(len(experts)), "m", "fair")
+            .query("metric == 'dtw_mt'")["value"]
+            .mean()
+        )
     return min(val, key=val.get), val
 
 
-def score_fold(ds: ProcessedDataset, answers_by_protocol: dict[str, dict[str, np.ndarray]], pairs: np.ndarray,
-               experts: np.ndarray, oracle_pool: np.ndarray) -> pd.DataFrame:
+def score_fold(
+    ds: ProcessedDataset,
+    answers_by_protocol: dict[str, dict[str, np.ndarray]],
+    pairs: np.ndarray,
+    experts: np.ndarray,
+    oracle_pool: np.ndarray,
+) -> pd.DataFrame:
     """The long score table of every method on ``pairs`` (their experts ``experts``), plus the
     two ceilings, which read the pairs' demonstrations by definition."""
     t25, demo_pair = ds.traj25, ds.demos["pair_id"].to_numpy()
     expert_traj = t25[experts]
-    frames = [score_method(trajs, expert_traj, pairs, method, protocol)
-              for protocol, by_method in answers_by_protocol.items() for method, trajs in by_method.items()]
+    frames = [
+        score_method(trajs, expert_traj, pairs, method, protocol)
+        for protocol, by_method in answers_by_protocol.items()
+        for method, trajs in by_method.items()
+    ]
     oracle = t25[oracle_pool[methods.oracle(expert_traj, t25[oracle_pool])]]
     others = [t25[np.setdiff1d(np.flatnonzero(demo_pair == p), [e])] for p, e in zip(pairs, experts)]
     for protocol in answers_by_protocol:
@@ -298,8 +406,9 @@ class FittedFold:
     val_scores: pd.DataFrame  # every method on the validation pairs (fair protocol)
 
 
-def fit_fold(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit, s: FoldSettings,
-             log: Callable | None = None) -> FittedFold:
+def fit_fold(
+    ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit, s: FoldSettings, log: Callable | None = None
+) -> FittedFold:
     """Train the encoder and the decoders on the training pairs; early stopping, the sampling
     bias and the validation scores of every method on the validation pairs."""
     demo_pair = ds.demos["pair_id"].to_numpy()
@@ -307,55 +416,85 @@ def fit_fold(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit, s: FoldS
     val_demos = _demos_of(demo_pair, split.val_pairs)
     encoder, encoder_choice = train_fold_encoder(ds, dtw15, split, s, log=_prefixed(log, "encoder"))
     with torch.no_grad():
-        pair_emb = encoder.embed_pairs(torch.as_tensor(ds.pc_grid, dtype=torch.float32),
-                                       torch.as_tensor(ds.bow, dtype=torch.float32)).numpy()
+        pair_emb = encoder.embed_pairs(
+            torch.as_tensor(ds.pc_grid, dtype=torch.float32), torch.as_tensor(ds.bow, dtype=torch.float32)
+        ).numpy()
         train_emb = encoder.embed_trajs(torch.as_tensor(ds.traj15[train_demos], dtype=torch.float32)).numpy()
     val_pairs = split.val_pairs[np.isin(split.val_pairs, demo_pair)]
     generators, bias, choices = {}, {}, {"dme": encoder_choice}
     val_r = retrieve(ds, dtw15, val_pairs, pair_emb, train_emb, train_demos, split.train_pairs, s)
     val_experts = optimal_among(dtw15, demo_pair, val_pairs, val_demos)
-    trained = {v: train_fold_decoder(v, ds, pair_emb, train_demos, val_demos, s, log=_prefixed(log, f"rnn_mdn_{v}"))
-               for v in s.models}
+    trained = {
+        v: train_fold_decoder(v, ds, pair_emb, train_demos, val_demos, s, log=_prefixed(log, f"rnn_mdn_{v}"))
+        for v in s.models
+    }
     if s.guided:  # the full context plus a retrieved trajectory: the pool pick of the demonstration's pair
         val_pick = dict(zip(val_pairs, val_r.pool_mbr))
-        guides = np.concatenate([leave_pair_out_picks(ds, dtw15, train_demos, split.train_pairs, s),
-                                 [val_pick[p] for p in demo_pair[val_demos]]]).astype(int)
-        trained["guided"] = train_fold_decoder("full", ds, pair_emb, train_demos, val_demos, s,
-                                               log=_prefixed(log, "rnn_mdn_guided"), guides=guides)
+        guides = np.concatenate(
+            [
+                leave_pair_out_picks(ds, dtw15, train_demos, split.train_pairs, s),
+                [val_pick[p] for p in demo_pair[val_demos]],
+            ]
+        ).astype(int)
+        trained["guided"] = train_fold_decoder(
+            "full", ds, pair_emb, train_demos, val_demos, s, log=_prefixed(log, "rnn_mdn_guided"), guides=guides
+        )
     for variant, (gen, final) in trained.items():
         bias[variant], per_bias = choose_bias(gen, ds, val_r, pair_emb[val_pairs], val_experts, s)
         generators[variant] = gen
-        choices[f"rnn_mdn_{variant}"] = {"best_epoch": final.get("best_epoch"), "epochs_run": final.get("epochs_run"),
-                                         "val_loss": final.get("test/loss"), "bias": bias[variant],
-                                         "val_dtw_mt_by_bias": per_bias}
+        choices[f"rnn_mdn_{variant}"] = {
+            "best_epoch": final.get("best_epoch"),
+            "epochs_run": final.get("epochs_run"),
+            "val_loss": final.get("test/loss"),
+            "bias": bias[variant],
+            "val_dtw_mt_by_bias": per_bias,
+        }
         for d in s.decodings:
             name = f"{variant}_{d.name}"
             bias[name], per_bias = choose_bias(gen, ds, val_r, pair_emb[val_pairs], val_experts, s, decoding=d)
             choices[f"rnn_mdn_{name}"] = {"bias": bias[name], "val_dtw_mt_by_bias": per_bias}
     val_answers = answers(ds, val_r, pair_emb[val_pairs], generators, bias, s, "fair", seed=s.seed)
     val_scores = score_fold(ds, {"fair": val_answers}, val_pairs, val_experts, train_demos)
-    return FittedFold(pair_emb=pair_emb, train_emb=train_emb, train_demos=train_demos, generators=generators,
-                      bias=bias, choices=choices, val_scores=val_scores)
+    return FittedFold(
+        pair_emb=pair_emb,
+        train_emb=train_emb,
+        train_demos=train_demos,
+        generators=generators,
+        bias=bias,
+        choices=choices,
+        val_scores=val_scores,
+    )
 
 
-def fair_answers(ds: ProcessedDataset, dtw15: np.ndarray, fitted: FittedFold, split: FoldSplit, pairs: np.ndarray,
-                 s: FoldSettings) -> tuple[Retrieval, dict[str, np.ndarray]]:
+def fair_answers(
+    ds: ProcessedDataset, dtw15: np.ndarray, fitted: FittedFold, split: FoldSplit, pairs: np.ndarray, s: FoldSettings
+) -> tuple[Retrieval, dict[str, np.ndarray]]:
     """Every method's answer for ``pairs`` under the fair protocol: from their point clouds and
     instructions and the training data only."""
     r = retrieve(ds, dtw15, pairs, fitted.pair_emb, fitted.train_emb, fitted.train_demos, split.train_pairs, s)
     return r, answers(ds, r, fitted.pair_emb[pairs], fitted.generators, fitted.bias, s, "fair", seed=s.seed + 1000)
 
 
-def run_fold(ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit, s: FoldSettings,
-             log: Callable | None = None) -> FoldResult:
+def run_fold(
+    ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit, s: FoldSettings, log: Callable | None = None
+) -> FoldResult:
     """Train, choose on validation, answer and score the test pairs of one fold."""
     demo_pair = ds.demos["pair_id"].to_numpy()
     fitted = fit_fold(ds, dtw15, split, s, log)
     test_pairs = split.test_pairs[np.isin(split.test_pairs, demo_pair)]
     r, fair = fair_answers(ds, dtw15, fitted, split, test_pairs, s)
     experts = optimal_demos(dtw15, demo_pair, test_pairs)  # the test demonstrations are read from here on
-    thesis = answers(ds, r, fitted.pair_emb[test_pairs], fitted.generators, fitted.bias, s, "thesis",
-                     ds.traj25[experts], seed=s.seed + 2000)
+    thesis = answers(
+        ds,
+        r,
+        fitted.pair_emb[test_pairs],
+        fitted.generators,
+        fitted.bias,
+        s,
+        "thesis",
+        ds.traj25[experts],
+        seed=s.seed + 2000,
+    )
     scores = score_fold(ds, {"fair": fair, "thesis": thesis}, test_pairs, experts, fitted.train_demos)
     scores.insert(0, "fold", split.fold)
     val_scores = fitted.val_scores.copy()

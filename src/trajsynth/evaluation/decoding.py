@@ -18,8 +18,8 @@ expert's start pose, as for every other method).
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -46,15 +46,26 @@ class Decoding:
             raise ValueError(f"decoding {self.name!r}: n_candidates must be >= 1, got {self.n_candidates}")
 
 
-def decode(gen, decoding: Decoding, pair_emb: np.ndarray, start: np.ndarray, pool_trajs: Sequence[np.ndarray],
-           pool_weights: Sequence[np.ndarray], *, bias: float, seed: int, **guide) -> np.ndarray:
+def decode(
+    gen,
+    decoding: Decoding,
+    pair_emb: np.ndarray,
+    start: np.ndarray,
+    pool_trajs: Sequence[np.ndarray],
+    pool_weights: Sequence[np.ndarray],
+    *,
+    bias: float,
+    seed: int,
+    **guide,
+) -> np.ndarray:
     """Answers of ``gen`` for n pairs from their start waypoints ``start`` (n, 10): (n, S, T, 10)
     samples for ``selection: none``, else one (n, T, 10) trajectory per pair. ``pool_trajs`` /
     ``pool_weights``: each pair's retrieved demonstrations (R_i, T, 10) and weights (R_i,);
     ``guide=`` (n, T, 10) for a guided generator."""
     first = np.argmax(start[:, GRIPPER], axis=1)
-    samples = gen.generate(pair_emb, start[:, POSE], first, n_samples=decoding.n_candidates, bias=bias, seed=seed,
-                           **guide)
+    samples = gen.generate(
+        pair_emb, start[:, POSE], first, n_samples=decoding.n_candidates, bias=bias, seed=seed, **guide
+    )
     if decoding.selection == "none":
         return samples
     if decoding.selection == "self":

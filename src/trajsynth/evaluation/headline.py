@@ -53,18 +53,22 @@ def headline_table(scores: pd.DataFrame, *, n_resamples: int = 2000, seed: int =
             for model in sorted(m for m in table.method.unique() if m.startswith(MODEL_PREFIX)):
                 a = dtw[(dtw.protocol == protocol) & (dtw.method == model)]["value"]
                 a, b_ = a.align(b, join="inner")
-                mean, lo, hi, n = paired_difference_ci(a.to_numpy(), b_.to_numpy(), n_resamples=n_resamples,
-                                                       seed=seed)
+                mean, lo, hi, n = paired_difference_ci(a.to_numpy(), b_.to_numpy(), n_resamples=n_resamples, seed=seed)
                 diffs.append((model, protocol, metric, mean, lo, hi, a.index.get_level_values("fold").nunique(), n))
     return pd.concat([table, pd.DataFrame(diffs, columns=COLUMNS)], ignore_index=True)
 
 
-def wide(table: pd.DataFrame, protocol: str, metrics=("dtw_mt", "accuracy", "interaction_translation_cm",
-                                                     "interaction_rotation_deg")) -> pd.DataFrame:
+def wide(
+    table: pd.DataFrame,
+    protocol: str,
+    metrics=("dtw_mt", "accuracy", "interaction_translation_cm", "interaction_rotation_deg"),
+) -> pd.DataFrame:
     """One row per method, 'mean [low, high]' per metric, sorted by DTW-MT: for the report."""
     t = table[(table.protocol == protocol) & table.metric.isin(metrics)].copy()
-    t["cell"] = [f"{m:.2f} [{lo:.2f}, {hi:.2f}]" if np.isfinite(lo) else f"{m:.2f}"
-                 for m, lo, hi in zip(t["mean"], t.ci_low, t.ci_high)]
+    t["cell"] = [
+        f"{m:.2f} [{lo:.2f}, {hi:.2f}]" if np.isfinite(lo) else f"{m:.2f}"
+        for m, lo, hi in zip(t["mean"], t.ci_low, t.ci_high)
+    ]
     out = t.pivot(index="method", columns="metric", values="cell")[list(metrics)]
     order = t[t.metric == "dtw_mt"].set_index("method")["mean"].sort_values().index
     return out.loc[order]
@@ -83,12 +87,19 @@ def target_verdict(table: pd.DataFrame, validation: pd.DataFrame, protocol: str 
         diff = t.loc[(model, metric)]
         m, b = t.loc[(model, "dtw_mt"), "mean"], t.loc[(base, "dtw_mt"), "mean"]
         acc = t.loc[(model, "accuracy"), "mean"] - t.loc[(base, "accuracy"), "mean"]
-        inter = (t.loc[(model, "interaction_translation_cm"), "mean"]
-                 - t.loc[(base, "interaction_translation_cm"), "mean"])
+        inter = (
+            t.loc[(model, "interaction_translation_cm"), "mean"] - t.loc[(base, "interaction_translation_cm"), "mean"]
+        )
         reduction = 1.0 - m / b
         out[metric] = {
-            "baseline": base, "dtw_mt": float(m), "baseline_dtw_mt": float(b), "reduction": float(reduction),
-            "paired_diff": float(diff["mean"]), "paired_ci": [float(diff["ci_low"]), float(diff["ci_high"])],
-            "accuracy_gain": float(acc), "interaction_translation_cm_diff": float(inter),
-            "met": bool(reduction >= 0.10 and diff["ci_high"] < 0 and acc >= 0.05 and inter <= 0)}
+            "baseline": base,
+            "dtw_mt": float(m),
+            "baseline_dtw_mt": float(b),
+            "reduction": float(reduction),
+            "paired_diff": float(diff["mean"]),
+            "paired_ci": [float(diff["ci_low"]), float(diff["ci_high"])],
+            "accuracy_gain": float(acc),
+            "interaction_translation_cm_diff": float(inter),
+            "met": bool(reduction >= 0.10 and diff["ci_high"] < 0 and acc >= 0.05 and inter <= 0),
+        }
     return out

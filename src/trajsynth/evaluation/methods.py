@@ -61,6 +61,7 @@ def medoid(candidates: np.ndarray, dtw: np.ndarray) -> np.ndarray:
 
 def raw_features(pc_grid: np.ndarray, bow: np.ndarray) -> np.ndarray:
     """Bag-of-words and grid, each L2-normalised so both count alike, side by side: (P, V + G)."""
+
     def unit(a):
         a = np.asarray(a, dtype=np.float64)
         return a / np.maximum(np.linalg.norm(a, axis=1, keepdims=True), 1e-12)
@@ -75,8 +76,9 @@ def raw_feature_nn(test_features: np.ndarray, train_features: np.ndarray) -> np.
     return np.argmax(test_features @ b.T, axis=1)
 
 
-def raw_feature_neighbours(test_features: np.ndarray, train_features: np.ndarray, k: int,
-                           temperature: float) -> tuple[np.ndarray, np.ndarray]:
+def raw_feature_neighbours(
+    test_features: np.ndarray, train_features: np.ndarray, k: int, temperature: float
+) -> tuple[np.ndarray, np.ndarray]:
     """(n, k) rows of the k most cosine-similar training pairs for each test pair, most similar
     first (ties: the lower row), and (n, k) their weights exp((sim - best sim) / temperature),
     so the nearest pair weighs 1 and a pair ``temperature`` less similar 1/e."""

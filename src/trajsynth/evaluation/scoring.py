@@ -7,9 +7,8 @@ pair contributes one number per metric (accuracy: the share of the set below the
 
 from __future__ import annotations
 
-from typing import Sequence
-
 import math
+from collections.abc import Sequence
 
 import numpy as np
 import pandas as pd
@@ -27,13 +26,22 @@ def score_set(candidates: np.ndarray, expert: np.ndarray) -> dict[str, float]:
         return dict.fromkeys(METRICS, math.nan)
     d = np.array([dtw_mt(c, expert) for c in candidates])
     trans, rot = interaction_error(candidates[None], expert[None])
-    return {"dtw_mt": float(d.mean()), "accuracy": float((d < ACCURACY_THRESHOLD_GENERATED).mean()),
-            "interaction_translation_cm": float(trans.mean()), "interaction_rotation_deg": float(rot.mean()),
-            "gripper_agreement": float(gripper_agreement(candidates[None], expert[None]).mean())}
+    return {
+        "dtw_mt": float(d.mean()),
+        "accuracy": float((d < ACCURACY_THRESHOLD_GENERATED).mean()),
+        "interaction_translation_cm": float(trans.mean()),
+        "interaction_rotation_deg": float(rot.mean()),
+        "gripper_agreement": float(gripper_agreement(candidates[None], expert[None]).mean()),
+    }
 
 
-def score_method(candidate_sets: Sequence[np.ndarray] | np.ndarray, experts: np.ndarray, pair_ids: Sequence[int],
-                 method: str, protocol: str) -> pd.DataFrame:
+def score_method(
+    candidate_sets: Sequence[np.ndarray] | np.ndarray,
+    experts: np.ndarray,
+    pair_ids: Sequence[int],
+    method: str,
+    protocol: str,
+) -> pd.DataFrame:
     """Long table (pair_id, method, protocol, metric, value) of one method on n pairs.
 
     ``candidate_sets``: (n, T, 10) one trajectory per pair, (n, S, T, 10) samples, or a list of

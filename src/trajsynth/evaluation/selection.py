@@ -11,15 +11,14 @@ are read, never an expert.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from ..metrics import dtw_mt_matrix
 
 
-def mbr_index(candidates: np.ndarray, references: np.ndarray | None = None,
-              weights: np.ndarray | None = None) -> int:
+def mbr_index(candidates: np.ndarray, references: np.ndarray | None = None, weights: np.ndarray | None = None) -> int:
     """Row of ``candidates`` (C, T, 10) with the smallest weighted sum of DTW-MT to
     ``references`` (R, T', 10; default: the candidates themselves); ``weights`` (R,) default
     uniform. The first such row on ties."""
@@ -37,8 +36,11 @@ def mbr_index(candidates: np.ndarray, references: np.ndarray | None = None,
     return int(np.argmin(d @ w))
 
 
-def mbr_select(candidate_sets: Sequence[np.ndarray], reference_sets: Sequence[np.ndarray] | None = None,
-               weight_sets: Sequence[np.ndarray] | None = None) -> np.ndarray:
+def mbr_select(
+    candidate_sets: Sequence[np.ndarray],
+    reference_sets: Sequence[np.ndarray] | None = None,
+    weight_sets: Sequence[np.ndarray] | None = None,
+) -> np.ndarray:
     """One trajectory per pair: (n, T, 10) from n candidate sets (each (C, T, 10)), each against
     its own references and weights (default: its candidates, uniform)."""
     n = len(candidate_sets)

@@ -16,8 +16,9 @@ from scipy.stats import bootstrap
 CONFIDENCE = 0.95
 
 
-def mean_ci(values, *, confidence: float = CONFIDENCE, n_resamples: int = 2000, seed: int = 0
-            ) -> tuple[float, float, float, int]:
+def mean_ci(
+    values, *, confidence: float = CONFIDENCE, n_resamples: int = 2000, seed: int = 0
+) -> tuple[float, float, float, int]:
     """(mean, low, high, n) of the finite ``values``: the percentile bootstrap interval of the mean.
 
     NaN entries (a pair a method cannot score, e.g. same-pair spread of a one-demonstration
@@ -30,8 +31,14 @@ def mean_ci(values, *, confidence: float = CONFIDENCE, n_resamples: int = 2000, 
     m = float(x.mean())
     if len(x) == 1:
         return m, math.nan, math.nan, 1
-    res = bootstrap((x,), np.mean, confidence_level=confidence, n_resamples=n_resamples, method="percentile",
-                    random_state=np.random.default_rng(seed))
+    res = bootstrap(
+        (x,),
+        np.mean,
+        confidence_level=confidence,
+        n_resamples=n_resamples,
+        method="percentile",
+        random_state=np.random.default_rng(seed),
+    )
     return m, float(res.confidence_interval.low), float(res.confidence_interval.high), len(x)
 
 

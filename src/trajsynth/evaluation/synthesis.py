@@ -50,8 +50,17 @@ class Generator:
             raise ValueError(f"a guide is (n, {self.steps}, 10) trajectories, got shape {guide.shape}")
         return normalised_offsets(guide, self.norm_mean, self.norm_std).reshape(len(guide), -1)
 
-    def generate(self, embedding, start_pose, first_gripper, *, n_samples: int, bias: float, seed: int,
-                 guide: np.ndarray | None = None) -> np.ndarray:
+    def generate(
+        self,
+        embedding,
+        start_pose,
+        first_gripper,
+        *,
+        n_samples: int,
+        bias: float,
+        seed: int,
+        guide: np.ndarray | None = None,
+    ) -> np.ndarray:
         """(n, n_samples, steps, 10) trajectories for n contexts, all batched in one call;
         ``guide`` (n, steps, 10): the retrieved trajectory a guided decoder reads (else None)."""
         import torch
@@ -66,15 +75,27 @@ class Generator:
         rep = lambda a: np.repeat(np.asarray(a), n_samples, axis=0)  # noqa: E731 - sample-major copies
         context = None
         if self.variant != "none":
-            context = build_context(torch.as_tensor(rep(embedding), dtype=torch.float32),
-                                    torch.as_tensor(rep(start_pose), dtype=torch.float32), self.variant,
-                                    embedding_dim=np.asarray(embedding).shape[1]).numpy()
+            context = build_context(
+                torch.as_tensor(rep(embedding), dtype=torch.float32),
+                torch.as_tensor(rep(start_pose), dtype=torch.float32),
+                self.variant,
+                embedding_dim=np.asarray(embedding).shape[1],
+            ).numpy()
         if guide is not None:
             g = rep(self.guide_features(guide))  # (n * S, T * 10)
             context = g if context is None else np.concatenate([context, g], axis=1)  # (n * S, E + 7 + T * 10)
-        out = sample_trajectories(self.model, n * n_samples, self.steps, context=context, start_pose=rep(start_pose),
-                                  first_gripper=rep(first_gripper), norm_mean=self.norm_mean, norm_std=self.norm_std,
-                                  bias=bias, seed=seed)
+        out = sample_trajectories(
+            self.model,
+            n * n_samples,
+            self.steps,
+            context=context,
+            start_pose=rep(start_pose),
+            first_gripper=rep(first_gripper),
+            norm_mean=self.norm_mean,
+            norm_std=self.norm_std,
+            bias=bias,
+            seed=seed,
+        )
         return out["trajectories"].reshape(n, n_samples, self.steps, 10)
 
     def hallucinate(self, n: int, status: str, *, bias: float, seed: int) -> np.ndarray:
@@ -86,8 +107,9 @@ class Generator:
         return self.generate(emb, pose, [status] * n, n_samples=1, bias=bias, seed=seed)[:, 0]
 
 
-def hallucination_tables(gen: Generator, train: np.ndarray, test: np.ndarray, n: int, bias: float,
-                         seed: int) -> tuple[pd.DataFrame, dict[str, np.ndarray]]:
+def hallucination_tables(
+    gen: Generator, train: np.ndarray, test: np.ndarray, n: int, bias: float, seed: int
+) -> tuple[pd.DataFrame, dict[str, np.ndarray]]:
     """Tables 5-1 and 5-2: hallucinated trajectories per initial status beside train and test."""
     samples = {s: gen.hallucinate(n, s, bias=bias, seed=seed + k) for k, s in enumerate(GRIPPER_STATES)}
     sampled = pd.concat([statistics_rows(samples[s], "sampled") for s in GRIPPER_STATES])
@@ -106,14 +128,28 @@ def summary_row(model: str, candidate_sets, expert: np.ndarray) -> dict:
     sets = sets[:, None] if sets.ndim == 3 else sets  # (n, S, T, 10)
     per = pd.DataFrame([score_set(c, e) for c, e in zip(sets, expert)])  # one row per pair
     mean, lo, hi, _ = mean_ci(per["dtw_mt"])
-    return {"model": model, "dtw_mt": mean, "dtw_mt_ci_low": lo, "dtw_mt_ci_high": hi,
-            "accuracy": float(per["accuracy"].mean()),
-            "interaction_translation_cm": float(per["interaction_translation_cm"].mean()),
-            "interaction_rotation_deg": float(per["interaction_rotation_deg"].mean())}
+    return {
+        "model": model,
+        "dtw_mt": mean,
+        "dtw_mt_ci_low": lo,
+        "dtw_mt_ci_high": hi,
+        "accuracy": float(per["accuracy"].mean()),
+        "interaction_translation_cm": float(per["interaction_translation_cm"].mean()),
+        "interaction_rotation_deg": float(per["interaction_rotation_deg"].mean()),
+    }
 
 
-def score_generator(gen: Generator, traj25: np.ndarray, embedding: np.ndarray, expert_ids: np.ndarray,
-                    nn_ids: np.ndarray, *, n_samples: int, bias: float, seed: int) -> dict[str, float]:
+def score_generator(
+    gen: Generator,
+    traj25: np.ndarray,
+    embedding: np.ndarray,
+    expert_ids: np.ndarray,
+    nn_ids: np.ndarray,
+    *,
+    n_samples: int,
+    bias: float,
+    seed: int,
+) -> dict[str, float]:
     """One generator on n pairs, both ways of Tables 5-3 / 5-4: from the expert's start pose
     (``dtw_mt``, ``accuracy``) and from the nearest neighbour's (``..._from_nn``)."""
     from . import methods
@@ -121,16 +157,27 @@ def score_generator(gen: Generator, traj25: np.ndarray, embedding: np.ndarray, e
     expert, nn = traj25[expert_ids], traj25[nn_ids]
     out = {}
     for suffix, start in (("", methods.start_waypoints("thesis", nn, expert)), ("_from_nn", nn[:, 0])):
-        g = gen.generate(embedding, start[:, POSE], np.argmax(start[:, GRIPPER], 1), n_samples=n_samples, bias=bias,
-                         seed=seed)
+        g = gen.generate(
+            embedding, start[:, POSE], np.argmax(start[:, GRIPPER], 1), n_samples=n_samples, bias=bias, seed=seed
+        )
         row = summary_row(gen.variant, g, expert)
         out.update({f"{k}{suffix}": v for k, v in row.items() if k != "model"})
     return out
 
 
-def synthesis_tables(generators: dict[str, Generator], main: str, traj25: np.ndarray, embedding: np.ndarray,
-                     expert_ids: np.ndarray, nn_ids: np.ndarray, chance_ids: np.ndarray, *, n_samples: int,
-                     bias: float, seed: int) -> dict:
+def synthesis_tables(
+    generators: dict[str, Generator],
+    main: str,
+    traj25: np.ndarray,
+    embedding: np.ndarray,
+    expert_ids: np.ndarray,
+    nn_ids: np.ndarray,
+    chance_ids: np.ndarray,
+    *,
+    n_samples: int,
+    bias: float,
+    seed: int,
+) -> dict:
     """Tables 5-3, 5-4 and 5-5 on the test pairs, each with its floors.
 
     ``embedding`` (n, M) of the n test pairs; ``expert_ids`` / ``nn_ids`` (n,) demonstration
@@ -149,30 +196,53 @@ def synthesis_tables(generators: dict[str, Generator], main: str, traj25: np.nda
     start_nn = methods.start_waypoints("fair", nn)
     rows_53, generated = [], {}
     for k, (variant, gen) in enumerate(generators.items()):
-        g = gen.generate(embedding, start_expert[:, POSE], np.argmax(start_expert[:, GRIPPER], 1), n_samples=n_samples,
-                         bias=bias, seed=seed + k)
+        g = gen.generate(
+            embedding,
+            start_expert[:, POSE],
+            np.argmax(start_expert[:, GRIPPER], 1),
+            n_samples=n_samples,
+            bias=bias,
+            seed=seed + k,
+        )
         rows_53.append(summary_row(variant, g, expert))
         generated[variant] = g
     rows_53.append(summary_row("stand_still", methods.stand_still(start_expert, T), expert))
     rows_53.append(summary_row("nn_replay", methods.replay(nn, start_expert), expert))
     table_53 = pd.DataFrame(rows_53)
 
-    rows_54 = [summary_row("nearest_neighbour", nn, expert),
-               summary_row("stand_still", methods.stand_still(start_nn, T), expert)]
+    rows_54 = [
+        summary_row("nearest_neighbour", nn, expert),
+        summary_row("stand_still", methods.stand_still(start_nn, T), expert),
+    ]
     from_nn = {}
     for k, variant in enumerate(dict.fromkeys(["none", main])):
         if variant not in generators:
             continue
-        g = generators[variant].generate(embedding, start_nn[:, POSE], np.argmax(start_nn[:, GRIPPER], 1),
-                                         n_samples=n_samples, bias=bias, seed=seed + 100 + k)
+        g = generators[variant].generate(
+            embedding,
+            start_nn[:, POSE],
+            np.argmax(start_nn[:, GRIPPER], 1),
+            n_samples=n_samples,
+            bias=bias,
+            seed=seed + 100 + k,
+        )
         rows_54.append(summary_row(f"rnn_{variant}", g, expert))
         from_nn[variant] = g
     table_54 = pd.DataFrame(rows_54)
 
     chance = traj25[chance_ids]  # (n, draws, T, 10)
-    rows_55 = [("chance", gripper_share_difference(chance, expert)),
-               ("nearest_neighbour", gripper_share_difference(nn, expert))]
+    rows_55 = [
+        ("chance", gripper_share_difference(chance, expert)),
+        ("nearest_neighbour", gripper_share_difference(nn, expert)),
+    ]
     rows_55 += [(f"rnn_{v}", gripper_share_difference(g, expert)) for v, g in from_nn.items()]
     table_55 = pd.DataFrame([{"model": m, **dict(zip(GRIPPER_STATES, d))} for m, d in rows_55])
-    return {"table_5_3": table_53, "table_5_4": table_54, "table_5_5": table_55,
-            "generated": generated, "from_nn": from_nn, "expert": expert, "nn": nn}
+    return {
+        "table_5_3": table_53,
+        "table_5_4": table_54,
+        "table_5_5": table_55,
+        "generated": generated,
+        "from_nn": from_nn,
+        "expert": expert,
+        "nn": nn,
+    }

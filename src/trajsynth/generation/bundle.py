@@ -79,7 +79,7 @@ class ModelBundle:
     def bow_dim(self) -> int:
         return self.encoder.config.lang_dim
 
-    def to_device(self, device) -> "ModelBundle":
+    def to_device(self, device) -> ModelBundle:
         self.encoder.to(device)
         self.generator.model.to(device)
         return self
@@ -89,11 +89,21 @@ class ModelBundle:
         from ..workflows.encoder import save_encoder
 
         g = self.generator
-        meta = {"format": FORMAT, "source": self.source, "variant": g.variant, "steps": g.steps,
-                "vocabulary": list(self.vocabulary), "grid": self.grid, "norm_mean": list(map(float, g.norm_mean)),
-                "norm_std": list(map(float, g.norm_std)), "pool_pairs": self.pool_pairs,
-                "pool_temperature": self.pool_temperature, "decoding": vars(self.decoding),
-                "max_samples": self.max_samples, "trained_on": self.trained_on}
+        meta = {
+            "format": FORMAT,
+            "source": self.source,
+            "variant": g.variant,
+            "steps": g.steps,
+            "vocabulary": list(self.vocabulary),
+            "grid": self.grid,
+            "norm_mean": list(map(float, g.norm_mean)),
+            "norm_std": list(map(float, g.norm_std)),
+            "pool_pairs": self.pool_pairs,
+            "pool_temperature": self.pool_temperature,
+            "decoding": vars(self.decoding),
+            "max_samples": self.max_samples,
+            "trained_on": self.trained_on,
+        }
         with atomic_path(folder) as tmp:
             tmp.mkdir()
             (tmp / "bundle.json").write_text(json.dumps(meta, indent=2) + "\n")
@@ -105,7 +115,7 @@ class ModelBundle:
                 (tmp / "MODEL_CARD.md").write_text(card)
 
     @classmethod
-    def load(cls, folder: str | Path) -> "ModelBundle":
+    def load(cls, folder: str | Path) -> ModelBundle:
         """Read a bundle folder; anything missing or unreadable is a :class:`ModelLoadError`
         naming the file."""
         from ..workflows.decoder import load_model
@@ -132,14 +142,28 @@ class ModelBundle:
                 library = Library(**{k: z[k] for k in LIBRARY_KEYS})
         except Exception as e:
             raise ModelLoadError(f"{folder / 'library.npz'}: does not load ({why(e)})") from None
-        generator = Generator(loaded["decoder.pt"], meta["variant"], np.asarray(meta["norm_mean"]),
-                              np.asarray(meta["norm_std"]), steps=meta["steps"])
+        generator = Generator(
+            loaded["decoder.pt"],
+            meta["variant"],
+            np.asarray(meta["norm_mean"]),
+            np.asarray(meta["norm_std"]),
+            steps=meta["steps"],
+        )
         config = folder / "config.yaml"
-        return cls(encoder=loaded["encoder.pt"].eval(), generator=generator, library=library, source=meta["source"],
-                   vocabulary=meta["vocabulary"], grid=meta["grid"], pool_pairs=meta["pool_pairs"],
-                   pool_temperature=meta["pool_temperature"], decoding=DefaultDecoding(**meta["decoding"]),
-                   max_samples=meta["max_samples"], trained_on=meta.get("trained_on", {}),
-                   config_yaml=config.read_text() if config.exists() else "")
+        return cls(
+            encoder=loaded["encoder.pt"].eval(),
+            generator=generator,
+            library=library,
+            source=meta["source"],
+            vocabulary=meta["vocabulary"],
+            grid=meta["grid"],
+            pool_pairs=meta["pool_pairs"],
+            pool_temperature=meta["pool_temperature"],
+            decoding=DefaultDecoding(**meta["decoding"]),
+            max_samples=meta["max_samples"],
+            trained_on=meta.get("trained_on", {}),
+            config_yaml=config.read_text() if config.exists() else "",
+        )
 
 
 def build_library(ds, encoder) -> Library:
@@ -153,6 +177,10 @@ def build_library(ds, encoder) -> Library:
     pairs = np.unique(demo_pair_ids)  # training pairs that have demonstrations
     with torch.no_grad():
         demo_emb = encoder.eval().embed_trajs(torch.as_tensor(ds.traj15[train], dtype=torch.float32)).numpy()
-    return Library(pair_features=raw_features(ds.pc_grid[pairs], ds.bow[pairs]),
-                   demo_pair=np.searchsorted(pairs, demo_pair_ids), demo_emb=demo_emb,
-                   traj15=ds.traj15[train], traj25=ds.traj25[train])
+    return Library(
+        pair_features=raw_features(ds.pc_grid[pairs], ds.bow[pairs]),
+        demo_pair=np.searchsorted(pairs, demo_pair_ids),
+        demo_emb=demo_emb,
+        traj15=ds.traj15[train],
+        traj25=ds.traj25[train],
+    )

@@ -17,8 +17,8 @@ def model_card(bundle: ModelBundle, scores: pd.DataFrame, *, scores_from: str, r
         "",
         "Generates robot manipulation trajectories (gripper status, position, orientation, 25 waypoints)"
         " for an object part's point cloud and a natural-language instruction: a Deep Multimodal Embedding"
-        " encoder and an LSTM mixture-density decoder (thesis \"Generating Robotic Manipulation Trajectories"
-        " with Neural Networks\"), with retrieval-based starting and selection.",
+        ' encoder and an LSTM mixture-density decoder (thesis "Generating Robotic Manipulation Trajectories'
+        ' with Neural Networks"), with retrieval-based starting and selection.',
         "",
         "## Training data",
         f"- Source: `{bundle.source}`; {t.get('train_pairs', '?')} training pairs with"

@@ -83,12 +83,11 @@ def run(c) -> dict:
 
     from ..device import resolve_device
     from ..evaluation.decoding import Decoding
+    from ..stage import set_threads
     from ..tracking.store import resolve_uri
     from .export import write_outputs
     from .generate import generate
     from .query import InputError
-
-    from ..stage import set_threads
 
     set_threads(c.threads, use_torch=True)  # float sums depend on the thread count: fix it, as the stages do
     g = c.generate

@@ -23,11 +23,19 @@ def write_outputs(folder: str | Path, g: Generated, query: Query, *, model: str,
         tmp.mkdir()
         for i, t in enumerate(g.trajectories):
             (tmp / f"trajectory_{i}").write_text(demonstration_text(t, f"trajectory {i}"))
-        doc = {"model": model, "instruction": query.instruction, "seed": g.seed, "bias": g.bias,
-               "decoding": {"start": g.decoding.start, "selection": g.decoding.selection,
-                            "n_candidates": g.decoding.n_candidates},
-               "frame": "the object part's frame (metres; quaternions x y z w)",
-               "trajectories": answer_records(g)}
+        doc = {
+            "model": model,
+            "instruction": query.instruction,
+            "seed": g.seed,
+            "bias": g.bias,
+            "decoding": {
+                "start": g.decoding.start,
+                "selection": g.decoding.selection,
+                "n_candidates": g.decoding.n_candidates,
+            },
+            "frame": "the object part's frame (metres; quaternions x y z w)",
+            "trajectories": answer_records(g),
+        }
         (tmp / "trajectories.json").write_text(json.dumps(doc, indent=2) + "\n")
         if figures:
             from .views import interactive_view, trajectory_figure

@@ -53,12 +53,16 @@ def retrieve(bundle: ModelBundle, query: Query) -> Retrieved:
     """The query's DME embedding, its nearest training demonstration and its retrieved pool."""
     enc, lib = bundle.encoder, bundle.library
     device = next(enc.parameters()).device
-    emb = enc.embed_pairs(torch.as_tensor(query.pc_grid[None], device=device),
-                          torch.as_tensor(query.bow[None], device=device)).cpu().numpy()  # (1, M)
+    emb = (
+        enc.embed_pairs(
+            torch.as_tensor(query.pc_grid[None], device=device), torch.as_tensor(query.bow[None], device=device)
+        )
+        .cpu()
+        .numpy()
+    )  # (1, M)
     nn = int(methods.neighbours(emb, lib.demo_emb, 1)[0, 0])
     feats = methods.raw_features(query.pc_grid[None], query.bow[None])
-    rows, pair_w = methods.raw_feature_neighbours(feats, lib.pair_features, bundle.pool_pairs,
-                                                  bundle.pool_temperature)
+    rows, pair_w = methods.raw_feature_neighbours(feats, lib.pair_features, bundle.pool_pairs, bundle.pool_temperature)
     members = np.flatnonzero(np.isin(lib.demo_pair, rows[0]))
     weight = np.array([pair_w[0][list(rows[0]).index(p)] for p in lib.demo_pair[members]])  # each demo its pair's
     weight = weight / weight.sum()
@@ -76,8 +80,15 @@ def check_request(bundle: ModelBundle, n_samples: int, decoding: Decoding, bias:
         raise InputError(f"bias: must be >= 0, got {bias!r}")
 
 
-def generate(bundle: ModelBundle, query: Query, *, n_samples: int, decoding: Decoding | None = None,
-             bias: float | None = None, seed: int = 0) -> Generated:
+def generate(
+    bundle: ModelBundle,
+    query: Query,
+    *,
+    n_samples: int,
+    decoding: Decoding | None = None,
+    bias: float | None = None,
+    seed: int = 0,
+) -> Generated:
     """``n_samples`` answers to ``query`` (see the module docstring); the same seed gives the same
     trajectories."""
     d = bundle.decoding
@@ -91,12 +102,21 @@ def generate(bundle: ModelBundle, query: Query, *, n_samples: int, decoding: Dec
     pool_trajs = lib.traj25[r.pool]
     if decoding.selection == "none":
         one = Decoding(decoding.name, decoding.start, "none", n_samples)
-        trajs = decode(bundle.generator, one, r.embedding, start[None], [pool_trajs], [r.pool_weights], bias=bias,
-                       seed=seed)[0]  # (n, T, 10)
+        trajs = decode(
+            bundle.generator, one, r.embedding, start[None], [pool_trajs], [r.pool_weights], bias=bias, seed=seed
+        )[0]  # (n, T, 10)
     else:
         n = n_samples  # n copies of the query, one answer each, all sampled in one batch
-        trajs = decode(bundle.generator, decoding, np.repeat(r.embedding, n, 0), np.repeat(start[None], n, 0),
-                       [pool_trajs] * n, [r.pool_weights] * n, bias=bias, seed=seed)
+        trajs = decode(
+            bundle.generator,
+            decoding,
+            np.repeat(r.embedding, n, 0),
+            np.repeat(start[None], n, 0),
+            [pool_trajs] * n,
+            [r.pool_weights] * n,
+            bias=bias,
+            seed=seed,
+        )
     ll = log_likelihood(bundle, trajs, r.embedding)
     return Generated(trajs, ll, start_demo, r.pool, r.pool_weights, decoding, bias, seed)
 
@@ -111,13 +131,18 @@ def log_likelihood(bundle: ModelBundle, trajs: np.ndarray, embedding: np.ndarray
     seq = torch.as_tensor(normalised_offsets(trajs, gen.norm_mean, gen.norm_std), device=device)  # (n, T, 10)
     ctx = None
     if gen.variant != "none":
-        ctx = build_context(np.repeat(embedding, len(trajs), 0), trajs[:, 0, POSE], gen.variant,
-                            embedding_dim=embedding.shape[1]).to(device)
+        ctx = build_context(
+            np.repeat(embedding, len(trajs), 0), trajs[:, 0, POSE], gen.variant, embedding_dim=embedding.shape[1]
+        ).to(device)
     x, y = split_teacher_forcing(seq)
     params, _ = model(x, ctx)
-    nll = (mixture_nll(params.trans, y[..., TRANS]) + mixture_nll(params.rot, y[..., ROT])
-           + torch.nn.functional.cross_entropy(params.gripper_logits.transpose(1, 2), y[..., GRIPPER].argmax(-1),
-                                               reduction="none"))  # (n, T-1)
+    nll = (
+        mixture_nll(params.trans, y[..., TRANS])
+        + mixture_nll(params.rot, y[..., ROT])
+        + torch.nn.functional.cross_entropy(
+            params.gripper_logits.transpose(1, 2), y[..., GRIPPER].argmax(-1), reduction="none"
+        )
+    )  # (n, T-1)
     return (-nll.mean(dim=1)).cpu().double().numpy()
 
 

@@ -36,12 +36,21 @@ def answer_records(g: Generated, request: int = 0) -> list[dict]:
     """One dict per trajectory: ``request``, ``sample``, ``waypoints`` (T lists of x y z qx qy qz qw),
     ``gripper`` (T statuses), ``log_likelihood``."""
     names = gripper_names(g.trajectories)
-    return [{"request": request, "sample": i, "waypoints": t[:, 3:10].round(9).tolist(), "gripper": names[i],
-             "log_likelihood": round(float(g.log_likelihood[i]), 6)} for i, t in enumerate(g.trajectories)]
+    return [
+        {
+            "request": request,
+            "sample": i,
+            "waypoints": t[:, 3:10].round(9).tolist(),
+            "gripper": names[i],
+            "log_likelihood": round(float(g.log_likelihood[i]), 6),
+        }
+        for i, t in enumerate(g.trajectories)
+    ]
 
 
 def row_query(bundle: ModelBundle, row: dict, i: int) -> Query:
     """One request row -> :class:`Query`, refusing what is missing or malformed (naming the row)."""
+
     def given(key):
         v = row.get(key)
         return v is not None and not (isinstance(v, float) and np.isnan(v)) and not (isinstance(v, str) and v == "")
@@ -72,12 +81,17 @@ def request_options(bundle: ModelBundle, params: dict | None) -> dict:
     p = {**DEFAULT_PARAMS, **(params or {})}
     d = bundle.decoding
     try:
-        decoding = Decoding("request", p["start"] or d.start, p["selection"] or d.selection,
-                            int(p["n_candidates"]) or d.n_candidates)
+        decoding = Decoding(
+            "request", p["start"] or d.start, p["selection"] or d.selection, int(p["n_candidates"]) or d.n_candidates
+        )
     except ValueError as e:
         raise InputError(str(e).replace("decoding 'request': ", "")) from None
-    return {"n_samples": int(p["n_samples"]), "seed": int(p["seed"]), "decoding": decoding,
-            "bias": d.bias if float(p["bias"]) < 0 else float(p["bias"])}
+    return {
+        "n_samples": int(p["n_samples"]),
+        "seed": int(p["seed"]),
+        "decoding": decoding,
+        "bias": d.bias if float(p["bias"]) < 0 else float(p["bias"]),
+    }
 
 
 def predict(bundle: ModelBundle, model_input: pd.DataFrame, params: dict | None = None) -> pd.DataFrame:
@@ -126,13 +140,23 @@ def signature():
     from mlflow.types.schema import Array, ColSpec, DataType, ParamSchema, ParamSpec, Schema
 
     double = DataType.double
-    inputs = Schema([ColSpec(Array(Array(double)), "point_cloud", required=False),
-                     ColSpec(Array(double), "pc_grid", required=False),
-                     ColSpec(DataType.string, "instruction", required=False),
-                     ColSpec(Array(double), "bow", required=False)])
-    outputs = Schema([ColSpec(DataType.long, "request"), ColSpec(DataType.long, "sample"),
-                      ColSpec(Array(Array(double)), "waypoints"), ColSpec(Array(DataType.string), "gripper"),
-                      ColSpec(double, "log_likelihood")])
+    inputs = Schema(
+        [
+            ColSpec(Array(Array(double)), "point_cloud", required=False),
+            ColSpec(Array(double), "pc_grid", required=False),
+            ColSpec(DataType.string, "instruction", required=False),
+            ColSpec(Array(double), "bow", required=False),
+        ]
+    )
+    outputs = Schema(
+        [
+            ColSpec(DataType.long, "request"),
+            ColSpec(DataType.long, "sample"),
+            ColSpec(Array(Array(double)), "waypoints"),
+            ColSpec(Array(DataType.string), "gripper"),
+            ColSpec(double, "log_likelihood"),
+        ]
+    )
     kinds = {int: DataType.long, float: DataType.double, str: DataType.string}
     params = ParamSchema([ParamSpec(k, kinds[type(v)], v) for k, v in DEFAULT_PARAMS.items()])
     return ModelSignature(inputs=inputs, outputs=outputs, params=params)

@@ -40,24 +40,31 @@ def instruction_bow(text: str, vocabulary: list[str]) -> np.ndarray:
     """Text -> bag-of-words over the model's vocabulary. No known word at all is an error;
     some unknown words give an :class:`UnknownWordsWarning` naming them."""
     if not vocabulary:
-        raise InputError("instruction: this model was trained on the DME export, whose words are unknown;"
-                         " give the instruction as a bag-of-words row (generate.bow)")
+        raise InputError(
+            "instruction: this model was trained on the DME export, whose words are unknown;"
+            " give the instruction as a bag-of-words row (generate.bow)"
+        )
     words = tokenize(text)
     known = set(vocabulary)
     unknown = [w for w in words if w not in known]
     if not words or len(unknown) == len(words):
         raise InputError(f"instruction {text!r}: no word is in the model's vocabulary of {len(vocabulary)} words")
     if unknown:
-        warnings.warn(f"instruction: words not in the model's vocabulary, ignored: {', '.join(sorted(set(unknown)))}",
-                      UnknownWordsWarning, stacklevel=2)
+        warnings.warn(
+            f"instruction: words not in the model's vocabulary, ignored: {', '.join(sorted(set(unknown)))}",
+            UnknownWordsWarning,
+            stacklevel=2,
+        )
     return bag_of_words([text], vocabulary)[0]
 
 
 def cloud_grid(points: np.ndarray, grid: dict | None, where: str = "point_cloud") -> np.ndarray:
     """(k, >=3) points -> the model's occupancy grids; checks what the raw reader cannot know."""
     if grid is None:
-        raise InputError(f"{where}: this model was trained on the DME export and takes the export's grid rows"
-                         " (generate.grid), not a point cloud")
+        raise InputError(
+            f"{where}: this model was trained on the DME export and takes the export's grid rows"
+            " (generate.grid), not a point cloud"
+        )
     points = np.asarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[0] == 0 or points.shape[1] < 3:
         raise InputError(f"{where}: need at least one point of x, y, z, got shape {points.shape}")

@@ -12,9 +12,9 @@ import socket
 import subprocess
 import sys
 import time
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Iterator
 
 
 def free_port() -> int:
@@ -24,8 +24,15 @@ def free_port() -> int:
 
 
 @contextmanager
-def served(model_uri: str, tracking_uri: str, *, port: int | None = None, workers: int = 1,
-           timeout_s: float = 180, log: Path | None = None) -> Iterator[str]:
+def served(
+    model_uri: str,
+    tracking_uri: str,
+    *,
+    port: int | None = None,
+    workers: int = 1,
+    timeout_s: float = 180,
+    log: Path | None = None,
+) -> Iterator[str]:
     """Yield the base URL of a server of ``model_uri`` (``models:/trajsynth/3``, ``runs:/...``)."""
     import requests
 
@@ -33,9 +40,27 @@ def served(model_uri: str, tracking_uri: str, *, port: int | None = None, worker
     env = {**os.environ, "MLFLOW_TRACKING_URI": tracking_uri, "MLFLOW_REGISTRY_URI": tracking_uri}
     mlflow_cli = Path(sys.executable).parent / "mlflow"
     out = open(log, "w") if log else subprocess.DEVNULL
-    proc = subprocess.Popen([str(mlflow_cli), "models", "serve", "-m", model_uri, "--env-manager", "local",
-                             "-h", "127.0.0.1", "-p", str(port), "-w", str(workers)], env=env, stdout=out,
-                            stderr=subprocess.STDOUT, start_new_session=True)
+    proc = subprocess.Popen(
+        [
+            str(mlflow_cli),
+            "models",
+            "serve",
+            "-m",
+            model_uri,
+            "--env-manager",
+            "local",
+            "-h",
+            "127.0.0.1",
+            "-p",
+            str(port),
+            "-w",
+            str(workers),
+        ],
+        env=env,
+        stdout=out,
+        stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )
     url = f"http://127.0.0.1:{port}"
     try:
         deadline = time.monotonic() + timeout_s

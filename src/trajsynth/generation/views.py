@@ -51,15 +51,35 @@ def interactive_view(trajs: np.ndarray, log_likelihood: np.ndarray, query: Query
 
     pts, label = cloud_points(query)
     fig = go.Figure()
-    fig.add_trace(go.Scatter3d(x=pts[:, 0], y=pts[:, 1], z=pts[:, 2], mode="markers", name=label,
-                               marker={"size": 2, "color": "grey", "opacity": 0.5}))
+    fig.add_trace(
+        go.Scatter3d(
+            x=pts[:, 0],
+            y=pts[:, 1],
+            z=pts[:, 2],
+            mode="markers",
+            name=label,
+            marker={"size": 2, "color": "grey", "opacity": 0.5},
+        )
+    )
     for i, (t, ll) in enumerate(zip(trajs, log_likelihood)):
         grip = np.array(["open", "close", "hold"])[np.argmax(t[:, :3], axis=1)]
-        fig.add_trace(go.Scatter3d(x=t[:, 3], y=t[:, 4], z=t[:, 5], mode="lines+markers",
-                                   name=f"trajectory {i} (log-lik {ll:.2f})", text=grip,
-                                   hovertemplate="%{text}<br>x %{x:.3f} y %{y:.3f} z %{z:.3f}<extra></extra>",
-                                   marker={"size": 3}, line={"width": 4}))
-    fig.update_layout(title=title[:120], scene={"aspectmode": "data", "xaxis_title": "x (m)",
-                                                "yaxis_title": "y (m)", "zaxis_title": "z (m)"},
-                      margin={"l": 0, "r": 0, "t": 40, "b": 0}, legend={"itemclick": "toggle"})
+        fig.add_trace(
+            go.Scatter3d(
+                x=t[:, 3],
+                y=t[:, 4],
+                z=t[:, 5],
+                mode="lines+markers",
+                name=f"trajectory {i} (log-lik {ll:.2f})",
+                text=grip,
+                hovertemplate="%{text}<br>x %{x:.3f} y %{y:.3f} z %{z:.3f}<extra></extra>",
+                marker={"size": 3},
+                line={"width": 4},
+            )
+        )
+    fig.update_layout(
+        title=title[:120],
+        scene={"aspectmode": "data", "xaxis_title": "x (m)", "yaxis_title": "y (m)", "zaxis_title": "z (m)"},
+        margin={"l": 0, "r": 0, "t": 40, "b": 0},
+        legend={"itemclick": "toggle"},
+    )
     return fig.to_html(include_plotlyjs=True, full_html=True, div_id="trajectories")

@@ -326,7 +326,18 @@ def _pair_kernel(
 
 @njit(cache=True, nogil=True)
 def _one_pair(
-    grip_a, pos_a, quat_a, weight_a, grip_b, pos_b, quat_b, weight_b, per_metre, per_half_radian, mismatch_factor, public
+    grip_a,
+    pos_a,
+    quat_a,
+    weight_a,
+    grip_b,
+    pos_b,
+    quat_b,
+    weight_b,
+    per_metre,
+    per_half_radian,
+    mismatch_factor,
+    public,
 ):
     n_b = grip_b.shape[0]
     acc_prev, acc_cur = np.empty(n_b), np.empty(n_b)
@@ -517,7 +528,9 @@ def dtw_mt_matrix(
     per_metre, per_half_radian, mismatch_factor = _kernel_params(alpha_t, alpha_r_rad, beta)
 
     delay = 2.0 if progress is None else 0.0
-    with progress_bar(total=total_pairs, unit="pair", unit_scale=True, desc="DTW-MT", show=progress, delay=delay) as bar:
+    with progress_bar(
+        total=total_pairs, unit="pair", unit_scale=True, desc="DTW-MT", show=progress, delay=delay
+    ) as bar:
         for r0, r1 in zip(bounds[:-1], bounds[1:]):
             counts = pairs_per_row[r0:r1]
             n_chunk = int(counts.sum())

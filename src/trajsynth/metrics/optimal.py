@@ -22,8 +22,9 @@ def validate_dtw_matrix(dtw: np.ndarray, n_demos: int) -> np.ndarray:
     return dtw
 
 
-def optimal_demos(dtw: np.ndarray, demo_pair: np.ndarray, pair_idx: np.ndarray,
-                  demo_idx: np.ndarray | None = None) -> np.ndarray:
+def optimal_demos(
+    dtw: np.ndarray, demo_pair: np.ndarray, pair_idx: np.ndarray, demo_idx: np.ndarray | None = None
+) -> np.ndarray:
     """tau*_i of Section 4-3 for every pair in ``pair_idx``: dataset demo indices (n,), -1 if none.
 
     Among the pair's demonstrations (restricted to ``demo_idx`` when given) the one with the

@@ -72,10 +72,11 @@ class EncoderConfig:
             if not isinstance(value, (int, np.integer)) or isinstance(value, bool) or value < 1:
                 raise ConfigError(key, f"must be a positive integer, got {value!r}")
         if self.traj_dim % WAYPOINT_FEATURES:
-            raise ConfigError("traj_dim", f"must be a multiple of {WAYPOINT_FEATURES} (waypoints x features), got {self.traj_dim}")
+            raise ConfigError(
+                "traj_dim", f"must be a multiple of {WAYPOINT_FEATURES} (waypoints x features), got {self.traj_dim}"
+            )
         if self.activation not in ACTIVATION_LAYERS:
-            raise ConfigError("activation",
-                              f"unknown {self.activation!r}; choose one of {sorted(ACTIVATION_LAYERS)}")
+            raise ConfigError("activation", f"unknown {self.activation!r}; choose one of {sorted(ACTIVATION_LAYERS)}")
         if not 0.0 <= self.dropout < 1.0:
             raise ConfigError("dropout", f"must be in [0, 1), got {self.dropout}")
 
@@ -140,7 +141,9 @@ class DMEEncoder(nn.Module):
         if pc.ndim != 2 or pc.shape[1] != self.config.pc_dim:
             raise ValueError(f"embed_pairs: point-clouds must be (B, {self.config.pc_dim}), got {tuple(pc.shape)}")
         if bow.ndim != 2 or bow.shape[1] != self.config.lang_dim or bow.shape[0] != pc.shape[0]:
-            raise ValueError(f"embed_pairs: bags-of-words must be ({pc.shape[0]}, {self.config.lang_dim}), got {tuple(bow.shape)}")
+            raise ValueError(
+                f"embed_pairs: bags-of-words must be ({pc.shape[0]}, {self.config.lang_dim}), got {tuple(bow.shape)}"
+            )
         h = torch.cat([self.pc_layer(pc), self.lang_layer(bow)], dim=1)  # (B, h_pc + h_lang)
         return self.pair_out(self.pair_layer(h))  # (B, M)
 

@@ -20,10 +20,18 @@ def plot_tsne(table: pd.DataFrame, colour_by: str, path: str | Path) -> Path:
         sel = table["label"] == label
         for split, marker in (("train", "o"), ("test", "^")):
             s = sel & (table["split"] == split)
-            ax.scatter(table.loc[s, "x"], table.loc[s, "y"], color=colour, marker=marker, s=18, alpha=0.8,
-                       label=f"{label or 'no demos'}" if split == "train" else None)
-    ax.set_title(f"t-SNE of the pair embeddings, coloured by {colour_by.replace('_', ' ')} (triangles: test pairs)",
-                 fontsize=9)
+            ax.scatter(
+                table.loc[s, "x"],
+                table.loc[s, "y"],
+                color=colour,
+                marker=marker,
+                s=18,
+                alpha=0.8,
+                label=f"{label or 'no demos'}" if split == "train" else None,
+            )
+    ax.set_title(
+        f"t-SNE of the pair embeddings, coloured by {colour_by.replace('_', ' ')} (triangles: test pairs)", fontsize=9
+    )
     ax.legend(fontsize=7, markerscale=1.2)
     ax.set_xticks([])
     ax.set_yticks([])

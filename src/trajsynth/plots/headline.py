@@ -10,8 +10,11 @@ from matplotlib import pyplot as plt
 
 from .trajectories import save_figure
 
-PANELS = (("dtw_mt", "DTW-MT (lower is better)"), ("accuracy", "accuracy, DTW-MT < 10"),
-          ("interaction_translation_cm", "interaction-pose error, cm"))
+PANELS = (
+    ("dtw_mt", "DTW-MT (lower is better)"),
+    ("accuracy", "accuracy, DTW-MT < 10"),
+    ("interaction_translation_cm", "interaction-pose error, cm"),
+)
 CEILINGS = ("oracle_retrieval", "same_pair")
 
 
@@ -22,7 +25,9 @@ def plot_headline(table: pd.DataFrame, path: str | Path, protocol: str = "fair")
     for ax, (metric, title) in zip(axes, PANELS):
         rows = t[t.metric == metric].set_index("method").reindex(order)
         y = np.arange(len(order))
-        colours = ["tab:red" if m.startswith("rnn_mdn_") else "tab:green" if m in CEILINGS else "tab:blue" for m in order]
+        colours = [
+            "tab:red" if m.startswith("rnn_mdn_") else "tab:green" if m in CEILINGS else "tab:blue" for m in order
+        ]
         err = np.vstack([rows["mean"] - rows.ci_low, rows.ci_high - rows["mean"]]).clip(min=0)
         for yi, (m, lo, hi, c) in enumerate(zip(rows["mean"], err[0], err[1], colours)):
             ax.errorbar(m, yi, xerr=[[lo], [hi]], fmt="o", color=c, capsize=3)
@@ -32,7 +37,10 @@ def plot_headline(table: pd.DataFrame, path: str | Path, protocol: str = "fair")
         ax.grid(axis="x", alpha=0.3)
     n_pairs = int(t[t.metric == "dtw_mt"]["n_pairs"].max())
     n_folds = int(t["n_folds"].max())
-    fig.suptitle(f"{protocol} protocol: mean and 95% bootstrap interval over {n_pairs} test pairs, {n_folds} folds "
-                 "(red: generators, blue: floors and retrieval, green: ceilings)", fontsize=9)
+    fig.suptitle(
+        f"{protocol} protocol: mean and 95% bootstrap interval over {n_pairs} test pairs, {n_folds} folds "
+        "(red: generators, blue: floors and retrieval, green: ceilings)",
+        fontsize=9,
+    )
     fig.tight_layout()
     return save_figure(fig, path)

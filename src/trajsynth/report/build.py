@@ -15,8 +15,18 @@ import pandas as pd
 from ..io import read_csv, read_json
 from . import thesis_results
 
-STAGES = ("download", "preprocess", "dtw_matrix", "train_encoder", "export_contexts", "tsne", "train_decoder",
-          "ablations", "crossval", "headline")  # the stages whose runs the provenance table names, in pipeline order
+STAGES = (
+    "download",
+    "preprocess",
+    "dtw_matrix",
+    "train_encoder",
+    "export_contexts",
+    "tsne",
+    "train_decoder",
+    "ablations",
+    "crossval",
+    "headline",
+)  # the stages whose runs the provenance table names, in pipeline order
 
 
 @dataclass
@@ -56,15 +66,29 @@ def data_section(reports: Path, title: str = "Data card") -> Section | None:
     if card is None:
         return None
     s = Section(title)
-    counts = {k: card[k] for k in ("source", "n_objects", "n_pairs", "n_demos", "n_users", "vocabulary_size",
-                                   "pc_grid_size", "n_skipped", "pairs_without_demos") if k in card}
+    counts = {
+        k: card[k]
+        for k in (
+            "source",
+            "n_objects",
+            "n_pairs",
+            "n_demos",
+            "n_users",
+            "vocabulary_size",
+            "pc_grid_size",
+            "n_skipped",
+            "pairs_without_demos",
+        )
+        if k in card
+    }
     s.tables.append(("counts", pd.DataFrame([counts])))
     s.tables.append(("split", pd.DataFrame(card["split"]).T))
     if "family" in card:
         s.tables.append(("demonstrations per task family", pd.DataFrame(card["family"]).T))
     if "raw_waypoints_histogram" in card:
-        s.tables.append(("raw waypoints per demonstration",
-                         pd.DataFrame([card["raw_waypoints_histogram"]], index=["demos"])))
+        s.tables.append(
+            ("raw waypoints per demonstration", pd.DataFrame([card["raw_waypoints_histogram"]], index=["demos"]))
+        )
     return s
 
 
@@ -73,13 +97,17 @@ def encoder_sections(reports: Path) -> list[Section]:
     out = []
     if enc is not None:
         s = Section("Encoder (DME) and the retrieval baselines")
-        s.text.append("Share of satisfied constraints (Equation 4-1) and the hinge loss on the training and "
-                      "test split; the baselines compare a test pair's retrieved demonstration with its expert "
-                      "(its optimal demonstration) at 25 waypoints.")
+        s.text.append(
+            "Share of satisfied constraints (Equation 4-1) and the hinge loss on the training and "
+            "test split; the baselines compare a test pair's retrieved demonstration with its expert "
+            "(its optimal demonstration) at 25 waypoints."
+        )
         keys = [k for k in enc if k.startswith(("train/", "test/"))]
         s.tables.append(("encoder", pd.DataFrame([{k: enc[k] for k in keys}]).round(4)))
-        rows = [{"model": m, "dtw_mt": enc.get(f"{p}/dtw_mt"), "accuracy": enc.get(f"{p}/accuracy")}
-                for m, p in (("chance", "chance"), ("nearest_neighbour", "nn"))]
+        rows = [
+            {"model": m, "dtw_mt": enc.get(f"{p}/dtw_mt"), "accuracy": enc.get(f"{p}/accuracy")}
+            for m, p in (("chance", "chance"), ("nearest_neighbour", "nn"))
+        ]
         s.tables.append(("baselines", pd.DataFrame(rows).set_index("model").round(3)))
         s.figures.append(("training curves", reports / "figures" / "encoder" / "curves.png"))
         out.append(s)
@@ -102,13 +130,21 @@ def decoder_sections(reports: Path) -> list[Section]:
         from ..plots.embedding import plot_curves
 
         history = pd.DataFrame(curves)
-        fig = plot_curves(history, "step", {"loss": ["train/loss", "test/loss"],
-                                            "loss terms (train)": ["train/nll_trans", "train/nll_rot", "train/nll_gripper"],
-                                            "teacher-forced DTW-MT": ["train/dtw_mt_tf", "test/dtw_mt_tf"]},
-                          reports / "figures" / "report" / "decoder_curves.png")
+        fig = plot_curves(
+            history,
+            "step",
+            {
+                "loss": ["train/loss", "test/loss"],
+                "loss terms (train)": ["train/nll_trans", "train/nll_rot", "train/nll_gripper"],
+                "teacher-forced DTW-MT": ["train/dtw_mt_tf", "test/dtw_mt_tf"],
+            },
+            reports / "figures" / "report" / "decoder_curves.png",
+        )
         s = Section("Decoder (RNN-MDN) training")
-        s.text.append("Loss (Equation 3-15, per predicted step) and its terms, and the DTW-MT of the "
-                      "teacher-forced predictions, per epoch, of the main model.")
+        s.text.append(
+            "Loss (Equation 3-15, per predicted step) and its terms, and the DTW-MT of the "
+            "teacher-forced predictions, per epoch, of the main model."
+        )
         s.figures.append(("decoder curves", fig))
         if dec:
             params = {k.split("/")[1]: dec[k] for k in dec if k.startswith("final/") and k.endswith("/parameters")}
@@ -117,22 +153,30 @@ def decoder_sections(reports: Path) -> list[Section]:
     t12 = _csv(tables / "table_5_1_2.csv", index_col=0)
     if t12 is not None:
         s = Section("Tables 5-1 and 5-2: hallucinated trajectories")
-        s.text.append("Per initial gripper status, hallucinated trajectories (the model without context) beside "
-                      "the training and test demonstrations. Thesis figures quoted from its Tables 5-1 and 5-2.")
+        s.text.append(
+            "Per initial gripper status, hallucinated trajectories (the model without context) beside "
+            "the training and test demonstrations. Thesis figures quoted from its Tables 5-1 and 5-2."
+        )
         s.tables.append(("Table 5-1", beside_thesis(t12, "table_5_1")))
         s.tables.append(("Table 5-2", beside_thesis(t12, "table_5_2")))
         s.figures.append(("hallucinated trajectories", reports / "figures" / "decoder" / "hallucinated.png"))
         out.append(s)
     s = Section("Tables 5-3 to 5-5: synthesis on the test pairs")
-    s.text.append("Generated trajectories start at the expert's start pose (5-3) or the nearest neighbour's "
-                  "(5-4); accuracy is the share with DTW-MT < 10. Table 5-5: mean absolute difference of the "
-                  "open / close / hold shares against the expert. Thesis figures quoted from its tables.")
+    s.text.append(
+        "Generated trajectories start at the expert's start pose (5-3) or the nearest neighbour's "
+        "(5-4); accuracy is the share with DTW-MT < 10. Table 5-5: mean absolute difference of the "
+        "open / close / hold shares against the expert. Thesis figures quoted from its tables."
+    )
     for name, label in (("table_5_3", "Table 5-3"), ("table_5_4", "Table 5-4"), ("table_5_5", "Table 5-5")):
         t = _csv(tables / f"{name}.csv", index_col="model")
         if t is not None:
             s.tables.append((label, beside_thesis(t, name)))
-    s.figures.append(("expert (black), generated (blue), nearest neighbour (green)",
-                      reports / "figures" / "decoder" / "synthesis.png"))
+    s.figures.append(
+        (
+            "expert (black), generated (blue), nearest neighbour (green)",
+            reports / "figures" / "decoder" / "synthesis.png",
+        )
+    )
     if s.tables:
         out.append(s)
     return out
@@ -144,18 +188,23 @@ def ablation_section(reports: Path) -> Section | None:
         return None
     s = Section("Ablations")
     keep = [c for c in t.columns if not c.startswith(("train/nll", "test/nll")) and c != "status"]
-    s.text.append(f"One short decoder training per ablation ({int(t['epochs'].iloc[0]) if 'epochs' in t else '?'} "
-                  "epochs each, fewer than the main run) on the training pairs less a validation share (by "
-                  "object), scored on the validation pairs (val/, where the choice is made) and, marked test/, "
-                  "on the test pairs: from the expert's start pose (dtw_mt) and from the nearest neighbour's "
-                  "(dtw_mt_from_nn), the first gripper status always the neighbour's.")
+    s.text.append(
+        f"One short decoder training per ablation ({int(t['epochs'].iloc[0]) if 'epochs' in t else '?'} "
+        "epochs each, fewer than the main run) on the training pairs less a validation share (by "
+        "object), scored on the validation pairs (val/, where the choice is made) and, marked test/, "
+        "on the test pairs: from the expert's start pose (dtw_mt) and from the nearest neighbour's "
+        "(dtw_mt_from_nn), the first gripper status always the neighbour's."
+    )
     if "val/dtw_mt_from_nn" in t and t["val/dtw_mt_from_nn"].notna().any():
         best = t.loc[t["val/dtw_mt_from_nn"].idxmin()]
-        s.text.append(f"Chosen on validation (lowest val/dtw_mt_from_nn): **{best.get('ablation', '?')}** "
-                      f"(validation {best['val/dtw_mt_from_nn']:.2f}; its test score, "
-                      f"{best.get('test/dtw_mt_from_nn', float('nan')):.2f}, is reported, not used).")
-    first = [c for c in ("ablation", "val/dtw_mt_from_nn", "val/dtw_mt", "test/dtw_mt_from_nn", "test/dtw_mt")
-             if c in keep]
+        s.text.append(
+            f"Chosen on validation (lowest val/dtw_mt_from_nn): **{best.get('ablation', '?')}** "
+            f"(validation {best['val/dtw_mt_from_nn']:.2f}; its test score, "
+            f"{best.get('test/dtw_mt_from_nn', float('nan')):.2f}, is reported, not used)."
+        )
+    first = [
+        c for c in ("ablation", "val/dtw_mt_from_nn", "val/dtw_mt", "test/dtw_mt_from_nn", "test/dtw_mt") if c in keep
+    ]
     s.tables.append(("ablations", t[first + [c for c in keep if c not in first]].round(4)))
     return s
 
@@ -179,7 +228,8 @@ def headline_section(reports: Path, title: str = "Headline: cross-validated eval
         "raw_feature_nn, raw_pool_mbr, dme_nn (the thesis's state of the art); ceilings: oracle_retrieval (the "
         "training demonstration closest to the expert) and same_pair (the pair's other demonstrations: the human "
         "level). Interaction-pose error: the waypoint closest to the part, against the expert's, in cm and degrees. "
-        "Early stopping and the sampling bias were chosen on each fold's validation pairs.")
+        "Early stopping and the sampling bias were chosen on each fold's validation pairs."
+    )
     for protocol in ("fair", "thesis"):
         if (table.protocol == protocol).any():
             s.tables.append((f"{protocol} protocol", wide(table, protocol)))
@@ -187,21 +237,36 @@ def headline_section(reports: Path, title: str = "Headline: cross-validated eval
             diff = table[(table.protocol == protocol) & (table.metric == "dtw_mt_paired_diff")]
             if len(diff):
                 d = diff[["method", "mean", "ci_low", "ci_high", "n_pairs"]].set_index("method").round(3)
-                s.tables.append((f"{protocol} protocol: DTW-MT of each model minus {base} (the best retrieval "
-                                 "baseline), per pair; an interval below 0 means the model is better", d))
+                s.tables.append(
+                    (
+                        f"{protocol} protocol: DTW-MT of each model minus {base} (the best retrieval "
+                        "baseline), per pair; an interval below 0 means the model is better",
+                        d,
+                    )
+                )
     val = _csv(reports / "validation.csv")
     if val is not None:
         v = val[val.metric == "dtw_mt"].sort_values("mean")
-        s.tables.append(("validation pairs (fair protocol, where choices are made): DTW-MT",
-                         v[["method", "mean", "ci_low", "ci_high", "n_pairs"]].set_index("method").round(3)))
+        s.tables.append(
+            (
+                "validation pairs (fair protocol, where choices are made): DTW-MT",
+                v[["method", "mean", "ci_low", "ci_high", "n_pairs"]].set_index("method").round(3),
+            )
+        )
     choices = []
     for f in sorted((reports / "crossval").glob("fold_*/choices.json")):
         for model, ch in read_json(f, stage="crossval").items():
             by_bias = ch.get("val_dtw_mt_by_bias") or {}
-            choices.append({"fold": f.parent.name, "model": model,
-                            "kept (decoder epoch / DME step)": ch.get("best_epoch", ch.get("encoder_best_step")),
-                            "epochs run": ch.get("epochs_run"), "bias": ch.get("bias"),
-                            "validation DTW-MT": ch.get("encoder_val_nn_dtw_mt", min(by_bias.values(), default=None))})
+            choices.append(
+                {
+                    "fold": f.parent.name,
+                    "model": model,
+                    "kept (decoder epoch / DME step)": ch.get("best_epoch", ch.get("encoder_best_step")),
+                    "epochs run": ch.get("epochs_run"),
+                    "bias": ch.get("bias"),
+                    "validation DTW-MT": ch.get("encoder_val_nn_dtw_mt", min(by_bias.values(), default=None)),
+                }
+            )
     if choices:
         s.tables.append(("choices made on validation, per fold", pd.DataFrame(choices).set_index(["fold", "model"])))
     s.figures.append(("headline, fair protocol", reports / "figures" / "headline.png"))
@@ -217,19 +282,24 @@ DECODING_TEXT = {
 }
 
 
-CONTEXT_TEXT = {"none": "no context", "full": "DME embedding + start pose",
-                "guided": "DME embedding + start pose + the pool pick's trajectory"}
+CONTEXT_TEXT = {
+    "none": "no context",
+    "full": "DME embedding + start pose",
+    "guided": "DME embedding + start pose + the pool pick's trajectory",
+}
 
 
 def verdict_text(v: dict, what: str) -> str:
     """One comparison of target.json in words: the report's sentence, the headline stage's line."""
     direction = "lower" if v["reduction"] >= 0 else "higher"
-    return (f"against {what} ({v['baseline']}, {v['baseline_dtw_mt']:.2f}): {v['dtw_mt']:.2f}, "
-            f"{abs(100 * v['reduction']):.1f}% {direction} (target: at least 10% lower), paired difference "
-            f"{v['paired_diff']:.2f} [{v['paired_ci'][0]:.2f}, {v['paired_ci'][1]:.2f}], accuracy "
-            f"{100 * v['accuracy_gain']:+.1f} points (target +5), interaction translation error "
-            f"{v['interaction_translation_cm_diff']:+.2f} cm (target <= 0): "
-            f"**target {'met' if v['met'] else 'not met'}**")
+    return (
+        f"against {what} ({v['baseline']}, {v['baseline_dtw_mt']:.2f}): {v['dtw_mt']:.2f}, "
+        f"{abs(100 * v['reduction']):.1f}% {direction} (target: at least 10% lower), paired difference "
+        f"{v['paired_diff']:.2f} [{v['paired_ci'][0]:.2f}, {v['paired_ci'][1]:.2f}], accuracy "
+        f"{100 * v['accuracy_gain']:+.1f} points (target +5), interaction translation error "
+        f"{v['interaction_translation_cm_diff']:+.2f} cm (target <= 0): "
+        f"**target {'met' if v['met'] else 'not met'}**"
+    )
 
 
 def generator_section(reports: Path) -> Section | None:
@@ -251,21 +321,33 @@ def generator_section(reports: Path) -> Section | None:
 
     rows = []
     for m in dict.fromkeys(keep):
-        variant_decoding = m[len(MODEL_PREFIX):].split("_", 1) if m.startswith(MODEL_PREFIX) else None
-        how = ("retrieval baseline" if variant_decoding is None else
-               CONTEXT_TEXT.get(variant_decoding[0], variant_decoding[0]) + ": "
-               + DECODING_TEXT.get(variant_decoding[1] if len(variant_decoding) > 1 else "", variant_decoding[-1]))
-        rows.append({"method": m, "how it answers": how, "validation DTW-MT": cell(val, m, "dtw_mt"),
-                     "test DTW-MT": cell(fair, m, "dtw_mt"), "test accuracy": cell(fair, m, "accuracy"),
-                     "interaction cm": cell(fair, m, "interaction_translation_cm"),
-                     f"minus {nn['baseline']}": cell(fair, m, "dtw_mt_paired_diff_nn"),
-                     f"minus {strict['baseline']}": cell(fair, m, "dtw_mt_paired_diff")})
+        variant_decoding = m[len(MODEL_PREFIX) :].split("_", 1) if m.startswith(MODEL_PREFIX) else None
+        how = (
+            "retrieval baseline"
+            if variant_decoding is None
+            else CONTEXT_TEXT.get(variant_decoding[0], variant_decoding[0])
+            + ": "
+            + DECODING_TEXT.get(variant_decoding[1] if len(variant_decoding) > 1 else "", variant_decoding[-1])
+        )
+        rows.append(
+            {
+                "method": m,
+                "how it answers": how,
+                "validation DTW-MT": cell(val, m, "dtw_mt"),
+                "test DTW-MT": cell(fair, m, "dtw_mt"),
+                "test accuracy": cell(fair, m, "accuracy"),
+                "interaction cm": cell(fair, m, "interaction_translation_cm"),
+                f"minus {nn['baseline']}": cell(fair, m, "dtw_mt_paired_diff_nn"),
+                f"minus {strict['baseline']}": cell(fair, m, "dtw_mt_paired_diff"),
+            }
+        )
     s = Section("Beyond the thesis: generators against retrieval (issue 11)")
 
     s.text.append(
         f"The generator a user would deploy is the one with the lowest validation DTW-MT: **{target['model']}**. "
         f"On the test pairs (fair protocol), {verdict_text(nn, 'the best nearest-neighbour baseline')}; "
-        f"{verdict_text(strict, 'the strictest retrieval baseline, the pooled MBR pick')}.")
+        f"{verdict_text(strict, 'the strictest retrieval baseline, the pooled MBR pick')}."
+    )
     s.text.append(
         "Every decoding reuses each fold's trained decoders; its sampling bias is chosen on the fold's validation "
         "pairs, and the test pairs are scored once. raw_pool_mbr is a retrieval baseline born of the same idea: of "
@@ -275,22 +357,44 @@ def generator_section(reports: Path) -> Section | None:
         "0's validation pairs and not kept, as they gave nothing (`scripts/explore_generators.py`; README, "
         "'Generators against retrieval', has the numbers): 300 candidates instead of 100; the pool's own "
         "demonstrations among the candidates. Not tried: a start-pose head, scheduled sampling, end-to-end "
-        "fine-tuning, Transformer or diffusion decoders.")
-    s.tables.append(("generators and the baselines they must beat (fair protocol, 95% intervals)",
-                     pd.DataFrame(rows).set_index("method")))
+        "fine-tuning, Transformer or diffusion decoders."
+    )
+    s.tables.append(
+        (
+            "generators and the baselines they must beat (fair protocol, 95% intervals)",
+            pd.DataFrame(rows).set_index("method"),
+        )
+    )
     return s
 
 
-def build_sections(root: Path, reports: Path, runs: pd.DataFrame, params_text: str,
-                   real_reports: Path | None = None) -> list[Section]:
-    sections = [s for s in [headline_section(reports), generator_section(reports), data_section(reports),
-                            *encoder_sections(reports),
-                            *decoder_sections(reports), ablation_section(reports)] if s is not None]
+def build_sections(
+    root: Path, reports: Path, runs: pd.DataFrame, params_text: str, real_reports: Path | None = None
+) -> list[Section]:
+    sections = [
+        s
+        for s in [
+            headline_section(reports),
+            generator_section(reports),
+            data_section(reports),
+            *encoder_sections(reports),
+            *decoder_sections(reports),
+            ablation_section(reports),
+        ]
+        if s is not None
+    ]
     if real_reports is not None and (real_reports / "metrics").exists():
-        real = [s for s in [headline_section(real_reports, "Real data (dme_npy): headline, cross-validated"),
-                            generator_section(real_reports),
-                            data_section(real_reports, "Real data (dme_npy): data card"),
-                            *encoder_sections(real_reports), *decoder_sections(real_reports)] if s is not None]
+        real = [
+            s
+            for s in [
+                headline_section(real_reports, "Real data (dme_npy): headline, cross-validated"),
+                generator_section(real_reports),
+                data_section(real_reports, "Real data (dme_npy): data card"),
+                *encoder_sections(real_reports),
+                *decoder_sections(real_reports),
+            ]
+            if s is not None
+        ]
         for s in real:
             if not s.title.startswith("Real data"):
                 s.title = f"Real data (dme_npy): {s.title}"
@@ -298,9 +402,11 @@ def build_sections(root: Path, reports: Path, runs: pd.DataFrame, params_text: s
             s.figures = []
         sections += real
     prov = Section("Provenance")
-    prov.text.append("The MLflow run, git commit and data source behind each stage's numbers (each stage records the "
-                     "run that wrote its outputs in reports/runs/); the values every stage ran with are params.yaml "
-                     "below (plus the group defaults in conf/).")
+    prov.text.append(
+        "The MLflow run, git commit and data source behind each stage's numbers (each stage records the "
+        "run that wrote its outputs in reports/runs/); the values every stage ran with are params.yaml "
+        "below (plus the group defaults in conf/)."
+    )
     prov.tables.append(("runs", runs))
     prov.code = params_text
     sections.append(prov)

@@ -17,7 +17,8 @@ from .build import Section
 _MARKDOWN = MarkdownIt("commonmark", {"html": False}).enable("table")
 
 CSS = """body{font-family:sans-serif;max-width:1100px;margin:2em auto;color:#222}
-table{border-collapse:collapse;font-size:13px;margin:.6em 0}td,th{border:1px solid #ccc;padding:3px 7px;text-align:right}
+table{border-collapse:collapse;font-size:13px;margin:.6em 0}
+td,th{border:1px solid #ccc;padding:3px 7px;text-align:right}
 th{background:#f3f3f3}img{max-width:100%;border:1px solid #eee}pre{background:#f7f7f7;padding:1em;overflow-x:auto}
 h2{border-bottom:1px solid #ddd;padding-bottom:.2em}"""
 
@@ -44,8 +45,10 @@ def _image(path: Path) -> str:
 
 
 def to_html(title: str, intro: str, sections: list[Section]) -> str:
-    parts = [f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
-             f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1>{_MARKDOWN.render(intro)}"]
+    parts = [
+        f"<!doctype html><html><head><meta charset='utf-8'><title>{html.escape(title)}</title>"
+        f"<style>{CSS}</style></head><body><h1>{html.escape(title)}</h1>{_MARKDOWN.render(intro)}"
+    ]
     for s in sections:
         parts.append(f"<h2>{html.escape(s.title)}</h2>")
         for t in s.text:

@@ -23,11 +23,15 @@ def _json(path: Path) -> dict:
 
 def _single_split(reports: Path) -> dict[str, float]:
     enc, dec = _json(reports / "metrics" / "encoder.json"), _json(reports / "metrics" / "decoder.json")
-    pick = {"encoder/test_constraints_satisfied": enc.get("test/constraints_satisfied"),
-            "chance/dtw_mt": enc.get("chance/dtw_mt"),
-            "nearest_neighbour/dtw_mt": enc.get("nn/dtw_mt"), "nearest_neighbour/accuracy": enc.get("nn/accuracy"),
-            "stand_still/dtw_mt": dec.get("table_5_4/stand_still/dtw_mt"),
-            "decoder/dtw_mt": dec.get("test/dtw_mt"), "decoder/accuracy": dec.get("test/accuracy")}
+    pick = {
+        "encoder/test_constraints_satisfied": enc.get("test/constraints_satisfied"),
+        "chance/dtw_mt": enc.get("chance/dtw_mt"),
+        "nearest_neighbour/dtw_mt": enc.get("nn/dtw_mt"),
+        "nearest_neighbour/accuracy": enc.get("nn/accuracy"),
+        "stand_still/dtw_mt": dec.get("table_5_4/stand_still/dtw_mt"),
+        "decoder/dtw_mt": dec.get("test/dtw_mt"),
+        "decoder/accuracy": dec.get("test/accuracy"),
+    }
     ablations = reports / "ablations.csv"
     if ablations.exists():
         val = pd.read_csv(ablations).get("val/dtw_mt_from_nn")
@@ -48,11 +52,13 @@ def _crossval(reports: Path) -> dict[str, float]:
     model, strict, nn = target["model"], target["dtw_mt_paired_diff"], target["dtw_mt_paired_diff_nn"]
     pick = {}
     for name, method, metric, with_interval in (
-            ("generator/dtw_mt", model, "dtw_mt", True), ("generator/accuracy", model, "accuracy", False),
-            ("best_retrieval/dtw_mt", strict["baseline"], "dtw_mt", False),
-            ("best_nearest_neighbour/dtw_mt", nn["baseline"], "dtw_mt", False),
-            ("stand_still/dtw_mt", "stand_still", "dtw_mt", False),
-            ("generator_minus_best_retrieval/dtw_mt", model, "dtw_mt_paired_diff", True)):
+        ("generator/dtw_mt", model, "dtw_mt", True),
+        ("generator/accuracy", model, "accuracy", False),
+        ("best_retrieval/dtw_mt", strict["baseline"], "dtw_mt", False),
+        ("best_nearest_neighbour/dtw_mt", nn["baseline"], "dtw_mt", False),
+        ("stand_still/dtw_mt", "stand_still", "dtw_mt", False),
+        ("generator_minus_best_retrieval/dtw_mt", model, "dtw_mt_paired_diff", True),
+    ):
         r = row(method, metric)
         if r is None:
             continue

@@ -8,8 +8,8 @@ ad-hoc run or a sweep that wrote elsewhere is newer. The record travels with the
 from __future__ import annotations
 
 import json
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Iterable
 
 import pandas as pd
 
@@ -22,13 +22,22 @@ def record_path(reports: str | Path, stage: str) -> Path:
     return Path(reports) / "runs" / f"{stage}.json"
 
 
-def record_run(reports: str | Path, *, stage: str, run_id: str, experiment: str, git_commit: str,
-               data_source: str) -> Path:
+def record_run(
+    reports: str | Path, *, stage: str, run_id: str, experiment: str, git_commit: str, data_source: str
+) -> Path:
     from ..io import write_json
 
     path = record_path(reports, stage)
-    write_json(path, {"stage": stage, "run_id": run_id, "experiment": experiment, "git_commit": git_commit,
-                      "data_source": data_source})
+    write_json(
+        path,
+        {
+            "stage": stage,
+            "run_id": run_id,
+            "experiment": experiment,
+            "git_commit": git_commit,
+            "data_source": data_source,
+        },
+    )
     return path
 
 

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any
 
 METRIC_BATCH = 900  # MLflow accepts at most 1000 metrics per log_batch call
 
@@ -18,8 +19,9 @@ class StageRun:
         self.experiment_id = experiment_id
 
     @classmethod
-    def start(cls, client, experiment_id: str, *, name: str, tags: Mapping[str, str],
-              resume_run_id: str | None = None) -> "StageRun":
+    def start(
+        cls, client, experiment_id: str, *, name: str, tags: Mapping[str, str], resume_run_id: str | None = None
+    ) -> StageRun:
         """Start a new run, or reopen ``resume_run_id`` (a killed run carries on in place)."""
         if resume_run_id is not None:
             try:
@@ -37,7 +39,7 @@ class StageRun:
         existing = self.client.get_run(self.run_id).data.params
         items = [Param(k, _param_value(v)) for k, v in params.items() if k not in existing]
         for i in range(0, len(items), 100):
-            self.client.log_batch(self.run_id, params=items[i:i + 100])
+            self.client.log_batch(self.run_id, params=items[i : i + 100])
 
     def set_tags(self, tags: Mapping[str, Any]) -> None:
         from mlflow.entities import RunTag
@@ -50,7 +52,7 @@ class StageRun:
         now = int(time.time() * 1000)
         items = [Metric(k, float(v), now, int(step or 0)) for k, v in metrics.items()]
         for i in range(0, len(items), METRIC_BATCH):
-            self.client.log_batch(self.run_id, metrics=items[i:i + METRIC_BATCH])
+            self.client.log_batch(self.run_id, metrics=items[i : i + METRIC_BATCH])
 
     def log_artifact(self, path: str | Path, artifact_path: str | None = None) -> None:
         path = Path(path)

@@ -31,7 +31,7 @@ def resolve_uri(configured: str | None, root: str | Path) -> str:
 def sqlite_path(uri: str) -> Path | None:
     if not uri.startswith("sqlite:///"):
         return None
-    return Path(uri[len("sqlite:///"):].split("?", 1)[0])
+    return Path(uri[len("sqlite:///") :].split("?", 1)[0])
 
 
 def check_server(uri: str, timeout_s: float) -> None:

@@ -62,8 +62,10 @@ def publish(table: pd.DataFrame, csv_path: Path, metrics_path: Path) -> None:
         table.to_csv(tmp, index=False)
     key = "ablation" if "ablation" in table else (table.columns[0] if table.columns[0] != "run_id" else None)
     numeric = table.select_dtypes("number")
-    metrics = {str(row[key] if key else i): {k: float(v) for k, v in numeric.loc[i].items() if pd.notna(v)}
-               for i, row in table.iterrows()}
+    metrics = {
+        str(row[key] if key else i): {k: float(v) for k, v in numeric.loc[i].items() if pd.notna(v)}
+        for i, row in table.iterrows()
+    }
     write_json(metrics_path, metrics)
 
 
@@ -75,8 +77,12 @@ class SweepCallback(Callback):
 
         _, client, exp_id = _store(config)
         root = config.paths.root
-        tags = {"stage": str(config.stage), "sweep": sweep_dir.name, "sweep_parent": "true",
-                **mlflow_system_tags(root, git_commit(root))}
+        tags = {
+            "stage": str(config.stage),
+            "sweep": sweep_dir.name,
+            "sweep_parent": "true",
+            **mlflow_system_tags(root, git_commit(root)),
+        }
         run = client.create_run(exp_id, run_name=f"{config.stage}-sweep", tags=tags)
         (sweep_dir / "parent_run_id").write_text(run.info.run_id + "\n")
         log.info(f"[sweep] parent MLflow run {run.info.run_id}; jobs in {sweep_dir}")
@@ -105,9 +111,14 @@ class SweepCallback(Callback):
                 # outputs; an ad-hoc sweep (-m dropout=0,0.2) wrote nothing of the stage's
                 from ..stage import git_commit
 
-                record_run(config.paths.reports, stage=str(config.stage), run_id=parent,
-                           experiment=config.tracking.experiment, git_commit=git_commit(config.paths.root),
-                           data_source=str(config.data.source))
+                record_run(
+                    config.paths.reports,
+                    stage=str(config.stage),
+                    run_id=parent,
+                    experiment=config.tracking.experiment,
+                    git_commit=git_commit(config.paths.root),
+                    data_source=str(config.data.source),
+                )
             log.info(f"[sweep] {len(table)} jobs ({failed} not finished); summary: {summary}")
         finally:  # never leave the parent RUNNING
             client.set_terminated(parent, status=status)

@@ -106,6 +106,7 @@ def check_resume(path: str | Path, saved: dict[str, Any], now: dict[str, Any]) -
     for key, value in now.items():
         if key not in saved or saved[key] != value:
             raise ConfigError(
-                key, f"{path} was written with {key}={saved.get(key)!r}, this run has {value!r}; "
+                key,
+                f"{path} was written with {key}={saved.get(key)!r}, this run has {value!r}; "
                 "delete the checkpoint to start afresh, or resume with its settings",
             )

@@ -15,8 +15,9 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import torch
@@ -165,9 +166,17 @@ def train_decoder(
     """
     epochs = settings.epochs
     # What a checkpoint must agree on to be resumed (epochs may grow); _train_epoch reads it too.
-    run = {"batch_size": int(settings.batch_size), "lr": float(settings.lr), "lr_decay": float(settings.lr_decay),
-           "clip": float(settings.clip), "alpha": float(alpha), "beta": float(beta), "gamma": float(gamma),
-           "seed": int(seed), "model_config": dataclasses.asdict(model.config)}
+    run = {
+        "batch_size": int(settings.batch_size),
+        "lr": float(settings.lr),
+        "lr_decay": float(settings.lr_decay),
+        "clip": float(settings.clip),
+        "alpha": float(alpha),
+        "beta": float(beta),
+        "gamma": float(gamma),
+        "seed": int(seed),
+        "model_config": dataclasses.asdict(model.config),
+    }
     x_train, c_train = _prepare(model, train_inputs, train_context, "train")
     has_test = test_inputs is not None and len(test_inputs) > 0
     if has_test:  # checked and moved once, before the first epoch rather than after it
@@ -208,12 +217,20 @@ def train_decoder(
             log_fn(metrics, step=epoch)
         history.append({"epoch": epoch, **metrics})
         if patience is not None and metrics["test/loss"] < best["loss"]:
-            best = {"epoch": epoch, "loss": metrics["test/loss"],
-                    "state": {k: v.detach().clone() for k, v in model.state_dict().items()}}
+            best = {
+                "epoch": epoch,
+                "loss": metrics["test/loss"],
+                "state": {k: v.detach().clone() for k, v in model.state_dict().items()},
+            }
         if checkpoint_path is not None:
             save_checkpoint(
-                checkpoint_path, model=model, epoch=epoch, optimizer=optimizer, scheduler=scheduler,
-                history=history, extra={"settings": run, "best": best},
+                checkpoint_path,
+                model=model,
+                epoch=epoch,
+                optimizer=optimizer,
+                scheduler=scheduler,
+                history=history,
+                extra={"settings": run, "best": best},
             )
         postfix = {"loss": f"{metrics['train/loss']:.3f}"}
         if has_test:
@@ -252,4 +269,3 @@ def _train_epoch(
         for k, v in values.items():
             sums[k] += v * len(idx)
     return {k: v / len(x_train) for k, v in sums.items()}
-

@@ -21,9 +21,10 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 import torch
@@ -34,7 +35,6 @@ from ..metrics.optimal import optimal_demos, validate_dtw_matrix
 from ..models.encoder import DMEEncoder
 from ..progress import progress_bar
 from .checkpoint import START_AFRESH, check_resume, load_checkpoint, save_checkpoint
-
 
 # --------------------------------------------------------------------------- data
 
@@ -55,15 +55,24 @@ class EncoderData:
     def __post_init__(self) -> None:
         n_pairs, n_demos = len(self.pc_grid), len(self.traj15)
         if self.pc_grid.ndim != 2 or self.bow.ndim != 2 or len(self.bow) != n_pairs:
-            raise ValueError(f"EncoderData: pc_grid {self.pc_grid.shape} and bow {self.bow.shape} must be (P, G) and (P, V)")
+            raise ValueError(
+                f"EncoderData: pc_grid {self.pc_grid.shape} and bow {self.bow.shape} must be (P, G) and (P, V)"
+            )
         if self.traj15.ndim != 3 or self.traj15.shape[2] != 10:
             raise ValueError(f"EncoderData: traj15 must be (D, T, 10), got {self.traj15.shape}")
         if self.demo_pair.shape != (n_demos,):
             raise ValueError(f"EncoderData: demo_pair must be ({n_demos},), got {self.demo_pair.shape}")
         bad = np.flatnonzero((self.demo_pair < 0) | (self.demo_pair >= n_pairs))
         if bad.size:
-            raise ValueError(f"EncoderData: demonstration {bad[0]} has pair index {self.demo_pair[bad[0]]}, not in [0, {n_pairs})")
-        for name, size in (("train_pairs", n_pairs), ("test_pairs", n_pairs), ("train_demos", n_demos), ("test_demos", n_demos)):
+            raise ValueError(
+                f"EncoderData: demonstration {bad[0]} has pair index {self.demo_pair[bad[0]]}, not in [0, {n_pairs})"
+            )
+        for name, size in (
+            ("train_pairs", n_pairs),
+            ("test_pairs", n_pairs),
+            ("train_demos", n_demos),
+            ("test_demos", n_demos),
+        ):
             idx = getattr(self, name)
             if idx.ndim != 1 or (idx.size and (idx.min() < 0 or idx.max() >= size)):
                 raise ValueError(f"EncoderData: {name} must be indices in [0, {size})")
@@ -74,7 +83,7 @@ class EncoderData:
                 raise ValueError(f"EncoderData: {name} row {row} is not finite")
 
     @classmethod
-    def from_processed(cls, dataset: Any) -> "EncoderData":
+    def from_processed(cls, dataset: Any) -> EncoderData:
         """From a :class:`~trajsynth.data.processed.ProcessedDataset` (or anything with its fields).
 
         Demonstrations must share their pair's split (the split is by pair), so a test
@@ -89,7 +98,8 @@ class EncoderData:
         if wrong.size:
             d = wrong[0]
             raise ValueError(
-                f"demo {d} is in split {demo_split[d]!r} but its pair {demo_pair[d]} is in {pair_split[demo_pair[d]]!r} "
+                f"demo {d} is in split {demo_split[d]!r} but its pair {demo_pair[d]} is in "
+                f"{pair_split[demo_pair[d]]!r} "
                 f"({wrong.size} such demos); the split must be by pair"
             )
         return cls(
@@ -182,7 +192,9 @@ def build_constraints(
 # --------------------------------------------------------------------------- loss
 
 
-def most_violating(sims: torch.Tensor, delta_rows: torch.Tensor, dissimilar: torch.Tensor, margin_scale: float = 0.2) -> torch.Tensor:
+def most_violating(
+    sims: torch.Tensor, delta_rows: torch.Tensor, dissimilar: torch.Tensor, margin_scale: float = 0.2
+) -> torch.Tensor:
     """Equation 4-3: argmax over dissimilar tau of sim(pair, tau) + alpha * Delta(tau_j, tau).
 
     sims (B, D) similarities of each sample's pair to every demo, delta_rows (B, D)
@@ -251,7 +263,7 @@ class _SplitTensors:
     pos_cols: torch.Tensor  # (N,) long
 
     @classmethod
-    def build(cls, data: EncoderData, c: Constraints, device: torch.device) -> "_SplitTensors":
+    def build(cls, data: EncoderData, c: Constraints, device: torch.device) -> _SplitTensors:
         positives = c.positives
         return cls(
             pc=torch.as_tensor(data.pc_grid[c.pair_idx], dtype=torch.float32, device=device),
@@ -305,7 +317,9 @@ def _scan_split(
 
 
 @torch.no_grad()
-def constraints_satisfied(pair_emb: torch.Tensor, traj_emb: torch.Tensor, constraints: Constraints, *, chunk_size: int = 4096) -> float:
+def constraints_satisfied(
+    pair_emb: torch.Tensor, traj_emb: torch.Tensor, constraints: Constraints, *, chunk_size: int = 4096
+) -> float:
     """Share of triples (i, j in T_{i,S}, k in T_{i,D}) with sim(i, j) >= Delta(j, k) + sim(i, k) (Eq. 4-1).
 
     pair_emb (P_s, M) and traj_emb (D_s, M) follow the rows / columns of ``constraints``.
@@ -316,10 +330,15 @@ def constraints_satisfied(pair_emb: torch.Tensor, traj_emb: torch.Tensor, constr
     device = pair_emb.device
     positives = torch.as_tensor(constraints.positives, dtype=torch.long, device=device)
     _, satisfied = _scan_split(
-        pair_emb, traj_emb, positives[:, 0], positives[:, 1],
+        pair_emb,
+        traj_emb,
+        positives[:, 0],
+        positives[:, 1],
         torch.as_tensor(constraints.dissimilar, dtype=pair_emb.dtype, device=device),
         torch.as_tensor(constraints.delta, dtype=pair_emb.dtype, device=device),
-        negatives=None, margin_scale=0.0, chunk_size=chunk_size,
+        negatives=None,
+        margin_scale=0.0,
+        chunk_size=chunk_size,
     )
     total = constraints.n_triples
     return satisfied / total if total else math.nan
@@ -341,8 +360,17 @@ def evaluate_encoder(
     pair_emb = model.embed_pairs(split.pc, split.bow)  # (P_s, M)
     traj_emb = model.embed_trajs(split.traj)  # (D_s, M)
     model.train(was_training)
-    loss, satisfied = _scan_split(pair_emb, traj_emb, split.pos_rows, split.pos_cols, split.dissimilar, split.delta,
-                                  negatives=negatives, margin_scale=margin_scale, chunk_size=chunk_size)
+    loss, satisfied = _scan_split(
+        pair_emb,
+        traj_emb,
+        split.pos_rows,
+        split.pos_cols,
+        split.dissimilar,
+        split.delta,
+        negatives=negatives,
+        margin_scale=margin_scale,
+        chunk_size=chunk_size,
+    )
     n, total = len(split.pos_rows), constraints.n_triples
     return {
         "loss": loss / n if n else math.nan,
@@ -434,9 +462,18 @@ def train_encoder(
     scheduler = torch.optim.lr_scheduler.StepLR(optimizer, step_size=decay_every, gamma=lr_decay)
     # What a checkpoint must agree on to be resumed (iterations may grow).
     run = {
-        "batch_size": batch_size, "lr": lr, "lr_decay": lr_decay, "decay_every": decay_every,
-        "negatives": negatives, "t_s": t_s, "t_d": t_d, "margin_scale": margin_scale, "seed": seed,
-        "n_train_samples": n_samples, "train_triples": train_c.n_triples, "test_triples": test_c.n_triples,
+        "batch_size": batch_size,
+        "lr": lr,
+        "lr_decay": lr_decay,
+        "decay_every": decay_every,
+        "negatives": negatives,
+        "t_s": t_s,
+        "t_d": t_d,
+        "margin_scale": margin_scale,
+        "seed": seed,
+        "n_train_samples": n_samples,
+        "train_triples": train_c.n_triples,
+        "test_triples": test_c.n_triples,
         "model": model.config.to_dict(),
     }
 
@@ -452,8 +489,11 @@ def train_encoder(
         history.append({"step": step, **metrics})
         if log_fn is not None:
             log_fn(metrics, step)
-        bar.set_postfix(loss=f"{metrics['train/loss']:.3g}", sat=f"{metrics['train/constraints_satisfied']:.3f}",
-                        test_sat=f"{metrics['test/constraints_satisfied']:.3f}")
+        bar.set_postfix(
+            loss=f"{metrics['train/loss']:.3g}",
+            sat=f"{metrics['train/constraints_satisfied']:.3f}",
+            test_sat=f"{metrics['test/constraints_satisfied']:.3f}",
+        )
 
     checkpoint_path = Path(checkpoint_path) if checkpoint_path is not None else None
     history: list[dict[str, float]] = []
@@ -470,8 +510,15 @@ def train_encoder(
             start, history = int(state["epoch"]), list(state["history"])
 
         def save(step: int) -> None:
-            save_checkpoint(checkpoint_path, model=model, epoch=step, optimizer=optimizer, scheduler=scheduler,
-                            history=history, extra={"encoder_run": run})
+            save_checkpoint(
+                checkpoint_path,
+                model=model,
+                epoch=step,
+                optimizer=optimizer,
+                scheduler=scheduler,
+                history=history,
+                extra={"encoder_run": run},
+            )
 
         bar = progress_bar(total=iterations, initial=min(start, iterations), desc="train_encoder", show=progress)
         if start == 0:
@@ -487,8 +534,16 @@ def train_encoder(
             distinct, inverse = torch.unique(rows, return_inverse=True)
             pair_emb = model.embed_pairs(train.pc[distinct], train.bow[distinct])[inverse]  # (B, M)
             traj_emb = model.embed_trajs(train.traj)  # (D_train, M)
-            loss = hinge_loss(pair_emb, traj_emb, rows, cols, train.dissimilar, train.delta,
-                              negatives=negatives, margin_scale=margin_scale)
+            loss = hinge_loss(
+                pair_emb,
+                traj_emb,
+                rows,
+                cols,
+                train.dissimilar,
+                train.delta,
+                negatives=negatives,
+                margin_scale=margin_scale,
+            )
             optimizer.zero_grad(set_to_none=True)
             loss.backward()
             optimizer.step()

@@ -50,13 +50,26 @@ def run_ablations(c: Config, run: StageRunContext) -> dict:
     _, val_pairs = validation_split(train_pairs, groups, c.evaluate.val_fraction, c.seed)
     fit = with_validation(ds, val_pairs)
     short = dataclasses.replace(c, train_decoder=dataclasses.replace(c.train_decoder, epochs=c.ablations.epochs))
-    final = train_variants(short, fit, ctx, [c.context], models_dir=models, checkpoints=run.checkpoints,
-                           log=run.logger(), jobs=1, curves=False, prefix="epoch")[c.context]
-    metrics = {"epochs": c.ablations.epochs, **{f"test/{k.split('/', 1)[1]}": v for k, v in final.items()
-                                                 if k.startswith("test/")},
-               **{k: v for k, v in final.items() if k.startswith("train/")}}
-    gen = Generator(load_model(models / f"{c.context}.pt"), c.context, ds.norm_mean, ds.norm_std,
-                    steps=ds.traj25.shape[1])
+    final = train_variants(
+        short,
+        fit,
+        ctx,
+        [c.context],
+        models_dir=models,
+        checkpoints=run.checkpoints,
+        log=run.logger(),
+        jobs=1,
+        curves=False,
+        prefix="epoch",
+    )[c.context]
+    metrics = {
+        "epochs": c.ablations.epochs,
+        **{f"test/{k.split('/', 1)[1]}": v for k, v in final.items() if k.startswith("test/")},
+        **{k: v for k, v in final.items() if k.startswith("train/")},
+    }
+    gen = Generator(
+        load_model(models / f"{c.context}.pt"), c.context, ds.norm_mean, ds.norm_std, steps=ds.traj25.shape[1]
+    )
     kw = dict(n_samples=c.ablations.n_samples, bias=c.train_decoder.bias, seed=c.seed)
     # validation: experts are the pairs' optimal demonstrations, neighbours come from the fit demos only
     expert_all = ctx.pairs["expert_demo_id"].to_numpy()
@@ -65,8 +78,14 @@ def run_ablations(c: Config, run: StageRunContext) -> dict:
         pair_emb, demo_emb = embed(load_encoder(Path(c.paths.models) / "encoder" / "encoder.pt"), ds)
         fit_demos = fit.split_index("train")
         nn_val = fit_demos[neighbours(pair_emb[val], demo_emb[fit_demos], 1)[:, 0]]
-        metrics.update({f"val/{k}": v for k, v in score_generator(gen, ds.traj25, ctx.pair_embedding[val],
-                                                                   expert_all[val], nn_val, **kw).items()})
+        metrics.update(
+            {
+                f"val/{k}": v
+                for k, v in score_generator(
+                    gen, ds.traj25, ctx.pair_embedding[val], expert_all[val], nn_val, **kw
+                ).items()
+            }
+        )
     sel, emb, expert, nn, _ = test_pair_arrays(ds, ctx, c.seed)
     if len(sel):
         metrics.update({f"test/{k}": v for k, v in score_generator(gen, ds.traj25, emb, expert, nn, **kw).items()})

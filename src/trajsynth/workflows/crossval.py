@@ -11,13 +11,13 @@ import numpy as np
 import pandas as pd
 
 from ..config.schema import Config
-from ..device import resolve_device
 from ..data.groups import export_groups, grouped_folds, validation_split
 from ..data.processed import ProcessedDataset
+from ..device import resolve_device
+from ..errors import MissingStageOutputError
 from ..evaluation.crossval import FoldSettings, FoldSplit, run_fold
 from ..evaluation.decoding import Decoding
 from ..evaluation.headline import MODEL_PREFIX, headline_table, target_verdict, wide
-from ..errors import MissingStageOutputError
 from ..io import atomic_path, read_csv, read_json, write_json
 from ..models.decoder import DecoderConfig
 from .dtw import DTW_FILE, load_dtw_matrix
@@ -32,8 +32,13 @@ def pair_groups(c: Config, ds: ProcessedDataset) -> np.ndarray:
     :func:`trajsynth.data.groups.export_groups`."""
     if ds.meta.get("source") == "dme_npy":
         g = c.evaluate.groups
-        return export_groups(ds.pc_grid, ds.bow, adjacent_corr=g.adjacent_corr, duplicate_corr=g.duplicate_corr,
-                             same_instruction=g.same_instruction)
+        return export_groups(
+            ds.pc_grid,
+            ds.bow,
+            adjacent_corr=g.adjacent_corr,
+            duplicate_corr=g.duplicate_corr,
+            same_instruction=g.same_instruction,
+        )
     return pd.factorize(ds.pairs["object_id"])[0]
 
 
@@ -48,17 +53,35 @@ def fold_settings(c: Config, ds: ProcessedDataset, fold: int) -> FoldSettings:
     e = c.evaluate
     encoder_training = dataclasses.replace(c.train_encoder, iterations=e.encoder_iterations)
     decoder_training = dataclasses.replace(c.train_decoder, epochs=e.max_epochs)
-    decoder = DecoderConfig(context_dim=0, hidden_size=c.decoder.hidden_size,  # context_dim: set per variant
-                            num_layers=c.decoder.num_layers,
-                            n_mix_trans=c.n_mix_trans, n_mix_rot=c.n_mix_rot, eps=c.decoder.eps, dropout=c.dropout)
+    decoder = DecoderConfig(
+        context_dim=0,
+        hidden_size=c.decoder.hidden_size,  # context_dim: set per variant
+        num_layers=c.decoder.num_layers,
+        n_mix_trans=c.n_mix_trans,
+        n_mix_rot=c.n_mix_rot,
+        eps=c.decoder.eps,
+        dropout=c.dropout,
+    )
     # seeds differ per fold: each fold's training is its own stochastic draw
-    return FoldSettings(encoder=encoder_config(c, ds), encoder_training=encoder_training, decoder=decoder,
-                        decoder_training=decoder_training, loss_weights=(c.alpha, c.beta, c.gamma),
-                        models=list(e.models), patience=e.patience,
-                        bias_grid=list(e.bias_grid), n_samples=e.n_samples, k=e.k, chance_draws=e.chance_draws,
-                        pool_pairs=e.pool_pairs, pool_temperature=e.pool_temperature,
-                        decodings=[Decoding(**dataclasses.asdict(d)) for d in e.decodings], guided=e.guided,
-                        seed=c.seed + fold, device=str(resolve_device(c.device)))
+    return FoldSettings(
+        encoder=encoder_config(c, ds),
+        encoder_training=encoder_training,
+        decoder=decoder,
+        decoder_training=decoder_training,
+        loss_weights=(c.alpha, c.beta, c.gamma),
+        models=list(e.models),
+        patience=e.patience,
+        bias_grid=list(e.bias_grid),
+        n_samples=e.n_samples,
+        k=e.k,
+        chance_draws=e.chance_draws,
+        pool_pairs=e.pool_pairs,
+        pool_temperature=e.pool_temperature,
+        decodings=[Decoding(**dataclasses.asdict(d)) for d in e.decodings],
+        guided=e.guided,
+        seed=c.seed + fold,
+        device=str(resolve_device(c.device)),
+    )
 
 
 def run_crossval(c: Config, run: StageRunContext) -> dict:
@@ -76,8 +99,9 @@ def run_crossval(c: Config, run: StageRunContext) -> dict:
         result.scores.to_csv(tmp / "scores.csv", index=False, float_format="%.6g")
         result.val_scores.to_csv(tmp / "val_scores.csv", index=False, float_format="%.6g")
         (tmp / "choices.json").write_text(json.dumps(result.choices, indent=2, sort_keys=True) + "\n")
-        (tmp / "split.json").write_text(json.dumps({k: np.asarray(v).tolist() for k, v in dataclasses.asdict(split).items()
-                                                    if k != "fold"}) + "\n")
+        (tmp / "split.json").write_text(
+            json.dumps({k: np.asarray(v).tolist() for k, v in dataclasses.asdict(split).items() if k != "fold"}) + "\n"
+        )
     fair = result.scores.query("protocol == 'fair'").groupby(["method", "metric"])["value"].mean()
     metrics = {f"fair/{m}/{k}": float(v) for (m, k), v in fair.items()}
     run.log_metrics(metrics)
@@ -88,10 +112,13 @@ def run_crossval(c: Config, run: StageRunContext) -> dict:
 def load_folds(crossval_dir: Path, n_folds: int, name: str = "scores.csv") -> pd.DataFrame:
     missing = [k for k in range(n_folds) if not (Path(crossval_dir) / f"fold_{k}" / name).exists()]
     if missing:
-        raise MissingStageOutputError(f"{crossval_dir}: no {name} for folds {missing} of evaluate.n_folds={n_folds} "
-                                      "(run the crossval stage: python src/crossval.py)")
-    return pd.concat([read_csv(Path(crossval_dir) / f"fold_{k}" / name, stage="crossval") for k in range(n_folds)],
-                     ignore_index=True)
+        raise MissingStageOutputError(
+            f"{crossval_dir}: no {name} for folds {missing} of evaluate.n_folds={n_folds} "
+            "(run the crossval stage: python src/crossval.py)"
+        )
+    return pd.concat(
+        [read_csv(Path(crossval_dir) / f"fold_{k}" / name, stage="crossval") for k in range(n_folds)], ignore_index=True
+    )
 
 
 def run_headline(c: Config, run: StageRunContext) -> dict:
@@ -104,8 +131,9 @@ def run_headline(c: Config, run: StageRunContext) -> dict:
     crossval_dir = reports / "crossval"
     n = c.evaluate.n_folds
     table = headline_table(load_folds(crossval_dir, n), n_resamples=c.evaluate.bootstrap_resamples, seed=c.seed)
-    val = headline_table(load_folds(crossval_dir, n, "val_scores.csv"), n_resamples=c.evaluate.bootstrap_resamples,
-                         seed=c.seed)
+    val = headline_table(
+        load_folds(crossval_dir, n, "val_scores.csv"), n_resamples=c.evaluate.bootstrap_resamples, seed=c.seed
+    )
     choices = {k: read_json(Path(crossval_dir) / f"fold_{k}" / "choices.json", stage="crossval") for k in range(n)}
     with atomic_path(reports / "headline.csv") as tmp:
         table.to_csv(tmp, index=False, float_format="%.4f")
@@ -120,6 +148,12 @@ def run_headline(c: Config, run: StageRunContext) -> dict:
     run.log_metrics(metrics)
     for path in (reports / "headline.csv", reports / "validation.csv", reports / "target.json", figure):
         run.log_artifact(path)
-    return {"table": table, "validation": val, "choices": choices, "figure": figure, "metrics": metrics,
-            "target": verdict,
-            "wide": {p: wide(table, p) for p in ("fair", "thesis")}}
+    return {
+        "table": table,
+        "validation": val,
+        "choices": choices,
+        "figure": figure,
+        "metrics": metrics,
+        "target": verdict,
+        "wide": {p: wide(table, p) for p in ("fair", "thesis")},
+    }

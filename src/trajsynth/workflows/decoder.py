@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 import logging
+from collections.abc import Callable
 from dataclasses import asdict
 from pathlib import Path
-from typing import TYPE_CHECKING, Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
@@ -13,9 +14,9 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from ..config.schema import Config
-from ..device import resolve_device
 from ..data.contexts import Contexts
 from ..data.processed import ProcessedDataset
+from ..device import resolve_device
 from ..evaluation.baselines import chance_baseline
 from ..evaluation.synthesis import Generator, hallucination_tables, synthesis_tables
 from ..io import atomic_path, load_torch, write_json
@@ -32,9 +33,15 @@ LogFn = Callable[[dict, int], None]
 
 
 def decoder_config(c: Config, variant: str, embedding_dim: int) -> DecoderConfig:
-    return DecoderConfig(context_dim=context_dim_for(variant, embedding_dim), hidden_size=c.decoder.hidden_size,
-                         num_layers=c.decoder.num_layers, n_mix_trans=c.n_mix_trans, n_mix_rot=c.n_mix_rot,
-                         eps=c.decoder.eps, dropout=c.dropout)
+    return DecoderConfig(
+        context_dim=context_dim_for(variant, embedding_dim),
+        hidden_size=c.decoder.hidden_size,
+        num_layers=c.decoder.num_layers,
+        n_mix_trans=c.n_mix_trans,
+        n_mix_rot=c.n_mix_rot,
+        eps=c.decoder.eps,
+        dropout=c.dropout,
+    )
 
 
 def demo_contexts(ctx: Contexts, demo_ids: np.ndarray, variant: str) -> torch.Tensor | None:
@@ -42,8 +49,9 @@ def demo_contexts(ctx: Contexts, demo_ids: np.ndarray, variant: str) -> torch.Te
     if variant == "none":
         return None
     emb, pose = ctx.demo_context(demo_ids)
-    return build_context(torch.as_tensor(emb), torch.as_tensor(pose, dtype=torch.float32), variant,
-                         embedding_dim=emb.shape[1])
+    return build_context(
+        torch.as_tensor(emb), torch.as_tensor(pose, dtype=torch.float32), variant, embedding_dim=emb.shape[1]
+    )
 
 
 def teacher_forced_trajectories(pred: np.ndarray, true: np.ndarray) -> np.ndarray:
@@ -60,20 +68,25 @@ def teacher_forced_trajectories(pred: np.ndarray, true: np.ndarray) -> np.ndarra
     return out
 
 
-def teacher_forced_metrics(model, ds: ProcessedDataset, ctx: Contexts, variant: str, split: str,
-                           idx: np.ndarray | None = None) -> dict:
+def teacher_forced_metrics(
+    model, ds: ProcessedDataset, ctx: Contexts, variant: str, split: str, idx: np.ndarray | None = None
+) -> dict:
     """Translation RMSE (m) and DTW-MT / accuracy (< 2) of teacher-forced predictions on the
     demonstrations ``idx`` (default: the whole split)."""
     idx = ds.split_index(split) if idx is None else idx
     if len(idx) == 0:
         return {}
-    pred = ds.denormalise(teacher_forced_predictions(model, ds.dec_inputs[idx], demo_contexts(ctx, idx, variant)).cpu().numpy())
+    pred = ds.denormalise(
+        teacher_forced_predictions(model, ds.dec_inputs[idx], demo_contexts(ctx, idx, variant)).cpu().numpy()
+    )
     true_off = ds.denormalise(ds.dec_inputs[idx])[:, 1:]
     trajs = teacher_forced_trajectories(pred, ds.traj25[idx])
     d = np.array([dtw_mt(p, t) for p, t in zip(trajs, ds.traj25[idx])])
-    return {f"{split}/rmse_trans": translation_rmse(pred[..., 3:6], true_off[..., 3:6]),
-            f"{split}/dtw_mt_tf": float(d.mean()),
-            f"{split}/accuracy_tf": accuracy(d, ACCURACY_THRESHOLD_TEACHER_FORCED)}
+    return {
+        f"{split}/rmse_trans": translation_rmse(pred[..., 3:6], true_off[..., 3:6]),
+        f"{split}/dtw_mt_tf": float(d.mean()),
+        f"{split}/accuracy_tf": accuracy(d, ACCURACY_THRESHOLD_TEACHER_FORCED),
+    }
 
 
 def save_model(model: TrajectoryDecoder, path: Path) -> None:
@@ -91,8 +104,19 @@ def load_model(path: Path) -> TrajectoryDecoder:
 TRAIN_CURVE_DEMOS = 250  # per-epoch train curves on a fixed sample of this many training demos
 
 
-def train_variant(c: Config, ds: ProcessedDataset, ctx: Contexts, variant: str, *, checkpoint: Path, model_path: Path,
-                  log: LogFn | None, threads: int, curves: bool = True, prefix: str | None = None) -> dict:
+def train_variant(
+    c: Config,
+    ds: ProcessedDataset,
+    ctx: Contexts,
+    variant: str,
+    *,
+    checkpoint: Path,
+    model_path: Path,
+    log: LogFn | None,
+    threads: int,
+    curves: bool = True,
+    prefix: str | None = None,
+) -> dict:
     """Train the decoder for one context variant on ``threads`` threads and save it to
     ``model_path``; returns its final metrics. Every epoch is logged as ``<prefix>/<metric>``
     (``prefix`` defaults to the variant's name).
@@ -110,42 +134,75 @@ def train_variant(c: Config, ds: ProcessedDataset, ctx: Contexts, variant: str, 
     curve_train = np.sort(rng.choice(train, size=min(TRAIN_CURVE_DEMOS, len(train)), replace=False))
 
     def eval_fn(m, epoch):
-        return {**teacher_forced_metrics(m, ds, ctx, variant, "train", curve_train),
-                **teacher_forced_metrics(m, ds, ctx, variant, "test")}
+        return {
+            **teacher_forced_metrics(m, ds, ctx, variant, "train", curve_train),
+            **teacher_forced_metrics(m, ds, ctx, variant, "test"),
+        }
 
     def log_fn(metrics, step):
         if log is not None:
             log({f"{prefix or variant}/{k}": v for k, v in metrics.items()}, step)
 
-    final = train_decoder(model, ds.dec_inputs[train], demo_contexts(ctx, train, variant),
-                          ds.dec_inputs[test] if len(test) else None, demo_contexts(ctx, test, variant) if len(test) else None,
-                          c.train_decoder, alpha=c.alpha, beta=c.beta, gamma=c.gamma, seed=c.seed,
-                          checkpoint_path=checkpoint, log_fn=log_fn, eval_fn=eval_fn if curves else None)
+    final = train_decoder(
+        model,
+        ds.dec_inputs[train],
+        demo_contexts(ctx, train, variant),
+        ds.dec_inputs[test] if len(test) else None,
+        demo_contexts(ctx, test, variant) if len(test) else None,
+        c.train_decoder,
+        alpha=c.alpha,
+        beta=c.beta,
+        gamma=c.gamma,
+        seed=c.seed,
+        checkpoint_path=checkpoint,
+        log_fn=log_fn,
+        eval_fn=eval_fn if curves else None,
+    )
     final["parameters"] = model.num_parameters()
     save_model(model.cpu().eval(), model_path)  # saved and evaluated on the CPU, wherever it trained
     return final
 
 
-def train_variants(c: Config, ds: ProcessedDataset, ctx: Contexts, variants: list[str], *, models_dir: Path,
-                   checkpoints: Path, log: LogFn | None, jobs: int | None = None, curves: bool = True,
-                   prefix: str | None = None) -> dict[str, dict]:
+def train_variants(
+    c: Config,
+    ds: ProcessedDataset,
+    ctx: Contexts,
+    variants: list[str],
+    *,
+    models_dir: Path,
+    checkpoints: Path,
+    log: LogFn | None,
+    jobs: int | None = None,
+    curves: bool = True,
+    prefix: str | None = None,
+) -> dict[str, dict]:
     """Train the variants in parallel processes, one thread each (with two cores, two
     one-thread jobs beat one two-thread job: LSTM steps this small do not scale across
     threads). Each variant's result depends only on the config, not on the scheduling."""
-    from joblib import Parallel, delayed
-
     import os
+
+    from joblib import Parallel, delayed
 
     cores = int(os.environ.get("OMP_NUM_THREADS") or 0) or os.cpu_count() or 1
     jobs = jobs or max(1, min(len(variants), cores))
     threads = max(1, cores // jobs)
-    kwargs = [dict(checkpoint=checkpoints / f"{v}.pt", model_path=models_dir / f"{v}.pt", log=log, threads=threads,
-                   curves=curves, prefix=prefix) for v in variants]
+    kwargs = [
+        dict(
+            checkpoint=checkpoints / f"{v}.pt",
+            model_path=models_dir / f"{v}.pt",
+            log=log,
+            threads=threads,
+            curves=curves,
+            prefix=prefix,
+        )
+        for v in variants
+    ]
     if jobs == 1:
         results = [train_variant(c, ds, ctx, v, **kw) for v, kw in zip(variants, kwargs)]
     else:
-        results = Parallel(n_jobs=jobs, backend="loky")(delayed(train_variant)(c, ds, ctx, v, **kw)
-                                                        for v, kw in zip(variants, kwargs))
+        results = Parallel(n_jobs=jobs, backend="loky")(
+            delayed(train_variant)(c, ds, ctx, v, **kw) for v, kw in zip(variants, kwargs)
+        )
     return dict(zip(variants, results))
 
 
@@ -156,8 +213,13 @@ def test_pair_arrays(ds: ProcessedDataset, ctx: Contexts, seed: int):
     sel = np.flatnonzero((pairs["split"].to_numpy() == "test") & (pairs["expert_demo_id"].to_numpy() >= 0))
     train_demos = ds.split_index("train")
     chance = train_demos[chance_baseline(len(sel), len(train_demos), seed=seed, pair_major=True)]  # (n, draws)
-    return (sel, ctx.pair_embedding[sel], pairs["expert_demo_id"].to_numpy()[sel], pairs["nn_demo_id"].to_numpy()[sel],
-            chance)
+    return (
+        sel,
+        ctx.pair_embedding[sel],
+        pairs["expert_demo_id"].to_numpy()[sel],
+        pairs["nn_demo_id"].to_numpy()[sel],
+        chance,
+    )
 
 
 def run_train_decoder(c: Config, run: StageRunContext) -> dict:
@@ -174,33 +236,61 @@ def run_train_decoder(c: Config, run: StageRunContext) -> dict:
     finals = train_variants(c, ds, ctx, variants, models_dir=models_dir, checkpoints=run.checkpoints, log=run.logger())
     for v in variants:  # logged here: the variants may train in worker processes, which have no log handler
         log.info(f"[train_decoder] variant {v}: {finals[v]['parameters']:,} parameters")
-    generators = {v: Generator(load_model(models_dir / f"{v}.pt"), v, ds.norm_mean, ds.norm_std,
-                               steps=ds.traj25.shape[1]) for v in variants}
+    generators = {
+        v: Generator(load_model(models_dir / f"{v}.pt"), v, ds.norm_mean, ds.norm_std, steps=ds.traj25.shape[1])
+        for v in variants
+    }
 
     t = c.train_decoder
     tables, figures = {}, {}
     train, test = ds.split_index("train"), ds.split_index("test")
     if "none" in generators:
-        tables["table_5_1_2"], samples = hallucination_tables(generators["none"], ds.traj25[train], ds.traj25[test],
-                                                              t.n_hallucinated, t.bias, c.seed)
+        tables["table_5_1_2"], samples = hallucination_tables(
+            generators["none"], ds.traj25[train], ds.traj25[test], t.n_hallucinated, t.bias, c.seed
+        )
         figures["hallucinated"] = plot_hallucinated(samples, reports / "figures" / "decoder" / "hallucinated.png")
     sel, emb, expert, nn, chance = test_pair_arrays(ds, ctx, c.seed)
     if len(sel):
-        syn = synthesis_tables(generators, c.context, ds.traj25, emb, expert, nn, chance,
-                               n_samples=t.n_samples, bias=t.bias, seed=c.seed)
+        syn = synthesis_tables(
+            generators, c.context, ds.traj25, emb, expert, nn, chance, n_samples=t.n_samples, bias=t.bias, seed=c.seed
+        )
         tables.update({k: syn[k] for k in ("table_5_3", "table_5_4", "table_5_5")})
-        figures["synthesis"] = _synthesis_figure(generators[c.context], ds, ctx, sel, emb, expert, nn, t, c.seed,
-                                                 reports / "figures" / "decoder" / "synthesis.png")
+        figures["synthesis"] = _synthesis_figure(
+            generators[c.context],
+            ds,
+            ctx,
+            sel,
+            emb,
+            expert,
+            nn,
+            t,
+            c.seed,
+            reports / "figures" / "decoder" / "synthesis.png",
+        )
     for name, table in tables.items():
         _write_csv(table, reports / "tables" / "decoder" / f"{name}.csv")
     metrics = _summary(finals, tables, c.context)
     write_json(reports / "metrics" / "decoder.json", metrics)
     run.log_metrics(metrics)
-    keys = [f"{c.context}/{k}" for k in ("train/loss", "test/loss", "train/nll_trans", "train/nll_rot",
-                                         "train/nll_gripper", "train/dtw_mt_tf", "test/dtw_mt_tf")]
+    keys = [
+        f"{c.context}/{k}"
+        for k in (
+            "train/loss",
+            "test/loss",
+            "train/nll_trans",
+            "train/nll_rot",
+            "train/nll_gripper",
+            "train/dtw_mt_tf",
+            "test/dtw_mt_tf",
+        )
+    ]
     curves = metric_history(run.run.client, run.run_id, keys).rename(columns=lambda k: k.split("/", 1)[-1])
     write_json(reports / "plots" / "decoder_curves.json", curves.to_dict(orient="records"))
-    for path in [*figures.values(), *(reports / "tables" / "decoder").glob("*.csv"), reports / "metrics" / "decoder.json"]:
+    for path in [
+        *figures.values(),
+        *(reports / "tables" / "decoder").glob("*.csv"),
+        reports / "metrics" / "decoder.json",
+    ]:
         run.log_artifact(path)
     return metrics
 
@@ -217,19 +307,43 @@ def _synthesis_figure(gen: Generator, ds, ctx, sel, emb, expert, nn, t, seed, pa
     exp_traj = ds.traj25[expert[pick]]
     context = None
     if gen.variant != "none":
-        context = build_context(torch.as_tensor(emb[pick]), torch.as_tensor(exp_traj[:, 0, 3:10], dtype=torch.float32),
-                                gen.variant, embedding_dim=emb.shape[1]).numpy()
+        context = build_context(
+            torch.as_tensor(emb[pick]),
+            torch.as_tensor(exp_traj[:, 0, 3:10], dtype=torch.float32),
+            gen.variant,
+            embedding_dim=emb.shape[1],
+        ).numpy()
     first = np.argmax(ds.traj25[nn[pick], 0, :3], axis=1)  # the retrieved status, never the expert's
-    out = sample_trajectories(gen.model, k, gen.steps, context=context, start_pose=exp_traj[:, 0, 3:10],
-                              first_gripper=first, norm_mean=ds.norm_mean, norm_std=ds.norm_std, bias=t.bias, seed=seed)
+    out = sample_trajectories(
+        gen.model,
+        k,
+        gen.steps,
+        context=context,
+        start_pose=exp_traj[:, 0, 3:10],
+        first_gripper=first,
+        norm_mean=ds.norm_mean,
+        norm_std=ds.norm_std,
+        bias=t.bias,
+        seed=seed,
+    )
     panels = []
     for i, p in enumerate(pick):
         pair = ctx.pairs.iloc[sel[p]]
         g = out["trajectories"][i]
-        title = f"{pair['instruction'] or 'pair ' + str(sel[p])}\nDTW-MT generated {dtw_mt(g, exp_traj[i]):.2f}, " \
-                f"NN {dtw_mt(ds.traj25[nn[p]], exp_traj[i]):.2f}"
-        panels.append({"title": title, "expert": exp_traj[i], "generated": g, "nn": ds.traj25[nn[p]],
-                       "means": out["means"][i], "weights": out["mean_weights"][i]})
+        title = (
+            f"{pair['instruction'] or 'pair ' + str(sel[p])}\nDTW-MT generated {dtw_mt(g, exp_traj[i]):.2f}, "
+            f"NN {dtw_mt(ds.traj25[nn[p]], exp_traj[i]):.2f}"
+        )
+        panels.append(
+            {
+                "title": title,
+                "expert": exp_traj[i],
+                "generated": g,
+                "nn": ds.traj25[nn[p]],
+                "means": out["means"][i],
+                "weights": out["mean_weights"][i],
+            }
+        )
     return plot_synthesis(panels, path)
 
 

@@ -58,6 +58,7 @@ def load_dtw_matrix(path: Path, traj15: np.ndarray) -> np.ndarray:
     except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile) as e:
         raise MissingStageOutputError(f"{path}: damaged DTW-MT matrix ({e}); {rerun}") from None
     if key != demonstrations_key(traj15):
-        raise MissingStageOutputError(f"{path}: the DTW-MT matrix is of other demonstrations than the processed "
-                                      f"data's; {rerun}")
+        raise MissingStageOutputError(
+            f"{path}: the DTW-MT matrix is of other demonstrations than the processed data's; {rerun}"
+        )
     return dtw

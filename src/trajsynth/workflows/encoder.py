@@ -10,9 +10,9 @@ import pandas as pd
 import torch
 
 from ..config.schema import Config
-from ..device import resolve_device
 from ..data.contexts import POSE_COLUMNS, Contexts
 from ..data.processed import ProcessedDataset
+from ..device import resolve_device
 from ..evaluation.baselines import chance_baseline, expert_demos, nearest_neighbour, retrieval_baselines
 from ..io import atomic_path, load_torch, write_json
 from ..models.encoder import DMEEncoder, EncoderConfig
@@ -25,9 +25,18 @@ if TYPE_CHECKING:
 
 def encoder_config(c: Config, ds: ProcessedDataset) -> EncoderConfig:
     e = c.encoder
-    return EncoderConfig(pc_dim=ds.pc_grid.shape[1], lang_dim=ds.bow.shape[1], traj_dim=int(np.prod(ds.traj15.shape[1:])),
-                         h_pc=e.h_pc, h_lang=e.h_lang, h_pair=e.h_pair, h_traj1=e.h_traj1, h_traj2=e.h_traj2,
-                         embed_dim=e.embed_dim, activation=e.activation)
+    return EncoderConfig(
+        pc_dim=ds.pc_grid.shape[1],
+        lang_dim=ds.bow.shape[1],
+        traj_dim=int(np.prod(ds.traj15.shape[1:])),
+        h_pc=e.h_pc,
+        h_lang=e.h_lang,
+        h_pair=e.h_pair,
+        h_traj1=e.h_traj1,
+        h_traj2=e.h_traj2,
+        embed_dim=e.embed_dim,
+        activation=e.activation,
+    )
 
 
 def save_encoder(model: DMEEncoder, path: Path) -> None:
@@ -51,8 +60,9 @@ def embed(model: DMEEncoder, ds: ProcessedDataset) -> tuple[np.ndarray, np.ndarr
     return pairs, demos
 
 
-def retrieval(ds: ProcessedDataset, dtw: np.ndarray, pair_emb: np.ndarray, demo_emb: np.ndarray
-              ) -> tuple[np.ndarray, np.ndarray]:
+def retrieval(
+    ds: ProcessedDataset, dtw: np.ndarray, pair_emb: np.ndarray, demo_emb: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
     """(expert demo per pair or -1, nearest training demo per pair) for every pair."""
     demo_pair = ds.demos["pair_id"].to_numpy()
     has_demos = np.isin(np.arange(len(ds.pairs)), demo_pair)
@@ -85,20 +95,37 @@ def run_train_encoder(c: Config, run: StageRunContext) -> dict:
     dtw = load_dtw_matrix(Path(c.paths.dtw) / DTW_FILE, ds.traj15)
     torch.manual_seed(c.seed)
     model = DMEEncoder(encoder_config(c, ds)).to(resolve_device(c.device))
-    result = train_encoder(model, EncoderData.from_processed(ds), dtw, c.train_encoder, seed=c.seed,
-                           checkpoint_path=run.checkpoints / "encoder.pt", log_fn=run.log_metrics)
+    result = train_encoder(
+        model,
+        EncoderData.from_processed(ds),
+        dtw,
+        c.train_encoder,
+        seed=c.seed,
+        checkpoint_path=run.checkpoints / "encoder.pt",
+        log_fn=run.log_metrics,
+    )
     model.cpu()  # saved and evaluated on the CPU, wherever it trained
     save_encoder(model, Path(c.paths.models) / "encoder" / "encoder.pt")
     pair_emb, demo_emb = embed(model, ds)
     expert, nn = retrieval(ds, dtw, pair_emb, demo_emb)
-    metrics = {**result["metrics"], **baselines(ds, expert, nn, c.seed), "seconds": result["seconds"],
-               "steps": result["step"]}
+    metrics = {
+        **result["metrics"],
+        **baselines(ds, expert, nn, c.seed),
+        "seconds": result["seconds"],
+        "steps": result["step"],
+    }
     history = pd.DataFrame(result["history"])
     write_json(Path(c.paths.metrics) / "encoder.json", {k: v for k, v in metrics.items() if k != "seconds"})
     write_json(Path(c.paths.reports) / "plots" / "encoder_curves.json", history.to_dict(orient="records"))
-    figure = plot_curves(history, "step", {"hinge loss": ["train/loss", "test/loss"], "constraints satisfied":
-                         ["train/constraints_satisfied", "test/constraints_satisfied"]},
-                         Path(c.paths.figures) / "encoder" / "curves.png")
+    figure = plot_curves(
+        history,
+        "step",
+        {
+            "hinge loss": ["train/loss", "test/loss"],
+            "constraints satisfied": ["train/constraints_satisfied", "test/constraints_satisfied"],
+        },
+        Path(c.paths.figures) / "encoder" / "curves.png",
+    )
     run.log_metrics({k: v for k, v in metrics.items() if not k.startswith(("train/", "test/"))})
     run.log_artifact(figure)
     return metrics
@@ -109,16 +136,24 @@ def export_contexts(ds: ProcessedDataset, model: DMEEncoder, dtw: np.ndarray) ->
     pair_emb, demo_emb = embed(model, ds)
     expert, nn = retrieval(ds, dtw, pair_emb, demo_emb)
     p = ds.pairs
-    pairs = pd.DataFrame({"pair_id": np.arange(len(p)), "split": p["split"], "object_id": p["object_id"],
-                          "family": p["family"], "instruction": p["instruction"],
-                          "expert_demo_id": expert, "nn_demo_id": nn})
+    pairs = pd.DataFrame(
+        {
+            "pair_id": np.arange(len(p)),
+            "split": p["split"],
+            "object_id": p["object_id"],
+            "family": p["family"],
+            "instruction": p["instruction"],
+            "expert_demo_id": expert,
+            "nn_demo_id": nn,
+        }
+    )
     pairs = pd.concat([pairs, pd.DataFrame(pair_emb, columns=[f"e{i}" for i in range(pair_emb.shape[1])])], axis=1)
     d = ds.demos
-    demos = pd.DataFrame({"demo_id": np.arange(len(d)), "pair_id": d["pair_id"], "split": d["split"],
-                          "family": d["family"]})
+    demos = pd.DataFrame(
+        {"demo_id": np.arange(len(d)), "pair_id": d["pair_id"], "split": d["split"], "family": d["family"]}
+    )
     demos = pd.concat([demos, pd.DataFrame(ds.start_pose, columns=POSE_COLUMNS)], axis=1)
     return Contexts(pairs, demos)
-
 
 
 def run_export_contexts(c: Config, run: StageRunContext) -> dict:

@@ -23,25 +23,46 @@ from .encoder import load_encoder
 if TYPE_CHECKING:
     from ..stage import StageRunContext
 
-CARD_BASELINES = ("stand_still", "dme_nn", "nn_replay", "raw_feature_nn", "raw_pool_mbr", "chance",
-                  "oracle_retrieval", "same_pair")
+CARD_BASELINES = (
+    "stand_still",
+    "dme_nn",
+    "nn_replay",
+    "raw_feature_nn",
+    "raw_pool_mbr",
+    "chance",
+    "oracle_retrieval",
+    "same_pair",
+)
 
 
 def build_bundle(c: Config, ds: ProcessedDataset, *, models: Path, data_hash: str, config_yaml: str) -> ModelBundle:
     encoder = load_encoder(models / "encoder" / "encoder.pt")
     decoder = load_model(models / "decoder" / f"{c.package.variant}.pt")
     p, e = c.package, c.evaluate
-    grid = None if ds.meta.get("source") == "dme_npy" else {"cells": c.preprocess.grid_cells,
-                                                            "voxel_sizes": list(c.preprocess.voxel_sizes)}
+    grid = (
+        None
+        if ds.meta.get("source") == "dme_npy"
+        else {"cells": c.preprocess.grid_cells, "voxel_sizes": list(c.preprocess.voxel_sizes)}
+    )
     train = ds.split_index("train")
     return ModelBundle(
-        encoder=encoder, generator=Generator(decoder, p.variant, ds.norm_mean, ds.norm_std, steps=ds.traj25.shape[1]),
-        library=build_library(ds, encoder), source=str(ds.meta.get("source")), vocabulary=list(ds.meta["vocabulary"]),
-        grid=grid, pool_pairs=e.pool_pairs, pool_temperature=e.pool_temperature,
-        decoding=DefaultDecoding(p.start, p.selection, p.n_candidates, p.bias), max_samples=p.max_samples,
-        trained_on={"train_pairs": int(ds.demos["pair_id"].iloc[train].nunique()), "train_demos": int(len(train)),
-                    "data_hash": data_hash},
-        config_yaml=config_yaml)
+        encoder=encoder,
+        generator=Generator(decoder, p.variant, ds.norm_mean, ds.norm_std, steps=ds.traj25.shape[1]),
+        library=build_library(ds, encoder),
+        source=str(ds.meta.get("source")),
+        vocabulary=list(ds.meta["vocabulary"]),
+        grid=grid,
+        pool_pairs=e.pool_pairs,
+        pool_temperature=e.pool_temperature,
+        decoding=DefaultDecoding(p.start, p.selection, p.n_candidates, p.bias),
+        max_samples=p.max_samples,
+        trained_on={
+            "train_pairs": int(ds.demos["pair_id"].iloc[train].nunique()),
+            "train_demos": int(len(train)),
+            "data_hash": data_hash,
+        },
+        config_yaml=config_yaml,
+    )
 
 
 def card_scores(reports: Path, variant: str, decoding: str | None) -> tuple[pd.DataFrame, str, str]:
@@ -50,23 +71,46 @@ def card_scores(reports: Path, variant: str, decoding: str | None) -> tuple[pd.D
     headline = reports / "headline.csv"
     if headline.exists():
         h = read_csv(headline, stage="headline")
-        h = h[h["protocol"] == "fair"].pivot_table(index="method", columns="metric", values=["mean", "ci_low",
-                                                                                             "ci_high"])
-        row = f"rnn_mdn_{variant}_{decoding}" if decoding and f"rnn_mdn_{variant}_{decoding}" in h.index \
+        h = h[h["protocol"] == "fair"].pivot_table(
+            index="method", columns="metric", values=["mean", "ci_low", "ci_high"]
+        )
+        row = (
+            f"rnn_mdn_{variant}_{decoding}"
+            if decoding and f"rnn_mdn_{variant}_{decoding}" in h.index
             else f"rnn_mdn_{variant}"
+        )
         keep = [m for m in (row, *CARD_BASELINES) if m in h.index]
-        scores = pd.DataFrame({"method": keep, "dtw_mt": h.loc[keep, ("mean", "dtw_mt")].to_numpy(),
-                               "ci_low": h.loc[keep, ("ci_low", "dtw_mt")].to_numpy(),
-                               "ci_high": h.loc[keep, ("ci_high", "dtw_mt")].to_numpy(),
-                               "accuracy": h.loc[keep, ("mean", "accuracy")].to_numpy()})
-        return scores, "Cross-validated (5 grouped folds, fair protocol, test pairs; the packaged model itself" \
-                       " was trained once on the pipeline's split with the same recipe).", row
+        scores = pd.DataFrame(
+            {
+                "method": keep,
+                "dtw_mt": h.loc[keep, ("mean", "dtw_mt")].to_numpy(),
+                "ci_low": h.loc[keep, ("ci_low", "dtw_mt")].to_numpy(),
+                "ci_high": h.loc[keep, ("ci_high", "dtw_mt")].to_numpy(),
+                "accuracy": h.loc[keep, ("mean", "accuracy")].to_numpy(),
+            }
+        )
+        return (
+            scores,
+            "Cross-validated (5 grouped folds, fair protocol, test pairs; the packaged model itself"
+            " was trained once on the pipeline's split with the same recipe).",
+            row,
+        )
     t = read_csv(reports / "tables" / "decoder" / "table_5_3.csv", stage="train_decoder")
-    scores = pd.DataFrame({"method": t["model"].map(lambda m: m if m in CARD_BASELINES else f"rnn_mdn_{m}"),
-                           "dtw_mt": t["dtw_mt"], "ci_low": t["dtw_mt_ci_low"], "ci_high": t["dtw_mt_ci_high"],
-                           "accuracy": t["accuracy"]})
-    return scores, "The synthesis evaluation of train_decoder (thesis Table 5-3, the pipeline's test split," \
-                   " the thesis's decoding; the packaged decoding is not scored there).", f"rnn_mdn_{variant}"
+    scores = pd.DataFrame(
+        {
+            "method": t["model"].map(lambda m: m if m in CARD_BASELINES else f"rnn_mdn_{m}"),
+            "dtw_mt": t["dtw_mt"],
+            "ci_low": t["dtw_mt_ci_low"],
+            "ci_high": t["dtw_mt_ci_high"],
+            "accuracy": t["accuracy"],
+        }
+    )
+    return (
+        scores,
+        "The synthesis evaluation of train_decoder (thesis Table 5-3, the pipeline's test split,"
+        " the thesis's decoding; the packaged decoding is not scored there).",
+        f"rnn_mdn_{variant}",
+    )
 
 
 def decoding_name(c: Config) -> str | None:
@@ -91,8 +135,7 @@ def example_query(ds: ProcessedDataset, bundle: ModelBundle, raw: Path) -> Query
     return Query(ds.pc_grid[j].astype(np.float32), ds.bow[j].astype(np.float32))
 
 
-def log_and_register(bundle_dir: Path, example: pd.DataFrame, *, uri: str, run_id: str, name: str,
-                     tags: dict) -> dict:
+def log_and_register(bundle_dir: Path, example: pd.DataFrame, *, uri: str, run_id: str, name: str, tags: dict) -> dict:
     """Log the bundle as the run's ``model`` (pyfunc from code, with the package's code, signature,
     input example and the model card among its artifacts) and register it as a new version of ``name``."""
     import mlflow
@@ -106,27 +149,52 @@ def log_and_register(bundle_dir: Path, example: pd.DataFrame, *, uri: str, run_i
         code = Path(tmp) / "trajsynth"  # the package's source without bytecode and numba caches
         shutil.copytree(ROOT / "src" / "trajsynth", code, ignore=shutil.ignore_patterns("__pycache__", "*.pyc"))
         info = mlflow.pyfunc.log_model(
-            name="model", python_model=str(code / "generation" / "mlflow_model.py"),
+            name="model",
+            python_model=str(code / "generation" / "mlflow_model.py"),
             artifacts={"bundle": str(bundle_dir), "model_card": str(bundle_dir / "MODEL_CARD.md")},
-            code_paths=[str(code)], signature=signature(), input_example=example,
-            pip_requirements=_requirements(), registered_model_name=name)
+            code_paths=[str(code)],
+            signature=signature(),
+            input_example=example,
+            pip_requirements=_requirements(),
+            registered_model_name=name,
+        )
         mlflow.log_artifact(str(bundle_dir / "MODEL_CARD.md"))  # also on the run's page in the UI
     client = mlflow.MlflowClient(uri, uri)
     version = str(info.registered_model_version)
     client.set_registered_model_tag(name, "project", "trajsynth")
     for k, v in tags.items():  # the data source and commit per version: one name holds both pipelines' models
         client.set_model_version_tag(name, version, k, str(v))
-    client.update_model_version(name, version, description=f"trajsynth on {tags.get('data_source')} data,"
-                                                          f" run {run_id}; see MODEL_CARD.md")
-    return {"name": name, "version": version, "model_uri": f"models:/{name}/{version}",
-            "run_uri": f"runs:/{run_id}/model", "run_id": run_id, **tags}
+    client.update_model_version(
+        name, version, description=f"trajsynth on {tags.get('data_source')} data, run {run_id}; see MODEL_CARD.md"
+    )
+    return {
+        "name": name,
+        "version": version,
+        "model_uri": f"models:/{name}/{version}",
+        "run_uri": f"runs:/{run_id}/model",
+        "run_id": run_id,
+        **tags,
+    }
 
 
 def _requirements() -> list[str]:
     from importlib.metadata import version
 
-    return [f"{p}=={version(p)}" for p in ("torch", "mlflow", "numpy", "scipy", "pandas", "numba", "scikit-learn",
-                                            "matplotlib", "plotly", "pyyaml")]
+    return [
+        f"{p}=={version(p)}"
+        for p in (
+            "torch",
+            "mlflow",
+            "numpy",
+            "scipy",
+            "pandas",
+            "numba",
+            "scikit-learn",
+            "matplotlib",
+            "plotly",
+            "pyyaml",
+        )
+    ]
 
 
 def run_package(c: Config, run: StageRunContext) -> dict:
@@ -142,16 +210,26 @@ def run_package(c: Config, run: StageRunContext) -> dict:
 
     ds = ProcessedDataset.load(c.paths.processed)
     commit = git_commit(c.paths.root)
-    bundle = build_bundle(c, ds, models=Path(c.paths.models), data_hash=run.data_hash,
-                          config_yaml=OmegaConf.to_yaml(run.raw_cfg, resolve=True))
+    bundle = build_bundle(
+        c,
+        ds,
+        models=Path(c.paths.models),
+        data_hash=run.data_hash,
+        config_yaml=OmegaConf.to_yaml(run.raw_cfg, resolve=True),
+    )
     reports = Path(c.paths.reports)
     scores, scores_from, row = card_scores(reports, c.package.variant, decoding_name(c))
     card = model_card(bundle, scores, scores_from=scores_from, row=row, commit=commit)
     bundle.save(c.paths.bundle, card)
     write_text(reports / "model_card.md", card)
     example = input_example(bundle, example_query(ds, bundle, Path(c.paths.raw)))
-    registered = log_and_register(Path(c.paths.bundle), example, uri=run.uri, run_id=run.run_id,
-                                  name=c.package.registered_name,
-                                  tags={"data_source": c.data.source, "git_commit": commit})
+    registered = log_and_register(
+        Path(c.paths.bundle),
+        example,
+        uri=run.uri,
+        run_id=run.run_id,
+        name=c.package.registered_name,
+        tags={"data_source": c.data.source, "git_commit": commit},
+    )
     write_json(reports / "registered_model.json", registered)
     return registered

@@ -36,16 +36,29 @@ def tsne_map(ctx: Contexts, ds: ProcessedDataset, seed: int, n_examples: int = 5
 
     emb = ctx.pair_embedding.astype(np.float64)
     perplexity = float(min(5.0, max(1.0, len(emb) - 1.0)))  # t-SNE needs perplexity < n
-    xy = TSNE(n_components=2, perplexity=perplexity, learning_rate=10.0, init="pca", random_state=seed).fit_transform(emb)
+    xy = TSNE(n_components=2, perplexity=perplexity, learning_rate=10.0, init="pca", random_state=seed).fit_transform(
+        emb
+    )
     families = ctx.pairs["family"].to_numpy()
     colour_by = "family" if (families != "").any() else "dominant_gripper"
     labels = families if colour_by == "family" else dominant_gripper(ds)
     k = int(min(max(2, len(set(labels) - {""})), len(emb)))
     clusters = KMeans(n_clusters=k, n_init=10, random_state=seed).fit_predict(xy)
-    table = pd.DataFrame({"pair_id": ctx.pairs["pair_id"], "x": xy[:, 0], "y": xy[:, 1], "label": labels,
-                          "cluster": clusters, "split": ctx.pairs["split"], "instruction": ctx.pairs["instruction"]})
-    listing = {int(cl): [s for s in table.loc[table.cluster == cl, "instruction"] if s][:n_examples]
-               for cl in sorted(set(clusters))}
+    table = pd.DataFrame(
+        {
+            "pair_id": ctx.pairs["pair_id"],
+            "x": xy[:, 0],
+            "y": xy[:, 1],
+            "label": labels,
+            "cluster": clusters,
+            "split": ctx.pairs["split"],
+            "instruction": ctx.pairs["instruction"],
+        }
+    )
+    listing = {
+        int(cl): [s for s in table.loc[table.cluster == cl, "instruction"] if s][:n_examples]
+        for cl in sorted(set(clusters))
+    }
     return table, {"colour_by": colour_by, "clusters": listing, "perplexity": perplexity}
 
 

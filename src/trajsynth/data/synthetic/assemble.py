@@ -19,7 +19,7 @@ N_FOLDS = 5
 
 
 def object_ids(n_objects: int) -> list[str]:
-    """"obj001", "obj002", ..., skipping the numbers the real dataset lacks (obj028, ...)."""
+    """ "obj001", "obj002", ..., skipping the numbers the real dataset lacks (obj028, ...)."""
     ids, number = [], 0
     while len(ids) < n_objects:
         number += 1
@@ -59,8 +59,11 @@ def _plan_objects(rng, n_objects: int, n_parts: int) -> list[tuple[ObjectKind, l
         best = max(range(len(FAMILIES)), key=priority.__getitem__)
         first = FAMILIES[best] if owed[FAMILIES[best]] > 0 else None
         # An object with several parts is of a kind with several families (no 4-trigger glue gun).
-        kinds = [i for i, k in enumerate(VOCABULARY.kinds)
-                 if (first is None or first in k.families) and (n == 1 or len(k.families) > 1)]
+        kinds = [
+            i
+            for i, k in enumerate(VOCABULARY.kinds)
+            if (first is None or first in k.families) and (n == 1 or len(k.families) > 1)
+        ]
         # Kinds used less so far are likelier: a dataset covers many kinds of objects.
         w = 1.0 / (1.0 + uses[kinds])
         kind_index = kinds[int(rng.choice(len(kinds), p=w / w.sum()))]
@@ -75,7 +78,6 @@ def _plan_objects(rng, n_objects: int, n_parts: int) -> list[tuple[ObjectKind, l
             owed[f] -= 1
         plans.append((kind, fams))
     return plans
-
 
 
 def _demos_per_pair(rng, n_pairs: int, n_demos: int) -> np.ndarray:
@@ -175,10 +177,15 @@ def generate_synthetic(
             clouds.append(PartCloud(object_id, part_id, points))
             # Each outlet, button or lever may serve its own drink; the first part names the object's.
             part_thing = thing if j == 0 else kind.things[int(rng.integers(len(kind.things)))]
-            slots = {"thing": part_thing, "colour": colour, "position": positions[family].pop(0),
-                     "object": kind.noun, "vessel": VOCABULARY.vessels[int(rng.integers(len(VOCABULARY.vessels)))],
-                     "outlet": VOCABULARY.outlets[int(rng.integers(len(VOCABULARY.outlets)))],
-                     "count": VOCABULARY.counts[int(rng.integers(len(VOCABULARY.counts)))]}
+            slots = {
+                "thing": part_thing,
+                "colour": colour,
+                "position": positions[family].pop(0),
+                "object": kind.noun,
+                "vessel": VOCABULARY.vessels[int(rng.integers(len(VOCABULARY.vessels)))],
+                "outlet": VOCABULARY.outlets[int(rng.integers(len(VOCABULARY.outlets)))],
+                "count": VOCABULARY.counts[int(rng.integers(len(VOCABULARY.counts)))],
+            }
             extra = {"pose": pose, "push": bool(push and family == "pull_lever")}
             part_info.append((object_id, part_id, family, anchors, kind, slots, extra))
 
@@ -223,10 +230,26 @@ def generate_synthetic(
         if kind_of_sloppy == "no_retreat" and pair.family == "hold_below":
             kind_of_sloppy = "noisy"  # a hold has no retreat to miss
         n_wp = int(np.clip(round(demo_rng.normal(style.mean_waypoints, 1.5)), min_waypoints, max_waypoints))
-        waypoints = make_demonstration(demo_rng, pair.family, pair_anchors[k], tasks[k], style, n_wp, max_waypoints,
-                                       kind_of_sloppy, pose=pair_pose[k])
-        demos.append(Demonstration(
-            uuid=_unique_hex(rng, taken), object_id=pair.object_id, part_id=pair.part_id, step=pair.step,
-            waypoints=waypoints, user=user_names[user_of_demo[d]], family=pair.family,
-        ))
+        waypoints = make_demonstration(
+            demo_rng,
+            pair.family,
+            pair_anchors[k],
+            tasks[k],
+            style,
+            n_wp,
+            max_waypoints,
+            kind_of_sloppy,
+            pose=pair_pose[k],
+        )
+        demos.append(
+            Demonstration(
+                uuid=_unique_hex(rng, taken),
+                object_id=pair.object_id,
+                part_id=pair.part_id,
+                step=pair.step,
+                waypoints=waypoints,
+                user=user_names[user_of_demo[d]],
+                family=pair.family,
+            )
+        )
     return RawDataset(clouds=clouds, pairs=pairs, demos=demos, folds=folds)

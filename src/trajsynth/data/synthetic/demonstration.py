@@ -118,4 +118,3 @@ def make_demonstration(
     pos = np.clip(pos, -POSITION_LIMIT, POSITION_LIMIT)
     grip = np.stack([gripper_one_hot(s) for s in status])
     return np.concatenate([grip, pos, _sign_continuous(quat)], axis=1)
-

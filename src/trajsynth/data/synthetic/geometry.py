@@ -71,10 +71,12 @@ def _nozzle(rng, n):
     h, r_tip, r_top = rng.uniform(0.03, 0.06), rng.uniform(0.004, 0.009), rng.uniform(0.011, 0.018)
     plate = rng.uniform([0.06, 0.05], [0.10, 0.08])
     k = _split(rng, n, [0.55, 0.45])
-    pts = np.concatenate([
-        _frustum(rng, k[0], r_tip, r_top, h, 2, [0.0, 0.0, h / 2]),
-        _rectangle(rng, k[1], plate[0], plate[1], 2, [0.0, 0.01, h]),
-    ])
+    pts = np.concatenate(
+        [
+            _frustum(rng, k[0], r_tip, r_top, h, 2, [0.0, 0.0, h / 2]),
+            _rectangle(rng, k[1], plate[0], plate[1], 2, [0.0, 0.01, h]),
+        ]
+    )
     return pts, {"target": np.zeros(3)}
 
 
@@ -86,11 +88,13 @@ def _button(rng, n):
     # The panel around the button, not behind it: draw plenty, keep those outside the rim.
     panel_pts = _rectangle(rng, 4 * k[2] + 8, panel, panel, 1, np.zeros(3))
     panel_pts = panel_pts[np.hypot(panel_pts[:, 0], panel_pts[:, 2]) > 1.1 * r][: k[2]]
-    pts = np.concatenate([
-        _disc(rng, k[0] + k[2] - len(panel_pts), r, 1, [0.0, -depth, 0.0]),
-        _frustum(rng, k[1], r, r, depth, 1, [0.0, -depth / 2, 0.0]),
-        panel_pts,
-    ])
+    pts = np.concatenate(
+        [
+            _disc(rng, k[0] + k[2] - len(panel_pts), r, 1, [0.0, -depth, 0.0]),
+            _frustum(rng, k[1], r, r, depth, 1, [0.0, -depth / 2, 0.0]),
+            panel_pts,
+        ]
+    )
     return pts, {"target": np.array([0.0, -depth, 0.0])}
 
 
@@ -112,11 +116,13 @@ def _knob(rng, n):
     r, depth = rng.uniform(0.015, 0.03), rng.uniform(0.018, 0.035)
     k = _split(rng, n, [0.45, 0.30, 0.25])
     ridge = [2 * r * 0.9, 0.012, 0.008] if rng.random() < 0.5 else [0.008, 0.012, 2 * r * 0.9]
-    pts = np.concatenate([
-        _frustum(rng, k[0], r, r, depth, 1, [0.0, -depth / 2, 0.0]),
-        _disc(rng, k[1], r, 1, [0.0, -depth, 0.0]),
-        _box(rng, k[2], ridge, [0.0, -depth - 0.006, 0.0]),
-    ])
+    pts = np.concatenate(
+        [
+            _frustum(rng, k[0], r, r, depth, 1, [0.0, -depth / 2, 0.0]),
+            _disc(rng, k[1], r, 1, [0.0, -depth, 0.0]),
+            _box(rng, k[2], ridge, [0.0, -depth - 0.006, 0.0]),
+        ]
+    )
     return pts, {"target": np.array([0.0, -depth, 0.0])}
 
 
@@ -138,11 +144,13 @@ def _door_handle(rng, n):
     foot = np.where(rng.random(k[2]) < 0.5, -0.4, 0.4) * length
     standoffs = _frustum(rng, k[2], 0.006, 0.006, gap, 1, [0.0, -gap / 2, 0.0])
     standoffs[:, 0] += foot
-    pts = np.concatenate([
-        _rectangle(rng, k[0], panel[0], panel[1], 1, [0.0, 0.0, 0.0]),
-        _frustum(rng, k[1], radius, radius, length, 0, [0.0, -gap, 0.0]),
-        standoffs,
-    ])
+    pts = np.concatenate(
+        [
+            _rectangle(rng, k[0], panel[0], panel[1], 1, [0.0, 0.0, 0.0]),
+            _frustum(rng, k[1], radius, radius, length, 0, [0.0, -gap, 0.0]),
+            standoffs,
+        ]
+    )
     hinge_side = rng.choice([-1.0, 1.0])  # the door swings about a vertical edge of the panel
     hinge = np.array([hinge_side * panel[0] / 2, 0.0, 0.0])
     return pts, {"target": np.array([0.0, -gap, 0.0]), "hinge": hinge}
@@ -189,4 +197,3 @@ def make_part_cloud(rng: np.random.Generator, family: str, n_points: int, colour
     anchors = {name: p - centre for name, p in anchors.items()}
     rgb = np.clip(np.array(VOCABULARY.colours[colour]) + rng.normal(0.0, 12.0, (n_points, 3)), 0, 255).round()
     return np.concatenate([xyz, rgb], axis=1), anchors
-

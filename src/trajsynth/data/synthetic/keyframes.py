@@ -37,9 +37,13 @@ def _hold_below_keys(rng, style, anchors, task):
     # How far below the nozzle is this user's habit (approach_height), but always below it.
     depth = np.clip(rng.uniform(0.05, 0.09) - style.approach_height, 0.035, 0.15)
     end = tip + np.array([rng.normal(0, 0.005), -rng.uniform(0.02, 0.04), -depth])
-    start = end + np.array([style.start[0] + rng.normal(0, 0.03),
-                            -(style.start[1] * style.scale + rng.uniform(0.0, 0.06)),
-                            style.start[2] - rng.uniform(0.0, 0.04)])
+    start = end + np.array(
+        [
+            style.start[0] + rng.normal(0, 0.03),
+            -(style.start[1] * style.scale + rng.uniform(0.0, 0.06)),
+            style.start[2] - rng.uniform(0.0, 0.04),
+        ]
+    )
     # One smooth quadratic Bezier: forward first, rising under the nozzle at the end.
     ctrl = np.array([end[0] + rng.normal(0, 0.02), start[1] + 0.7 * (end[1] - start[1]), start[2]])
     end_rot = style.base_rotation * _small_rotation(rng, 0.08)
@@ -103,11 +107,15 @@ def _pull_lever_keys(rng, style, anchors, task):
         above = top + np.array([0.0, -rng.uniform(0.0, 0.02), rng.uniform(0.03, 0.06) + abs(style.approach_height)])
         # The tip (y < pivot) goes down: a positive rotation about +x.
         arc = _arc_keys(rng, pivot, [1.0, 0.0, 0.0], top, rot, angle, 3, "close")
-        away = arc[-1].pos + np.array([rng.normal(0, 0.01), -rng.uniform(0.04, 0.08) * style.retreat,
-                                       rng.uniform(0.02, 0.05)])
-        return (_start_keys(rng, style, above, rot, "close")
-                + [Keyframe(above, rot, "close"), Keyframe(top, rot, "close")]
-                + arc + [Keyframe(away, arc[-1].rot, "close", retreat=True)])
+        away = arc[-1].pos + np.array(
+            [rng.normal(0, 0.01), -rng.uniform(0.04, 0.08) * style.retreat, rng.uniform(0.02, 0.05)]
+        )
+        return (
+            _start_keys(rng, style, above, rot, "close")
+            + [Keyframe(above, rot, "close"), Keyframe(top, rot, "close")]
+            + arc
+            + [Keyframe(away, arc[-1].rot, "close", retreat=True)]
+        )
     # The tip (y < pivot) goes down: a positive rotation about +x.
     arc = _arc_keys(rng, pivot, [1.0, 0.0, 0.0], grip, rot, angle, 3, "close")
     return _grasp_keys(rng, style, grip, rot) + arc[:-1] + _release_keys(rng, style, arc[-1])
@@ -130,8 +138,10 @@ def _squeeze_trigger_keys(rng, style, anchors, task):
     for _ in range(task["squeezes"]):
         depth = rng.uniform(0.01, 0.02) * style.scale
         squeeze = Rotation.from_rotvec([rng.uniform(0.05, 0.15), 0.0, 0.0]) * rot
-        keys += [Keyframe(grip + [0.0, depth, -0.003], squeeze, "close"),
-                 Keyframe(grip + rng.normal(0, 0.002, 3), rot, "close")]
+        keys += [
+            Keyframe(grip + [0.0, depth, -0.003], squeeze, "close"),
+            Keyframe(grip + rng.normal(0, 0.002, 3), rot, "close"),
+        ]
     return keys[:-1] + _release_keys(rng, style, keys[-1])
 
 

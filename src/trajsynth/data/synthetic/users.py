@@ -47,7 +47,8 @@ def make_user(rng: np.random.Generator, spread: float = 1.0) -> UserStyle:
         scale=float(max(0.3, 1.0 + s * 0.25 * scale)),
         start=np.array([s * 0.05 * start[0], max(0.02, 0.08 + s * 0.025 * start[1]), s * 0.05 * start[2]]),
         base_rotation=Rotation.from_euler(
-            "ZYX", [_TYPICAL_YAW_DEG + s * 20.0 * yaw, s * 12.0 * pitch, s * 12.0 * roll], degrees=True),
+            "ZYX", [_TYPICAL_YAW_DEG + s * 20.0 * yaw, s * 12.0 * pitch, s * 12.0 * roll], degrees=True
+        ),
         mean_waypoints=float(3 + 11 * np.clip(_TYPICAL_WAYPOINT_SHARE + s * (share - _TYPICAL_WAYPOINT_SHARE), 0, 1)),
         noise_pos=float(noise_pos),
         noise_rot=float(np.deg2rad(noise_rot)),
@@ -56,4 +57,3 @@ def make_user(rng: np.random.Generator, spread: float = 1.0) -> UserStyle:
         close_lead=float(min(0.9, s * 0.35 * lead)),
         retreat=float(max(0.2, 1.0 + s * 0.5 * retreat)),
     )
-

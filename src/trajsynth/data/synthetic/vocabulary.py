@@ -58,12 +58,16 @@ def _kind(where: str, entry) -> ObjectKind:
     noun, families, purposes = entry["noun"], entry["families"], entry["purposes"]
     if not (isinstance(noun, str) and noun):
         raise ValueError(f"{where}.noun: expected a word, got {noun!r}")
-    if not (isinstance(families, dict) and families and all(
-            f in FAMILIES and isinstance(w, int) and w > 0 for f, w in families.items())):
+    if not (
+        isinstance(families, dict)
+        and families
+        and all(f in FAMILIES and isinstance(w, int) and w > 0 for f, w in families.items())
+    ):
         raise ValueError(f"{where}.families: expected family -> positive integer weight, got {families!r}")
     if not (isinstance(purposes, dict) and set(purposes) <= set(families)):
-        raise ValueError(f"{where}.purposes: expected phrases for families of this kind {list(families)}, "
-                         f"got {purposes!r}")
+        raise ValueError(
+            f"{where}.purposes: expected phrases for families of this kind {list(families)}, got {purposes!r}"
+        )
     return ObjectKind(
         noun=noun,
         families=dict(families),
@@ -76,23 +80,47 @@ def load_vocabulary(path) -> Vocabulary:
     """The vocabulary in the YAML file ``path`` (a path or an importlib.resources file);
     ValueError naming the file and the entry when it is malformed."""
     data = yaml.safe_load(path.read_text(encoding="utf-8"))
-    expected = ("colours", "object_kinds", "templates", "second_step_templates", "generic_purposes",
-                "vague_templates", "part_words", "vessels", "outlets", "counts", "positions_by_count", "ordinals")
+    expected = (
+        "colours",
+        "object_kinds",
+        "templates",
+        "second_step_templates",
+        "generic_purposes",
+        "vague_templates",
+        "part_words",
+        "vessels",
+        "outlets",
+        "counts",
+        "positions_by_count",
+        "ordinals",
+    )
     if not isinstance(data, dict) or set(data) != set(expected):
         got = sorted(data) if isinstance(data, dict) else data
         raise ValueError(f"{path}: expected the keys {list(expected)}, got {got!r}")
     colours = data["colours"]
-    if not (isinstance(colours, dict) and colours and all(
+    if not (
+        isinstance(colours, dict)
+        and colours
+        and all(
             isinstance(rgb, list) and len(rgb) == 3 and all(isinstance(c, int) and 0 <= c <= 255 for c in rgb)
-            for rgb in colours.values())):
+            for rgb in colours.values()
+        )
+    ):
         raise ValueError(f"{path}: colours: expected name -> [r, g, b] in 0..255, got {colours!r}")
     kinds = data["object_kinds"]
     if not (isinstance(kinds, list) and kinds):
         raise ValueError(f"{path}: object_kinds: expected a non-empty list, got {kinds!r}")
     positions = data["positions_by_count"]
-    if not (isinstance(positions, dict) and all(
-            isinstance(n, int) and isinstance(options, list) and options
-            and all(isinstance(o, list) and len(o) == n for o in options) for n, options in positions.items())):
+    if not (
+        isinstance(positions, dict)
+        and all(
+            isinstance(n, int)
+            and isinstance(options, list)
+            and options
+            and all(isinstance(o, list) and len(o) == n for o in options)
+            for n, options in positions.items()
+        )
+    ):
         raise ValueError(f"{path}: positions_by_count: expected count -> lists of that many words, got {positions!r}")
     return Vocabulary(
         colours={name: tuple(rgb) for name, rgb in colours.items()},
@@ -105,8 +133,10 @@ def load_vocabulary(path) -> Vocabulary:
         vessels=_phrases(f"{path}: vessels", data["vessels"]),
         outlets=_phrases(f"{path}: outlets", data["outlets"]),
         counts=_phrases(f"{path}: counts", data["counts"]),
-        positions_by_count={n: tuple(_phrases(f"{path}: positions_by_count.{n}", o) for o in options)
-                            for n, options in positions.items()},
+        positions_by_count={
+            n: tuple(_phrases(f"{path}: positions_by_count.{n}", o) for o in options)
+            for n, options in positions.items()
+        },
         ordinals=_phrases(f"{path}: ordinals", data["ordinals"]),
     )
 
