@@ -14,7 +14,7 @@ log = logging.getLogger(__name__)
 
 @hydra.main(config_path="../conf", config_name="tsne", version_base="1.3")
 def main(cfg: DictConfig) -> float:
-    with run_stage(cfg, inputs=[cfg.paths.contexts]) as (c, run):
+    with run_stage(cfg, inputs=[cfg.paths.processed, cfg.paths.contexts]) as (c, run):
         from trajsynth.workflows.tsne import run_tsne
 
         out = run_tsne(c, run)

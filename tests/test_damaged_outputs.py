@@ -21,6 +21,7 @@ from trajsynth.io import read_csv, read_json, writer_of
 from trajsynth.paths import ROOT
 from trajsynth.training.checkpoint import load_checkpoint, save_checkpoint
 from trajsynth.workflows.decoder import load_model
+from trajsynth.workflows.dtw import DTW_FILE, demonstrations_key, load_dtw_matrix
 from trajsynth.workflows.encoder import load_encoder
 
 from .helpers.project import seed_store
@@ -92,6 +93,20 @@ def test_truncated_contexts_name_export_contexts(tmp_path, name):
     Contexts(table, table).save(tmp_path / "contexts")
     truncate(tmp_path / "contexts" / name, 0.5)
     one_line_error(lambda: Contexts.load(tmp_path / "contexts"), tmp_path / "contexts" / name, "export_contexts")
+
+
+def test_a_truncated_missing_or_stale_dtw_matrix_names_dtw_matrix(tmp_path):
+    traj15 = tiny_processed().traj15
+    path = tmp_path / "dtw" / DTW_FILE
+    path.parent.mkdir()
+    save_npz(path, {"dtw": np.zeros((3, 3)), "key": np.array(demonstrations_key(traj15))})
+    assert load_dtw_matrix(path, traj15).shape == (3, 3)  # intact and of these demonstrations, it loads
+    stale = one_line_error(lambda: load_dtw_matrix(path, traj15[:2]), path, "dtw_matrix")
+    assert "other demonstrations" in stale
+    truncate(path, 0.5)
+    one_line_error(lambda: load_dtw_matrix(path, traj15), path, "dtw_matrix")
+    path.unlink()
+    one_line_error(lambda: load_dtw_matrix(path, traj15), path, "dtw_matrix", kind=MissingStageOutputError)
 
 
 @pytest.mark.parametrize("load, stage", [(load_encoder, "train_encoder"), (load_model, "train_decoder")])

@@ -142,7 +142,7 @@ def test_gradients_reach_both_networks():
     data, dtw = toy_dataset()
     torch.manual_seed(0)
     model = DMEEncoder(small_config(data))
-    c = build_constraints(dtw, data.demo_pair, data.train_demos, data.train_pairs)
+    c = build_constraints(dtw, data.demo_pair, data.train_demos, data.train_pairs, t_s=8.0, t_d=10.0)
     pos = torch.as_tensor(c.positives)
     pc = torch.as_tensor(data.pc_grid[c.pair_idx])
     bow = torch.as_tensor(data.bow[c.pair_idx])
@@ -155,6 +155,8 @@ def test_gradients_reach_both_networks():
         cols,
         torch.as_tensor(c.dissimilar),
         torch.as_tensor(c.delta),
+        negatives="all",
+        margin_scale=0.2,
     )
     assert loss > 0  # an untrained model violates the margins of 14+
     loss.backward()
@@ -191,7 +193,7 @@ def test_optimal_demo_and_thresholds():
     assert optimal_demos(dtw, demo_pair, np.array([2]), demo_idx=np.array([0, 1])).tolist() == [-1]
 
     # columns: demos 0-3 only, so pair 2 has no demonstration in this split
-    c = build_constraints(dtw, demo_pair, demo_idx=np.arange(4), pair_idx=np.array([0, 1, 2]))
+    c = build_constraints(dtw, demo_pair, demo_idx=np.arange(4), pair_idx=np.array([0, 1, 2]), t_s=8.0, t_d=10.0)
     assert c.optimal.tolist() == [1, 3, -1]
     # pair 0, optimal demo 1: row [2, 0, 3, 10]: similar < 8, dissimilar > 10 (10 is neither)
     assert c.similar[0].tolist() == [True, True, True, False]
@@ -206,7 +208,7 @@ def test_optimal_demo_and_thresholds():
     assert c.n_triples == 2
     np.testing.assert_array_equal(c.delta, dtw[:4, :4].astype(np.float32))
 
-    c = build_constraints(dtw, demo_pair, demo_idx=np.arange(6), pair_idx=np.array([2]))
+    c = build_constraints(dtw, demo_pair, demo_idx=np.arange(6), pair_idx=np.array([2]), t_s=8.0, t_d=10.0)
     assert c.optimal.tolist() == [4]  # demos 4 and 5 tie on spread; the lower index wins
     assert c.similar[0].tolist() == [False, False, False, False, True, True]  # dtw[4] = [8, 10.01, 9, 12, 0, 1]
     assert c.dissimilar[0].tolist() == [False, True, False, True, False, False]
@@ -215,11 +217,11 @@ def test_optimal_demo_and_thresholds():
 def test_build_constraints_refuses_bad_input():
     dtw = np.zeros((3, 3))
     with pytest.raises(ValueError, match=r"\(3, 3\)"):
-        build_constraints(np.zeros((3, 4)), np.zeros(3, int), np.arange(3), np.arange(1))
+        build_constraints(np.zeros((3, 4)), np.zeros(3, int), np.arange(3), np.arange(1), t_s=8.0, t_d=10.0)
     bad = dtw.copy()
     bad[1, 2] = np.nan
     with pytest.raises(ValueError, match=r"dtw\[1, 2\]"):
-        build_constraints(bad, np.zeros(3, int), np.arange(3), np.arange(1))
+        build_constraints(bad, np.zeros(3, int), np.arange(3), np.arange(1), t_s=8.0, t_d=10.0)
 
 
 # --------------------------------------------------------------------------- the hinge (Eq. 4-3, 4-4)
@@ -237,16 +239,16 @@ def _hand_case(sim_similar: float):
 def test_hinge_is_zero_when_every_margin_holds_and_positive_otherwise():
     # margins needed: sim(0) >= 11 + 4 = 15 (demo 1) and sim(0) >= 20 + 1 = 21 (demo 2)
     for negatives in ("all", "most_violating"):
-        assert hinge_loss(*_hand_case(21.0), negatives=negatives).item() == 0.0
-        assert hinge_loss(*_hand_case(30.0), negatives=negatives).item() == 0.0
-        assert hinge_loss(*_hand_case(14.5), negatives=negatives).item() > 0
-    assert hinge_loss(*_hand_case(20.5), negatives="all").item() > 0
+        assert hinge_loss(*_hand_case(21.0), negatives=negatives, margin_scale=0.2).item() == 0.0
+        assert hinge_loss(*_hand_case(30.0), negatives=negatives, margin_scale=0.2).item() == 0.0
+        assert hinge_loss(*_hand_case(14.5), negatives=negatives, margin_scale=0.2).item() > 0
+    assert hinge_loss(*_hand_case(20.5), negatives="all", margin_scale=0.2).item() > 0
     # with alpha = 0.2 Equation 4-3 picks demo 1 (4 + 2.2 > 1 + 4), whose margin holds at
     # 20.5: the most violating demo is not the one with the largest hinge
-    assert hinge_loss(*_hand_case(20.5), negatives="most_violating").item() == 0.0
+    assert hinge_loss(*_hand_case(20.5), negatives="most_violating", margin_scale=0.2).item() == 0.0
     # "all": the mean over the dissimilar set; with sim 18: (0 + 3) / 2; with 10: (5 + 11) / 2
-    assert hinge_loss(*_hand_case(18.0), negatives="all").item() == pytest.approx(1.5)
-    assert hinge_loss(*_hand_case(10.0), negatives="all").item() == pytest.approx(8.0)
+    assert hinge_loss(*_hand_case(18.0), negatives="all", margin_scale=0.2).item() == pytest.approx(1.5)
+    assert hinge_loss(*_hand_case(10.0), negatives="all", margin_scale=0.2).item() == pytest.approx(8.0)
 
 
 def test_most_violating_follows_equation_4_3():
@@ -255,7 +257,7 @@ def test_most_violating_follows_equation_4_3():
     sims = pair_emb @ traj_emb.T
     assert most_violating(sims, delta[cols], dissimilar[rows], 0.2).tolist() == [1]
     assert hinge_loss(
-        pair_emb, traj_emb, rows, cols, dissimilar, delta, negatives="most_violating"
+        pair_emb, traj_emb, rows, cols, dissimilar, delta, negatives="most_violating", margin_scale=0.2
     ).item() == pytest.approx(11 + 4 - 10)
     # a larger loss scale makes the far demo 2 the most violating: 4 + 11 = 15 < 1 + 20 = 21
     assert most_violating(sims, delta[cols], dissimilar[rows], 1.0).tolist() == [2]
@@ -271,10 +273,25 @@ def test_hinge_batches_rows_independently_and_skips_pairs_without_dissimilar():
     pair_emb = pair_emb.repeat(3, 1)
     dissimilar = torch.tensor([[False, True, True], [False, False, False]])
     rows, cols = torch.tensor([0, 1, 0]), torch.tensor([0, 0, 0])
-    per = hinge_loss(pair_emb, traj_emb, rows, cols, dissimilar, delta, reduction="none")
+    per = hinge_loss(
+        pair_emb, traj_emb, rows, cols, dissimilar, delta, reduction="none", negatives="all", margin_scale=0.2
+    )
     assert per.tolist() == pytest.approx([8.0, 0.0, 8.0])
     # float 0/1 masks give the same as bool ones
-    assert torch.equal(per, hinge_loss(pair_emb, traj_emb, rows, cols, dissimilar.float(), delta, reduction="none"))
+    assert torch.equal(
+        per,
+        hinge_loss(
+            pair_emb,
+            traj_emb,
+            rows,
+            cols,
+            dissimilar.float(),
+            delta,
+            reduction="none",
+            negatives="all",
+            margin_scale=0.2,
+        ),
+    )
 
 
 def test_constraints_satisfied_counts_every_triple():
@@ -284,7 +301,7 @@ def test_constraints_satisfied_counts_every_triple():
     dtw = (a + a.T) / 2
     np.fill_diagonal(dtw, 0)
     demo_pair = rng.integers(0, P, D)
-    c = build_constraints(dtw, demo_pair, np.arange(D), np.arange(P))
+    c = build_constraints(dtw, demo_pair, np.arange(D), np.arange(P), t_s=8.0, t_d=10.0)
     pair_emb = torch.as_tensor(rng.normal(0, 3, (P, 4)))
     traj_emb = torch.as_tensor(rng.normal(0, 3, (D, 4)))
     sims = (pair_emb @ traj_emb.T).numpy()

@@ -106,16 +106,24 @@ def test_hinge_loss_hand_values_for_every_reduction(negatives, margin_scale, per
 
 def test_hinge_loss_defaults_are_all_negatives_and_alpha_0_2():
     case = hinge_case()
-    assert hinge_loss(*case).item() == (2.25 + 1.25) / 4  # negatives="all"
-    assert hinge_loss(*case, negatives="most_violating").item() == (1.5 + 1.0) / 4  # alpha = 0.2
+    assert hinge_loss(*case, negatives="all", margin_scale=0.2).item() == (2.25 + 1.25) / 4  # negatives="all"
+    assert hinge_loss(*case, negatives="most_violating", margin_scale=0.2).item() == (1.5 + 1.0) / 4  # alpha = 0.2
     # a float 0/1 dissimilar mask gives the same numbers as a bool one
     pair_emb, traj_emb, rows, cols, dissimilar, delta = case
     for negatives in ("all", "most_violating"):
         assert torch.equal(
             hinge_loss(
-                pair_emb, traj_emb, rows, cols, dissimilar.float(), delta, negatives=negatives, reduction="none"
+                pair_emb,
+                traj_emb,
+                rows,
+                cols,
+                dissimilar.float(),
+                delta,
+                negatives=negatives,
+                reduction="none",
+                margin_scale=0.2,
             ),
-            hinge_loss(*case, negatives=negatives, reduction="none"),
+            hinge_loss(*case, negatives=negatives, reduction="none", margin_scale=0.2),
         )
 
 
@@ -124,16 +132,22 @@ def test_hinge_loss_divides_by_the_number_of_dissimilar_demos():
     pair_emb, traj_emb, _, _, _, delta = hinge_case()
     a = (pair_emb[:1], traj_emb, torch.tensor([0]), torch.tensor([0]))
     for mask, expected in (([False, False, True], 1.5), ([False, True, False], 3.0), ([False, True, True], 2.25)):
-        assert hinge_loss(*a, torch.tensor([mask]), delta, reduction="none").tolist() == [expected]
+        assert hinge_loss(
+            *a, torch.tensor([mask]), delta, reduction="none", negatives="all", margin_scale=0.2
+        ).tolist() == [expected]
     # "most_violating" with one dissimilar demo takes that one; with both, d2 (alpha 0.2)
     for mask, expected in (([False, False, True], 1.5), ([False, True, False], 3.0), ([False, True, True], 1.5)):
-        assert hinge_loss(*a, torch.tensor([mask]), delta, negatives="most_violating", reduction="none").tolist() == [
-            expected
-        ]
+        assert hinge_loss(
+            *a, torch.tensor([mask]), delta, negatives="most_violating", reduction="none", margin_scale=0.2
+        ).tolist() == [expected]
     # a pair without any dissimilar demo: 0, not 0 / 0
-    out = hinge_loss(*a, torch.tensor([[False, False, False]]), delta, reduction="none")
+    out = hinge_loss(
+        *a, torch.tensor([[False, False, False]]), delta, reduction="none", negatives="all", margin_scale=0.2
+    )
     assert out.tolist() == [0.0]
-    out = hinge_loss(*a, torch.tensor([[False, False, False]]), delta, negatives="most_violating", reduction="none")
+    out = hinge_loss(
+        *a, torch.tensor([[False, False, False]]), delta, negatives="most_violating", reduction="none", margin_scale=0.2
+    )
     assert out.tolist() == [0.0]
 
 
@@ -142,12 +156,21 @@ def test_hinge_loss_gradient_is_the_mean_of_the_active_hinges():
     # = ((d1 - d0) + (d2 - d0)) / 2 = ((-1, 1) + (0, 1)) / 2 = (-0.5, 1)
     pair_emb, traj_emb, _, _, dissimilar, delta = hinge_case()
     emb = pair_emb[:1].clone().requires_grad_(True)
-    hinge_loss(emb, traj_emb, torch.tensor([0]), torch.tensor([0]), dissimilar, delta).backward()
+    hinge_loss(
+        emb, traj_emb, torch.tensor([0]), torch.tensor([0]), dissimilar, delta, negatives="all", margin_scale=0.2
+    ).backward()
     assert emb.grad.tolist() == [[-0.5, 1.0]]
     # "most_violating" at alpha 0.2 picks d2 only: gradient d2 - d0 = (0, 1)
     emb.grad = None
     hinge_loss(
-        emb, traj_emb, torch.tensor([0]), torch.tensor([0]), dissimilar, delta, negatives="most_violating"
+        emb,
+        traj_emb,
+        torch.tensor([0]),
+        torch.tensor([0]),
+        dissimilar,
+        delta,
+        negatives="most_violating",
+        margin_scale=0.2,
     ).backward()
     assert emb.grad.tolist() == [[0.0, 1.0]]
 
@@ -159,7 +182,6 @@ def test_most_violating_hand_picks():
     # rows A, C, D (B has no dissimilar demo, its pick is arbitrary)
     picks = most_violating(sims, delta[cols], mask, 0.2)
     assert picks[[0, 2, 3]].tolist() == [2, 2, 2]
-    assert most_violating(sims, delta[cols], mask).tolist() == picks.tolist()  # alpha defaults to 0.2
     assert most_violating(sims, delta[cols], mask, 1.0)[[0, 2, 3]].tolist() == [1, 1, 2]
     # with alpha = 0 the plain largest similarity among the dissimilar demos: d2 (3 > 1)
     assert most_violating(sims, delta[cols], mask, 0.0)[[0, 2, 3]].tolist() == [2, 2, 2]
@@ -169,7 +191,7 @@ def test_most_violating_hand_picks():
 
 def test_hinge_loss_refuses_an_unknown_reduction():
     with pytest.raises(ValueError, match="reduction"):
-        hinge_loss(*hinge_case(), reduction="max")
+        hinge_loss(*hinge_case(), reduction="max", negatives="all", margin_scale=0.2)
 
 
 # =========================================================================== _scan_split, Eq. 4-1 counts
@@ -374,7 +396,7 @@ def eval_split_case():
     dtw[6, :6] = dtw[:6, 6] = 9.0
     dtw[6, 7] = dtw[7, 6] = 0.5  # demo 6 is pair 2's optimal demo
     data = tiny_encoder_data(demo_pair, train_pairs=[0, 1, 2])
-    c = build_constraints(dtw, data.demo_pair, data.train_demos, data.train_pairs)
+    c = build_constraints(dtw, data.demo_pair, data.train_demos, data.train_pairs, t_s=8.0, t_d=10.0)
     return data, c
 
 
@@ -463,7 +485,7 @@ def test_train_encoder_logs_the_mean_hinge_of_both_splits():
             ("train", data.train_pairs, data.train_demos),
             ("test", data.test_pairs, data.test_demos),
         ):
-            c = build_constraints(dtw, data.demo_pair, demos, pairs)
+            c = build_constraints(dtw, data.demo_pair, demos, pairs, t_s=8.0, t_d=10.0)
             with torch.no_grad():
                 pair_emb = model.embed_pairs(
                     torch.as_tensor(data.pc_grid[c.pair_idx]), torch.as_tensor(data.bow[c.pair_idx])
@@ -804,8 +826,12 @@ def test_the_changed_data_cases_change_only_their_own_count():
         ("test", dtw_fewer_test_triples),
     ):
         d = make()
-        train = build_constraints(d, RESUME_DATA.demo_pair, RESUME_DATA.train_demos, RESUME_DATA.train_pairs)
-        test = build_constraints(d, RESUME_DATA.demo_pair, RESUME_DATA.test_demos, RESUME_DATA.test_pairs)
+        train = build_constraints(
+            d, RESUME_DATA.demo_pair, RESUME_DATA.train_demos, RESUME_DATA.train_pairs, t_s=8.0, t_d=10.0
+        )
+        test = build_constraints(
+            d, RESUME_DATA.demo_pair, RESUME_DATA.test_demos, RESUME_DATA.test_pairs, t_s=8.0, t_d=10.0
+        )
         counts[name] = (len(train.positives), train.n_triples, test.n_triples)
     assert counts == {"base": (6, 18, 18), "samples": (5, 15, 18), "train": (6, 15, 18), "test": (6, 18, 15)}
 

@@ -111,14 +111,14 @@ def reading(path: str | Path, stage: str | None, also: tuple[type[Exception], ..
     hold the file (the real pipeline's, or `package` for a bundle), else ``stage``."""
     path = Path(path)
     if not path.exists():
-        shown, rerun = _describe(path, stage)
+        shown, rerun = describe_output(path, stage)
         raise MissingStageOutputError(f"{shown} is missing: run {rerun}")
     try:
         yield path
     except DamagedStageOutputError:  # a ValueError too, from a reader nested in the block: it named its file
         raise
     except (*DECODE_ERRORS, *also) as e:
-        (shown, rerun), reason = _describe(path, stage), why(e)
+        (shown, rerun), reason = describe_output(path, stage), why(e)
         raise DamagedStageOutputError(f"{shown} is damaged ({reason}): rerun {rerun}", reason) from e
 
 
@@ -187,7 +187,7 @@ def writer_of(path: str | Path) -> tuple[Path, str, str] | None:
     return None
 
 
-def _describe(path: Path, stage: str | None) -> tuple[str, str]:
+def describe_output(path: Path, stage: str | None) -> tuple[str, str]:
     """(``path`` as `dvc repro` shows it: relative to its project, the stage to rerun)."""
     found = writer_of(path)
     if found is None:

@@ -2,10 +2,12 @@
 
 A stage script is a thin Hydra entry point::
 
-    @hydra.main(config_path="../conf", config_name="preprocess", version_base="1.3")
+    @hydra.main(config_path="../conf", config_name="train_encoder", version_base="1.3")
     def main(cfg):
-        with run_stage(cfg, inputs=[cfg.paths.raw]) as (c, run):
-            ...  # one library call, then run.log_metrics(...)
+        with run_stage(cfg, inputs=[cfg.paths.processed], use_torch=True) as (c, run):
+            metrics = run_train_encoder(c, run)  # the workflow: reads, writes, logs
+            log.info(...)
+        return metrics["nn/dtw_mt"]  # what a sweeper would optimise
 
 Errors the user can fix (:class:`TrajsynthError`) end the process with one line on stderr
 and exit status 2, before any work where they concern the config or the tracking store.

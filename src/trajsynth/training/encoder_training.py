@@ -153,8 +153,8 @@ def build_constraints(
     demo_pair: np.ndarray,
     demo_idx: np.ndarray,
     pair_idx: np.ndarray,
-    t_s: float = 8.0,
-    t_d: float = 10.0,
+    t_s: float,
+    t_d: float,
 ) -> Constraints:
     """Similar / dissimilar sets (Equation 4-2) of ``pair_idx`` among the demos ``demo_idx``.
 
@@ -193,7 +193,7 @@ def build_constraints(
 
 
 def most_violating(
-    sims: torch.Tensor, delta_rows: torch.Tensor, dissimilar: torch.Tensor, margin_scale: float = 0.2
+    sims: torch.Tensor, delta_rows: torch.Tensor, dissimilar: torch.Tensor, margin_scale: float
 ) -> torch.Tensor:
     """Equation 4-3: argmax over dissimilar tau of sim(pair, tau) + alpha * Delta(tau_j, tau).
 
@@ -213,8 +213,8 @@ def hinge_loss(
     dissimilar: torch.Tensor,
     delta: torch.Tensor,
     *,
-    negatives: str = "all",
-    margin_scale: float = 0.2,
+    negatives: str,
+    margin_scale: float,
     reduction: str = "mean",
 ) -> torch.Tensor:
     """The loss-augmented hinge of Equation 4-4 for B samples (pair i_b, similar demo j_b).

@@ -10,7 +10,6 @@ demonstrations refuses it instead of using distances between other trajectories.
 from __future__ import annotations
 
 import hashlib
-import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -18,8 +17,8 @@ import numpy as np
 
 from ..config.schema import Config
 from ..data.processed import ProcessedDataset, save_npz
-from ..errors import MissingStageOutputError
-from ..io import atomic_path
+from ..errors import DamagedStageOutputError
+from ..io import atomic_path, describe_output, load_arrays
 from ..metrics import dtw_mt_matrix
 
 if TYPE_CHECKING:
@@ -48,17 +47,12 @@ def run_dtw_matrix(c: Config, run: StageRunContext) -> dict:
 
 
 def load_dtw_matrix(path: Path, traj15: np.ndarray) -> np.ndarray:
-    """The matrix at ``path``, checked to be of the demonstrations ``traj15``."""
-    rerun = "run the dtw_matrix stage (dvc repro dtw_matrix)"
-    if not path.exists():
-        raise MissingStageOutputError(f"{path}: no DTW-MT matrix; {rerun}")
-    try:
-        with np.load(path, allow_pickle=False) as z:
-            dtw, key = z["dtw"], str(z["key"].item())
-    except (OSError, EOFError, ValueError, KeyError, zipfile.BadZipFile) as e:
-        raise MissingStageOutputError(f"{path}: damaged DTW-MT matrix ({e}); {rerun}") from None
-    if key != demonstrations_key(traj15):
-        raise MissingStageOutputError(
-            f"{path}: the DTW-MT matrix is of other demonstrations than the processed data's; {rerun}"
+    """The matrix at ``path``, checked to be of the demonstrations ``traj15``. Missing, damaged or
+    stale, it stops the stage with one line naming the file and the stage to rerun."""
+    arrays = load_arrays(path, ["dtw", "key"], stage="dtw_matrix")
+    if str(arrays["key"].item()) != demonstrations_key(traj15):
+        shown, rerun = describe_output(Path(path), "dtw_matrix")
+        raise DamagedStageOutputError(
+            f"{shown} is of other demonstrations than the processed data's: run {rerun}", reason="stale"
         )
-    return dtw
+    return arrays["dtw"]
