@@ -11,14 +11,15 @@ still.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
-import pandas as pd
+from ..io import read_csv, read_json
 
 
 def _json(path: Path) -> dict:
-    return json.loads(path.read_text()) if path.exists() else {}
+    """A stage's JSON output, or {} where that stage has not run (the summary then leaves its numbers
+    out); a damaged one stops the report with one line naming it."""
+    return read_json(path) if path.exists() else {}
 
 
 def _single_split(reports: Path) -> dict[str, float]:
@@ -34,19 +35,19 @@ def _single_split(reports: Path) -> dict[str, float]:
     }
     ablations = reports / "ablations.csv"
     if ablations.exists():
-        val = pd.read_csv(ablations).get("val/dtw_mt_from_nn")
+        val = read_csv(ablations).get("val/dtw_mt_from_nn")
         if val is not None and val.notna().any():
             pick["ablations/best_val_dtw_mt_from_nn"] = float(val.min())
     return pick
 
 
 def _crossval(reports: Path) -> dict[str, float]:
-    table, target = pd.read_csv(reports / "headline.csv"), _json(reports / "target.json")
+    table, target = read_csv(reports / "headline.csv"), _json(reports / "target.json")
     fair = table[table.protocol == "fair"].set_index(["method", "metric"])
     if not target:
         return {}
 
-    def row(method: str, metric: str) -> pd.Series | None:
+    def row(method: str, metric: str):
         return fair.loc[(method, metric)] if (method, metric) in fair.index else None
 
     model, strict, nn = target["model"], target["dtw_mt_paired_diff"], target["dtw_mt_paired_diff_nn"]
