@@ -94,13 +94,17 @@ evaluate:                   # the cross-validated evaluation (stages crossval, h
   k: 5                      # neighbours of the k-NN medoid baseline
   chance_draws: 10
   # The retrieved pool: the demonstrations of the pool_pairs raw-feature nearest training pairs,
-  # each weighted exp((cosine - best cosine) / pool_temperature). Chosen on the validation pairs of
-  # the real export's folds (mean over the 5 folds: pool medoid 10.6 vs raw_feature_nn 12.7).
+  # each weighted exp((cosine - best cosine) / pool_temperature). These two are what the deployed
+  # model (package) and the synthetic pipeline use; in crossval each fold chooses its own pair from
+  # the grids below on its own validation pairs (raw_pool_mbr's headline metric).
   pool_pairs: 5
   pool_temperature: 0.035
+  pool_pairs_grid: [3, 5, 10]
+  pool_temperature_grid: [0.02, 0.035, 0.07]
+  control_candidates: 100   # random_replay_rmbr: random training demonstrations it selects among (as rstart_rmbr's samples)
   # How else each decoder variant answers (trajsynth.evaluation.decoding): rows rnn_mdn_<variant>_<name>,
-  # each with its bias chosen on validation. n_candidates from fold 0's validation pairs (pool selection,
-  # full model: 10.1 / 8.9 / 9.2 DTW-MT with 30 / 100 / 300 samples).
+  # each with its bias chosen on each fold's validation pairs. n_candidates is fixed here, before any
+  # fold runs (it was first looked at on an earlier fold 0's validation pairs: 30 / 100 / 300 samples).
   decodings:
     - {name: mbr, start: nn, selection: self, n_candidates: 30}            # the medoid of 30 samples
     - {name: rstart, start: pool, selection: none, n_candidates: 10}       # started from the pool's pick
@@ -112,6 +116,7 @@ evaluate:                   # the cross-validated evaluation (stages crossval, h
     adjacent_corr: 0.9      # consecutive rows (sorted by point-cloud file) this alike: one object
     duplicate_corr: 0.999   # any two grids this alike: one part
     same_instruction: true  # word-for-word the same instruction: one group
+    copy_tolerance_m: 0.001 # every waypoint this close: a copy (kept out of the fold that holds the other out)
 
 package:                    # the model `package` bundles, logs to MLflow and registers (README "Use the model")
   variant: full             # which train_decoder model

@@ -1,6 +1,6 @@
 """Stage `headline`: the cross-validated folds pooled into the headline table (every method's
-mean and 95% bootstrap interval per protocol and metric, each model's paired difference from
-the best retrieval baseline), its figure, and the validation table the choices were made on.
+mean and 95% bootstrap interval per protocol and metric, each generator's paired difference from
+the best of retrieval and the generator-free control), its figure, and the validation table the choices were made on.
 
     python src/headline.py experiment=real_data     # reads <paths.reports>/crossval/fold_*/
 """
@@ -19,6 +19,7 @@ log = logging.getLogger(__name__)
 @hydra.main(config_path="../conf", config_name="headline", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     with run_stage(cfg, inputs=[Path(cfg.paths.reports) / "crossval"]) as (c, run):
+        from trajsynth.evaluation.scoring import HEADLINE_METRIC
         from trajsynth.report.build import verdict_text
         from trajsynth.workflows.crossval import run_headline
 
@@ -26,13 +27,10 @@ def main(cfg: DictConfig) -> float:
         log.info("[headline] fair protocol:\n%s", out["wide"]["fair"].to_string())
         if out["target"]:
             t = out["target"]
-            for metric, what in (
-                ("dtw_mt_paired_diff_nn", "the best nearest neighbour"),
-                ("dtw_mt_paired_diff", "every retrieval baseline"),
-            ):
-                log.info(f"[headline] {t['model']} (chosen on validation), {verdict_text(t[metric], what)}")
+            for metric in (HEADLINE_METRIC, "dtw_mt"):
+                log.info(f"[headline] {t['model']} (each fold's validation choice), {verdict_text(t[metric], metric)}")
     model = out["target"]["model"] if out["target"] else f"rnn_mdn_{c.evaluate.models[-1]}"
-    return out["metrics"].get(f"{model}/dtw_mt_paired_diff", float("nan"))
+    return out["metrics"].get(f"{model}/{HEADLINE_METRIC}_paired_diff", float("nan"))
 
 
 if __name__ == "__main__":

@@ -33,6 +33,9 @@ evaluate:
   k: 2
   chance_draws: 2
   pool_pairs: 2
+  pool_pairs_grid: [2]
+  pool_temperature_grid: [0.035, 0.07]
+  control_candidates: 3
   decodings:
     - {name: mbr, start: nn, selection: self, n_candidates: 3}
     - {name: rstart_rmbr, start: pool, selection: pool, n_candidates: 3}

@@ -166,6 +166,9 @@ class GroupsConfig:
     adjacent_corr: float = spec(ge=-1.0, le=1.0)  # consecutive pair rows this alike are one object
     duplicate_corr: float = spec(ge=-1.0, le=1.0)  # any two clouds this alike are one part
     same_instruction: bool = MISSING  # pairs with word-for-word the same instruction go together
+    # demonstrations whose every waypoint position is this close (m, per coordinate) are copies: a
+    # fold learns from no copy of a held-out demonstration (trajsynth.data.copies)
+    copy_tolerance_m: float = spec(ge=0.0)
 
 
 @dataclass
@@ -200,6 +203,10 @@ class EvaluateConfig:
     # pool_pairs raw-feature nearest training pairs, each weighted exp((cos - best cos) / temperature).
     pool_pairs: int = spec(ge=1)
     pool_temperature: float = spec(gt=0.0)
+    # Each fold chooses its pool among these (every pairs x temperature) on its own validation pairs
+    pool_pairs_grid: list[int] = spec(ge=1)
+    pool_temperature_grid: list[float] = spec(gt=0.0)
+    control_candidates: int = spec(ge=1)  # random demonstrations the generator-free control selects among
     decodings: list[DecodingConfig] = MISSING
     guided: bool = MISSING  # also train the retrieval-conditioned decoder (context + the pool pick's trajectory)
     bootstrap_resamples: int = spec(ge=100)  # of the 95% intervals

@@ -2,9 +2,15 @@
 validation pairs, score every method on its test pairs under both protocols.
 
 What each step may read (the fair protocol, checked by a test that replaces the test
-demonstrations by NaN): training uses the training pairs' demonstrations, choices (early
-stopping, sampling bias) the validation pairs'; test pairs contribute only their point cloud
-and instruction until :func:`score_fold` compares the answers with their demonstrations.
+demonstrations by NaN): training uses the training pairs' demonstrations, choices (the DME
+snapshot, early stopping, the retrieved pool's size and temperature, the sampling bias, the
+generator a user would deploy) the fold's own validation pairs'; test pairs contribute only
+their point cloud and instruction until :func:`score_fold` compares the answers with their
+demonstrations.
+
+Copies (:mod:`trajsynth.data.copies`): a training demonstration that is a copy of a validation
+or test demonstration, and a validation demonstration that is a copy of a test one, are left
+out of the fold (:func:`fold_demos`), so no held-out expert can be looked up in training.
 """
 
 from __future__ import annotations
@@ -19,9 +25,10 @@ import pandas as pd
 import torch
 
 from ..config.schema import TrainDecoderConfig, TrainEncoderConfig
+from ..data.copies import copies_of, distinct
 from ..data.preprocess import decoder_inputs
 from ..data.processed import ProcessedDataset
-from ..data.records import GRIPPER, POSE
+from ..data.records import GRIPPER, POSE, POSITION
 from ..metrics import dtw_mt, optimal_demos
 from ..models.decoder import DecoderConfig, TrajectoryDecoder, build_context, context_dim_for
 from ..models.encoder import DMEEncoder, EncoderConfig
@@ -30,7 +37,8 @@ from ..training.encoder_training import EncoderData, train_encoder
 from . import methods
 from .baselines import CHANCE_DRAWS, chance_baseline
 from .decoding import Decoding, decode
-from .scoring import score_method
+from .scoring import HEADLINE_METRIC, pairwise_scores, score_method
+from .selection import mbr_index
 from .synthesis import Generator
 
 
@@ -40,6 +48,22 @@ class FoldSplit:
     train_pairs: np.ndarray
     val_pairs: np.ndarray
     test_pairs: np.ndarray
+    # (D,) copy-set label of every demonstration (trajsynth.data.copies); None: no copies
+    copy_labels: np.ndarray | None = None
+
+
+def fold_demos(demo_pair: np.ndarray, split: FoldSplit) -> tuple[np.ndarray, np.ndarray]:
+    """(training, validation) demonstration ids of the fold: the demonstrations of its training
+    and validation pairs, less every copy of a demonstration held out from them (training loses
+    the copies of validation and test demonstrations, validation those of test ones)."""
+    train = _demos_of(demo_pair, split.train_pairs)
+    val = _demos_of(demo_pair, split.val_pairs)
+    if split.copy_labels is None:
+        return train, val
+    test = _demos_of(demo_pair, split.test_pairs)
+    val = np.setdiff1d(val, copies_of(split.copy_labels, test))
+    train = np.setdiff1d(train, copies_of(split.copy_labels, np.concatenate([val, test])))
+    return train, val
 
 
 @dataclass
@@ -59,6 +83,10 @@ class FoldSettings:
     chance_draws: int = CHANCE_DRAWS
     pool_pairs: int = 5  # raw-feature nearest training pairs whose demonstrations form the retrieved pool
     pool_temperature: float = 0.035  # pair weight exp((cosine - best cosine) / temperature)
+    # (pool_pairs, pool_temperature) candidates; each fold keeps the one its validation pairs score
+    # best with raw_pool_mbr (empty: the two values above, fixed)
+    pool_grid: list[tuple[int, float]] = field(default_factory=list)
+    control_candidates: int = 100  # random training demonstrations random_replay_rmbr selects among
     decodings: list[Decoding] = field(default_factory=list)  # extra answers of every decoder variant
     guided: bool = False  # also train the retrieval-conditioned decoder (row rnn_mdn_guided)
     seed: int = 0
@@ -91,10 +119,9 @@ def train_fold_encoder(
     one whose nearest neighbours are closest to the validation pairs' experts is kept (mean
     DTW-MT at 25 waypoints). Only training and validation demonstrations enter."""
     demo_pair = ds.demos["pair_id"].to_numpy()
-    known = _demos_of(demo_pair, np.concatenate([split.train_pairs, split.val_pairs]))
+    train_demos, val_demos = fold_demos(demo_pair, split)
+    known = np.union1d(train_demos, val_demos)
     local = {d: i for i, d in enumerate(known)}
-    train_demos = _demos_of(demo_pair, split.train_pairs)
-    val_demos = _demos_of(demo_pair, split.val_pairs)
     data = EncoderData(
         pc_grid=ds.pc_grid.astype(np.float32),
         bow=ds.bow.astype(np.float32),
@@ -105,7 +132,7 @@ def train_fold_encoder(
         train_demos=np.array([local[d] for d in train_demos]),
         test_demos=np.array([local[d] for d in val_demos]),
     )
-    val_pairs = split.val_pairs[np.isin(split.val_pairs, demo_pair)]
+    val_pairs = split.val_pairs[np.isin(split.val_pairs, demo_pair[val_demos])]
     val_experts = ds.traj25[optimal_among(dtw15, demo_pair, val_pairs, val_demos)]
     torch.manual_seed(s.seed)
     model = DMEEncoder(s.encoder).to(s.device)
@@ -211,6 +238,8 @@ class Retrieval:
     pool: list[np.ndarray]  # n arrays of demo ids: the retrieved pool
     pool_weights: list[np.ndarray]  # n arrays, each summing to 1
     pool_mbr: np.ndarray  # (n,) the pool's weighted medoid
+    random_demos: np.ndarray  # (n, control_candidates) random training demonstrations (the control)
+    far_direction: np.ndarray  # (3,) the training demonstrations' mean start direction (hover_far)
 
 
 def retrieve(
@@ -230,7 +259,8 @@ def retrieve(
     nearest_pair = train_pairs[methods.raw_feature_nn(feats[pairs], feats[train_pairs])]
     raw_nn = optimal_among(dtw15, demo_pair, nearest_pair, train_demos)
     chance = train_demos[chance_baseline(len(pairs), len(train_demos), n_draws=s.chance_draws, seed=s.seed)]
-    pool, pool_w, pool_mbr = retrieved_pools(ds, dtw15, pairs, train_demos, train_pairs, s)
+    pool, pool_w, pool_mbr = retrieved_pools(ds, pairs, train_demos, train_pairs, s)
+    rng = np.random.default_rng(s.seed + 7)  # its own stream: the chance draws stay as they were
     return Retrieval(
         nn=near[:, 0],
         knn_medoid=methods.medoid(near, dtw15),
@@ -239,12 +269,13 @@ def retrieve(
         pool=pool,
         pool_weights=pool_w,
         pool_mbr=pool_mbr,
+        random_demos=train_demos[rng.integers(0, len(train_demos), size=(len(pairs), s.control_candidates))],
+        far_direction=ds.traj25[train_demos, 0][:, POSITION].mean(axis=0),
     )
 
 
 def retrieved_pools(
     ds: ProcessedDataset,
-    dtw15: np.ndarray,
     pairs: np.ndarray,
     train_demos: np.ndarray,
     train_pairs: np.ndarray,
@@ -252,7 +283,7 @@ def retrieved_pools(
 ) -> tuple[list[np.ndarray], list[np.ndarray], np.ndarray]:
     """For each of ``pairs``: the demonstrations of its ``pool_pairs`` raw-feature nearest
     ``train_pairs`` (dataset demo ids), their weights (each demo its pair's, summing to 1) and
-    the pool's weighted medoid."""
+    the pool's MBR pick (the member with the smallest weighted expert-weighted DTW-MT to the pool)."""
     demo_pair = ds.demos["pair_id"].to_numpy()
     feats = methods.raw_features(ds.pc_grid, ds.bow)
     rows, pair_w = methods.raw_feature_neighbours(feats[pairs], feats[train_pairs], s.pool_pairs, s.pool_temperature)
@@ -262,13 +293,40 @@ def retrieved_pools(
         weight = np.array([w[list(near_pairs).index(p)] for p in demo_pair[members]])  # each demo its pair's weight
         pool.append(members)
         pool_w.append(weight / weight.sum())
-    pool_mbr = np.array([methods.pool_medoid(p, w, dtw15) for p, w in zip(pool, pool_w)], dtype=int)
+    pool_mbr = np.array([p[methods.pool_mbr_pick(ds.traj15[p], w)] for p, w in zip(pool, pool_w)], dtype=int)
     return pool, pool_w, pool_mbr
 
 
-def leave_pair_out_picks(
-    ds: ProcessedDataset, dtw15: np.ndarray, train_demos: np.ndarray, train_pairs: np.ndarray, s: FoldSettings
-) -> np.ndarray:
+def choose_pool(
+    ds: ProcessedDataset,
+    val_pairs: np.ndarray,
+    val_experts: np.ndarray,
+    train_demos: np.ndarray,
+    train_pairs: np.ndarray,
+    s: FoldSettings,
+) -> tuple[FoldSettings, dict]:
+    """The (pool_pairs, pool_temperature) of ``s.pool_grid`` whose ``raw_pool_mbr`` answers score
+    best (mean headline metric) on the fold's validation pairs; ``s`` with it, and every score.
+    An empty grid keeps ``s``'s values (fixed before any fold ran)."""
+    if not s.pool_grid:
+        return s, {}
+    demo_pair = ds.demos["pair_id"].to_numpy()
+    train_pairs = train_pairs[np.isin(train_pairs, demo_pair[train_demos])]
+    val = {}
+    for n_pairs, temperature in s.pool_grid:
+        trial = dataclasses.replace(s, pool_pairs=int(n_pairs), pool_temperature=float(temperature))
+        pick = retrieved_pools(ds, val_pairs, train_demos, train_pairs, trial)[2]
+        scores = score_method(ds.traj25[pick], ds.traj25[val_experts], val_pairs, "raw_pool_mbr", "fair")
+        val[f"{int(n_pairs)}/{float(temperature):g}"] = float(
+            scores.query("metric == @HEADLINE_METRIC")["value"].mean()
+        )
+    best = min(val, key=val.get)  # the first of the grid on ties
+    n_pairs, temperature = s.pool_grid[list(val).index(best)]
+    chosen = dataclasses.replace(s, pool_pairs=int(n_pairs), pool_temperature=float(temperature))
+    return chosen, {"pool_pairs": int(n_pairs), "pool_temperature": float(temperature), "val_by_setting": val}
+
+
+def leave_pair_out_picks(ds: ProcessedDataset, train_demos: np.ndarray, train_pairs: np.ndarray, s: FoldSettings):
     """(len(train_demos),) the pool pick of each training demonstration's pair, retrieved from
     the *other* training pairs: a guided decoder trained on its own pair's pick could learn to copy."""
     demo_pair = ds.demos["pair_id"].to_numpy()
@@ -276,8 +334,18 @@ def leave_pair_out_picks(
     pick = {}
     for p in train_pairs:
         others = train_demos[demo_pair[train_demos] != p]
-        pick[p] = retrieved_pools(ds, dtw15, np.array([p]), others, train_pairs[train_pairs != p], s)[2][0]
+        pick[p] = retrieved_pools(ds, np.array([p]), others, train_pairs[train_pairs != p], s)[2][0]
     return np.array([pick[p] for p in demo_pair[train_demos]], dtype=int)
+
+
+def random_replay_rmbr(t25: np.ndarray, r: Retrieval, start: np.ndarray, pool_trajs: list[np.ndarray]) -> np.ndarray:
+    """(n, T, 10) the control: each pair's random training demonstrations replayed from
+    ``start`` (n, 10) and, of them, the one its retrieved pool agrees with most (pool MBR)."""
+    out = []
+    for i, demos in enumerate(r.random_demos):
+        replays = methods.replay(t25[demos], np.repeat(start[i : i + 1], len(demos), axis=0))
+        out.append(replays[mbr_index(replays, pool_trajs[i], r.pool_weights[i])])
+    return np.stack(out)
 
 
 def answers(
@@ -297,6 +365,8 @@ def answers(
     t25 = ds.traj25
     nn = t25[r.nn]
     start = methods.start_waypoints(protocol, nn, expert_traj)
+    pool_start = methods.start_waypoints(protocol, t25[r.pool_mbr], expert_traj)
+    pool_trajs = [t25[p] for p in r.pool]
     out = {
         "stand_still": methods.stand_still(start, t25.shape[1]),
         "nn_replay": methods.replay(nn, start),
@@ -305,6 +375,10 @@ def answers(
         "raw_feature_nn": t25[r.raw_nn],
         "raw_pool_mbr": t25[r.pool_mbr],
         "chance": t25[r.chance],
+        "hover_far": methods.hover_far(len(nn), t25.shape[1], r.far_direction),
+        "stand_still_far": methods.stand_still(methods.pushed_out(start), t25.shape[1]),
+        **{f"raw_pool_mbr_x{f:g}": methods.scaled_away(t25[r.pool_mbr], f) for f in methods.SCALES},
+        "random_replay_rmbr": random_replay_rmbr(t25, r, pool_start, pool_trajs),
     }
     first = np.argmax(start[:, GRIPPER], axis=1)
     for k, (variant, gen) in enumerate(generators.items()):
@@ -318,8 +392,7 @@ def answers(
             **_guide(gen, t25, r),
         )
     if s.decodings:
-        starts = {"nn": start, "pool": methods.start_waypoints(protocol, t25[r.pool_mbr], expert_traj)}
-        pool_trajs = [t25[p] for p in r.pool]
+        starts = {"nn": start, "pool": pool_start}
         for k, (variant, gen) in enumerate(generators.items()):
             for j, d in enumerate(s.decodings):
                 name = f"{variant}_{d.name}"
@@ -351,8 +424,8 @@ def choose_bias(
     s: FoldSettings,
     decoding: Decoding | None = None,
 ) -> tuple[float, dict]:
-    """The sampling bias with the lowest mean DTW-MT on the validation pairs (fair protocol),
-    for ``decoding`` (default: all ``n_samples`` samples from the nearest neighbour's start)."""
+    """The sampling bias with the lowest mean headline metric on the validation pairs (fair
+    protocol), for ``decoding`` (default: all ``n_samples`` samples from the nearest neighbour's start)."""
     d = decoding or Decoding("samples", n_candidates=s.n_samples)
     start = methods.start_waypoints("fair", ds.traj25[r.pool_mbr if d.start == "pool" else r.nn])
     pool_trajs = [ds.traj25[p] for p in r.pool]
@@ -363,10 +436,25 @@ def choose_bias(
         )
         val[float(b)] = float(
             score_method(g, ds.traj25[experts], range(len(experts)), "m", "fair")
-            .query("metric == 'dtw_mt'")["value"]
+            .query("metric == @HEADLINE_METRIC")["value"]
             .mean()
         )
     return min(val, key=val.get), val
+
+
+def same_pair_scores(
+    ds: ProcessedDataset, pairs: np.ndarray, copy_labels: np.ndarray | None, protocol: str
+) -> pd.DataFrame:
+    """The ``same_pair`` ceiling: for each pair, every two distinct demonstrations (copies left
+    out), one scored against the other; NaN rows for a pair with fewer than two."""
+    demo_pair = ds.demos["pair_id"].to_numpy()
+    labels = np.arange(len(demo_pair)) if copy_labels is None else copy_labels
+    rows = []
+    for p in pairs:
+        own = distinct(labels, np.flatnonzero(demo_pair == p))
+        for metric, value in pairwise_scores(ds.traj25[own]).items():
+            rows.append((int(p), "same_pair", protocol, metric, value))
+    return pd.DataFrame(rows, columns=["pair_id", "method", "protocol", "metric", "value"])
 
 
 def score_fold(
@@ -375,9 +463,10 @@ def score_fold(
     pairs: np.ndarray,
     experts: np.ndarray,
     oracle_pool: np.ndarray,
+    copy_labels: np.ndarray | None = None,
 ) -> pd.DataFrame:
     """The long score table of every method on ``pairs`` (their experts ``experts``), plus the
-    two ceilings, which read the pairs' demonstrations by definition."""
+    ceilings, which read the pairs' demonstrations by definition."""
     t25, demo_pair = ds.traj25, ds.demos["pair_id"].to_numpy()
     expert_traj = t25[experts]
     frames = [
@@ -387,10 +476,32 @@ def score_fold(
     ]
     oracle = t25[oracle_pool[methods.oracle(expert_traj, t25[oracle_pool])]]
     others = [t25[np.setdiff1d(np.flatnonzero(demo_pair == p), [e])] for p, e in zip(pairs, experts)]
+    same_pair = same_pair_scores(ds, pairs, copy_labels, "fair")
     for protocol in answers_by_protocol:
         frames.append(score_method(oracle, expert_traj, pairs, "oracle_retrieval", protocol))
-        frames.append(score_method(others, expert_traj, pairs, "same_pair", protocol))
+        frames.append(score_method(others, expert_traj, pairs, "same_pair_medoid", protocol))
+        frames.append(same_pair.assign(protocol=protocol))
     return pd.concat(frames, ignore_index=True)
+
+
+CHOSEN = "generator_chosen"  # the row of the generator each fold's validation pairs chose
+
+
+def chosen_generator(val_scores: pd.DataFrame) -> str:
+    """The generator row (``rnn_mdn_*``) with the lowest mean headline metric on the fold's own
+    validation pairs (fair protocol): the one a user would deploy; the first name on ties."""
+    v = val_scores[
+        (val_scores.protocol == "fair")
+        & (val_scores.metric == HEADLINE_METRIC)
+        & val_scores.method.str.startswith("rnn_mdn_")
+    ]
+    means = v.groupby("method")["value"].mean().sort_index()
+    return str(means.idxmin())
+
+
+def with_chosen(scores: pd.DataFrame, method: str) -> pd.DataFrame:
+    """``scores`` plus a copy of ``method``'s rows named :data:`CHOSEN`."""
+    return pd.concat([scores, scores[scores.method == method].assign(method=CHOSEN)], ignore_index=True)
 
 
 @dataclass
@@ -403,27 +514,33 @@ class FittedFold:
     generators: dict[str, Generator]
     bias: dict[str, float]
     choices: dict
-    val_scores: pd.DataFrame  # every method on the validation pairs (fair protocol)
+    val_scores: pd.DataFrame  # every method on the validation pairs (fair protocol), CHOSEN included
+    settings: FoldSettings  # the fold's settings with its chosen pool
 
 
 def fit_fold(
     ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit, s: FoldSettings, log: Callable | None = None
 ) -> FittedFold:
-    """Train the encoder and the decoders on the training pairs; early stopping, the sampling
-    bias and the validation scores of every method on the validation pairs."""
+    """Train the encoder and the decoders on the training pairs; on the validation pairs the DME
+    snapshot, early stopping, the pool, the sampling biases, the generator to deploy and the
+    validation scores of every method."""
     demo_pair = ds.demos["pair_id"].to_numpy()
-    train_demos = _demos_of(demo_pair, split.train_pairs)
-    val_demos = _demos_of(demo_pair, split.val_pairs)
+    train_demos, val_demos = fold_demos(demo_pair, split)
     encoder, encoder_choice = train_fold_encoder(ds, dtw15, split, s, log=_prefixed(log, "encoder"))
     with torch.no_grad():
         pair_emb = encoder.embed_pairs(
             torch.as_tensor(ds.pc_grid, dtype=torch.float32), torch.as_tensor(ds.bow, dtype=torch.float32)
         ).numpy()
         train_emb = encoder.embed_trajs(torch.as_tensor(ds.traj15[train_demos], dtype=torch.float32)).numpy()
-    val_pairs = split.val_pairs[np.isin(split.val_pairs, demo_pair)]
-    generators, bias, choices = {}, {}, {"dme": encoder_choice}
-    val_r = retrieve(ds, dtw15, val_pairs, pair_emb, train_emb, train_demos, split.train_pairs, s)
+    val_pairs = split.val_pairs[np.isin(split.val_pairs, demo_pair[val_demos])]
     val_experts = optimal_among(dtw15, demo_pair, val_pairs, val_demos)
+    s, pool_choice = choose_pool(ds, val_pairs, val_experts, train_demos, split.train_pairs, s)
+    generators, bias, choices = {}, {}, {"dme": encoder_choice, "pool": pool_choice}
+    choices["copies"] = {
+        "train_demos_left_out": int(len(_demos_of(demo_pair, split.train_pairs)) - len(train_demos)),
+        "val_demos_left_out": int(len(_demos_of(demo_pair, split.val_pairs)) - len(val_demos)),
+    }
+    val_r = retrieve(ds, dtw15, val_pairs, pair_emb, train_emb, train_demos, split.train_pairs, s)
     trained = {
         v: train_fold_decoder(v, ds, pair_emb, train_demos, val_demos, s, log=_prefixed(log, f"rnn_mdn_{v}"))
         for v in s.models
@@ -432,7 +549,7 @@ def fit_fold(
         val_pick = dict(zip(val_pairs, val_r.pool_mbr))
         guides = np.concatenate(
             [
-                leave_pair_out_picks(ds, dtw15, train_demos, split.train_pairs, s),
+                leave_pair_out_picks(ds, train_demos, split.train_pairs, s),
                 [val_pick[p] for p in demo_pair[val_demos]],
             ]
         ).astype(int)
@@ -447,14 +564,17 @@ def fit_fold(
             "epochs_run": final.get("epochs_run"),
             "val_loss": final.get("test/loss"),
             "bias": bias[variant],
-            "val_dtw_mt_by_bias": per_bias,
+            "val_by_bias": per_bias,
         }
         for d in s.decodings:
             name = f"{variant}_{d.name}"
             bias[name], per_bias = choose_bias(gen, ds, val_r, pair_emb[val_pairs], val_experts, s, decoding=d)
-            choices[f"rnn_mdn_{name}"] = {"bias": bias[name], "val_dtw_mt_by_bias": per_bias}
+            choices[f"rnn_mdn_{name}"] = {"bias": bias[name], "val_by_bias": per_bias}
     val_answers = answers(ds, val_r, pair_emb[val_pairs], generators, bias, s, "fair", seed=s.seed)
-    val_scores = score_fold(ds, {"fair": val_answers}, val_pairs, val_experts, train_demos)
+    val_scores = score_fold(ds, {"fair": val_answers}, val_pairs, val_experts, train_demos, split.copy_labels)
+    if generators:
+        choices[CHOSEN] = chosen_generator(val_scores)
+        val_scores = with_chosen(val_scores, choices[CHOSEN])
     return FittedFold(
         pair_emb=pair_emb,
         train_emb=train_emb,
@@ -463,16 +583,25 @@ def fit_fold(
         bias=bias,
         choices=choices,
         val_scores=val_scores,
+        settings=s,
     )
 
 
 def fair_answers(
-    ds: ProcessedDataset, dtw15: np.ndarray, fitted: FittedFold, split: FoldSplit, pairs: np.ndarray, s: FoldSettings
+    ds: ProcessedDataset, dtw15: np.ndarray, fitted: FittedFold, split: FoldSplit, pairs: np.ndarray
 ) -> tuple[Retrieval, dict[str, np.ndarray]]:
     """Every method's answer for ``pairs`` under the fair protocol: from their point clouds and
     instructions and the training data only."""
+    s = fitted.settings
     r = retrieve(ds, dtw15, pairs, fitted.pair_emb, fitted.train_emb, fitted.train_demos, split.train_pairs, s)
     return r, answers(ds, r, fitted.pair_emb[pairs], fitted.generators, fitted.bias, s, "fair", seed=s.seed + 1000)
+
+
+def experts_with_copy(copy_labels: np.ndarray | None, experts: np.ndarray, demos: np.ndarray) -> int:
+    """How many of ``experts`` have a copy (same copy set) among ``demos``."""
+    if copy_labels is None:
+        return 0
+    return int(np.isin(copy_labels[np.asarray(experts, dtype=int)], copy_labels[np.asarray(demos, dtype=int)]).sum())
 
 
 def run_fold(
@@ -482,7 +611,7 @@ def run_fold(
     demo_pair = ds.demos["pair_id"].to_numpy()
     fitted = fit_fold(ds, dtw15, split, s, log)
     test_pairs = split.test_pairs[np.isin(split.test_pairs, demo_pair)]
-    r, fair = fair_answers(ds, dtw15, fitted, split, test_pairs, s)
+    r, fair = fair_answers(ds, dtw15, fitted, split, test_pairs)
     experts = optimal_demos(dtw15, demo_pair, test_pairs)  # the test demonstrations are read from here on
     thesis = answers(
         ds,
@@ -490,16 +619,25 @@ def run_fold(
         fitted.pair_emb[test_pairs],
         fitted.generators,
         fitted.bias,
-        s,
+        fitted.settings,
         "thesis",
         ds.traj25[experts],
-        seed=s.seed + 2000,
+        seed=fitted.settings.seed + 2000,
     )
-    scores = score_fold(ds, {"fair": fair, "thesis": thesis}, test_pairs, experts, fitted.train_demos)
+    scores = score_fold(
+        ds, {"fair": fair, "thesis": thesis}, test_pairs, experts, fitted.train_demos, split.copy_labels
+    )
+    if CHOSEN in fitted.choices:
+        scores = with_chosen(scores, fitted.choices[CHOSEN])
     scores.insert(0, "fold", split.fold)
+    choices = dict(fitted.choices)
+    choices["copies"] = {
+        **choices["copies"],
+        "test_experts_with_copy_in_training": experts_with_copy(split.copy_labels, experts, fitted.train_demos),
+    }
     val_scores = fitted.val_scores.copy()
     val_scores.insert(0, "fold", split.fold)
-    return FoldResult(scores=scores, choices=fitted.choices, val_scores=val_scores)
+    return FoldResult(scores=scores, choices=choices, val_scores=val_scores)
 
 
 def _prefixed(log: Callable | None, prefix: str) -> Callable | None:

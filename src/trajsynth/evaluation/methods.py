@@ -25,9 +25,22 @@ Floors and ceilings (names as in headline.csv):
   (the retrieved pool; each weighted by its pair's similarity), and of them the one with the
   smallest weighted DTW-MT to the others (minimum Bayes risk among retrieved demonstrations);
 - ``chance``: random training demonstrations;
+- ``hover_far``: one constant pose ``FAR_M`` (1 m) from the part along the training
+  demonstrations' mean start direction, identity orientation, gripper closed: no input used.
+  It games the published DTW-MT (whose weights make every cost far from the part near zero);
+- ``stand_still_far``: the protocol's start waypoint moved out along its own direction to
+  ``FAR_M`` from the part and held;
+- ``raw_pool_mbr_x2`` / ``_x3``: the ``raw_pool_mbr`` answer with its positions scaled away from
+  the part by 2 / 3 (same shape, further out): on an honest metric no better than unscaled;
+- ``random_replay_rmbr``: the generator-free control of the pool decodings: ``n_candidates``
+  random training demonstrations, each replayed from the pool pick's start, and of them the one
+  the retrieved pool agrees with most (the selection of ``rnn_mdn_*_rstart_rmbr`` without a model);
 - ``oracle_retrieval``: the training demonstration closest to the expert (reads the expert: the
   ceiling of any retrieval);
-- ``same_pair``: the test pair's other demonstrations (reads them: the human level).
+- ``same_pair``: every two distinct demonstrations of the test pair (copies left out), one scored
+  against the other: how much people differ on one task;
+- ``same_pair_medoid``: the pair's other demonstrations against its expert (the first version's
+  ``same_pair``; the expert minimises exactly that sum, so it is a lower bound, not the human level).
 """
 
 from __future__ import annotations
@@ -37,10 +50,16 @@ import numpy as np
 from ..data.offsets import integrate_offsets, to_offsets
 from ..data.records import POSE, POSITION, QUATERNION
 from ..metrics import dtw_mt_matrix
+from .selection import risk_matrix
 
 PROTOCOLS = ("fair", "thesis")
 FLOORS = ("stand_still", "nn_replay", "knn_medoid", "raw_feature_nn", "raw_pool_mbr", "dme_nn", "chance")
-CEILINGS = ("oracle_retrieval", "same_pair")
+# Answers that game a metric instead of doing the task: an honest metric ranks them at or below chance
+GAMING_FLOORS = ("hover_far", "stand_still_far", "raw_pool_mbr_x2", "raw_pool_mbr_x3")
+CONTROLS = ("random_replay_rmbr",)  # the pool selection without a generator
+CEILINGS = ("oracle_retrieval", "same_pair", "same_pair_medoid")
+FAR_M = 1.0  # metres from the part of the far-away floors
+SCALES = (2.0, 3.0)  # the scaled-away floors' factors
 PROTOCOL_DEPENDENT = ("stand_still", "nn_replay")  # the other baselines ignore the start pose
 
 
@@ -93,10 +112,16 @@ def raw_feature_neighbours(
 
 
 def pool_medoid(pool: np.ndarray, weights: np.ndarray, dtw: np.ndarray) -> int:
-    """The member of ``pool`` (indices into ``dtw``) with the smallest weighted DTW-MT to the
-    whole pool (its own zero included); the first on ties."""
+    """The member of ``pool`` (indices into ``dtw``, (D, D) candidate x reference) with the
+    smallest weighted DTW-MT to the whole pool (its own zero included); the first on ties."""
     pool = np.asarray(pool)
     return int(pool[np.argmin(dtw[np.ix_(pool, pool)] @ np.asarray(weights, dtype=np.float64))])
+
+
+def pool_mbr_pick(pool_trajs: np.ndarray, weights: np.ndarray) -> int:
+    """Row of ``pool_trajs`` (R, T, 10) with the smallest weighted risk (the selection's
+    expert-weighted DTW-MT, :func:`trajsynth.evaluation.selection.risk_matrix`) to the pool."""
+    return int(np.argmin(risk_matrix(pool_trajs) @ np.asarray(weights, dtype=np.float64)))
 
 
 def start_waypoints(protocol: str, retrieved: np.ndarray, expert: np.ndarray | None = None) -> np.ndarray:
@@ -113,6 +138,33 @@ def start_waypoints(protocol: str, retrieved: np.ndarray, expert: np.ndarray | N
 def stand_still(start: np.ndarray, steps: int) -> np.ndarray:
     """(n, steps, 10): each start waypoint (n, 10) held for every step."""
     return np.repeat(np.asarray(start, dtype=float)[:, None, :], steps, axis=1)
+
+
+def hover_far(n: int, steps: int, direction: np.ndarray) -> np.ndarray:
+    """(n, steps, 10): one constant pose ``FAR_M`` from the part along ``direction`` (3,),
+    identity orientation, gripper closed; the same for every pair."""
+    d = np.asarray(direction, dtype=float)
+    wp = np.zeros(10)
+    wp[1] = 1.0  # closed
+    wp[POSITION] = FAR_M * d / max(float(np.linalg.norm(d)), 1e-12)
+    wp[QUATERNION] = (0.0, 0.0, 0.0, 1.0)
+    return np.broadcast_to(wp, (n, steps, 10)).copy()
+
+
+def pushed_out(start: np.ndarray, distance: float = FAR_M) -> np.ndarray:
+    """(n, 10) ``start`` waypoints with their positions moved along their own direction from
+    the part to ``distance`` metres; orientation and gripper kept."""
+    out = np.array(start, dtype=float, copy=True)
+    p = out[:, POSITION]
+    out[:, POSITION] = distance * p / np.maximum(np.linalg.norm(p, axis=1, keepdims=True), 1e-12)
+    return out
+
+
+def scaled_away(trajs: np.ndarray, factor: float) -> np.ndarray:
+    """``trajs`` (..., T, 10) with every position multiplied by ``factor`` (the part is the origin)."""
+    out = np.array(trajs, dtype=float, copy=True)
+    out[..., POSITION] *= factor
+    return out
 
 
 def replay(source: np.ndarray, start: np.ndarray) -> np.ndarray:

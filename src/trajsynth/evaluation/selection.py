@@ -7,6 +7,10 @@ references, ``argmin_c sum_r w_r DTW-MT(c, r)``: with the candidates as their ow
 (``self``) the medoid of the samples, with retrieved demonstrations as references (``pool``)
 the candidate closest to what similar pairs' people did. Only the candidates and references
 are read, never an expert.
+
+The risk is the headline metric, DTW-MT with the reference's weights (``SELECTION_WEIGHTING``):
+under the published weights, the candidate far from the part has the smallest expected cost to
+anything, so MBR picked trajectories that stay away (the first version's generator did).
 """
 
 from __future__ import annotations
@@ -16,6 +20,15 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..metrics import dtw_mt_matrix
+
+SELECTION_WEIGHTING = "expert"  # each reference plays the expert: the risk a headline score would give
+
+
+def risk_matrix(candidates, references=None) -> np.ndarray:
+    """(C, R) DTW-MT of every candidate against every reference (default: the candidates), with
+    the reference's weights: the risk MBR and the pool medoid minimise."""
+    refs = candidates if references is None else references
+    return dtw_mt_matrix(list(candidates), list(refs), weighting=SELECTION_WEIGHTING, progress=False)
 
 
 def mbr_index(candidates: np.ndarray, references: np.ndarray | None = None, weights: np.ndarray | None = None) -> int:
@@ -29,10 +42,7 @@ def mbr_index(candidates: np.ndarray, references: np.ndarray | None = None, weig
     w = np.ones(len(refs)) if weights is None else np.asarray(weights, dtype=np.float64)
     if w.shape != (len(refs),):
         raise ValueError(f"MBR weights: need one per reference ({len(refs)}), got shape {w.shape}")
-    if references is None:
-        d = dtw_mt_matrix(list(candidates), progress=False)  # (C, C), zero diagonal
-    else:
-        d = dtw_mt_matrix(list(candidates), list(refs), progress=False)  # (C, R), as the scores: candidate first
+    d = risk_matrix(candidates, refs)  # (C, R), as the scores: candidate first; zero diagonal for self
     return int(np.argmin(d @ w))
 
 

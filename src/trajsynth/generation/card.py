@@ -34,12 +34,22 @@ def model_card(bundle: ModelBundle, scores: pd.DataFrame, *, scores_from: str, r
         f"{scores_from} DTW-MT is the thesis's trajectory distance (lower is better; accuracy = share"
         " below 10). Floors and ceilings are in the same table; intervals are 95% bootstrap intervals.",
         "",
-        "| method | DTW-MT | 95% interval | accuracy |",
-        "| --- | --- | --- | --- |",
+    ]
+    extra = [m for m in ("dtw_mt_expert", "success", "interaction_translation_cm") if m in scores.columns]
+    if extra:
+        lines[-1] += (
+            " `dtw_mt_expert` is DTW-MT with the expert's weights only and `success` the share that reaches the"
+            " expert's interaction pose (README, Evaluation): the published DTW-MT rewards staying away from the part."
+        )
+        lines.append("")
+    lines += [
+        "| method | DTW-MT | 95% interval | accuracy |" + "".join(f" {m} |" for m in extra),
+        "| --- | --- | --- | --- |" + " --- |" * len(extra),
     ]
     for r in scores.itertuples():
         name = f"**{r.method}** (this recipe)" if r.method == row else r.method
-        lines.append(f"| {name} | {r.dtw_mt:.2f} | [{r.ci_low:.2f}, {r.ci_high:.2f}] | {r.accuracy:.3f} |")
+        cells = "".join(f" {getattr(r, m):.2f} |" for m in extra)
+        lines.append(f"| {name} | {r.dtw_mt:.2f} | [{r.ci_low:.2f}, {r.ci_high:.2f}] | {r.accuracy:.3f} |{cells}")
     lines += [
         "",
         "## Intended use",
@@ -53,8 +63,8 @@ def model_card(bundle: ModelBundle, scores: pd.DataFrame, *, scores_from: str, r
         "- Answers start from a retrieved training demonstration's first waypoint; parts and instructions far"
         " from the training data get the nearest thing the model knows, with no warning.",
         "- The DME export model takes the export's grid and bag-of-words rows only: its vocabulary was not exported.",
-        "- The waypoint closest to the part lands about 10 cm from the expert's on average (synthetic and real"
-        " data; `interaction_translation_cm` in the report): review a trajectory before a robot executes it.",
+        "- The waypoint closest to the part can land centimetres from the expert's (`interaction_translation_cm`"
+        " in the report and the table above): review a trajectory before a robot executes it.",
         "- Served and loaded on the CPU; `trajsynth-generate device=cuda` runs it on a GPU (not tested on one).",
     ]
     return "\n".join(lines) + "\n"

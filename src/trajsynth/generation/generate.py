@@ -20,7 +20,6 @@ from ..data.preprocess import normalised_offsets
 from ..data.records import GRIPPER, POSE
 from ..evaluation import methods
 from ..evaluation.decoding import Decoding, decode
-from ..metrics import dtw_mt_matrix
 from ..models.decoder import ROT, TRANS, build_context, split_teacher_forcing
 from ..models.mdn import mixture_nll
 from .bundle import ModelBundle
@@ -66,8 +65,7 @@ def retrieve(bundle: ModelBundle, query: Query) -> Retrieved:
     members = np.flatnonzero(np.isin(lib.demo_pair, rows[0]))
     weight = np.array([pair_w[0][list(rows[0]).index(p)] for p in lib.demo_pair[members]])  # each demo its pair's
     weight = weight / weight.sum()
-    dtw = dtw_mt_matrix(list(lib.traj15[members]), list(lib.traj15[members]), progress=False)
-    local = methods.pool_medoid(np.arange(len(members)), weight, dtw)
+    local = methods.pool_mbr_pick(lib.traj15[members], weight)  # as the evaluation's raw_pool_mbr
     return Retrieved(emb, nn, members, weight, int(members[local]))
 
 

@@ -8,7 +8,17 @@ For waypoints a = (g_a, p_a, q_a) and b = (g_b, p_b, q_b):
     d_g = 0 if g_a == g_b else 1
     d   = (d_t / ALPHA_T + d_r / ALPHA_R) * (1 + BETA * d_g)
     w(x) = exp(-GAMMA * |p_x|)                         (waypoints far from the part count less)
-    C[i, j] = w(a_i) * w(b_j) * d(a_i, b_j)
+    C[i, j] = w(a_i) * w(b_j) * d(a_i, b_j)            (weighting="both": the published metric)
+
+The published weights let a candidate opt out: a trajectory far from the part has w(a) near 0,
+so every cost it pays is near 0 (a constant pose 1 m out scores about 3 on the real export,
+better than a person's other demonstration). Two other weightings keep the definition and move
+the weights, so a candidate ``a`` scored against a reference ``b`` (the expert) cannot:
+
+- ``weighting="expert"``: C[i, j] = w(b_j)^2 * d(a_i, b_j): the reference's weight only,
+  squared so that a candidate equal to the reference scores exactly what it does under
+  ``both`` (zero) and costs near the part count as much as in the published metric;
+- ``weighting="none"``: C[i, j] = d(a_i, b_j), every waypoint alike.
 
 ``D`` accumulates ``C`` with the usual steps (i-1, j-1), (i-1, j), (i, j-1); the path is
 backtracked from the last pair to (0, 0) choosing the smallest predecessor (ties: diagonal,
@@ -49,6 +59,9 @@ BETA = 1.0  # a gripper mismatch multiplies the cost by (1 + BETA)
 GAMMA = 4.0  # per metre, in the weight exp(-GAMMA * |p|)
 
 VARIANTS = ("clean", "public")
+# Where the distance weights come from (module docstring): both trajectories (published), the
+# reference (second argument) only, or nowhere.
+WEIGHTINGS = ("both", "expert", "none")
 
 # |q_a . q_b| of one orientation normalised twice can fall up to ~7 ulps (8e-16) below 1. Dots this
 # close to 1 are read as "same orientation" (angle exactly 0): the angles thrown away are below
@@ -165,6 +178,11 @@ def _check_params(
     return float(alpha_t), math.radians(alpha_r), float(beta), float(gamma), variant == "public"
 
 
+def _check_weighting(weighting: str) -> None:
+    if weighting not in WEIGHTINGS:
+        raise ValueError(f"DTW-MT weighting must be one of {WEIGHTINGS}, got {weighting!r}")
+
+
 def _kernel_params(alpha_t: float, alpha_r_rad: float, beta: float) -> tuple[float, float, float]:
     """What the kernel multiplies by: 1 / alpha_t, 2 / alpha_r (it works with d_r / 2), 1 + beta."""
     return 1.0 / alpha_t, 2.0 / alpha_r_rad, 1.0 + beta
@@ -184,6 +202,7 @@ def dtw_mt_reference(
     beta: float = BETA,
     gamma: float = GAMMA,
     variant: str = "clean",
+    weighting: str = "both",
 ) -> float:  # pragma: no mutate block
     """DTW-MT of two trajectories as a plain double loop over waypoints (slow; for checking).
 
@@ -192,6 +211,7 @@ def dtw_mt_reference(
     a = validate_trajectory(a, "trajectory a")
     b = validate_trajectory(b, "trajectory b")
     alpha_t, alpha_r_rad, beta, gamma, public = _check_params(alpha_t, alpha_r, beta, gamma, variant)
+    _check_weighting(weighting)
     n, m = len(a), len(b)
 
     cost = np.empty((n, m))
@@ -204,6 +224,10 @@ def dtw_mt_reference(
             d = (d_t / alpha_t + d_r / alpha_r_rad) * (1.0 + beta * d_g)
             w_a = math.exp(-gamma * float(np.linalg.norm(p_a)))
             w_b = math.exp(-gamma * float(np.linalg.norm(p_b)))
+            if weighting == "expert":
+                w_a = w_b
+            elif weighting == "none":
+                w_a = w_b = 1.0
             cost[i, j] = w_a * w_b * d
 
     acc = np.empty((n, m))
@@ -400,19 +424,28 @@ class _Packed:
         return int(np.diff(self.starts).max()) if self.count else 0
 
 
-def _pack(flat: np.ndarray, starts: np.ndarray, gamma: float) -> _Packed:
+def _pack(flat: np.ndarray, starts: np.ndarray, gamma: float, weight_power: int = 1) -> _Packed:
+    """``weight_power``: each waypoint's weight is exp(-gamma |p|) to this power (0: all ones;
+    2: the reference side of ``weighting="expert"``, whose candidate side has power 0)."""
     pos = np.ascontiguousarray(flat[:, POSITION])
     norm_p = np.sqrt(pos[:, 0] * pos[:, 0] + pos[:, 1] * pos[:, 1] + pos[:, 2] * pos[:, 2])
+    weight = np.exp(-gamma * norm_p)
     return _Packed(
         grip=np.ascontiguousarray(np.argmax(flat[:, GRIPPER], axis=1).astype(np.int64)),
         pos=pos,
         quat=np.ascontiguousarray(unit_quaternions(flat[:, QUATERNION])),
-        weight=np.exp(-gamma * norm_p),
+        weight=weight if weight_power == 1 else weight * weight if weight_power == 2 else np.ones_like(weight),
         starts=starts.astype(np.int64),
     )
 
 
-def _pack_set(trajs, label: str, gamma: float) -> _Packed:
+def _weight_powers(weighting: str) -> tuple[int, int]:
+    """(candidate side, reference side) powers of the weight for ``_pack``."""
+    _check_weighting(weighting)
+    return {"both": (1, 1), "expert": (0, 2), "none": (0, 0)}[weighting]
+
+
+def _pack_set(trajs, label: str, gamma: float, weight_power: int = 1) -> _Packed:
     """Validate a list of (n_k, 10) trajectories or an (K, n, 10) array and pack it.
 
     Errors name the trajectory as ``trajectory k (label[k])``.
@@ -440,7 +473,7 @@ def _pack_set(trajs, label: str, gamma: float) -> _Packed:
         row, problem = bad
         k = int(np.searchsorted(starts, row, side="right") - 1)
         raise ValueError(f"trajectory {k} ({label}[{k}]): waypoint {row - starts[k]} {problem}")
-    return _pack(flat, starts, gamma)
+    return _pack(flat, starts, gamma, weight_power)
 
 
 # ----------------------------------------------------------------------------- public API
@@ -455,6 +488,7 @@ def dtw_mt(
     beta: float = BETA,
     gamma: float = GAMMA,
     variant: str = "clean",
+    weighting: str = "both",
 ) -> float:
     """DTW-MT between two trajectories (n, 10) and (m, 10) (Sung et al.; thesis Section 5-3).
 
@@ -473,14 +507,18 @@ def dtw_mt(
     (The tool's two other flaws, the unclipped arccos and the unnormalised quaternions, are not
     reproduced: this function never returns NaN.)
 
+    ``weighting`` (module docstring): ``both`` (default) is the published metric, ``expert``
+    weights each cost by ``b``'s waypoint only (pass the expert as ``b``), ``none`` not at all.
+
     Not always symmetric: swapping a and b swaps the tie order of the (i-1, j) and (i, j-1)
     steps, which can pick a path of another length when those two tie.
     """
     a = validate_trajectory(a, "trajectory a")
     b = validate_trajectory(b, "trajectory b")
     alpha_t, alpha_r_rad, beta, gamma, public = _check_params(alpha_t, alpha_r, beta, gamma, variant)
-    pa = _pack(a, np.array([0, len(a)]), gamma)
-    pb = _pack(b, np.array([0, len(b)]), gamma)
+    power_a, power_b = _weight_powers(weighting)
+    pa = _pack(a, np.array([0, len(a)]), gamma, power_a)
+    pb = _pack(b, np.array([0, len(b)]), gamma, power_b)
     coefficients = _kernel_params(alpha_t, alpha_r_rad, beta)
     value = _one_pair(pa.grip, pa.pos, pa.quat, pa.weight, pb.grip, pb.pos, pb.quat, pb.weight, *coefficients, public)
     return float(value)
@@ -495,6 +533,7 @@ def dtw_mt_matrix(
     beta: float = BETA,
     gamma: float = GAMMA,
     variant: str = "clean",
+    weighting: str = "both",
     progress: bool | None = None,
 ) -> np.ndarray:
     """All-pairs DTW-MT: float64 (len(trajs_a), len(trajs_b)); M[i, j] = dtw_mt(trajs_a[i], trajs_b[j]).
@@ -502,16 +541,24 @@ def dtw_mt_matrix(
     ``trajs_a`` / ``trajs_b``: a sequence of (n_k, 10) arrays (lengths may differ) or one array
     (K, n, 10). With ``trajs_b=None`` the matrix of ``trajs_a`` against itself is returned:
     each unordered pair is computed once, as dtw_mt(trajs_a[i], trajs_a[j]) with i < j, and
-    written to both triangles; the diagonal is 0. Parameters and ``variant`` are ``dtw_mt``'s.
+    written to both triangles; the diagonal is 0 (with a ``weighting`` other than ``both`` the
+    matrix is not symmetric, so every ordered pair is computed). Parameters, ``variant`` and
+    ``weighting`` are ``dtw_mt``'s (``trajs_b`` is the reference side).
 
     Runs the compiled kernel on all of numba's threads (every core by default), in chunks of
     rows; ``progress=None`` shows a tqdm bar only on a terminal and only once the work has
     taken more than two seconds, ``True`` always, ``False`` never.
     """
     alpha_t, alpha_r_rad, beta, gamma, public = _check_params(alpha_t, alpha_r, beta, gamma, variant)
-    A = _pack_set(trajs_a, "trajs_a", gamma)
-    symmetric = trajs_b is None
-    B = A if symmetric else _pack_set(trajs_b, "trajs_b", gamma)
+    power_a, power_b = _weight_powers(weighting)
+    A = _pack_set(trajs_a, "trajs_a", gamma, power_a)
+    symmetric = trajs_b is None and weighting == "both"
+    if symmetric:
+        B = A
+    elif trajs_b is None:  # one set against itself, weighted asymmetrically: every ordered pair
+        B = _pack_set(trajs_a, "trajs_a", gamma, power_b)
+    else:
+        B = _pack_set(trajs_b, "trajs_b", gamma, power_b)
     out = np.zeros((A.count, B.count))
     if A.count == 0 or B.count == 0:
         return out

@@ -8,26 +8,37 @@ import numpy as np
 import pandas as pd
 from matplotlib import pyplot as plt
 
+from ..evaluation.methods import CEILINGS, CONTROLS, GAMING_FLOORS
 from .trajectories import save_figure
 
 PANELS = (
-    ("dtw_mt", "DTW-MT (lower is better)"),
-    ("accuracy", "accuracy, DTW-MT < 10"),
+    ("dtw_mt_expert", "DTW-MT, expert's weights (headline; lower is better)"),
+    ("success", "success rate (reaches the expert's interaction pose)"),
+    ("dtw_mt", "published DTW-MT (both weights)"),
     ("interaction_translation_cm", "interaction-pose error, cm"),
 )
-CEILINGS = ("oracle_retrieval", "same_pair")
+
+
+def _colour(method: str) -> str:
+    if method.startswith("rnn_mdn_") or method == "generator_chosen":
+        return "tab:red"
+    if method in CEILINGS:
+        return "tab:green"
+    if method in GAMING_FLOORS:
+        return "tab:grey"
+    if method in CONTROLS:
+        return "tab:orange"
+    return "tab:blue"
 
 
 def plot_headline(table: pd.DataFrame, path: str | Path, protocol: str = "fair") -> Path:
     t = table[table.protocol == protocol]
-    order = t[t.metric == "dtw_mt"].sort_values("mean", ascending=False)["method"].tolist()
+    order = t[t.metric == PANELS[0][0]].sort_values("mean", ascending=False)["method"].tolist()
     fig, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 0.35 * len(order) + 1.6), sharey=True)
     for ax, (metric, title) in zip(axes, PANELS):
         rows = t[t.metric == metric].set_index("method").reindex(order)
         y = np.arange(len(order))
-        colours = [
-            "tab:red" if m.startswith("rnn_mdn_") else "tab:green" if m in CEILINGS else "tab:blue" for m in order
-        ]
+        colours = [_colour(m) for m in order]
         err = np.vstack([rows["mean"] - rows.ci_low, rows.ci_high - rows["mean"]]).clip(min=0)
         for yi, (m, lo, hi, c) in enumerate(zip(rows["mean"], err[0], err[1], colours)):
             ax.errorbar(m, yi, xerr=[[lo], [hi]], fmt="o", color=c, capsize=3)
@@ -35,11 +46,14 @@ def plot_headline(table: pd.DataFrame, path: str | Path, protocol: str = "fair")
         ax.set_yticklabels(order, fontsize=8)
         ax.set_title(title, fontsize=9)
         ax.grid(axis="x", alpha=0.3)
+        if metric.startswith("dtw_mt") and np.nanmax(rows["mean"]) > 40:  # hover_far's 100+ would squash the rest
+            ax.set_xlim(0, 40)
     n_pairs = int(t[t.metric == "dtw_mt"]["n_pairs"].max())
     n_folds = int(t["n_folds"].max())
     fig.suptitle(
         f"{protocol} protocol: mean and 95% bootstrap interval over {n_pairs} test pairs, {n_folds} folds "
-        "(red: generators, blue: floors and retrieval, green: ceilings)",
+        "(red: generators, blue: floors and retrieval, orange: generator-free control, grey: answers that game "
+        "a metric, green: ceilings)",
         fontsize=9,
     )
     fig.tight_layout()

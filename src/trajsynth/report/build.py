@@ -211,7 +211,9 @@ def ablation_section(reports: Path) -> Section | None:
 
 def headline_section(reports: Path, title: str = "Headline: cross-validated evaluation") -> Section | None:
     """The headline table of the crossval/headline stages, both protocols, with intervals."""
-    from ..evaluation.headline import best_retrieval, wide
+    from ..evaluation.headline import COMPETITORS, best_of, wide
+    from ..evaluation.scoring import HEADLINE_METRIC
+    from ..metrics.success import SUCCESS_DTW_MT, SUCCESS_ROTATION_DEG, SUCCESS_TRANSLATION_CM
 
     table = _csv(reports / "headline.csv")
     if table is None:
@@ -220,43 +222,53 @@ def headline_section(reports: Path, title: str = "Headline: cross-validated eval
     n_folds, n_pairs = int(table["n_folds"].max()), int(table[table.metric == "dtw_mt"]["n_pairs"].max())
     s.text.append(
         f"Every method on the same {n_pairs} test pairs, pooled over {n_folds} grouped folds (no group of pairs in two "
-        "folds): mean and 95% percentile-bootstrap interval over pairs. **Fair protocol** (the headline): a method "
-        "sees only the test pair's point cloud and instruction and the training data; its start waypoint (pose and "
-        "gripper status) is the retrieved nearest neighbour's. **Thesis protocol** (Table 5-3 as published): the "
-        "expert's start pose is given, which is part of the answer; the first gripper status is still the "
-        "retrieved one. Floors: stand_still (the start waypoint held), chance, nn_replay, knn_medoid, "
-        "raw_feature_nn, raw_pool_mbr, dme_nn (the thesis's state of the art); ceilings: oracle_retrieval (the "
-        "training demonstration closest to the expert) and same_pair (the pair's other demonstrations: the human "
-        "level). Interaction-pose error: the waypoint closest to the part, against the expert's, in cm and degrees. "
-        "Early stopping and the sampling bias were chosen on each fold's validation pairs."
+        "folds, and no fold learns from a copy of a held-out demonstration): mean and 95% percentile-bootstrap "
+        f"interval over pairs. The headline metric is **{HEADLINE_METRIC}**, DTW-MT with the expert's distance "
+        "weights only (the published DTW-MT, `dtw_mt`, weighs both trajectories, so an answer far from the part "
+        "costs almost nothing), and **success**: the answer's interaction pose (its waypoint closest to the part) "
+        f"within {SUCCESS_TRANSLATION_CM:g} cm and {SUCCESS_ROTATION_DEG:g} degrees of the expert's and "
+        f"{HEADLINE_METRIC} below {SUCCESS_DTW_MT:g}. **Fair protocol** (the headline): a method sees only the test "
+        "pair's point cloud and instruction and the training data; its start waypoint is the retrieved nearest "
+        "neighbour's. **Thesis protocol** (Table 5-3 as published): the expert's start pose is given. Floors: "
+        "stand_still, chance, nn_replay, knn_medoid, raw_feature_nn, raw_pool_mbr, dme_nn; answers that game a "
+        "metric: hover_far (a constant pose 1 m from the part), stand_still_far (the start pushed out to 1 m), "
+        "raw_pool_mbr_x2 / _x3 (the pool pick scaled away from the part); the control random_replay_rmbr (100 "
+        "random training demonstrations replayed from the pool pick's start, the one the pool agrees with most); "
+        "ceilings: oracle_retrieval, same_pair (every two distinct demonstrations of a pair) and same_pair_medoid "
+        "(the other demonstrations against the expert: a lower bound). generator_chosen is, in each fold, the "
+        "generator that fold's own validation pairs chose; the pool size and temperature, the DME snapshot, early "
+        "stopping and the sampling bias were chosen there too."
     )
     for protocol in ("fair", "thesis"):
         if (table.protocol == protocol).any():
             s.tables.append((f"{protocol} protocol", wide(table, protocol)))
-            base = best_retrieval(table, protocol)
-            diff = table[(table.protocol == protocol) & (table.metric == "dtw_mt_paired_diff")]
-            if len(diff):
-                d = diff[["method", "mean", "ci_low", "ci_high", "n_pairs"]].set_index("method").round(3)
-                s.tables.append(
-                    (
-                        f"{protocol} protocol: DTW-MT of each model minus {base} (the best retrieval "
-                        "baseline), per pair; an interval below 0 means the model is better",
-                        d,
+            for metric in (HEADLINE_METRIC, "dtw_mt"):
+                diff = table[(table.protocol == protocol) & (table.metric == f"{metric}_paired_diff")]
+                if len(diff):
+                    base = best_of(table, protocol, COMPETITORS, metric)
+                    d = diff[["method", "mean", "ci_low", "ci_high", "n_pairs"]].set_index("method").round(3)
+                    s.tables.append(
+                        (
+                            f"{protocol} protocol: {metric} of each generator minus {base} (the best of every "
+                            "retrieval baseline and random_replay_rmbr), per pair; an interval below 0 means better",
+                            d,
+                        )
                     )
-                )
     val = _csv(reports / "validation.csv")
     if val is not None:
-        v = val[val.metric == "dtw_mt"].sort_values("mean")
+        v = val[val.metric == HEADLINE_METRIC].sort_values("mean")
         s.tables.append(
             (
-                "validation pairs (fair protocol, where choices are made): DTW-MT",
+                f"validation pairs (fair protocol, where choices are made): {HEADLINE_METRIC}",
                 v[["method", "mean", "ci_low", "ci_high", "n_pairs"]].set_index("method").round(3),
             )
         )
     choices = []
     for f in sorted((reports / "crossval").glob("fold_*/choices.json")):
         for model, ch in read_json(f, stage="crossval").items():
-            by_bias = ch.get("val_dtw_mt_by_bias") or {}
+            if not isinstance(ch, dict) or model in ("copies", "pool"):
+                continue
+            by_bias = ch.get("val_by_bias") or {}
             choices.append(
                 {
                     "fold": f.parent.name,
@@ -264,7 +276,7 @@ def headline_section(reports: Path, title: str = "Headline: cross-validated eval
                     "kept (decoder epoch / DME step)": ch.get("best_epoch", ch.get("encoder_best_step")),
                     "epochs run": ch.get("epochs_run"),
                     "bias": ch.get("bias"),
-                    "validation DTW-MT": ch.get("encoder_val_nn_dtw_mt", min(by_bias.values(), default=None)),
+                    "validation score": ch.get("encoder_val_nn_dtw_mt", min(by_bias.values(), default=None)),
                 }
             )
     if choices:
@@ -289,31 +301,30 @@ CONTEXT_TEXT = {
 }
 
 
-def verdict_text(v: dict, what: str) -> str:
+def verdict_text(v: dict, metric: str) -> str:
     """One comparison of target.json in words: the report's sentence, the headline stage's line."""
     direction = "lower" if v["reduction"] >= 0 else "higher"
     return (
-        f"against {what} ({v['baseline']}, {v['baseline_dtw_mt']:.2f}): {v['dtw_mt']:.2f}, "
-        f"{abs(100 * v['reduction']):.1f}% {direction} (target: at least 10% lower), paired difference "
-        f"{v['paired_diff']:.2f} [{v['paired_ci'][0]:.2f}, {v['paired_ci'][1]:.2f}], accuracy "
-        f"{100 * v['accuracy_gain']:+.1f} points (target +5), interaction translation error "
-        f"{v['interaction_translation_cm_diff']:+.2f} cm (target <= 0): "
-        f"**target {'met' if v['met'] else 'not met'}**"
+        f"on {metric}, against {v['competitor']} ({v['competitor_mean']:.2f}): {v['model']:.2f}, "
+        f"{abs(100 * v['reduction']):.1f}% {direction}, paired difference "
+        f"{v['paired_diff']:.2f} [{v['paired_ci'][0]:.2f}, {v['paired_ci'][1]:.2f}] (target: interval below 0): "
+        f"**{'met' if v['met'] else 'not met'}**"
     )
 
 
 def generator_section(reports: Path) -> Section | None:
-    """Issue 11: every generator row beside the two retrieval baselines it must beat, with its
-    validation score (where it was chosen), and the verdict on the target."""
-    from ..evaluation.headline import MODEL_PREFIX
+    """Every generator row beside the competitors it must beat, with its validation score
+    (where it was chosen), and the verdict on the generator issue's target."""
+    from ..evaluation.headline import is_generator
+    from ..evaluation.scoring import HEADLINE_METRIC
 
     table, val = _csv(reports / "headline.csv"), _csv(reports / "validation.csv")
     target = _json(reports / "target.json")
-    if table is None or val is None or not target:
+    if table is None or val is None or not target or HEADLINE_METRIC not in target:
         return None
     fair = table[table.protocol == "fair"]
-    nn, strict = target["dtw_mt_paired_diff_nn"], target["dtw_mt_paired_diff"]
-    keep = [m for m in fair.method.unique() if m.startswith(MODEL_PREFIX)] + [nn["baseline"], strict["baseline"]]
+    head, pub = target[HEADLINE_METRIC], target["dtw_mt"]
+    keep = [m for m in fair.method.unique() if is_generator(m)] + [head["competitor"], pub["competitor"]]
 
     def cell(frame, method, metric):
         r = frame[(frame.method == method) & (frame.metric == metric)]
@@ -321,9 +332,11 @@ def generator_section(reports: Path) -> Section | None:
 
     rows = []
     for m in dict.fromkeys(keep):
-        variant_decoding = m[len(MODEL_PREFIX) :].split("_", 1) if m.startswith(MODEL_PREFIX) else None
+        variant_decoding = m[len("rnn_mdn_") :].split("_", 1) if m.startswith("rnn_mdn_") else None
         how = (
-            "retrieval baseline"
+            "each fold's validation choice"
+            if m == "generator_chosen"
+            else "competitor"
             if variant_decoding is None
             else CONTEXT_TEXT.get(variant_decoding[0], variant_decoding[0])
             + ": "
@@ -333,35 +346,26 @@ def generator_section(reports: Path) -> Section | None:
             {
                 "method": m,
                 "how it answers": how,
-                "validation DTW-MT": cell(val, m, "dtw_mt"),
-                "test DTW-MT": cell(fair, m, "dtw_mt"),
-                "test accuracy": cell(fair, m, "accuracy"),
+                f"validation {HEADLINE_METRIC}": cell(val, m, HEADLINE_METRIC),
+                f"test {HEADLINE_METRIC}": cell(fair, m, HEADLINE_METRIC),
+                "test success": cell(fair, m, "success"),
+                "test dtw_mt": cell(fair, m, "dtw_mt"),
                 "interaction cm": cell(fair, m, "interaction_translation_cm"),
-                f"minus {nn['baseline']}": cell(fair, m, "dtw_mt_paired_diff_nn"),
-                f"minus {strict['baseline']}": cell(fair, m, "dtw_mt_paired_diff"),
+                f"minus {head['competitor']}": cell(fair, m, f"{HEADLINE_METRIC}_paired_diff"),
             }
         )
-    s = Section("Beyond the thesis: generators against retrieval (issue 11)")
-
+    s = Section("Beyond the thesis: generators against retrieval and the generator-free control")
+    chosen = ", ".join(f"fold {k}: {v.get('generator_chosen')}" for k, v in sorted(target.get("folds", {}).items()))
+    inter = target["interaction_translation_cm"]
     s.text.append(
-        f"The generator a user would deploy is the one with the lowest validation DTW-MT: **{target['model']}**. "
-        f"On the test pairs (fair protocol), {verdict_text(nn, 'the best nearest-neighbour baseline')}; "
-        f"{verdict_text(strict, 'the strictest retrieval baseline, the pooled MBR pick')}."
-    )
-    s.text.append(
-        "Every decoding reuses each fold's trained decoders; its sampling bias is chosen on the fold's validation "
-        "pairs, and the test pairs are scored once. raw_pool_mbr is a retrieval baseline born of the same idea: of "
-        "the demonstrations of the 5 raw-feature nearest training pairs, the one with the smallest similarity-"
-        "weighted DTW-MT to the others. The guided decoder (retrieval-conditioned) is trained with each "
-        "demonstration's guide retrieved from the other training pairs, so it cannot learn to copy. Tried on fold "
-        "0's validation pairs and not kept, as they gave nothing (`scripts/explore_generators.py`; README, "
-        "'Generators against retrieval', has the numbers): 300 candidates instead of 100; the pool's own "
-        "demonstrations among the candidates. Not tried: a start-pose head, scheduled sampling, end-to-end "
-        "fine-tuning, Transformer or diffusion decoders."
+        f"generator_chosen is each fold's own validation choice ({chosen}). On the test pairs (fair protocol), "
+        f"{verdict_text(head, HEADLINE_METRIC)}; {verdict_text(pub, 'the published dtw_mt')}. Its interaction pose "
+        f"is {inter['model']:.1f} cm from the expert's against {inter['retrieval_mean']:.1f} cm for "
+        f"{inter['retrieval']} (target: no worse): **{'met' if inter['met'] else 'not met'}**."
     )
     s.tables.append(
         (
-            "generators and the baselines they must beat (fair protocol, 95% intervals)",
+            "generators and the competitors they must beat (fair protocol, 95% intervals)",
             pd.DataFrame(rows).set_index("method"),
         )
     )

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from ..evaluation.scoring import HEADLINE_METRIC
 from ..io import read_csv, read_json
 
 
@@ -50,15 +51,19 @@ def _crossval(reports: Path) -> dict[str, float]:
     def row(method: str, metric: str):
         return fair.loc[(method, metric)] if (method, metric) in fair.index else None
 
-    model, strict, nn = target["model"], target["dtw_mt_paired_diff"], target["dtw_mt_paired_diff_nn"]
+    if HEADLINE_METRIC not in target:
+        return {}
+    model, head = target["model"], target[HEADLINE_METRIC]
     pick = {}
     for name, method, metric, with_interval in (
-        ("generator/dtw_mt", model, "dtw_mt", True),
-        ("generator/accuracy", model, "accuracy", False),
-        ("best_retrieval/dtw_mt", strict["baseline"], "dtw_mt", False),
-        ("best_nearest_neighbour/dtw_mt", nn["baseline"], "dtw_mt", False),
-        ("stand_still/dtw_mt", "stand_still", "dtw_mt", False),
-        ("generator_minus_best_retrieval/dtw_mt", model, "dtw_mt_paired_diff", True),
+        (f"generator/{HEADLINE_METRIC}", model, HEADLINE_METRIC, True),
+        ("generator/success", model, "success", False),
+        ("generator/dtw_mt", model, "dtw_mt", False),
+        (f"competitor/{HEADLINE_METRIC}", head["competitor"], HEADLINE_METRIC, False),
+        ("competitor/success", head["competitor"], "success", False),
+        (f"random_replay_rmbr/{HEADLINE_METRIC}", "random_replay_rmbr", HEADLINE_METRIC, False),
+        (f"hover_far/{HEADLINE_METRIC}", "hover_far", HEADLINE_METRIC, False),
+        (f"generator_minus_competitor/{HEADLINE_METRIC}", model, f"{HEADLINE_METRIC}_paired_diff", True),
     ):
         r = row(method, metric)
         if r is None:
@@ -66,7 +71,7 @@ def _crossval(reports: Path) -> dict[str, float]:
         pick[name] = r["mean"]
         if with_interval:
             pick[f"{name}_ci_low"], pick[f"{name}_ci_high"] = r["ci_low"], r["ci_high"]
-    pick["target_met"] = int(bool(strict["met"]))
+    pick["target_met"] = int(bool(target["met"]))
     return pick
 
 

@@ -11,13 +11,15 @@ import numpy as np
 import pandas as pd
 
 from ..config.schema import Config
+from ..data.copies import copy_labels
 from ..data.groups import export_groups, grouped_folds, validation_split
 from ..data.processed import ProcessedDataset
 from ..device import resolve_device
 from ..errors import MissingStageOutputError
-from ..evaluation.crossval import FoldSettings, FoldSplit, run_fold
+from ..evaluation.crossval import CHOSEN, FoldSettings, FoldSplit, run_fold
 from ..evaluation.decoding import Decoding
-from ..evaluation.headline import MODEL_PREFIX, headline_table, target_verdict, wide
+from ..evaluation.headline import PAIRED_METRICS, headline_table, target_verdict, wide
+from ..evaluation.scoring import HEADLINE_METRIC
 from ..io import atomic_path, read_csv, read_json, write_json
 from ..models.decoder import DecoderConfig
 from .dtw import DTW_FILE, load_dtw_matrix
@@ -46,7 +48,13 @@ def fold_split(c: Config, ds: ProcessedDataset, fold: int) -> FoldSplit:
     groups = pair_groups(c, ds)
     folds = grouped_folds(groups, c.evaluate.n_folds, c.seed)
     train, val = validation_split(np.flatnonzero(folds != fold), groups, c.evaluate.val_fraction, c.seed + fold)
-    return FoldSplit(fold=fold, train_pairs=train, val_pairs=val, test_pairs=np.flatnonzero(folds == fold))
+    return FoldSplit(
+        fold=fold,
+        train_pairs=train,
+        val_pairs=val,
+        test_pairs=np.flatnonzero(folds == fold),
+        copy_labels=copy_labels(ds.traj15, c.evaluate.groups.copy_tolerance_m),
+    )
 
 
 def fold_settings(c: Config, ds: ProcessedDataset, fold: int) -> FoldSettings:
@@ -77,6 +85,8 @@ def fold_settings(c: Config, ds: ProcessedDataset, fold: int) -> FoldSettings:
         chance_draws=e.chance_draws,
         pool_pairs=e.pool_pairs,
         pool_temperature=e.pool_temperature,
+        pool_grid=[(p, t) for p in e.pool_pairs_grid for t in e.pool_temperature_grid],
+        control_candidates=e.control_candidates,
         decodings=[Decoding(**dataclasses.asdict(d)) for d in e.decodings],
         guided=e.guided,
         seed=c.seed + fold,
@@ -99,9 +109,8 @@ def run_crossval(c: Config, run: StageRunContext) -> dict:
         result.scores.to_csv(tmp / "scores.csv", index=False, float_format="%.6g")
         result.val_scores.to_csv(tmp / "val_scores.csv", index=False, float_format="%.6g")
         (tmp / "choices.json").write_text(json.dumps(result.choices, indent=2, sort_keys=True) + "\n")
-        (tmp / "split.json").write_text(
-            json.dumps({k: np.asarray(v).tolist() for k, v in dataclasses.asdict(split).items() if k != "fold"}) + "\n"
-        )
+        pairs = {k: np.asarray(v).tolist() for k, v in dataclasses.asdict(split).items() if k.endswith("_pairs")}
+        (tmp / "split.json").write_text(json.dumps(pairs) + "\n")
     fair = result.scores.query("protocol == 'fair'").groupby(["method", "metric"])["value"].mean()
     metrics = {f"fair/{m}/{k}": float(v) for (m, k), v in fair.items()}
     run.log_metrics(metrics)
@@ -141,9 +150,14 @@ def run_headline(c: Config, run: StageRunContext) -> dict:
         val.to_csv(tmp, index=False, float_format="%.4f")
     figure = plot_headline(table, reports / "figures" / "headline.png")
     fair = table[table.protocol == "fair"].set_index(["method", "metric"])["mean"]
-    metrics = {f"{m}/{k}": float(v) for (m, k), v in fair.items() if k in ("dtw_mt", "accuracy", "dtw_mt_paired_diff")}
+    kept = (HEADLINE_METRIC, "success", "dtw_mt", "accuracy", *(f"{m}_paired_diff" for m in PAIRED_METRICS))
+    metrics = {f"{m}/{k}": float(v) for (m, k), v in fair.items() if k in kept}
     write_json(reports / "metrics" / "headline.json", metrics)
-    verdict = target_verdict(table, val) if table.method.str.startswith(MODEL_PREFIX).any() else None
+    verdict = target_verdict(table) if (table.method == CHOSEN).any() else None
+    if verdict is not None:  # what each fold chose on its own validation pairs, and its copies
+        verdict["folds"] = {
+            str(k): {key: ch.get(key) for key in (CHOSEN, "pool", "copies")} for k, ch in choices.items()
+        }
     write_json(reports / "target.json", verdict or {})
     run.log_metrics(metrics)
     for path in (reports / "headline.csv", reports / "validation.csv", reports / "target.json", figure):

@@ -29,6 +29,8 @@ CARD_BASELINES = (
     "nn_replay",
     "raw_feature_nn",
     "raw_pool_mbr",
+    "random_replay_rmbr",
+    "hover_far",
     "chance",
     "oracle_retrieval",
     "same_pair",
@@ -87,6 +89,11 @@ def card_scores(reports: Path, variant: str, decoding: str | None) -> tuple[pd.D
                 "ci_low": h.loc[keep, ("ci_low", "dtw_mt")].to_numpy(),
                 "ci_high": h.loc[keep, ("ci_high", "dtw_mt")].to_numpy(),
                 "accuracy": h.loc[keep, ("mean", "accuracy")].to_numpy(),
+                **{
+                    m: h.loc[keep, ("mean", m)].to_numpy()
+                    for m in ("dtw_mt_expert", "success", "interaction_translation_cm")
+                    if ("mean", m) in h.columns
+                },
             }
         )
         return (
