@@ -10,9 +10,11 @@ import pytest
 
 from tests.helpers.params import decoder_config
 from trajsynth.evaluation import methods
+from trajsynth.evaluation.crossval import CHOSEN, chosen_generator, with_chosen
 from trajsynth.evaluation.decoding import Decoding, decode
-from trajsynth.evaluation.headline import COLUMNS, best_generator, target_verdict
-from trajsynth.evaluation.selection import mbr_index, mbr_select
+from trajsynth.evaluation.headline import COLUMNS, metric_checks, target_verdict
+from trajsynth.evaluation.selection import mbr_index, mbr_select, risk_matrix
+from trajsynth.metrics import ALPHA_T, dtw_mt_matrix
 
 from .helpers.trajectories import GRIPPER, still
 from .test_published_numbers import FakeGenerator
@@ -25,6 +27,29 @@ def test_mbr_picks_the_medoid_of_a_hand_built_set():
     # the medoid, not the mean: with 0 moved to -100 (sums 225 at 10, 215 at 20, 255 at 60) it stays at 20
     cands = np.stack([still(y) for y in (-100, 10, 20, 60, 65)])
     assert mbr_index(cands) == 2
+
+
+# A still trajectory 1 m from the part against one at the origin: 1 / ALPHA_T = 400/3 per cell
+# (plus the yaw term), weighted exp(-4) each way under the published metric; yaw 7.5 deg = 2.
+FAR = 1.0 / ALPHA_T
+
+
+def test_mbr_risk_is_expert_weighted_so_a_far_candidate_does_not_win():
+    far, near = still(0, position=(1.0, 0.0, 0.0)), still(10)
+    cands, refs = np.stack([far, near]), np.stack([still(0), still(20)])
+    # published risk: far 400/3 e^-4 + (400/3 + 16/3) e^-4 = 4.98, near 8/3 + 8/3 = 5.33: far wins
+    published = dtw_mt_matrix(list(cands), list(refs), progress=False)
+    np.testing.assert_allclose(published.sum(axis=1), [(2 * FAR + 16 / 3) * np.exp(-4), 16 / 3], rtol=1e-9)
+    assert np.argmin(published.sum(axis=1)) == 0
+    # the selection's risk weighs by the reference only (weight 1 at the origin): far pays 400/3 in full
+    np.testing.assert_allclose(risk_matrix(cands, refs), [[FAR, FAR + 16 / 3], [8 / 3, 8 / 3]], rtol=1e-9)
+    assert mbr_index(cands, refs) == 1
+    # as its own references: the far one is a reference too, but its weight exp(-4) is squared,
+    # so it adds only e^-8 * 400/3 = 0.045 to the others' 4 (yaw 0 vs 15); published, it would win
+    cands = np.stack([far, still(0), still(15)])
+    assert np.argmin(dtw_mt_matrix(list(cands), progress=False).sum(axis=1)) == 0  # 4.96 vs 6.44, 6.52
+    assert mbr_index(cands) == 1  # 4 + 0.0447 (yaw 0) vs 4 + 0.0460 (yaw 15) vs 269.3 (far)
+    np.testing.assert_allclose(risk_matrix(cands)[1], [np.exp(-8) * FAR, 0.0, 4.0], rtol=1e-9)
 
 
 def test_mbr_against_references_and_their_weights():
@@ -107,95 +132,229 @@ def test_pool_medoid_weighs_each_member():
     assert methods.pool_medoid(np.array([2, 0]), np.array([0.9, 0.1]), dtw) == 2
 
 
+def test_pool_mbr_pick_weighs_each_member_under_the_selection_risk():
+    pool = np.stack([still(0), still(10), still(40)])  # summed yaw gaps 50, 40, 70: the middle one
+    assert methods.pool_mbr_pick(pool, np.ones(3) / 3) == 1
+    assert methods.pool_mbr_pick(pool, np.array([0.1, 0.0, 0.9])) == 2  # 0.9 * 40 at yaw 0 vs 0.1 * 40 at 40
+    # a member 1 m out: the published medoid is that member (2.44 + 2.49 against 5.11 and 5.16),
+    # the expert-weighted pick the yaw-0 demonstration at the part (2.67 + 0.045 against 2.67 + 0.046)
+    pool = np.stack([still(0, position=(1.0, 0.0, 0.0)), still(0), still(10)])
+    w = np.ones(3) / 3
+    assert methods.pool_medoid(np.arange(3), w, dtw_mt_matrix(list(pool), progress=False)) == 0
+    assert methods.pool_mbr_pick(pool, w) == 1
+
+
 def _table(rows):
     return pd.DataFrame(rows, columns=COLUMNS)
 
 
-def test_the_deployed_generator_is_chosen_on_validation():
-    val = _table(
+def _long_val(rows):
+    return pd.DataFrame(
+        [(p, m, pr, k, v) for m, pr, k, values in rows for p, v in enumerate(values)],
+        columns=["pair_id", "method", "protocol", "metric", "value"],
+    )
+
+
+def test_the_generator_chosen_is_the_folds_own_validation_best_on_the_headline_metric():
+    val = _long_val(
         [
-            ("rnn_mdn_full", "fair", "dtw_mt", 12.0, 11, 13, 5, 40),
-            ("rnn_mdn_full_mbr", "fair", "dtw_mt", 10.0, 9, 11, 5, 40),
-            ("rnn_mdn_none_mbr", "fair", "dtw_mt", 10.0, 9, 11, 5, 40),
-            ("raw_pool_mbr", "fair", "dtw_mt", 8.0, 7, 9, 5, 40),
-            ("rnn_mdn_full_mbr", "fair", "accuracy", 0.1, 0, 1, 5, 40),
+            ("rnn_mdn_full", "fair", "dtw_mt_expert", [12.0, 12.0]),
+            ("rnn_mdn_none_mbr", "fair", "dtw_mt_expert", [10.0, 10.0]),  # ties with full_mbr: not the first name
+            ("rnn_mdn_full_mbr", "fair", "dtw_mt_expert", [9.0, 11.0]),
+            ("rnn_mdn_guided", "fair", "dtw_mt_expert", [20.0, 20.0]),
+            ("rnn_mdn_guided", "fair", "dtw_mt", [1.0, 1.0]),  # best on the published metric: not read
+            ("rnn_mdn_none", "thesis", "dtw_mt_expert", [0.0, 0.0]),  # another protocol: not read
+            ("raw_pool_mbr", "fair", "dtw_mt_expert", [8.0, 8.0]),  # never a baseline
         ]
     )
-    assert best_generator(val) == "rnn_mdn_full_mbr"  # never a baseline; the first of a tie
+    assert chosen_generator(val) == "rnn_mdn_full_mbr"
+    both = with_chosen(val, "rnn_mdn_full_mbr")
+    assert len(both) == len(val) + 2 and both.iloc[: len(val)].equals(val)
+    copy = both[both.method == CHOSEN].drop(columns="method").reset_index(drop=True)
+    orig = val[val.method == "rnn_mdn_full_mbr"].drop(columns="method").reset_index(drop=True)
+    pd.testing.assert_frame_equal(copy, orig)
 
 
-def _scores(model, nn, pool):
-    rows = []
-    for name, (dtw, a, i) in {"rnn_mdn_full_mbr": model, "raw_feature_nn": nn, "raw_pool_mbr": pool}.items():
-        rows += [
-            (name, "fair", "dtw_mt", dtw, dtw - 1, dtw + 1, 5, 100),
-            (name, "fair", "accuracy", a, 0, 1, 5, 100),
-            (name, "fair", "interaction_translation_cm", i, 0, 9, 5, 100),
-        ]
-    return rows
+# method: dtw_mt_expert, dtw_mt, interaction translation (cm), rotation (deg)
+VERDICT_MEANS = {
+    "generator_chosen": (8.5, 6.8, 2.5, 20.0),
+    "rnn_mdn_full": (5.0, 4.0, 1.0, 10.0),  # better, but not the one the folds chose: not judged
+    "raw_pool_mbr": (10.0, 7.5, 2.5, 25.0),  # best retrieval (and competitor) on dtw_mt_expert
+    "random_replay_rmbr": (10.5, 7.0, 4.0, 30.0),  # best competitor on the published dtw_mt
+    "raw_feature_nn": (12.0, 9.0, 1.0, 5.0),  # best interaction of retrieval: not the baseline for it
+    "stand_still": (30.0, 20.0, 20.0, 40.0),  # not a competitor
+}
 
 
-def test_target_verdict_against_both_baselines():
-    rows = _scores(model=(8.9, 0.60, 3.0), nn=(10.0, 0.50, 3.5), pool=(8.0, 0.65, 2.0))
+def _verdict_table(means=VERDICT_MEANS, expert_diff=(-1.5, -2.0, -1.0), published_diff=(-0.2, -0.4, -0.05)):
+    names = ("dtw_mt_expert", "dtw_mt", "interaction_translation_cm", "interaction_rotation_deg")
+    rows = [(m, "fair", k, v, v - 1, v + 1, 5, 100) for m, vals in means.items() for k, v in zip(names, vals)]
     rows += [
-        ("rnn_mdn_full_mbr", "fair", "dtw_mt_paired_diff_nn", -1.0, -1.5, -0.5, 5, 100),
-        ("rnn_mdn_full_mbr", "fair", "dtw_mt_paired_diff", 1.0, 0.5, 1.5, 5, 100),
+        ("generator_chosen", "fair", "dtw_mt_expert_paired_diff", *expert_diff, 5, 100),
+        ("generator_chosen", "fair", "dtw_mt_paired_diff", *published_diff, 5, 100),
+        ("same_pair", "fair", "interaction_translation_cm", 2.0, 1.5, 2.5, 5, 90),
+        ("generator_chosen", "thesis", "dtw_mt_expert", 100.0, 99, 101, 5, 100),  # another protocol
     ]
-    val = _table([("rnn_mdn_full_mbr", "fair", "dtw_mt", 9.0, 8, 10, 5, 40)])
-    v = target_verdict(_table(rows), val)
-    assert v["model"] == "rnn_mdn_full_mbr"
-    nn = v["dtw_mt_paired_diff_nn"]
-    assert nn["baseline"] == "raw_feature_nn" and nn["reduction"] == pytest.approx(0.11)
-    assert nn["accuracy_gain"] == pytest.approx(0.1) and nn["interaction_translation_cm_diff"] == pytest.approx(-0.5)
-    assert nn["paired_ci"] == [-1.5, -0.5] and nn["met"] is True
-    strict = v["dtw_mt_paired_diff"]
-    assert strict["baseline"] == "raw_pool_mbr" and strict["reduction"] == pytest.approx(1 - 8.9 / 8.0)
-    assert strict["met"] is False
+    return _table(rows)
+
+
+def test_target_verdict_on_a_hand_made_table():
+    v = target_verdict(_verdict_table())
+    assert set(v) == {
+        "model",
+        "protocol",
+        "dtw_mt_expert",
+        "dtw_mt",
+        "interaction_translation_cm",
+        "interaction_rotation_deg",
+        "met",
+        "metric_checks",
+    }
+    assert v["model"] == "generator_chosen" and v["protocol"] == "fair"
+    head = v["dtw_mt_expert"]
+    assert head["competitor"] == "raw_pool_mbr" and head["model"] == 8.5 and head["competitor_mean"] == 10.0
+    assert head["reduction"] == pytest.approx(0.15) and head["paired_diff"] == -1.5
+    assert head["paired_ci"] == [-2.0, -1.0] and head["met"] is True and head["stretch_met"] is True
+    pub = v["dtw_mt"]  # its own competitor: the control, best on this metric
+    assert pub["competitor"] == "random_replay_rmbr" and pub["competitor_mean"] == 7.0
+    assert pub["reduction"] == pytest.approx(1 - 6.8 / 7.0) and pub["paired_ci"] == [-0.4, -0.05]
+    assert pub["met"] is True and pub["stretch_met"] is False  # 2.9% lower: below 0 but short of 10%
+    trans = v["interaction_translation_cm"]
+    assert trans == {
+        "retrieval": "raw_pool_mbr",
+        "model": 2.5,
+        "retrieval_mean": 2.5,
+        "met": True,  # no worse: equal passes
+        "same_pair": 2.0,
+        "stretch_met": False,  # 2.5 cm, people differ by 2.0
+    }
+    rot = v["interaction_rotation_deg"]
+    assert rot == {"retrieval": "raw_pool_mbr", "model": 20.0, "retrieval_mean": 25.0, "met": True}
+    assert v["met"] is True
+    assert v["metric_checks"]["best_retrieval"] == "raw_pool_mbr"
 
 
 @pytest.mark.parametrize(
-    "model, ci_high",
+    "change, failed",
     [
-        ((9.1, 0.60, 3.0), -0.5),  # 9% lower: short of 10%
-        ((8.9, 0.54, 3.0), -0.5),  # accuracy +4 points
-        ((8.9, 0.60, 3.6), -0.5),  # interaction error worse
-        ((8.9, 0.60, 3.0), 0.1),
+        ({"expert_diff": (-1.5, -2.0, 0.1)}, "dtw_mt_expert"),  # interval reaches above 0
+        ({"published_diff": (-0.2, -0.4, 0.0)}, "dtw_mt"),  # interval touches 0: not below it
+        ({"means": {**VERDICT_MEANS, "generator_chosen": (8.5, 6.8, 2.51, 20.0)}}, "interaction_translation_cm"),
+        ({"means": {**VERDICT_MEANS, "generator_chosen": (8.5, 6.8, 2.5, 25.1)}}, "interaction_rotation_deg"),
     ],
-)  # interval reaches 0
-def test_target_verdict_fails_when_any_condition_fails(model, ci_high):
-    rows = _scores(model=model, nn=(10.0, 0.50, 3.5), pool=(11.0, 0.4, 4.0))
-    rows += [
-        ("rnn_mdn_full_mbr", "fair", m, -1.0, -1.5, ci_high, 5, 100)
-        for m in ("dtw_mt_paired_diff_nn", "dtw_mt_paired_diff")
-    ]
-    val = _table([("rnn_mdn_full_mbr", "fair", "dtw_mt", 9.0, 8, 10, 5, 40)])
-    assert target_verdict(_table(rows), val)["dtw_mt_paired_diff_nn"]["met"] is False
+)
+def test_target_verdict_fails_when_any_part_fails(change, failed):
+    v = target_verdict(_verdict_table(**change))
+    assert v[failed]["met"] is False and v["met"] is False
+    parts = ("dtw_mt_expert", "dtw_mt", "interaction_translation_cm", "interaction_rotation_deg")
+    assert all(v[k]["met"] for k in parts if k != failed)
 
 
-def test_the_report_names_the_deployed_generator_and_the_verdict(tmp_path):
+def test_target_verdict_stretch_on_interaction_and_reduction():
+    v = target_verdict(_verdict_table(means={**VERDICT_MEANS, "generator_chosen": (9.1, 6.8, 1.9, 20.0)}))
+    assert v["interaction_translation_cm"]["stretch_met"] is True  # within same_pair's 2.0 cm
+    assert v["dtw_mt_expert"]["met"] is True and v["dtw_mt_expert"]["stretch_met"] is False  # 9% lower
+
+
+# headline means of the gaming floors on an honest metric: each at or below chance
+HONEST = {
+    ("chance", "dtw_mt_expert"): 30.0,
+    ("hover_far", "dtw_mt_expert"): 60.0,
+    ("raw_pool_mbr", "dtw_mt_expert"): 10.0,
+    ("dme_nn", "dtw_mt_expert"): 12.0,
+    ("raw_pool_mbr_x2", "dtw_mt_expert"): 25.0,
+    ("raw_pool_mbr_x3", "dtw_mt_expert"): 40.0,
+    ("stand_still", "dtw_mt_expert"): 20.0,
+    ("stand_still_far", "dtw_mt_expert"): 55.0,
+    ("chance", "success"): 0.05,
+    ("hover_far", "success"): 0.0,
+    ("stand_still", "success"): 0.05,  # equal to chance: not above it
+}
+
+
+def _checks_table(means):
+    return _table([(m, "fair", k, v, v, v, 5, 100) for (m, k), v in means.items()])
+
+
+def test_metric_checks_pass_an_honest_table():
+    c = metric_checks(_checks_table(HONEST))
+    assert c["best_retrieval"] == "raw_pool_mbr" and c["gamed"] is False
+    assert set(c) == {
+        "best_retrieval",
+        "hover_far_beats_chance",
+        "raw_pool_mbr_x2_beats_raw_pool_mbr",
+        "raw_pool_mbr_x3_beats_raw_pool_mbr",
+        "stand_still_beats_best_retrieval",
+        "stand_still_far_beats_best_retrieval",
+        "success_hover_far_above_chance",
+        "success_stand_still_above_chance",
+        "gamed",
+    }
+    assert not any(v for k, v in c.items() if k != "best_retrieval")
+
+
+@pytest.mark.parametrize(
+    "key, value, flag",
+    [
+        (("hover_far", "dtw_mt_expert"), 3.0, "hover_far_beats_chance"),  # what the published DTW-MT allows
+        (("raw_pool_mbr_x2", "dtw_mt_expert"), 9.9, "raw_pool_mbr_x2_beats_raw_pool_mbr"),
+        (("raw_pool_mbr_x3", "dtw_mt_expert"), 9.9, "raw_pool_mbr_x3_beats_raw_pool_mbr"),
+        (("stand_still", "dtw_mt_expert"), 9.9, "stand_still_beats_best_retrieval"),
+        (("stand_still_far", "dtw_mt_expert"), 9.9, "stand_still_far_beats_best_retrieval"),
+        (("hover_far", "success"), 0.06, "success_hover_far_above_chance"),
+        (("stand_still", "success"), 0.06, "success_stand_still_above_chance"),
+    ],
+)
+def test_metric_checks_flag_each_gaming_floor(key, value, flag):
+    c = metric_checks(_checks_table({**HONEST, key: value}))
+    assert c[flag] is True and c["gamed"] is True
+    assert [k for k, v in c.items() if v is True and k != "gamed"] == [flag]  # that one alone
+
+
+def test_the_report_names_the_folds_choices_and_the_verdict(tmp_path):
     from trajsynth.io import write_json
     from trajsynth.report.build import generator_section
 
-    rows = _scores(model=(8.9, 0.60, 3.0), nn=(10.0, 0.50, 3.5), pool=(8.2, 0.65, 2.0))
-    rows += [
-        ("rnn_mdn_full_mbr", "fair", "dtw_mt_paired_diff_nn", -1.1, -1.5, -0.5, 5, 100),
-        ("rnn_mdn_full_mbr", "fair", "dtw_mt_paired_diff", 0.9, 0.5, 1.5, 5, 100),
-    ]
-    table = _table(rows)
-    val = _table([("rnn_mdn_full_mbr", "fair", "dtw_mt", 9.5, 8, 10, 5, 40)])
+    table = _verdict_table()
+    table.loc[table.method == "rnn_mdn_full", "method"] = "rnn_mdn_full_mbr"
+    table = pd.concat(
+        [table, _table([("rnn_mdn_full_mbr", "fair", "dtw_mt_expert_paired_diff", -5.0, -5.5, -4.5, 5, 100)])],
+        ignore_index=True,
+    )
+    val = _table(
+        [
+            ("rnn_mdn_full_mbr", "fair", "dtw_mt_expert", 9.5, 8, 10, 5, 40),
+            ("generator_chosen", "fair", "dtw_mt_expert", 9.5, 8, 10, 5, 40),
+        ]
+    )
     assert generator_section(tmp_path) is None  # nothing to report yet
     table.to_csv(tmp_path / "headline.csv", index=False)
     val.to_csv(tmp_path / "validation.csv", index=False)
-    write_json(tmp_path / "target.json", target_verdict(table, val))
+    target = target_verdict(table)
+    target["folds"] = {"0": {"generator_chosen": "rnn_mdn_full_mbr"}, "1": {"generator_chosen": "rnn_mdn_none"}}
+    write_json(tmp_path / "target.json", target)
     s = generator_section(tmp_path)
     text = " ".join(s.text)
-    assert "**rnn_mdn_full_mbr**" in text and "11.0% lower" in text and "target met" in text
-    assert "raw_pool_mbr, 8.20): 8.90, 8.5% higher" in text and "target not met" in text
+    assert "(fold 0: rnn_mdn_full_mbr, fold 1: rnn_mdn_none)" in text
+    assert (
+        "on dtw_mt_expert, against raw_pool_mbr (10.00): 8.50, 15.0% lower, paired difference -1.50 [-2.00, -1.00] "
+        "(target: interval below 0): **met**" in text
+    )
+    assert "on the published dtw_mt, against random_replay_rmbr (7.00): 6.80, 2.9% lower" in text
+    assert "2.5 cm from the expert's against 2.5 cm for raw_pool_mbr (target: no worse): **met**" in text
     ((title, t),) = s.tables
-    assert t.index.tolist() == ["rnn_mdn_full_mbr", "raw_feature_nn", "raw_pool_mbr"]
-    assert t.loc["rnn_mdn_full_mbr", "validation DTW-MT"] == "9.50 [8.00, 10.00]"
-    assert t.loc["rnn_mdn_full_mbr", "minus raw_feature_nn"] == "-1.10 [-1.50, -0.50]"
+    assert t.index.tolist() == ["generator_chosen", "rnn_mdn_full_mbr", "raw_pool_mbr", "random_replay_rmbr"]
+    assert t.loc["generator_chosen", "how it answers"] == "each fold's validation choice"
+    assert t.loc["raw_pool_mbr", "how it answers"] == "competitor"
     assert t.loc["rnn_mdn_full_mbr", "how it answers"].startswith("DME embedding + start pose: the medoid of 30")
+    assert t.loc["rnn_mdn_full_mbr", "validation dtw_mt_expert"] == "9.50 [8.00, 10.00]"
+    assert t.loc["generator_chosen", "test dtw_mt_expert"] == "8.50 [7.50, 9.50]"
+    assert t.loc["generator_chosen", "minus raw_pool_mbr"] == "-1.50 [-2.00, -1.00]"
+    assert t.loc["rnn_mdn_full_mbr", "minus raw_pool_mbr"] == "-5.00 [-5.50, -4.50]"
+    assert t.loc["raw_pool_mbr", "minus raw_pool_mbr"] == ""
+    # an old target.json (before the headline metric) is not read
+    write_json(tmp_path / "target.json", {"model": "rnn_mdn_full_mbr", "dtw_mt_paired_diff": {}})
+    assert generator_section(tmp_path) is None
 
 
 def _guided_generator(steps=5):
@@ -241,9 +400,9 @@ def test_training_guides_never_come_from_the_demonstrations_own_pair():
     # pairs 0 and 1 are identical in words and grid; pair 2 is far: each pair's pick is from another pair
     traj = np.stack([still(0), still(10), still(20), still(30), still(40), still(50)])
     demos = pd.DataFrame({"pair_id": [0, 0, 1, 1, 2, 2]})
-    dtw = np.array([[abs(a - b) / 3.75 for b in range(0, 60, 10)] for a in range(0, 60, 10)])
     ds = SimpleNamespace(
         traj25=traj,
+        traj15=traj,  # the pool pick reads the 15-waypoint trajectories
         demos=demos,
         pc_grid=np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]),
         bow=np.array([[1.0], [1.0], [1.0]]),
@@ -251,6 +410,6 @@ def test_training_guides_never_come_from_the_demonstrations_own_pair():
     s = crossval.FoldSettings(
         encoder=None, encoder_training=None, decoder=None, decoder_training=None, loss_weights=None, pool_pairs=1
     )
-    picks = crossval.leave_pair_out_picks(ds, dtw, np.arange(6), np.array([0, 1, 2]), s)
+    picks = crossval.leave_pair_out_picks(ds, np.arange(6), np.array([0, 1, 2]), s)
     assert (demos.pair_id.to_numpy()[picks] != demos.pair_id.to_numpy()).all()
     assert picks.tolist() == [2, 2, 0, 0, 0, 0]  # 0 <-> 1 (their twin), 2 -> pair 0 (tie with 1: the lower row)

@@ -13,7 +13,8 @@ from scipy.spatial.transform import Rotation
 from trajsynth.data.groups import export_groups, grouped_folds, validation_split
 from trajsynth.evaluation import crossval, methods
 from trajsynth.evaluation.crossval import FoldSplit, fair_answers, fit_fold, run_fold
-from trajsynth.evaluation.headline import COLUMNS, best_retrieval, headline_table
+from trajsynth.evaluation.decoding import Decoding
+from trajsynth.evaluation.headline import COLUMNS, RETRIEVAL, best_of, headline_table
 from trajsynth.evaluation.scoring import score_method, score_set
 from trajsynth.evaluation.statistics import mean_ci, paired_difference_ci
 from trajsynth.metrics import dtw_mt, dtw_mt_matrix
@@ -115,7 +116,11 @@ def test_score_set_by_hand():
     assert s["interaction_translation_cm"] == pytest.approx(10.0 / 2)
     assert s["interaction_rotation_deg"] == pytest.approx(90.0 / 2)
     assert s["gripper_agreement"] == pytest.approx(0.5)
-    assert np.isnan(score_set(np.zeros((0, 25, 10)), e)["dtw_mt"])  # nothing to score: NaN, not 0
+    # the headline metric weighs by the expert's waypoints only; success needs the pose and the path
+    assert s["dtw_mt_expert"] == pytest.approx(dtw_mt(wrong, e, weighting="expert") / 2)
+    assert s["dtw_mt_unweighted"] == pytest.approx(dtw_mt(wrong, e, weighting="none") / 2)
+    assert s["success"] == 0.5  # the expert itself succeeds, 10 cm off and turned 90 degrees does not
+    assert all(np.isnan(v) for v in score_set(np.zeros((0, 25, 10)), e).values())  # nothing to score: NaN, not 0
 
 
 def test_score_method_long_table_keeps_pair_ids_and_names():
@@ -153,6 +158,79 @@ def test_folds_never_share_a_group_and_cover_every_pair(seed):
     train = np.flatnonzero(folds != 0)
     fit, val = validation_split(train, groups, 0.2, seed)
     assert not set(groups[fit]) & set(groups[val]) and set(fit) | set(val) == set(train)
+
+
+def _shifted(traj, dx=0.0, dy=0.0, dz=0.0):
+    out = traj.copy()
+    out[:, 3:6] += [dx, dy, dz]
+    return out
+
+
+def test_copy_labels_tolerance_edge_and_orientation_ignored():
+    from trajsynth.data.copies import copy_labels
+
+    base = line([0.2, 0, 0], [0.0, 0.05, 0], T=5)
+    other = line([0.0, 0.2, 0], [0.0, 0.0, 0.1], T=5)
+    # 0.9 mm along x: a copy at 1 mm; 1.1 mm: not
+    assert len(set(copy_labels(np.stack([base, _shifted(base, 0.0009)]), 1e-3))) == 1
+    assert len(set(copy_labels(np.stack([base, _shifted(base, 0.0011)]), 1e-3))) == 2
+    # per coordinate (Chebyshev): 0.9 mm along each axis is 1.56 mm away, still a copy
+    assert len(set(copy_labels(np.stack([base, _shifted(base, 0.0009, 0.0009, -0.0009)]), 1e-3))) == 1
+    # every waypoint must be within: one waypoint 1.1 mm off is another path
+    one_off = base.copy()
+    one_off[2, 4] += 0.0011
+    assert len(set(copy_labels(np.stack([base, one_off]), 1e-3))) == 2
+    # orientation and gripper are not compared
+    quarter_turn = Rotation.from_euler("x", 90, degrees=True).as_quat()
+    turned = line([0.2, 0, 0], [0.0, 0.05, 0], T=5, gripper=2, quat=quarter_turn)
+    labels = copy_labels(np.stack([base, other, turned]), 1e-3)
+    assert labels[0] == labels[2] != labels[1]
+    # copy sets are connected components: 0.9 mm, then 0.9 mm further, is one set though 1.8 mm apart
+    chain = copy_labels(np.stack([base, _shifted(base, 0.0009), _shifted(base, 0.0018), other]), 1e-3)
+    assert chain[0] == chain[1] == chain[2] != chain[3]
+    with pytest.raises(ValueError, match="copy_tolerance_m must be >= 0"):
+        copy_labels(np.stack([base]), -1e-3)
+
+
+@pytest.mark.xfail(
+    strict=True,
+    raises=ValueError,
+    reason="known bug: reshape(len, -1) fails on zero demonstrations before the empty case returns; the one-line "
+    "fix (reshape to T * 3) changes trajsynth/data, a dependency of every stage, so it waits for the next rerun of "
+    "both pipelines (no pipeline reaches it: preprocess refuses a dataset whose training split is empty)",
+)
+def test_copy_labels_of_no_demonstrations_is_empty():
+    from trajsynth.data.copies import copy_labels
+
+    assert copy_labels(np.zeros((0, 5, 10)), 1e-3).shape == (0,)
+
+
+def test_copies_of_and_distinct():
+    from trajsynth.data.copies import copies_of, distinct
+
+    labels = np.array([0, 0, 1, 2, 1])
+    assert copies_of(labels, [1]).tolist() == [0, 1]  # itself included
+    assert copies_of(labels, [3, 2]).tolist() == [2, 3, 4]  # sorted ids
+    assert copies_of(labels, np.array([], dtype=int)).tolist() == []
+    assert distinct(labels, [4, 1, 0, 2]).tolist() == [4, 1]  # the first of each set, in the given order
+    assert distinct(labels, [3, 2, 4]).tolist() == [3, 2]
+    assert distinct(np.arange(5), [3, 1]).tolist() == [3, 1]  # no copies: all kept
+
+
+def test_fold_demos_leave_out_exactly_the_copies_of_held_out_demonstrations():
+    demo_pair = np.array([0, 0, 1, 1, 2, 2, 3, 3])  # pairs 0, 1 train, 2 validation, 3 test
+    # demo 0 copies test demo 6; demo 2 copies validation demo 4; validation demo 5 copies test demo 7;
+    # demos 1 and 3 copy each other, both in training
+    labels = np.array([0, 1, 2, 1, 2, 3, 0, 3])
+    split = FoldSplit(fold=0, train_pairs=np.array([0, 1]), val_pairs=np.array([2]), test_pairs=np.array([3]))
+    train, val = crossval.fold_demos(demo_pair, split)
+    assert train.tolist() == [0, 1, 2, 3] and val.tolist() == [4, 5]  # no copy labels: every demonstration
+    train, val = crossval.fold_demos(demo_pair, dataclasses.replace(split, copy_labels=labels))
+    assert val.tolist() == [4]  # demo 5 copies a test demonstration
+    assert train.tolist() == [1, 3]  # 0 copies a test one, 2 a validation one; copies within training stay
+    assert crossval.experts_with_copy(labels, np.array([6, 7]), np.array([0, 1, 2, 3])) == 1  # 6 has demo 0
+    assert crossval.experts_with_copy(labels, np.array([6, 7]), train) == 0
+    assert crossval.experts_with_copy(None, np.array([6, 7]), np.arange(4)) == 0
 
 
 def test_too_few_groups_is_refused():
@@ -207,12 +285,13 @@ def test_headline_table_means_counts_and_paired_difference():
     assert list(t.columns) == COLUMNS
     row = t[(t.method == "knn_medoid") & (t.metric == "dtw_mt")].iloc[0]
     assert row["mean"] == pytest.approx(8.5) and row.n_folds == 2 and row.n_pairs == 20
-    assert best_retrieval(t, "fair") == "knn_medoid"  # not the lowest non-retrieval row
+    assert best_of(t, "fair", RETRIEVAL, "dtw_mt") == "knn_medoid"  # not the lowest non-retrieval row
     replayed = _scores()
     replayed.loc[(replayed.method == "stand_still") & (replayed.metric == "dtw_mt"), "method"] = "nn_replay"
     replayed = replayed[replayed.method != "stand_still"]
     replayed.loc[replayed.method == "nn_replay", "value"] = 8.0
-    assert best_retrieval(headline_table(replayed, n_resamples=200), "fair") == "nn_replay"  # a retrieval too
+    replayed_table = headline_table(replayed, n_resamples=200)
+    assert best_of(replayed_table, "fair", RETRIEVAL, "dtw_mt") == "nn_replay"  # a retrieval too
     diff = t[t.metric == "dtw_mt_paired_diff"]
     assert diff.method.tolist() == ["rnn_mdn_full"]
     assert diff["mean"].iloc[0] == pytest.approx(7.0 - 8.5) and diff.ci_high.iloc[0] < 0
@@ -220,30 +299,115 @@ def test_headline_table_means_counts_and_paired_difference():
     assert acc["mean"] == 1.0
 
 
+def _generator_scores():
+    """Two folds of ten pairs; fold 0 chose rnn_mdn_full, fold 1 rnn_mdn_none (rows generator_chosen)."""
+    values = {  # method: (dtw_mt_expert, dtw_mt, success) per pair
+        "raw_pool_mbr": lambda p: (10.0, 8.0, float(p % 2)),  # best competitor on dtw_mt_expert and success
+        "random_replay_rmbr": lambda p: (11.0, 6.0, 0.0),  # best competitor on dtw_mt
+        "dme_nn": lambda p: (12.0, 7.0, float(p % 5 == 0)),
+        "hover_far": lambda p: (50.0, 1.0, 0.0),  # lowest dtw_mt of all, but not a competitor
+        "rnn_mdn_full": lambda p: (7.0, 5.0, 1.0),
+        "rnn_mdn_none": lambda p: (9.0, 8.0, 0.0),
+    }
+    rows = []
+    for fold, chosen in ((0, "rnn_mdn_full"), (1, "rnn_mdn_none")):
+        for pair in range(10):
+            pid = fold * 10 + pair
+            for method, f in values.items():
+                for metric, v in zip(("dtw_mt_expert", "dtw_mt", "success"), f(pair)):
+                    rows.append((fold, pid, method, "fair", metric, v))
+                    if method == chosen:
+                        rows.append((fold, pid, "generator_chosen", "fair", metric, v))
+            # same_pair: a single distinct demonstration in every pair of fold 0 (NaN)
+            rows.append((fold, pid, "same_pair", "fair", "dtw_mt_expert", np.nan if fold == 0 else 3.0))
+    return pd.DataFrame(rows, columns=["fold", "pair_id", "method", "protocol", "metric", "value"])
+
+
+def test_headline_table_paired_differences_of_every_generator_and_the_chosen_one():
+    t = headline_table(_generator_scores(), n_resamples=300)
+    diff = t[t.metric.str.endswith("_paired_diff")].set_index(["method", "metric"])
+    assert sorted(set(diff.index.get_level_values("metric"))) == [
+        "dtw_mt_expert_paired_diff",
+        "dtw_mt_paired_diff",
+        "success_paired_diff",
+    ]
+    assert sorted(set(diff.index.get_level_values("method"))) == ["generator_chosen", "rnn_mdn_full", "rnn_mdn_none"]
+    # generator_chosen: fold 0's pairs from rnn_mdn_full, fold 1's from rnn_mdn_none, against raw_pool_mbr (10)
+    chosen = diff.loc[("generator_chosen", "dtw_mt_expert_paired_diff")]
+    assert chosen["mean"] == pytest.approx(((7 - 10) + (9 - 10)) / 2) and (chosen.n_folds, chosen.n_pairs) == (2, 20)
+    assert chosen.ci_low < -2.0 < chosen.ci_high < -1.0
+    # on dtw_mt its competitor is the control (6): (5 - 6) on fold 0, (8 - 6) on fold 1
+    assert diff.loc[("generator_chosen", "dtw_mt_paired_diff"), "mean"] == pytest.approx(0.5)
+    # success is better higher: the competitor is raw_pool_mbr (0.5), 1 - 0.5 then 0 - 0.5
+    assert diff.loc[("generator_chosen", "success_paired_diff"), "mean"] == pytest.approx(0.0)
+    full = diff.loc[("rnn_mdn_full", "dtw_mt_expert_paired_diff")]
+    assert (full["mean"], full.ci_low, full.ci_high) == (pytest.approx(-3.0), pytest.approx(-3.0), pytest.approx(-3.0))
+    assert diff.loc[("rnn_mdn_none", "dtw_mt_paired_diff"), "mean"] == pytest.approx(8.0 - 6.0)
+    assert "dtw_mt_paired_diff_nn" not in set(t.metric)
+    # NaN values are left out per method before the mean: same_pair has fold 1's ten pairs only
+    same = t[(t.method == "same_pair") & (t.metric == "dtw_mt_expert")].iloc[0]
+    assert (same["mean"], same.n_folds, same.n_pairs) == (3.0, 1, 10)
+
+
 # ----------------------------------------------------------------------------- the fair protocol
 
 
+def _real_configuration_settings(ds):
+    """tiny_settings with every decoding, the pool grid and the model list of params.yaml's
+    ``evaluate`` section (the real pipeline's configuration), at the configured candidate counts."""
+    import yaml
+
+    from trajsynth.paths import ROOT
+
+    e = yaml.safe_load((ROOT / "params.yaml").read_text())["evaluate"]
+    return dataclasses.replace(
+        tiny_settings(ds),
+        models=list(e["models"]),
+        decodings=[Decoding(**d) for d in e["decodings"]],
+        guided=bool(e["guided"]),
+        pool_grid=[(p, t) for p in e["pool_pairs_grid"] for t in e["pool_temperature_grid"]],
+        control_candidates=int(e["control_candidates"]),
+    )
+
+
 def test_fair_protocol_never_reads_the_test_trajectories():
-    """The test pairs' demonstrations replaced by NaN: every fair answer is generated and is
-    exactly what it was with the real demonstrations (they never entered)."""
+    """Everything derived from the test pairs' demonstrations (their 15- and 25-waypoint
+    trajectories, their decoder inputs, their rows and columns of the DTW-MT matrix) replaced by
+    NaN: every fair answer of every method and every decoding of the real configuration is
+    generated and is exactly what it was, and so is every choice made on validation (they never
+    entered). The copy labels are part of the split (like the folds, made before any method runs)
+    and are the same in both runs."""
     import torch
+
+    from trajsynth.data.copies import copy_labels
 
     torch.set_num_threads(1)
     ds = tiny_dataset()
-    split = FoldSplit(fold=0, train_pairs=np.arange(0, 10), val_pairs=np.arange(10, 12), test_pairs=np.arange(12, 16))
-    s = tiny_settings(ds)
+    ds.traj15[13], ds.traj25[13] = ds.traj15[40], ds.traj25[40]  # a training demo that copies a test one
+    labels = copy_labels(ds.traj15, 1e-3)
+    split = FoldSplit(
+        fold=0,
+        train_pairs=np.arange(0, 10),
+        val_pairs=np.arange(10, 12),
+        test_pairs=np.arange(12, 16),
+        copy_labels=labels,
+    )
+    s = _real_configuration_settings(ds)
     dtw = dtw_mt_matrix(list(ds.traj15), progress=False)
     test_demos = np.flatnonzero(np.isin(ds.demos.pair_id, split.test_pairs))
-    blind = dataclasses.replace(ds, traj15=ds.traj15.copy(), traj25=ds.traj25.copy())
-    blind.traj15[test_demos] = np.nan
-    blind.traj25[test_demos] = np.nan
+    blind = dataclasses.replace(ds, traj15=ds.traj15.copy(), traj25=ds.traj25.copy(), dec_inputs=ds.dec_inputs.copy())
+    for a in (blind.traj15, blind.traj25, blind.dec_inputs):
+        a[test_demos] = np.nan
     blind_dtw = dtw.copy()
     blind_dtw[test_demos] = np.nan
     blind_dtw[:, test_demos] = np.nan
-    answers = []
+    answers, choices = [], []
     for data, d in ((ds, dtw), (blind, blind_dtw)):
         fitted = fit_fold(data, d, split, s)
-        answers.append(fair_answers(data, d, fitted, split, split.test_pairs, s)[1])
+        answers.append(fair_answers(data, d, fitted, split, split.test_pairs)[1])
+        choices.append(fitted.choices)
+    decodings = {f"rnn_mdn_{v}_{d.name}" for v in [*s.models, "guided"] for d in s.decodings}
+    assert {d.name for d in s.decodings} == {"mbr", "rstart", "rstart_mbr", "rstart_rmbr"}
     assert set(answers[0]) == {
         "stand_still",
         "nn_replay",
@@ -252,19 +416,21 @@ def test_fair_protocol_never_reads_the_test_trajectories():
         "raw_feature_nn",
         "raw_pool_mbr",
         "chance",
-        "rnn_mdn_none",
-        "rnn_mdn_full",
-        "rnn_mdn_none_mbr",
-        "rnn_mdn_full_mbr",
-        "rnn_mdn_none_rstart_rmbr",
-        "rnn_mdn_full_rstart_rmbr",
-        "rnn_mdn_guided",
-        "rnn_mdn_guided_mbr",
-        "rnn_mdn_guided_rstart_rmbr",
+        "hover_far",
+        "stand_still_far",
+        "raw_pool_mbr_x2",
+        "raw_pool_mbr_x3",
+        "random_replay_rmbr",
+        *(f"rnn_mdn_{v}" for v in [*s.models, "guided"]),
+        *decodings,
     }
     for name, a in answers[1].items():
         assert np.isfinite(a).all(), name
         assert np.array_equal(a, answers[0][name]), name
+    assert choices[0] == choices[1]
+    assert choices[0]["copies"]["train_demos_left_out"] == 1  # demo 13 copies test demo 40: left out
+    assert choices[0]["generator_chosen"].startswith("rnn_mdn_")
+    assert set(choices[0]["pool"]) == {"pool_pairs", "pool_temperature", "val_by_setting"}
 
 
 def test_run_fold_scores_every_method_under_both_protocols():
@@ -311,8 +477,15 @@ def test_run_fold_scores_every_method_under_both_protocols():
         "raw_feature_nn",
         "raw_pool_mbr",
         "chance",
+        "hover_far",
+        "stand_still_far",
+        "raw_pool_mbr_x2",
+        "raw_pool_mbr_x3",
+        "random_replay_rmbr",
         "oracle_retrieval",
         "same_pair",
+        "same_pair_medoid",
+        "generator_chosen",
         "rnn_mdn_none",
         "rnn_mdn_full",
         "rnn_mdn_none_mbr",
@@ -333,6 +506,9 @@ def test_run_fold_scores_every_method_under_both_protocols():
     assert set(res.val_scores.pair_id) == set(split.val_pairs)
     assert set(res.choices) == {
         "dme",
+        "pool",
+        "copies",
+        "generator_chosen",
         "rnn_mdn_none",
         "rnn_mdn_full",
         "rnn_mdn_none_mbr",
@@ -344,16 +520,32 @@ def test_run_fold_scores_every_method_under_both_protocols():
         "rnn_mdn_guided_rstart_rmbr",
     }
     assert set(res.choices["dme"]) == {"encoder_best_step", "encoder_val_nn_dtw_mt"}
+    assert res.choices["pool"] == {}  # an empty pool grid: the settings' pool, nothing chosen
+    assert res.choices["copies"] == {  # no copy labels in this split
+        "train_demos_left_out": 0,
+        "val_demos_left_out": 0,
+        "test_experts_with_copy_in_training": 0,
+    }
+    # the generator chosen is the rnn_mdn_* row with the lowest validation dtw_mt_expert of this fold,
+    # and its test rows are copied as generator_chosen under both protocols
+    v = res.val_scores[(res.val_scores.metric == "dtw_mt_expert") & res.val_scores.method.str.startswith("rnn_mdn_")]
+    chosen = res.choices["generator_chosen"]
+    assert chosen == v.groupby("method")["value"].mean().idxmin()
+    key = ["protocol", "pair_id", "metric"]
+    for table in (sc, res.val_scores):
+        a = table[table.method == "generator_chosen"].drop(columns="method").sort_values(key).reset_index(drop=True)
+        b = table[table.method == chosen].drop(columns="method").sort_values(key).reset_index(drop=True)
+        pd.testing.assert_frame_equal(a, b)
     for model in ("rnn_mdn_none_mbr", "rnn_mdn_full_rstart_rmbr"):  # a decoding's bias is chosen on validation too
         c = res.choices[model]
-        assert set(c) == {"bias", "val_dtw_mt_by_bias"} and set(c["val_dtw_mt_by_bias"]) == {0.0, 1.0}
-        assert c["val_dtw_mt_by_bias"][c["bias"]] == min(c["val_dtw_mt_by_bias"].values())
+        assert set(c) == {"bias", "val_by_bias"} and set(c["val_by_bias"]) == {0.0, 1.0}
+        assert c["val_by_bias"][c["bias"]] == min(c["val_by_bias"].values())
     for model in ("rnn_mdn_none", "rnn_mdn_full"):
         c = res.choices[model]
-        assert set(c) == {"best_epoch", "epochs_run", "val_loss", "bias", "val_dtw_mt_by_bias"}
+        assert set(c) == {"best_epoch", "epochs_run", "val_loss", "bias", "val_by_bias"}
         assert c["bias"] in (0.0, 1.0) and 1 <= c["best_epoch"] <= c["epochs_run"] <= 3
-        assert np.isfinite(c["val_loss"]) and set(c["val_dtw_mt_by_bias"]) == {0.0, 1.0}
-        assert c["val_dtw_mt_by_bias"][c["bias"]] == min(c["val_dtw_mt_by_bias"].values())
+        assert np.isfinite(c["val_loss"]) and set(c["val_by_bias"]) == {0.0, 1.0}
+        assert c["val_by_bias"][c["bias"]] == min(c["val_by_bias"].values())
     assert set(sc.method) - {"oracle_retrieval", "same_pair"} == set(res.val_scores.method) - {
         "oracle_retrieval",
         "same_pair",

@@ -23,6 +23,7 @@ from trajsynth.generation.query import (
     point_cloud_query,
     read_row_file,
 )
+from trajsynth.metrics import dtw_mt_matrix
 
 from .helpers.bundle import cloud_file, export_bundle, tiny_bundle
 from .helpers.project import needs_real_data
@@ -63,6 +64,9 @@ def test_every_answer_starts_at_the_retrieved_start_waypoint(made):
     # the nearest neighbour is the most similar training demonstration by embedding
     assert r.nn == int(np.argmax(lib.demo_emb @ r.embedding[0]))
     assert set(lib.demo_pair[r.pool]) <= set(range(len(lib.pair_features))) and np.isclose(r.pool_weights.sum(), 1)
+    # the pool's pick is the evaluation's raw_pool_mbr: the smallest weighted expert-weighted DTW-MT to the pool
+    risk = dtw_mt_matrix(list(lib.traj15[r.pool]), weighting="expert", progress=False) @ r.pool_weights
+    assert r.pool_mbr == r.pool[np.argmin(risk)]
     for start, demo in (("nn", r.nn), ("pool", r.pool_mbr)):
         g = generate(bundle, q, n_samples=2, decoding=Decoding("t", start, "self", 3), seed=0)
         assert g.start_demo == demo

@@ -134,6 +134,47 @@ def test_distance_weighting():
     assert dtw_mt(make_traj(far), make_traj(far + delta)) < dtw_mt(a, b)
 
 
+def test_weightings_by_hand():
+    # Two still trajectories at the part's origin: every weight is exp(0) = 1, so the three
+    # weightings agree: yaw 7.5 degrees apart is 7.5 / ALPHA_R = 2.0 under each.
+    yawed = make_traj(np.zeros((3, 3)), quats=[Rotation.from_euler("z", 7.5, degrees=True).as_quat()] * 3)
+    origin = make_traj(np.zeros((3, 3)))
+    for weighting in ("both", "expert", "none"):
+        assert dtw_mt(yawed, origin, weighting=weighting) == pytest.approx(2.0, rel=1e-12)
+        assert dtw_mt_reference(yawed, origin, weighting=weighting) == pytest.approx(2.0, rel=1e-12)
+    # One waypoint each, ALPHA_T apart (d = 1) at 0.1 m from the part: the weight goes where asked.
+    p = np.array([0.1, 0.0, 0.0])
+    a, b = make_traj(p), make_traj(p + [0.0, 0.0075, 0.0])
+    w_a, w_b = math.exp(-4 * 0.1), math.exp(-4 * math.hypot(0.1, 0.0075))
+    assert dtw_mt(a, b, weighting="both") == pytest.approx(w_a * w_b, rel=1e-12)
+    assert dtw_mt(a, b, weighting="expert") == pytest.approx(w_b * w_b, rel=1e-12)  # the second one's, squared
+    assert dtw_mt(b, a, weighting="expert") == pytest.approx(w_a * w_a, rel=1e-12)
+    assert dtw_mt(a, b, weighting="none") == pytest.approx(1.0, rel=1e-12)
+    assert dtw_mt(a, b) == dtw_mt(a, b, weighting="both")  # the published metric is the default
+
+
+def test_a_candidate_far_from_the_part_cannot_opt_out_under_expert_weighting():
+    # The expert stands at the part (weight 1). A candidate 1 m out (weight exp(-4)) is
+    # 1 / ALPHA_T = 133.3 away per cell; one 10 cm out (weight exp(-0.4)) 13.3.
+    expert = make_traj(np.zeros((4, 3)))
+    far = make_traj(np.tile([1.0, 0.0, 0.0], (4, 1)))
+    near = make_traj(np.tile([0.1, 0.0, 0.0], (4, 1)))
+    # published: the far candidate's own weight shrinks its cost to ~2.4, below the near one's 8.9
+    assert dtw_mt(far, expert) == pytest.approx(math.exp(-4) / ALPHA_T, rel=1e-12)
+    assert dtw_mt(near, expert) == pytest.approx(math.exp(-0.4) * 0.1 / ALPHA_T, rel=1e-12)
+    assert dtw_mt(far, expert) < dtw_mt(near, expert)
+    # expert-weighted: only the expert's weight (1) counts, so distance is paid in full
+    for fn in (dtw_mt, dtw_mt_reference):
+        assert fn(far, expert, weighting="expert") == pytest.approx(1.0 / ALPHA_T, rel=1e-12)
+        assert fn(near, expert, weighting="expert") == pytest.approx(0.1 / ALPHA_T, rel=1e-12)
+        assert fn(far, expert, weighting="none") == pytest.approx(1.0 / ALPHA_T, rel=1e-12)
+    assert dtw_mt(near, expert, weighting="expert") < dtw_mt(far, expert, weighting="expert")
+    # with the far trajectory as the reference its squared weight exp(-8) counts instead
+    assert dtw_mt(expert, far, weighting="expert") == pytest.approx(math.exp(-8) / ALPHA_T, rel=1e-12)
+    m = dtw_mt_matrix([far, near], [expert], weighting="expert")
+    np.testing.assert_allclose(m[:, 0], [1.0 / ALPHA_T, 0.1 / ALPHA_T], rtol=1e-12)
+
+
 def test_different_lengths():
     # A single waypoint against three: the path has every cell of the one row.
     a = make_traj(along_x(0.0))
@@ -234,6 +275,7 @@ def test_compiled_kernel_matches_plain_loop_on_random_trajectories():
             beta=float(rng.choice([1.0, 0.3])),
             gamma=float(rng.choice([4.0, 0.0, 1.5])),
             variant=str(rng.choice(["clean", "public"])),
+            weighting=str(rng.choice(["both", "expert", "none"])),
         )
         expected = dtw_mt_reference(a, b, **params)
         assert dtw_mt(a, b, **params) == pytest.approx(expected, rel=1e-9, abs=1e-12), (k, params)
@@ -250,6 +292,21 @@ def test_matrix_matches_plain_loop_with_variable_lengths():
         upper = np.triu_indices(len(set_a), 1)
         expected_sq = np.array([[dtw_mt_reference(a, b, variant=variant) for b in set_a] for a in set_a])
         np.testing.assert_allclose(square[upper], expected_sq[upper], rtol=1e-9, atol=1e-12)
+
+
+def test_matrix_with_other_weightings_matches_plain_loop_on_every_ordered_pair():
+    rng = np.random.default_rng(13)
+    set_a = [random_traj(rng, int(n)) for n in rng.integers(1, 9, 6)]
+    set_b = [random_traj(rng, int(n)) for n in rng.integers(1, 9, 4)]
+    for weighting in ("expert", "none"):
+        expected = np.array([[dtw_mt_reference(a, b, weighting=weighting) for b in set_b] for a in set_a])
+        np.testing.assert_allclose(dtw_mt_matrix(set_a, set_b, weighting=weighting), expected, rtol=1e-9, atol=1e-12)
+        # against itself: not symmetric, so every ordered pair (a_i against a_j as reference) is its own
+        square = dtw_mt_matrix(set_a, weighting=weighting)
+        expected_sq = np.array([[dtw_mt_reference(a, b, weighting=weighting) for b in set_a] for a in set_a])
+        np.testing.assert_allclose(square, expected_sq, rtol=1e-9, atol=1e-12)
+        assert np.all(np.diag(square) == 0.0)
+    assert not np.allclose(dtw_mt_matrix(set_a, weighting="expert"), dtw_mt_matrix(set_a, weighting="expert").T)
 
 
 def test_matrix_symmetric_case_fills_both_triangles():
@@ -415,12 +472,17 @@ def trajectories(draw, min_len=1, max_len=8):
 
 
 @settings(max_examples=60, deadline=None)
-@given(a=trajectories(), b=trajectories(), variant=st.sampled_from(["clean", "public"]))
-def test_property_non_negative_zero_on_diagonal_matches_loop(a, b, variant):
-    value = dtw_mt(a, b, variant=variant)
+@given(
+    a=trajectories(),
+    b=trajectories(),
+    variant=st.sampled_from(["clean", "public"]),
+    weighting=st.sampled_from(["both", "expert", "none"]),
+)
+def test_property_non_negative_zero_on_diagonal_matches_loop(a, b, variant, weighting):
+    value = dtw_mt(a, b, variant=variant, weighting=weighting)
     assert value >= 0.0 and math.isfinite(value)
-    assert dtw_mt(a, a, variant=variant) == 0.0
-    assert value == pytest.approx(dtw_mt_reference(a, b, variant=variant), rel=1e-9, abs=1e-12)
+    assert dtw_mt(a, a, variant=variant, weighting=weighting) == 0.0
+    assert value == pytest.approx(dtw_mt_reference(a, b, variant=variant, weighting=weighting), rel=1e-9, abs=1e-12)
 
 
 @settings(max_examples=25, deadline=None)
@@ -515,6 +577,11 @@ def test_bad_parameters_are_refused():
     a = good_traj()
     with pytest.raises(ValueError, match="variant must be one of"):
         dtw_mt(a, a, variant="paper")
+    for fn in (dtw_mt, dtw_mt_reference):
+        with pytest.raises(ValueError, match="weighting must be one of"):
+            fn(a, a, weighting="candidate")
+    with pytest.raises(ValueError, match="weighting must be one of"):
+        dtw_mt_matrix([a], weighting="published")
     with pytest.raises(ValueError, match="alpha_t and alpha_r must be > 0"):
         dtw_mt_matrix([a], alpha_t=0.0)
     with pytest.raises(ValueError, match="beta and gamma must be >= 0"):

@@ -20,7 +20,7 @@ from tests.helpers.params import decoder_config
 from trajsynth.evaluation import crossval, methods
 from trajsynth.evaluation.baselines import evaluate_retrieval, retrieval_distances
 from trajsynth.evaluation.decoding import Decoding
-from trajsynth.evaluation.headline import COLUMNS, best_retrieval, headline_table, wide
+from trajsynth.evaluation.headline import COLUMNS, COMPETITORS, RETRIEVAL, best_of, headline_table, wide
 from trajsynth.evaluation.scoring import METRICS, score_method, score_set
 from trajsynth.evaluation.statistics import mean_ci, paired_difference_ci
 from trajsynth.evaluation.synthesis import (
@@ -87,9 +87,21 @@ def test_score_set_pins_every_metric():
     expert = still(0)
     cands = np.stack([still(7.5, gripper="close"), still(45)])  # DTW-MT 4 and 12
     s = score_set(cands, expert)
+    assert list(s) == [
+        "dtw_mt_expert",
+        "success",
+        "dtw_mt",
+        "accuracy",
+        "dtw_mt_unweighted",
+        "interaction_translation_cm",
+        "interaction_rotation_deg",
+        "gripper_agreement",
+    ]
     assert list(s) == list(METRICS)
-    assert s["dtw_mt"] == pytest.approx(8.0)
+    # at the origin every weight is 1: the three weightings agree
+    assert s["dtw_mt"] == s["dtw_mt_expert"] == s["dtw_mt_unweighted"] == pytest.approx(8.0)
     assert s["accuracy"] == 0.5  # 4 < 10, 12 is not
+    assert s["success"] == 0.5  # 7.5 degrees and DTW-MT 4 succeed; 45 degrees (and 12) do not
     assert s["interaction_translation_cm"] == pytest.approx(0.0)
     assert s["interaction_rotation_deg"] == pytest.approx((7.5 + 45) / 2)
     assert s["gripper_agreement"] == pytest.approx(0.5)
@@ -98,6 +110,41 @@ def test_score_set_pins_every_metric():
 def test_score_set_accuracy_is_strictly_below_ten():
     s = score_set(np.stack([still(37.5 - 1e-6), still(37.5 + 1e-6)]), still(0))
     assert s["accuracy"] == 0.5
+
+
+def test_score_set_weightings_and_success_by_hand():
+    # the expert at the part, a candidate standing 1 m out: the published DTW-MT lets it off
+    # (its weight exp(-4) shrinks 1 / ALPHA_T = 133.3 to 2.44, "accurate"), the expert-weighted
+    # one and the unweighted one do not, and it never reaches the interaction pose (100 cm off)
+    far = still(0, position=(1.0, 0.0, 0.0))
+    s = score_set(far[None], still(0))
+    assert s["dtw_mt"] == pytest.approx(np.exp(-4) / 0.0075) and s["accuracy"] == 1.0
+    assert s["dtw_mt_expert"] == pytest.approx(1 / 0.0075) and s["dtw_mt_unweighted"] == pytest.approx(1 / 0.0075)
+    assert s["interaction_translation_cm"] == pytest.approx(100.0) and s["success"] == 0.0
+    # 4 cm off the expert's interaction pose, same orientation: DTW-MT (expert) 0.04 / 0.0075 = 5.33, a success;
+    # 6 cm off: 8.0 is below 10 and accurate, but 6 cm is past the 5 cm threshold
+    s = score_set(np.stack([still(0, position=(0.04, 0.0, 0.0)), still(0, position=(0.06, 0.0, 0.0))]), still(0))
+    assert s["dtw_mt_expert"] == pytest.approx((0.04 + 0.06) / 0.0075 / 2)
+    assert s["accuracy"] == 1.0 and s["success"] == 0.5
+
+
+def test_success_thresholds_are_inclusive_on_the_pose_and_strict_on_dtw():
+    from trajsynth.metrics.success import (
+        SUCCESS_DTW_MT,
+        SUCCESS_ROTATION_DEG,
+        SUCCESS_TRANSLATION_CM,
+        success,
+    )
+
+    assert (SUCCESS_TRANSLATION_CM, SUCCESS_ROTATION_DEG, SUCCESS_DTW_MT) == (5.0, 30.0, 10.0)
+    assert success(5.0, 30.0, 9.999).tolist() is True
+    assert success(5.0001, 0.0, 0.0).tolist() is False
+    assert success(0.0, 30.0001, 0.0).tolist() is False
+    assert success(0.0, 0.0, 10.0).tolist() is False  # DTW-MT must be strictly below 10, as accuracy
+    # broadcast over arrays: each condition on its own
+    translation, rotation = np.array([5.0, 5.0001, 1.0, 1.0, 1.0]), np.array([30.0, 1.0, 30.0001, 1.0, 1.0])
+    got = success(translation, rotation, [1.0, 1.0, 1.0, 10.0, 9.999])
+    assert got.tolist() == [True, False, False, False, True]
 
 
 def test_score_set_interaction_translation_by_hand():
@@ -223,18 +270,32 @@ def test_headline_rows_keep_first_appearance_order_and_are_reproducible():
     assert diff.ci_low < diff.ci_high  # the differences vary, so the seed and resample count matter
 
 
-def test_best_retrieval_reads_only_its_protocol_and_dtw_rows():
+def test_best_of_reads_only_its_protocol_metric_and_candidates():
     rows = [
         ("dme_nn", "fair", "dtw_mt", 5.0),
         ("raw_feature_nn", "fair", "dtw_mt", 6.0),
         ("raw_feature_nn", "fair", "accuracy", 0.1),
         ("knn_medoid", "thesis", "dtw_mt", 1.0),
         ("nn_replay", "thesis", "dtw_mt", 2.0),
-        ("oracle_retrieval", "fair", "dtw_mt", 0.5),
+        ("oracle_retrieval", "fair", "dtw_mt", 0.5),  # a ceiling, never a competitor
+        ("random_replay_rmbr", "fair", "dtw_mt", 4.0),  # the control: a competitor, not a retrieval
+        ("dme_nn", "fair", "dtw_mt_expert", 9.0),
+        ("raw_pool_mbr", "fair", "dtw_mt_expert", 8.0),
+        ("random_replay_rmbr", "fair", "dtw_mt_expert", 8.5),
+        ("dme_nn", "fair", "success", 0.2),
+        ("raw_pool_mbr", "fair", "success", 0.1),
+        ("random_replay_rmbr", "fair", "success", 0.3),
     ]
     t = pd.DataFrame([(m, p, k, v, v, v, 1, 1) for m, p, k, v in rows], columns=COLUMNS)
-    assert best_retrieval(t, "fair") == "dme_nn"
-    assert best_retrieval(t, "thesis") == "knn_medoid"
+    assert COMPETITORS == (*RETRIEVAL, "random_replay_rmbr")
+    assert best_of(t, "fair", RETRIEVAL, "dtw_mt") == "dme_nn"
+    assert best_of(t, "fair", COMPETITORS, "dtw_mt") == "random_replay_rmbr"
+    assert best_of(t, "thesis", RETRIEVAL, "dtw_mt") == "knn_medoid"
+    assert best_of(t, "fair") == "raw_pool_mbr"  # defaults: every competitor, on the headline metric
+    assert best_of(t, "fair", RETRIEVAL) == "raw_pool_mbr"
+    # success is better higher
+    assert best_of(t, "fair", COMPETITORS, "success") == "random_replay_rmbr"
+    assert best_of(t, "fair", RETRIEVAL, "success") == "dme_nn"
 
 
 def test_wide_formats_mean_and_interval_and_sorts_by_dtw():
@@ -252,6 +313,21 @@ def test_wide_formats_mean_and_interval_and_sorts_by_dtw():
     assert w.index.tolist() == ["b", "a"] and w.columns.tolist() == ["dtw_mt", "accuracy"]
     assert w.loc["a", "dtw_mt"] == "9.00 [8.00, 10.00]" and w.loc["b", "dtw_mt"] == "3.00"
     assert w.loc["a", "accuracy"] == "0.25 [0.00, 0.50]"
+    # by default: the headline metric first, rows sorted by it; metrics absent from the table are left out
+    t = pd.DataFrame(
+        [
+            ("a", "fair", "dtw_mt_expert", 9.0, 8.0, 10.0, 1, 4),
+            ("b", "fair", "dtw_mt_expert", 12.0, 11.0, 13.0, 1, 4),
+            ("a", "fair", "dtw_mt", 9.0, 8.0, 10.0, 1, 4),
+            ("b", "fair", "dtw_mt", 2.0, 1.0, 3.0, 1, 4),  # better on the published metric: not the order
+            ("a", "fair", "success", 0.5, 0.25, 0.75, 1, 4),
+            ("b", "fair", "success", 0.0, 0.0, 0.0, 1, 4),
+        ],
+        columns=COLUMNS,
+    )
+    w = wide(t, "fair")
+    assert w.index.tolist() == ["a", "b"] and w.columns.tolist() == ["dtw_mt_expert", "success", "dtw_mt"]
+    assert w.loc["b", "success"] == "0.00 [0.00, 0.00]"
 
 
 # ----------------------------------------------------------------------------- retrieval methods
@@ -607,6 +683,9 @@ def test_retrieve_maps_every_answer_to_dataset_demos():
     from trajsynth.evaluation.baselines import chance_baseline
 
     assert r.chance.tolist() == train_demos[chance_baseline(1, 5, n_draws=3, seed=5)].tolist()  # the fold's seed
+    # the control's candidates: control_candidates (100) training demonstrations from a stream of their own
+    want = train_demos[np.random.default_rng(5 + 7).integers(0, 5, size=(1, 100))]
+    assert r.random_demos.shape == (1, 100) and (r.random_demos == want).all()
     # the pool: every demonstration of both training pairs, each with its pair's weight
     assert [p.tolist() for p in r.pool] == [[0, 1, 2, 3, 4]]
     cos0, cos1 = (1 + 0.1 / np.hypot(0.1, 1)) / 2, (1 + 1 / np.hypot(0.1, 1)) / 2  # pair 2 against pairs 0 and 1
@@ -657,6 +736,8 @@ def test_answers_give_each_method_its_own_trajectories():
         pool=[np.array([0, 1])],
         pool_weights=[np.array([0.5, 0.5])],
         pool_mbr=np.array([0]),
+        random_demos=np.array([[3, 1]]),  # the control's candidates: hold (yaw 30), open (yaw 7.5)
+        far_direction=np.array([3.0, 0.0, 4.0]),
     )
     s = crossval.FoldSettings(
         encoder=None,
@@ -681,6 +762,11 @@ def test_answers_give_each_method_its_own_trajectories():
         "raw_feature_nn",
         "raw_pool_mbr",
         "chance",
+        "hover_far",
+        "stand_still_far",
+        "raw_pool_mbr_x2",
+        "raw_pool_mbr_x3",
+        "random_replay_rmbr",
         "rnn_mdn_none",
         "rnn_mdn_full",
         "rnn_mdn_none_rmbr",
@@ -692,6 +778,11 @@ def test_answers_give_each_method_its_own_trajectories():
     assert (out["raw_feature_nn"] == ds.traj25[[2]]).all() and (out["chance"] == ds.traj25[[[0, 4]]]).all()
     assert (out["raw_pool_mbr"] == ds.traj25[[0]]).all()
     assert (out["stand_still"] == ds.traj25[3][:1]).all()
+    # 1 m along the training demonstrations' mean start direction (3, 0, 4) / 5, identity, closed
+    np.testing.assert_allclose(out["hover_far"], still(0, steps=T, gripper="close", position=(0.6, 0, 0.8))[None])
+    # the control: both candidates replayed from the pool pick's start (yaw 0); against the pool (yaw 0 and
+    # 7.5, open) the closed-gripper one costs 0.5 * 0 + 0.5 * 2 * 2 = 2, the open one 0.5 * 0 + 0.5 * 2 = 1
+    np.testing.assert_allclose(out["random_replay_rmbr"], still(0, steps=T)[None], atol=1e-12)
     calls = gens["none"].calls[:1] + gens["full"].calls[:1]
     assert [c["bias"] for c in calls] == [0.0, 3.0] and [c["seed"] for c in calls] == [7, 8]
     assert gens["full"].calls[0]["first_gripper"].tolist() == [GRIPPER["hold"]]
@@ -715,6 +806,49 @@ def test_answers_give_each_method_its_own_trajectories():
     assert (thesis["stand_still"][0, :, GRIPPER["hold"]] == 1).all()  # the retrieved gripper, never the expert's
 
 
+def test_answers_far_away_and_scaled_floors_by_hand():
+    # demo 0: the pool pick, 10 cm out along x; demo 1: the neighbour (hold, yaw 30), 20 cm out along y;
+    # demo 2: the expert (yaw 5) at (0.3, 0, 0.4), read only by the thesis protocol
+    traj = np.stack(
+        [
+            still(0, steps=T, position=(0.1, 0, 0)),
+            still(30, steps=T, gripper="hold", position=(0, 0.2, 0)),
+            still(5, steps=T, position=(0.3, 0, 0.4)),
+        ]
+    )
+    ds = SimpleNamespace(traj25=traj, traj15=traj)
+    r = crossval.Retrieval(
+        nn=np.array([1]),
+        knn_medoid=np.array([0]),
+        raw_nn=np.array([0]),
+        chance=np.array([[0]]),
+        pool=[np.array([0, 1])],
+        pool_weights=[np.array([0.5, 0.5])],
+        pool_mbr=np.array([0]),
+        random_demos=np.array([[0]]),
+        far_direction=np.array([0.0, 0.0, -2.0]),
+    )
+    s = crossval.FoldSettings(
+        encoder=None, encoder_training=None, decoder=None, decoder_training=None, loss_weights=None
+    )
+    fair = crossval.answers(ds, r, np.zeros((1, 2)), {}, {}, s, "fair", seed=0)
+    thesis = crossval.answers(ds, r, np.zeros((1, 2)), {}, {}, s, "thesis", expert_traj=traj[[2]], seed=0)
+    hover = still(0, steps=T, gripper="close", position=(0, 0, -1.0))[None]
+    for out in (fair, thesis):  # neither reads the start pose
+        np.testing.assert_allclose(out["hover_far"], hover)
+        np.testing.assert_allclose(out["raw_pool_mbr_x2"], still(0, steps=T, position=(0.2, 0, 0))[None])
+        np.testing.assert_allclose(out["raw_pool_mbr_x3"], still(0, steps=T, position=(0.3, 0, 0))[None])
+    # the protocol's start pushed out along its own direction to 1 m, orientation and gripper kept
+    far_start = still(30, steps=T, gripper="hold", position=(0, 1.0, 0))[None]
+    np.testing.assert_allclose(fair["stand_still_far"], far_start, atol=1e-12)
+    # thesis: the expert's pose (0.3, 0, 0.4) -> (0.6, 0, 0.8), yaw 5, with the retrieved (hold) gripper
+    far_expert = still(5, steps=T, gripper="hold", position=(0.6, 0, 0.8))[None]
+    np.testing.assert_allclose(thesis["stand_still_far"], far_expert, atol=1e-12)
+    # the control replays its one candidate (the pool pick itself) from the pool pick's start, or the expert's
+    np.testing.assert_allclose(fair["random_replay_rmbr"], traj[[0]], atol=1e-12)
+    np.testing.assert_allclose(thesis["random_replay_rmbr"], traj[[2]], atol=1e-12)
+
+
 class BiasedGenerator(FakeGenerator):
     """Worse the further the bias is from 2: sample yaw grows with |bias - 2|."""
 
@@ -734,6 +868,8 @@ def test_choose_bias_takes_the_lowest_validation_score():
         pool=[np.array([3])],
         pool_weights=[np.array([1.0])],
         pool_mbr=np.array([3]),
+        random_demos=np.array([[0]]),
+        far_direction=np.zeros(3),
     )
     s = crossval.FoldSettings(
         encoder=None,
@@ -765,18 +901,57 @@ def test_choose_bias_takes_the_lowest_validation_score():
     assert {c["n_samples"] for c in gen.calls} == {3} and gen.calls[0]["first_gripper"].tolist() == [GRIPPER["hold"]]
 
 
-def test_score_fold_adds_the_two_ceilings():
+def test_score_fold_adds_the_three_ceilings():
     ds, _ = _fold_dataset()
     answers = {"fair": {"dme_nn": ds.traj25[[3]]}, "thesis": {"dme_nn": ds.traj25[[3]]}}
     t = crossval.score_fold(ds, answers, np.array([2]), np.array([5]), oracle_pool=np.arange(5))
     dtw = t[t.metric == "dtw_mt"].set_index(["protocol", "method"])["value"]
     assert sorted(dtw.index) == sorted(
-        (p, m) for p in ("fair", "thesis") for m in ("dme_nn", "oracle_retrieval", "same_pair")
+        (p, m) for p in ("fair", "thesis") for m in ("dme_nn", "oracle_retrieval", "same_pair", "same_pair_medoid")
     )
     assert dtw[("fair", "dme_nn")] == pytest.approx(2 * 25 / 3.75)  # hold vs open, 25 degrees
     assert dtw[("fair", "oracle_retrieval")] == pytest.approx(2.5 / 3.75)  # demo 1: 2.5 degrees off
-    assert dtw[("thesis", "same_pair")] == pytest.approx(45 / 3.75)  # the pair's other demo: 50 vs 5
+    assert dtw[("thesis", "same_pair_medoid")] == pytest.approx(45 / 3.75)  # the pair's other demo: 50 vs 5
+    assert dtw[("thesis", "same_pair")] == pytest.approx(45 / 3.75)  # two demos: 5 vs 50 and 50 vs 5
     assert set(t.pair_id) == {2}
+
+
+def test_same_pair_is_every_two_distinct_demonstrations_and_same_pair_medoid_the_others_against_the_expert():
+    ds, _ = _fold_dataset()
+    answers = {"fair": {"dme_nn": ds.traj25[[3, 0]]}}
+    pairs, experts = np.array([0, 1]), np.array([1, 3])
+    t = crossval.score_fold(ds, answers, pairs, experts, oracle_pool=np.arange(7))
+    dtw = t[t.metric == "dtw_mt"].set_index(["method", "pair_id"])["value"]
+    # pair 0 (yaws 0, 7.5, 60): medoid 1's others (0 and 60) cost 2 and 14, mean 8; every ordered
+    # pair of two: (2 + 2 + 16 + 16 + 14 + 14) / 6 = 32 / 3, more than against the medoid
+    assert dtw[("same_pair_medoid", 0)] == pytest.approx(8.0)
+    assert dtw[("same_pair", 0)] == pytest.approx(32 / 3)
+    assert dtw[("same_pair", 1)] == dtw[("same_pair_medoid", 1)] == pytest.approx(2.0)  # yaws 30, 37.5 (hold)
+    # demo 1 a copy of demo 0 and demo 4 of demo 3: same_pair compares distinct demonstrations only,
+    # pair 1 has one left (NaN), same_pair_medoid is unchanged
+    labels = np.array([0, 0, 1, 2, 2, 3, 4])
+    t = crossval.score_fold(ds, answers, pairs, experts, oracle_pool=np.arange(7), copy_labels=labels)
+    dtw = t[t.metric == "dtw_mt"].set_index(["method", "pair_id"])["value"]
+    assert dtw[("same_pair", 0)] == pytest.approx(60 / 3.75)  # 0 vs 60, both ways
+    assert np.isnan(dtw[("same_pair", 1)]) and dtw[("same_pair_medoid", 1)] == pytest.approx(2.0)
+    assert dtw[("same_pair_medoid", 0)] == pytest.approx(8.0)
+    assert t[(t.method == "same_pair") & (t.pair_id == 1)]["value"].isna().all()  # every metric
+
+
+def test_pairwise_scores_by_hand():
+    from trajsynth.evaluation.scoring import pairwise_scores
+
+    s = pairwise_scores(np.stack([still(0), still(10), still(45)]))
+    assert list(s) == list(METRICS)
+    # ordered pairs: 0-10 (8/3), 0-45 (12), 10-45 (28/3), each both ways: (8/3 + 12 + 28/3) * 2 / 6
+    assert s["dtw_mt"] == s["dtw_mt_expert"] == pytest.approx(8.0)
+    assert s["interaction_rotation_deg"] == pytest.approx((10 + 45 + 35) * 2 / 6)
+    assert s["success"] == pytest.approx(2 / 6)  # only 0 and 10 are within 30 degrees (both ways)
+    # expert-weighted: each member scored against the other as the expert, with that one's weights
+    far, near = still(0, position=(1.0, 0, 0)), still(0)
+    s = pairwise_scores(np.stack([far, near]))
+    assert s["dtw_mt_expert"] == pytest.approx((1 + np.exp(-8)) / 0.0075 / 2)
+    assert all(np.isnan(v) for v in pairwise_scores(still(0)[None]).values())  # one demonstration: nothing to compare
 
 
 # ----------------------------------------------------------------------------- the real generator

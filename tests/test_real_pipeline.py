@@ -35,3 +35,24 @@ def test_real_headline_has_every_floor_and_ceiling_from_five_folds_under_both_pr
         )
         assert any(m.startswith("rnn_mdn_") for m in rows.method)
     assert (t.metric == "dtw_mt_paired_diff").any()
+
+
+def test_no_gaming_floor_wins_the_headline_metric():
+    """The committed headline's metric cannot be won by answers that do nothing near the part
+    (issue 21's conditions), and every generator row is reported beside the control."""
+    t = pd.read_csv(REAL / "headline.csv")
+    fair = t[t.protocol == "fair"].set_index(["method", "metric"])["mean"]
+    head = "dtw_mt_expert"
+    best_retrieval = min(
+        fair[(m, head)] for m in ("dme_nn", "nn_replay", "knn_medoid", "raw_feature_nn", "raw_pool_mbr")
+    )
+    assert fair[("hover_far", head)] >= fair[("chance", head)]
+    for scaled in ("raw_pool_mbr_x2", "raw_pool_mbr_x3"):
+        assert fair[(scaled, head)] >= fair[("raw_pool_mbr", head)]
+    for still in ("stand_still", "stand_still_far"):
+        assert fair[(still, head)] >= best_retrieval
+        assert fair[(still, "success")] <= fair[("chance", "success")]
+    assert fair[("hover_far", "success")] <= fair[("chance", "success")]
+    # the published metric is the one that was gamed: hovering 1 m away beats chance there
+    assert fair[("hover_far", "dtw_mt")] < fair[("chance", "dtw_mt")]
+    assert ("random_replay_rmbr", head) in fair.index and ("generator_chosen", f"{head}_paired_diff") in fair.index

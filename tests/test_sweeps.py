@@ -78,27 +78,61 @@ def test_crossval_folds_run_as_sweep_jobs_and_the_headline_pools_them(prepared):
         "raw_pool_mbr",
         "dme_nn",
         "chance",
+        "hover_far",
+        "stand_still_far",
+        "raw_pool_mbr_x2",
+        "raw_pool_mbr_x3",
+        "random_replay_rmbr",
         "oracle_retrieval",
         "same_pair",
+        "same_pair_medoid",
+        "generator_chosen",
     } | models
     assert set(table.method) == methods and set(table.protocol) == {"fair", "thesis"}
+    paired = {"dtw_mt_expert_paired_diff", "dtw_mt_paired_diff", "success_paired_diff"}
     assert {
+        "dtw_mt_expert",
+        "success",
         "dtw_mt",
         "accuracy",
+        "dtw_mt_unweighted",
         "interaction_translation_cm",
         "interaction_rotation_deg",
-        "dtw_mt_paired_diff",
-        "dtw_mt_paired_diff_nn",
-    } <= set(table.metric)
+        "gripper_agreement",
+    } | paired == set(table.metric)  # the old dtw_mt_paired_diff_nn is gone
     assert (table.n_folds == 2).all()
-    assert set(table[table.metric == "dtw_mt_paired_diff"].method) == models
-    assert set(table[table.metric == "dtw_mt_paired_diff_nn"].method) == models
+    for metric in paired:
+        assert set(table[table.metric == metric].method) == models | {"generator_chosen"}
     assert (prepared / "reports" / "figures" / "headline.png").exists()
     target = json.loads((prepared / "reports" / "target.json").read_text())
-    val = pd.read_csv(prepared / "reports" / "validation.csv")
-    val = val[(val.metric == "dtw_mt") & val.method.isin(models)]
-    assert target["model"] == val.sort_values("mean", kind="stable").method.iloc[0]  # chosen on validation
-    assert set(target) == {"model", "protocol", "dtw_mt_paired_diff", "dtw_mt_paired_diff_nn"}
+    assert set(target) == {
+        "model",
+        "protocol",
+        "dtw_mt_expert",
+        "dtw_mt",
+        "interaction_translation_cm",
+        "interaction_rotation_deg",
+        "met",
+        "metric_checks",
+        "folds",
+    }
+    assert target["model"] == "generator_chosen" and target["protocol"] == "fair"
+    assert set(target["folds"]) == {"0", "1"}
+    for k in (0, 1):  # each fold's choice: its own validation pairs' best generator on dtw_mt_expert
+        fold_dir = prepared / "reports" / "crossval" / f"fold_{k}"
+        choices = json.loads((fold_dir / "choices.json").read_text())
+        val = pd.read_csv(fold_dir / "val_scores.csv")
+        val = val[(val.metric == "dtw_mt_expert") & val.method.isin(models)]
+        assert choices["generator_chosen"] == val.groupby("method")["value"].mean().idxmin()
+        assert target["folds"][str(k)]["generator_chosen"] == choices["generator_chosen"]
+        assert set(choices["pool"]) == {"pool_pairs", "pool_temperature", "val_by_setting"}  # the tiny grid
+        assert set(choices["pool"]["val_by_setting"]) == {"2/0.035", "2/0.07"}
+        assert set(choices["copies"]) == {
+            "train_demos_left_out",
+            "val_demos_left_out",
+            "test_experts_with_copy_in_training",
+        }
+        assert choices["copies"]["test_experts_with_copy_in_training"] == 0  # copies were left out of training
 
 
 def test_headline_refuses_missing_folds(prepared):
