@@ -195,6 +195,8 @@ def _verdict_table(means=VERDICT_MEANS, expert_diff=(-1.5, -2.0, -1.0), publishe
         ("same_pair", "fair", "interaction_translation_cm", 2.0, 1.5, 2.5, 5, 90),
         ("generator_chosen", "thesis", "dtw_mt_expert", 100.0, 99, 101, 5, 100),  # another protocol
     ]
+    present = {(r[0], r[2]) for r in rows}
+    rows += [(m, "fair", k, v, v, v, 5, 100) for (m, k), v in HONEST.items() if (m, k) not in present]  # the floors
     return _table(rows)
 
 
@@ -309,6 +311,24 @@ def test_metric_checks_flag_each_gaming_floor(key, value, flag):
     c = metric_checks(_checks_table({**HONEST, key: value}))
     assert c[flag] is True and c["gamed"] is True
     assert [k for k, v in c.items() if v is True and k != "gamed"] == [flag]  # that one alone
+
+
+def test_metric_checks_refuse_a_table_without_a_floor():
+    """A missing floor must not read as "not gamed" (every comparison with NaN is False)."""
+    means = {k: v for k, v in HONEST.items() if k[0] != "hover_far"}
+    with pytest.raises(ValueError, match="no hover_far row"):
+        metric_checks(_checks_table(means))
+
+
+def test_the_far_floors_go_straight_up_from_a_start_at_the_part():
+    from trajsynth.evaluation import methods
+
+    start = np.zeros((2, 10))
+    start[:, 0], start[:, 9] = 1.0, 1.0
+    start[1, 3:6] = [0.0, 0.3, 0.4]
+    out = methods.pushed_out(start)
+    np.testing.assert_allclose(out[:, 3:6], [[0, 0, 1.0], [0, 0.6, 0.8]])
+    np.testing.assert_allclose(methods.hover_far(1, 3, np.zeros(3))[0, :, 3:6], [[0, 0, 1.0]] * 3)
 
 
 def test_the_report_names_the_folds_choices_and_the_verdict(tmp_path):

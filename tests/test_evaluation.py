@@ -192,13 +192,6 @@ def test_copy_labels_tolerance_edge_and_orientation_ignored():
         copy_labels(np.stack([base]), -1e-3)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    raises=ValueError,
-    reason="known bug: reshape(len, -1) fails on zero demonstrations before the empty case returns; the one-line "
-    "fix (reshape to T * 3) changes trajsynth/data, a dependency of every stage, so it waits for the next rerun of "
-    "both pipelines (no pipeline reaches it: preprocess refuses a dataset whose training split is empty)",
-)
 def test_copy_labels_of_no_demonstrations_is_empty():
     from trajsynth.data.copies import copy_labels
 

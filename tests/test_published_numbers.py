@@ -145,6 +145,16 @@ def test_success_thresholds_are_inclusive_on_the_pose_and_strict_on_dtw():
     translation, rotation = np.array([5.0, 5.0001, 1.0, 1.0, 1.0]), np.array([30.0, 1.0, 30.0001, 1.0, 1.0])
     got = success(translation, rotation, [1.0, 1.0, 1.0, 10.0, 9.999])
     assert got.tolist() == [True, False, False, False, True]
+    # two orientations exactly 30 degrees apart (45 and 75 degrees about z) measure 30.000000000000036: that passes
+    from scipy.spatial.transform import Rotation
+
+    from trajsynth.metrics import rotation_angle
+
+    q = Rotation.from_euler("z", [[45], [75]], degrees=True).as_quat()
+    measured = np.degrees(rotation_angle(q[0], q[1]))
+    assert measured > 30.0 and abs(measured - 30.0) < 1e-12
+    assert success(0.0, measured, 0.0).tolist() is True
+    assert success(0.0, 30.0 + 2e-9, 0.0).tolist() is False  # the slack is float noise, not a wider bound
 
 
 def test_score_set_interaction_translation_by_hand():

@@ -317,15 +317,20 @@ stages:
       - src/report.py
       - src/trajsynth/__init__.py
       - src/trajsynth/config
+      - src/trajsynth/data
       - src/trajsynth/device.py
       - src/trajsynth/errors.py
       - src/trajsynth/evaluation
       - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/models
       - src/trajsynth/paths.py
       - src/trajsynth/plots
+      - src/trajsynth/progress.py
       - src/trajsynth/report
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
+      - src/trajsynth/training
       - src/trajsynth/workflows
     outs:
       - reports/real/report.md:

@@ -31,7 +31,7 @@ def copy_labels(trajs: np.ndarray, tolerance_m: float) -> np.ndarray:
     if not tolerance_m >= 0:
         raise ValueError(f"evaluate.groups.copy_tolerance_m must be >= 0, got {tolerance_m!r}")
     trajs = np.asarray(trajs, dtype=np.float64)
-    paths = trajs[..., POSITION].reshape(len(trajs), -1)  # (D, T * 3)
+    paths = trajs[..., POSITION].reshape(len(trajs), trajs.shape[1] * 3)  # (D, T * 3); -1 fails for D = 0
     n = len(paths)
     if n == 0:
         return np.zeros(0, dtype=int)

@@ -15,7 +15,7 @@ import numpy as np
 import pandas as pd
 
 from .crossval import CHOSEN
-from .methods import CONTROLS
+from .methods import CONTROLS, SCALES
 from .scoring import HEADLINE_METRIC
 from .statistics import mean_ci, paired_difference_ci
 
@@ -101,12 +101,15 @@ def metric_checks(table: pd.DataFrame, protocol: str = "fair") -> dict:
     t = table[table.protocol == protocol].set_index(["method", "metric"])["mean"]
 
     def m(method, metric=HEADLINE_METRIC):
-        return float(t.get((method, metric), np.nan))
+        if (method, metric) not in t.index:  # a missing floor must not read as "not gamed"
+            raise ValueError(f"metric_checks: the headline table has no {method} row for {metric} ({protocol})")
+        return float(t[(method, metric)])
 
     best = best_of(table, protocol, RETRIEVAL)
+    scaled = [f"raw_pool_mbr_x{f:g}" for f in SCALES]
     checks = {
         "hover_far_beats_chance": m("hover_far") < m("chance"),
-        **{f"raw_pool_mbr_x{f}_beats_raw_pool_mbr": m(f"raw_pool_mbr_x{f}") < m("raw_pool_mbr") for f in (2, 3)},
+        **{f"{name}_beats_raw_pool_mbr": m(name) < m("raw_pool_mbr") for name in scaled},
         "stand_still_beats_best_retrieval": m("stand_still") < m(best),
         "stand_still_far_beats_best_retrieval": m("stand_still_far") < m(best),
         "success_hover_far_above_chance": m("hover_far", "success") > m("chance", "success"),

@@ -144,9 +144,11 @@ def hover_far(n: int, steps: int, direction: np.ndarray) -> np.ndarray:
     """(n, steps, 10): one constant pose ``FAR_M`` from the part along ``direction`` (3,),
     identity orientation, gripper closed; the same for every pair."""
     d = np.asarray(direction, dtype=float)
+    if not np.linalg.norm(d) > 1e-12:  # no direction to go out along: straight up
+        d = np.array([0.0, 0.0, 1.0])
     wp = np.zeros(10)
     wp[1] = 1.0  # closed
-    wp[POSITION] = FAR_M * d / max(float(np.linalg.norm(d)), 1e-12)
+    wp[POSITION] = FAR_M * d / np.linalg.norm(d)
     wp[QUATERNION] = (0.0, 0.0, 0.0, 1.0)
     return np.broadcast_to(wp, (n, steps, 10)).copy()
 
@@ -156,7 +158,9 @@ def pushed_out(start: np.ndarray, distance: float = FAR_M) -> np.ndarray:
     the part to ``distance`` metres; orientation and gripper kept."""
     out = np.array(start, dtype=float, copy=True)
     p = out[:, POSITION]
-    out[:, POSITION] = distance * p / np.maximum(np.linalg.norm(p, axis=1, keepdims=True), 1e-12)
+    norm = np.linalg.norm(p, axis=1, keepdims=True)
+    p = np.where(norm > 1e-12, p, [0.0, 0.0, 1.0])  # a start at the part itself goes out straight up
+    out[:, POSITION] = distance * p / np.linalg.norm(p, axis=1, keepdims=True)
     return out
 
 

@@ -21,13 +21,16 @@ import numpy as np
 SUCCESS_TRANSLATION_CM = 5.0
 SUCCESS_ROTATION_DEG = 30.0
 SUCCESS_DTW_MT = 10.0
+# The inclusive bounds allow this much float noise: two orientations 30 degrees apart measure
+# 30.000000000000036 degrees through arccos, and must pass as exactly 30.
+EDGE_SLACK = 1e-9
 
 
 def success(translation_cm, rotation_deg, dtw_mt_expert) -> np.ndarray:
-    """Boolean array: interaction pose within both thresholds (inclusive) and expert-weighted
+    """Boolean array: interaction pose within both thresholds (inclusive, up to ``EDGE_SLACK``) and expert-weighted
     DTW-MT strictly below its threshold (as Robobarista's accuracy); arguments broadcast."""
     return (
-        (np.asarray(translation_cm) <= SUCCESS_TRANSLATION_CM)
-        & (np.asarray(rotation_deg) <= SUCCESS_ROTATION_DEG)
+        (np.asarray(translation_cm) <= SUCCESS_TRANSLATION_CM + EDGE_SLACK)
+        & (np.asarray(rotation_deg) <= SUCCESS_ROTATION_DEG + EDGE_SLACK)
         & (np.asarray(dtw_mt_expert) < SUCCESS_DTW_MT)
     )
