@@ -4,7 +4,8 @@
     python scripts/explore_generators.py [--fold 0]        # after dvc repro pipelines/real/dvc.yaml
 
 Trains the fold's encoder and full decoder as the crossval stage does (about 2 minutes here),
-then prints the validation DTW-MT of: the pool pick; the full decoder from the pool pick's start
+then prints the validation headline metric (dtw_mt_expert; the published DTW-MT in brackets) of:
+the pool pick; the full decoder from the pool pick's start
 with 30, 100 and 300 candidates selected against the pool; and the pool's own demonstrations
 added to the candidates. (The guided decoder, tried here first, is now a row of the pipeline.)
 """
@@ -49,30 +50,32 @@ def main() -> None:
     fitted = crossval.fit_fold(ds, dtw15, split, s)
     gen = fitted.generators["full"]
     demo_pair, t25 = ds.demos["pair_id"].to_numpy(), ds.traj25
-    val = split.val_pairs[np.isin(split.val_pairs, demo_pair)]
-    val_demos = np.flatnonzero(np.isin(demo_pair, val))
+    s = fitted.settings  # with the pool the fold chose on its validation pairs
+    _, val_demos = crossval.fold_demos(demo_pair, split)
+    val = split.val_pairs[np.isin(split.val_pairs, demo_pair[val_demos])]
     experts = t25[crossval.optimal_among(dtw15, demo_pair, val, val_demos)]
     r = crossval.retrieve(ds, dtw15, val, fitted.pair_emb, fitted.train_emb, fitted.train_demos, split.train_pairs, s)
     pools = [t25[p] for p in r.pool]
     start = methods.start_waypoints("fair", t25[r.pool_mbr])
     bias = fitted.bias["full"]
 
-    def score(answers) -> float:
-        return float(np.mean([dtw_mt(a, e) for a, e in zip(answers, experts)]))
+    def score(answers) -> str:
+        head = np.mean([dtw_mt(a, e, weighting="expert") for a, e in zip(answers, experts)])
+        return f"{head:.2f} ({np.mean([dtw_mt(a, e) for a, e in zip(answers, experts)]):.2f})"
 
     print(f"fold {args.fold}: {len(val)} validation pairs, bias {bias}")
-    print(f"pool pick (raw_pool_mbr): {score(t25[r.pool_mbr]):.2f}")
+    print(f"pool pick (raw_pool_mbr): {score(t25[r.pool_mbr])}")
     for n in (30, 100, 300):
         d = Decoding(f"pool{n}", start="pool", selection="pool", n_candidates=n)
         print(
             f"full decoder, pool start, pool selection of {n}: "
-            f"{score(decode(gen, d, fitted.pair_emb[val], start, pools, r.pool_weights, bias=bias, seed=1)):.2f}"
+            f"{score(decode(gen, d, fitted.pair_emb[val], start, pools, r.pool_weights, bias=bias, seed=1))}"
         )
     samples = gen.generate(
         fitted.pair_emb[val], start[:, POSE], np.argmax(start[:, GRIPPER], 1), n_samples=30, bias=bias, seed=1
     )
     union = mbr_select([np.concatenate([x, p]) for x, p in zip(samples, pools)], pools, r.pool_weights)
-    print(f"30 samples and the pool's demonstrations as candidates: {score(union):.2f}")
+    print(f"30 samples and the pool's demonstrations as candidates: {score(union)}")
 
 
 if __name__ == "__main__":
