@@ -409,5 +409,7 @@ stages:
           cache: false
       - reports/registered_model.json:
           cache: false
+      - reports/figures/deployed.png:  # the deployed model's answers beside expert and retrieval, over the part
+          cache: false
       - reports/runs/package.json:
           cache: false

@@ -111,6 +111,20 @@ evaluate:                   # the cross-validated evaluation (stages crossval, h
     - {name: rstart_mbr, start: pool, selection: self, n_candidates: 30}
     - {name: rstart_rmbr, start: pool, selection: pool, n_candidates: 100} # the sample the pool agrees with
   guided: true              # also a decoder whose context carries the pool pick's trajectory (rows rnn_mdn_guided*)
+  flow:                     # a whole-trajectory generator: conditional flow matching over the 25 waypoints in the
+    enabled: true           # part frame, conditioned on the raw features (rows flow_mbr, flow_rmbr; README)
+    iterations: 3000
+    batch_size: 128
+    lr: 0.001
+    hidden: 512             # explored on fold 0's validation pairs: flow_rmbr 8.55 at 512 against 8.84 at 256
+    blocks: 3
+    dropout: 0.1
+    feature_dim: 32
+    feature_scale: 0.43     # validation pairs of folds 0, 2 (explored before the run): 0.43 better than 1.0
+    noise_grid: [0.25, 0.5, 1.0]
+    mbr_candidates: 30
+    rmbr_candidates: 100
+    sample_steps: 16
   bootstrap_resamples: 2000
   groups:                   # the export has no object ids: how its pairs are grouped
     adjacent_corr: 0.9      # consecutive rows (sorted by point-cloud file) this alike: one object

@@ -1,12 +1,15 @@
-"""Time to answer one pair with each decoding of params.yaml (evaluate.decodings), on one thread.
+"""Time to answer one pair with each decoding of params.yaml (evaluate.decodings) and each row
+of the whole-trajectory flow (evaluate.flow), on one thread.
 
     python benchmarks/bench_generation.py [--pairs 50] [--pool 25]
 
 One pair at a time, as a user would ask: draw the decoding's candidates from a decoder of the
 thesis's size (2 x 256 LSTM, 5 + 5 mixtures), then select (MBR among the samples, or against
 a retrieved pool of ``--pool`` trajectories: about the pool size of the real export, 5 pairs
-of about 5 demonstrations). Prints the median and 95th percentile per pair; the aim is at most
-50 ms. Asserts nothing (the machine is shared: the load average is printed).
+of about 5 demonstrations). The flow: a network of params.yaml's size, its sample_steps Euler
+steps, its candidates selected the same ways. The deployed decoding (package) is marked.
+Prints the median and 95th percentile per pair; the aim is at most 50 ms.
+Asserts nothing (the machine is shared: the load average is printed).
 """
 
 from __future__ import annotations
@@ -23,6 +26,8 @@ import yaml
 
 from trajsynth.config import load_config
 from trajsynth.evaluation.decoding import Decoding, decode
+from trajsynth.evaluation.flow_generator import DECODINGS as FLOW_DECODINGS
+from trajsynth.evaluation.flow_generator import FlowSettings, fit_flow, flow_answers
 from trajsynth.evaluation.synthesis import Generator
 from trajsynth.models.decoder import TrajectoryDecoder
 from trajsynth.workflows.decoder import decoder_config
@@ -38,7 +43,8 @@ def main() -> None:
     torch.set_num_threads(1)
     numba.set_num_threads(1)
     torch.manual_seed(0)
-    evaluate = yaml.safe_load((ROOT / "params.yaml").read_text())["evaluate"]
+    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    evaluate, package = params["evaluate"], params["package"]
     decodings = [Decoding(name="samples (thesis)", n_candidates=evaluate["n_samples"])]
     decodings += [Decoding(**d) for d in evaluate["decodings"]]
     emb_dim = 25
@@ -63,11 +69,35 @@ def main() -> None:
             t0 = time.perf_counter()
             out = decode(gen, d, emb, start, list(pool), weights, bias=1.0, seed=k)
             times.append(time.perf_counter() - t0)
-        ms = 1000 * np.array(times)
-        print(
-            f"{d.name:>18} (start {d.start}, selection {d.selection}, {d.n_candidates:>3} samples): "
-            f"median {np.median(ms):6.1f} ms, p95 {np.percentile(ms, 95):6.1f} ms per pair -> {out.shape}"
+        deployed = (d.start, d.selection, d.n_candidates) == (
+            package["start"],
+            package["selection"],
+            package["n_candidates"],
         )
+        _print(
+            f"{d.name} (start {d.start}, selection {d.selection}, {d.n_candidates:>3} samples)", times, out, deployed
+        )
+    f = FlowSettings(**{k: v for k, v in evaluate["flow"].items() if k != "enabled"})
+    f = FlowSettings(**{**f.__dict__, "iterations": 1})  # timing only: the weights do not change the time
+    feats = rng.random((8, 1250))  # 8 pairs of raw features (grid + bag of words)
+    flow = fit_flow(pool[0], feats[np.arange(args.pool) % 8], feats, f, seed=0)
+    for name in FLOW_DECODINGS:
+        times = []
+        n = f.mbr_candidates if name == "flow_mbr" else f.rmbr_candidates
+        for k in range(args.pairs):
+            t0 = time.perf_counter()
+            out = flow_answers(flow, name, feats[:1], list(pool), weights, f, noise_scale=0.5, seed=k)
+            times.append(time.perf_counter() - t0)
+        _print(f"{name} ({f.hidden} x {f.blocks} blocks, {f.sample_steps} steps, {n:>3} samples)", times, out, False)
+
+
+def _print(label: str, times: list[float], out: np.ndarray, deployed: bool) -> None:
+    ms = 1000 * np.array(times)
+    mark = "  <- deployed (package)" if deployed else ""
+    print(
+        f"{label:>62}: median {np.median(ms):6.1f} ms, p95 {np.percentile(ms, 95):6.1f} ms per pair"
+        f" -> {out.shape}{mark}"
+    )
 
 
 if __name__ == "__main__":

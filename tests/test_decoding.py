@@ -217,6 +217,23 @@ def test_target_verdict_on_a_hand_made_table():
     assert head["competitor"] == "raw_pool_mbr" and head["model"] == 8.5 and head["competitor_mean"] == 10.0
     assert head["reduction"] == pytest.approx(0.15) and head["paired_diff"] == -1.5
     assert head["paired_ci"] == [-2.0, -1.0] and head["met"] is True and head["stretch_met"] is True
+    assert "vs_control" not in head  # no control row in this table: nothing said
+    with_control = _verdict_table()
+    with_control.loc[len(with_control)] = [
+        "generator_chosen",
+        "fair",
+        "dtw_mt_expert_vs_control_paired_diff",
+        -2.0,
+        -2.5,
+        -1.5,
+        5,
+        100,
+    ]
+    assert target_verdict(with_control)["dtw_mt_expert"]["vs_control"] == {
+        "control": "random_replay_rmbr",
+        "paired_diff": -2.0,
+        "paired_ci": [-2.5, -1.5],
+    }
     pub = v["dtw_mt"]  # its own competitor: the control, best on this metric
     assert pub["competitor"] == "random_replay_rmbr" and pub["competitor_mean"] == 7.0
     assert pub["reduction"] == pytest.approx(1 - 6.8 / 7.0) and pub["paired_ci"] == [-0.4, -0.05]

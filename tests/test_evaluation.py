@@ -14,6 +14,7 @@ from trajsynth.data.groups import export_groups, grouped_folds, validation_split
 from trajsynth.evaluation import crossval, methods
 from trajsynth.evaluation.crossval import FoldSplit, fair_answers, fit_fold, run_fold
 from trajsynth.evaluation.decoding import Decoding
+from trajsynth.evaluation.flow_generator import FlowSettings
 from trajsynth.evaluation.headline import COLUMNS, RETRIEVAL, best_of, headline_table
 from trajsynth.evaluation.scoring import score_method, score_set
 from trajsynth.evaluation.statistics import mean_ci, paired_difference_ci
@@ -321,10 +322,15 @@ def test_headline_table_paired_differences_of_every_generator_and_the_chosen_one
     diff = t[t.metric.str.endswith("_paired_diff")].set_index(["method", "metric"])
     assert sorted(set(diff.index.get_level_values("metric"))) == [
         "dtw_mt_expert_paired_diff",
+        "dtw_mt_expert_vs_control_paired_diff",
         "dtw_mt_paired_diff",
         "success_paired_diff",
     ]
     assert sorted(set(diff.index.get_level_values("method"))) == ["generator_chosen", "rnn_mdn_full", "rnn_mdn_none"]
+    # every generator row also against the control (11) on the headline metric, whoever is best
+    control = diff.loc[("generator_chosen", "dtw_mt_expert_vs_control_paired_diff")]
+    assert control["mean"] == pytest.approx(((7 - 11) + (9 - 11)) / 2) and control.n_pairs == 20
+    assert diff.loc[("rnn_mdn_none", "dtw_mt_expert_vs_control_paired_diff"), "mean"] == pytest.approx(-2.0)
     # generator_chosen: fold 0's pairs from rnn_mdn_full, fold 1's from rnn_mdn_none, against raw_pool_mbr (10)
     chosen = diff.loc[("generator_chosen", "dtw_mt_expert_paired_diff")]
     assert chosen["mean"] == pytest.approx(((7 - 10) + (9 - 10)) / 2) and (chosen.n_folds, chosen.n_pairs) == (2, 20)
@@ -360,6 +366,18 @@ def _real_configuration_settings(ds):
         guided=bool(e["guided"]),
         pool_grid=[(p, t) for p in e["pool_pairs_grid"] for t in e["pool_temperature_grid"]],
         control_candidates=int(e["control_candidates"]),
+        # the real flow's candidate counts and noise grid, a tiny network and few steps
+        flow=FlowSettings(
+            iterations=30,
+            batch_size=16,
+            hidden=32,
+            blocks=1,
+            feature_dim=4,
+            noise_grid=[float(x) for x in e["flow"]["noise_grid"]],
+            mbr_candidates=int(e["flow"]["mbr_candidates"]),
+            rmbr_candidates=int(e["flow"]["rmbr_candidates"]),
+            sample_steps=4,
+        ),
     )
 
 
@@ -416,13 +434,16 @@ def test_fair_protocol_never_reads_the_test_trajectories():
         "random_replay_rmbr",
         *(f"rnn_mdn_{v}" for v in [*s.models, "guided"]),
         *decodings,
+        "flow_mbr",
+        "flow_rmbr",
     }
     for name, a in answers[1].items():
         assert np.isfinite(a).all(), name
         assert np.array_equal(a, answers[0][name]), name
     assert choices[0] == choices[1]
     assert choices[0]["copies"]["train_demos_left_out"] == 1  # demo 13 copies test demo 40: left out
-    assert choices[0]["generator_chosen"].startswith("rnn_mdn_")
+    assert choices[0]["generator_chosen"].startswith(("rnn_mdn_", "flow_"))
+    assert set(choices[0]["flow"]["noise_scale"]) == {"flow_mbr", "flow_rmbr"}
     assert set(choices[0]["pool"]) == {"pool_pairs", "pool_temperature", "val_by_setting"}
 
 

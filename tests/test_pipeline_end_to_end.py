@@ -40,6 +40,7 @@ STAGE_OUTPUTS = {
         "models/bundle/MODEL_CARD.md",
         "reports/model_card.md",
         "reports/registered_model.json",
+        "reports/figures/deployed.png",
     ],
 }
 

@@ -87,9 +87,12 @@ def test_crossval_folds_run_as_sweep_jobs_and_the_headline_pools_them(prepared):
         "same_pair",
         "same_pair_medoid",
         "generator_chosen",
+        "flow_mbr",
+        "flow_rmbr",
     } | models
     assert set(table.method) == methods and set(table.protocol) == {"fair", "thesis"}
     paired = {"dtw_mt_expert_paired_diff", "dtw_mt_paired_diff", "success_paired_diff"}
+    paired |= {"dtw_mt_expert_vs_control_paired_diff"}  # every generator against the control too
     assert {
         "dtw_mt_expert",
         "success",
@@ -102,7 +105,7 @@ def test_crossval_folds_run_as_sweep_jobs_and_the_headline_pools_them(prepared):
     } | paired == set(table.metric)  # the old dtw_mt_paired_diff_nn is gone
     assert (table.n_folds == 2).all()
     for metric in paired:
-        assert set(table[table.metric == metric].method) == models | {"generator_chosen"}
+        assert set(table[table.metric == metric].method) == models | {"generator_chosen", "flow_mbr", "flow_rmbr"}
     assert (prepared / "reports" / "figures" / "headline.png").exists()
     target = json.loads((prepared / "reports" / "target.json").read_text())
     assert set(target) == {
@@ -122,10 +125,11 @@ def test_crossval_folds_run_as_sweep_jobs_and_the_headline_pools_them(prepared):
         fold_dir = prepared / "reports" / "crossval" / f"fold_{k}"
         choices = json.loads((fold_dir / "choices.json").read_text())
         val = pd.read_csv(fold_dir / "val_scores.csv")
-        val = val[(val.metric == "dtw_mt_expert") & val.method.isin(models)]
+        val = val[(val.metric == "dtw_mt_expert") & val.method.isin(models | {"flow_mbr", "flow_rmbr"})]
         assert choices["generator_chosen"] == val.groupby("method")["value"].mean().idxmin()
         assert target["folds"][str(k)]["generator_chosen"] == choices["generator_chosen"]
         assert set(choices["pool"]) == {"pool_pairs", "pool_temperature", "val_by_setting"}  # the tiny grid
+        assert set(choices["flow"]["val_by_noise"]["flow_rmbr"]) == {"0.5", "1.0"}  # the tiny noise grid
         assert set(choices["pool"]["val_by_setting"]) == {"2/0.035", "2/0.07"}
         assert set(choices["copies"]) == {
             "train_demos_left_out",

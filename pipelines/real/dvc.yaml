@@ -388,5 +388,7 @@ stages:
           cache: false
       - reports/real/registered_model.json:
           cache: false
+      - reports/real/figures/deployed.png:  # the deployed model's answers beside expert and retrieval, over the part
+          cache: false
       - reports/real/runs/package.json:
           cache: false

@@ -172,6 +172,25 @@ class GroupsConfig:
 
 
 @dataclass
+class FlowEvalConfig:
+    # The whole-trajectory flow-matching generator (trajsynth.evaluation.flow_generator): rows
+    # flow_mbr and flow_rmbr of the headline table, each with its noise scale chosen on validation.
+    enabled: bool = MISSING
+    iterations: int = spec(ge=1)  # optimiser steps per fold
+    batch_size: int = spec(ge=1)
+    lr: float = spec(gt=0.0)
+    hidden: int = spec(ge=1)  # the velocity MLP's width
+    blocks: int = spec(ge=0)  # its residual blocks
+    dropout: float = spec(ge=0.0, lt=1.0)
+    feature_dim: int = spec(ge=1)  # PCA components of the raw features it is conditioned on
+    feature_scale: float = spec(gt=0.0)  # their overall standard deviation as the flow sees them
+    noise_grid: list[float] = spec(ge=0.0)  # starting-noise scales tried (its sampling bias); validation picks one
+    mbr_candidates: int = spec(ge=1)  # samples flow_mbr selects among
+    rmbr_candidates: int = spec(ge=1)  # samples flow_rmbr selects among (as the control)
+    sample_steps: int = spec(ge=1)  # Euler steps from noise to a trajectory
+
+
+@dataclass
 class DecodingConfig:
     # One way the trained decoder answers (trajsynth.evaluation.decoding): a row
     # rnn_mdn_<variant>_<name> of the headline table, its sampling bias chosen on validation.
@@ -211,6 +230,7 @@ class EvaluateConfig:
     guided: bool = MISSING  # also train the retrieval-conditioned decoder (context + the pool pick's trajectory)
     bootstrap_resamples: int = spec(ge=100)  # of the 95% intervals
     groups: GroupsConfig = field(default_factory=GroupsConfig)
+    flow: FlowEvalConfig = field(default_factory=FlowEvalConfig)
 
 
 @dataclass

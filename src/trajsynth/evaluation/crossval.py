@@ -37,6 +37,8 @@ from ..training.encoder_training import EncoderData, train_encoder
 from . import methods
 from .baselines import CHANCE_DRAWS, chance_baseline
 from .decoding import Decoding, decode
+from .flow_generator import DECODINGS as FLOW_DECODINGS
+from .flow_generator import FlowGenerator, FlowSettings, fit_flow, flow_answers
 from .scoring import HEADLINE_METRIC, pairwise_scores, score_method
 from .selection import mbr_index
 from .synthesis import Generator
@@ -89,6 +91,7 @@ class FoldSettings:
     control_candidates: int = 100  # random training demonstrations random_replay_rmbr selects among
     decodings: list[Decoding] = field(default_factory=list)  # extra answers of every decoder variant
     guided: bool = False  # also train the retrieval-conditioned decoder (row rnn_mdn_guided)
+    flow: FlowSettings | None = None  # also train the whole-trajectory flow (rows flow_*); None: not
     seed: int = 0
     device: str = "cpu"  # where the fold's models train (a torch device name); they are scored on the CPU
 
@@ -240,6 +243,7 @@ class Retrieval:
     pool_mbr: np.ndarray  # (n,) the pool's weighted medoid
     random_demos: np.ndarray  # (n, control_candidates) random training demonstrations (the control)
     far_direction: np.ndarray  # (3,) the training demonstrations' mean start direction (hover_far)
+    raw_feats: np.ndarray | None = None  # (n, F) the pairs' raw features (what the flow is conditioned on)
 
 
 def retrieve(
@@ -271,6 +275,7 @@ def retrieve(
         pool_mbr=pool_mbr,
         random_demos=train_demos[rng.integers(0, len(train_demos), size=(len(pairs), s.control_candidates))],
         far_direction=ds.traj25[train_demos, 0][:, POSITION].mean(axis=0),
+        raw_feats=feats[pairs],
     )
 
 
@@ -359,9 +364,11 @@ def answers(
     expert_traj: np.ndarray | None = None,
     *,
     seed: int,
+    flow: FlowGenerator | None = None,
 ) -> dict[str, np.ndarray]:
     """Every method's trajectories for n pairs under ``protocol``; reads demonstrations of the
-    pairs themselves only for the ``thesis`` protocol's start pose (``expert_traj``)."""
+    pairs themselves only for the ``thesis`` protocol's start pose (``expert_traj``). The flow
+    (``flow``, rows ``flow_*``) takes no start pose: it answers alike under both protocols."""
     t25 = ds.traj25
     nn = t25[r.nn]
     start = methods.start_waypoints(protocol, nn, expert_traj)
@@ -380,6 +387,11 @@ def answers(
         **{f"raw_pool_mbr_x{f:g}": methods.scaled_away(t25[r.pool_mbr], f) for f in methods.SCALES},
         "random_replay_rmbr": random_replay_rmbr(t25, r, pool_start, pool_trajs),
     }
+    if flow is not None:
+        for j, name in enumerate(FLOW_DECODINGS):
+            out[name] = flow_answers(
+                flow, name, r.raw_feats, pool_trajs, r.pool_weights, s.flow, noise_scale=bias[name], seed=seed + 500 + j
+            )
     first = np.argmax(start[:, GRIPPER], axis=1)
     for k, (variant, gen) in enumerate(generators.items()):
         out[f"rnn_mdn_{variant}"] = gen.generate(
@@ -485,15 +497,17 @@ def score_fold(
 
 
 CHOSEN = "generator_chosen"  # the row of the generator each fold's validation pairs chose
+GENERATOR_PREFIXES = ("rnn_mdn_", "flow_")  # the thesis's RNN-MDN rows, the flow's rows
 
 
 def chosen_generator(val_scores: pd.DataFrame) -> str:
-    """The generator row (``rnn_mdn_*``) with the lowest mean headline metric on the fold's own
-    validation pairs (fair protocol): the one a user would deploy; the first name on ties."""
+    """The generator row (``rnn_mdn_*`` or ``flow_*``) with the lowest mean headline metric on
+    the fold's own validation pairs (fair protocol): the one a user would deploy; the first name
+    on ties."""
     v = val_scores[
         (val_scores.protocol == "fair")
         & (val_scores.metric == HEADLINE_METRIC)
-        & val_scores.method.str.startswith("rnn_mdn_")
+        & val_scores.method.str.startswith(GENERATOR_PREFIXES)
     ]
     means = v.groupby("method")["value"].mean().sort_index()
     return str(means.idxmin())
@@ -516,6 +530,7 @@ class FittedFold:
     choices: dict
     val_scores: pd.DataFrame  # every method on the validation pairs (fair protocol), CHOSEN included
     settings: FoldSettings  # the fold's settings with its chosen pool
+    flow: FlowGenerator | None = None  # the whole-trajectory flow (s.flow set), else None
 
 
 def fit_fold(
@@ -570,9 +585,13 @@ def fit_fold(
             name = f"{variant}_{d.name}"
             bias[name], per_bias = choose_bias(gen, ds, val_r, pair_emb[val_pairs], val_experts, s, decoding=d)
             choices[f"rnn_mdn_{name}"] = {"bias": bias[name], "val_by_bias": per_bias}
-    val_answers = answers(ds, val_r, pair_emb[val_pairs], generators, bias, s, "fair", seed=s.seed)
+    flow = None
+    if s.flow is not None:
+        flow, choices["flow"] = fit_fold_flow(ds, train_demos, split.train_pairs, val_r, val_experts, s, log)
+        bias.update(choices["flow"]["noise_scale"])
+    val_answers = answers(ds, val_r, pair_emb[val_pairs], generators, bias, s, "fair", seed=s.seed, flow=flow)
     val_scores = score_fold(ds, {"fair": val_answers}, val_pairs, val_experts, train_demos, split.copy_labels)
-    if generators:
+    if generators or flow is not None:
         choices[CHOSEN] = chosen_generator(val_scores)
         val_scores = with_chosen(val_scores, choices[CHOSEN])
     return FittedFold(
@@ -584,7 +603,45 @@ def fit_fold(
         choices=choices,
         val_scores=val_scores,
         settings=s,
+        flow=flow,
     )
+
+
+def fit_fold_flow(
+    ds: ProcessedDataset,
+    train_demos: np.ndarray,
+    train_pairs: np.ndarray,
+    val_r: Retrieval,
+    val_experts: np.ndarray,
+    s: FoldSettings,
+    log: Callable | None = None,
+) -> tuple[FlowGenerator, dict]:
+    """The flow trained on the training demonstrations, and for each of its rows the noise scale
+    of ``s.flow.noise_grid`` with the lowest mean headline metric on the validation pairs."""
+    demo_pair = ds.demos["pair_id"].to_numpy()
+    feats = methods.raw_features(ds.pc_grid, ds.bow)
+    train_pairs = train_pairs[np.isin(train_pairs, demo_pair[train_demos])]
+    gen = fit_flow(
+        ds.traj25[train_demos],
+        feats[demo_pair[train_demos]],
+        feats[train_pairs],
+        s.flow,
+        seed=s.seed,
+        device=s.device,
+        log=_prefixed(log, "flow"),
+    )
+    pool_trajs = [ds.traj25[p] for p in val_r.pool]
+    chosen, by_noise = {}, {}
+    for j, name in enumerate(FLOW_DECODINGS):
+        val = {}
+        for noise in s.flow.noise_grid:
+            a = flow_answers(
+                gen, name, val_r.raw_feats, pool_trajs, val_r.pool_weights, s.flow, noise_scale=noise, seed=s.seed + j
+            )
+            scores = score_method(a, ds.traj25[val_experts], range(len(val_experts)), name, "fair")
+            val[float(noise)] = float(scores.query("metric == @HEADLINE_METRIC")["value"].mean())
+        chosen[name], by_noise[name] = min(val, key=val.get), val
+    return gen, {"noise_scale": chosen, "val_by_noise": by_noise}
 
 
 def fair_answers(
@@ -594,7 +651,9 @@ def fair_answers(
     instructions and the training data only."""
     s = fitted.settings
     r = retrieve(ds, dtw15, pairs, fitted.pair_emb, fitted.train_emb, fitted.train_demos, split.train_pairs, s)
-    return r, answers(ds, r, fitted.pair_emb[pairs], fitted.generators, fitted.bias, s, "fair", seed=s.seed + 1000)
+    return r, answers(
+        ds, r, fitted.pair_emb[pairs], fitted.generators, fitted.bias, s, "fair", seed=s.seed + 1000, flow=fitted.flow
+    )
 
 
 def experts_with_copy(copy_labels: np.ndarray | None, experts: np.ndarray, demos: np.ndarray) -> int:
@@ -623,6 +682,7 @@ def run_fold(
         "thesis",
         ds.traj25[experts],
         seed=fitted.settings.seed + 2000,
+        flow=fitted.flow,
     )
     scores = score_fold(
         ds, {"fair": fair, "thesis": thesis}, test_pairs, experts, fitted.train_demos, split.copy_labels

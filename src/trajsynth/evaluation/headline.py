@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .crossval import CHOSEN
+from .crossval import CHOSEN, GENERATOR_PREFIXES
 from .methods import CONTROLS, SCALES
 from .scoring import HEADLINE_METRIC
 from .statistics import mean_ci, paired_difference_ci
@@ -27,14 +27,14 @@ NEIGHBOUR_RETRIEVAL = ("dme_nn", "nn_replay", "knn_medoid", "raw_feature_nn")
 RETRIEVAL = (*NEIGHBOUR_RETRIEVAL, "raw_pool_mbr")
 # What a generator must beat: every retrieval baseline and the same selection without a generator
 COMPETITORS = (*RETRIEVAL, *CONTROLS)
-MODEL_PREFIX = "rnn_mdn_"
+CONTROL = CONTROLS[0]  # random_replay_rmbr: each generator row also gets its paired difference to it
 HIGHER_IS_BETTER = ("success", "accuracy", "gripper_agreement")
 # metrics whose paired difference (model minus its best competitor) each generator row gets
 PAIRED_METRICS = (HEADLINE_METRIC, "dtw_mt", "success")
 
 
 def is_generator(method: str) -> bool:
-    return method.startswith(MODEL_PREFIX) or method == CHOSEN
+    return method.startswith(GENERATOR_PREFIXES) or method == CHOSEN
 
 
 def best_of(
@@ -65,16 +65,22 @@ def headline_table(scores: pd.DataFrame, *, n_resamples: int = 2000, seed: int =
                 continue
             on = indexed[(indexed.protocol == protocol) & (indexed.metric == metric)]
             base = best_of(table, protocol, COMPETITORS, metric)
-            b = on[on.method == base]["value"]
             for model in models:
-                a, b_ = on[on.method == model]["value"].align(b, join="inner")
-                if a.empty:
-                    continue
-                mean, lo, hi, n = paired_difference_ci(a.to_numpy(), b_.to_numpy(), n_resamples=n_resamples, seed=seed)
-                diffs.append(
-                    (model, protocol, f"{metric}_paired_diff", mean, lo, hi, a.index.get_level_values(0).nunique(), n)
-                )
+                diffs += _paired(on, model, base, f"{metric}_paired_diff", protocol, n_resamples, seed)
+                if metric == HEADLINE_METRIC:  # and against the control: the same selection without a generator
+                    diffs += _paired(
+                        on, model, CONTROL, f"{metric}_vs_control_paired_diff", protocol, n_resamples, seed
+                    )
     return pd.concat([table, pd.DataFrame(diffs, columns=COLUMNS)], ignore_index=True)
+
+
+def _paired(on: pd.DataFrame, model: str, base: str, name: str, protocol: str, n_resamples: int, seed: int) -> list:
+    """[the row ``name``: ``model`` minus ``base`` paired over the pairs both answered], or [] if none."""
+    a, b = on[on.method == model]["value"].align(on[on.method == base]["value"], join="inner")
+    if a.empty:
+        return []
+    mean, lo, hi, n = paired_difference_ci(a.to_numpy(), b.to_numpy(), n_resamples=n_resamples, seed=seed)
+    return [(model, protocol, name, mean, lo, hi, a.index.get_level_values(0).nunique(), n)]
 
 
 def wide(
@@ -139,6 +145,13 @@ def target_verdict(table: pd.DataFrame, protocol: str = "fair") -> dict:
             "paired_ci": [float(diff["ci_low"]), float(diff["ci_high"])],
             "met": bool(diff["ci_high"] < 0),
             "stretch_met": bool(diff["ci_high"] < 0 and 1.0 - m / b >= 0.10),
+        }
+    if (CHOSEN, f"{HEADLINE_METRIC}_vs_control_paired_diff") in t.index:  # not a part of the target: context
+        c = t.loc[(CHOSEN, f"{HEADLINE_METRIC}_vs_control_paired_diff")]
+        out[HEADLINE_METRIC]["vs_control"] = {
+            "control": CONTROL,
+            "paired_diff": float(c["mean"]),
+            "paired_ci": [float(c["ci_low"]), float(c["ci_high"])],
         }
     best = best_of(table, protocol, RETRIEVAL, HEADLINE_METRIC)
     for metric in ("interaction_translation_cm", "interaction_rotation_deg"):

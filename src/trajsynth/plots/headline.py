@@ -20,7 +20,7 @@ PANELS = (
 
 
 def _colour(method: str) -> str:
-    if method.startswith("rnn_mdn_") or method == "generator_chosen":
+    if method.startswith(("rnn_mdn_", "flow_")) or method == "generator_chosen":
         return "tab:red"
     if method in CEILINGS:
         return "tab:green"

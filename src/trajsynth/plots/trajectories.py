@@ -73,3 +73,51 @@ def plot_hallucinated(samples: dict[str, np.ndarray], path: str | Path, per_stat
         ax.set_title(f"hallucinated, starting {status}", fontsize=9)
     fig.suptitle("markers: + open, * closed, o holding", fontsize=9)
     return save_figure(fig, path)
+
+
+GRID_CELL_M = 0.025  # the export's grid cells (and the synthetic data's coarser grid): 2.5 cm
+
+
+def grid_points(pc_grid: np.ndarray, cells: int = 10, cell_m: float = GRID_CELL_M) -> tuple[np.ndarray, np.ndarray]:
+    """The occupied cells of a pair's point-cloud grid as (k, 3) cell centres in the part frame
+    and (k,) values. The grid's last ``cells^3`` entries are read as one block (C order, x then y
+    then z) of ``cell_m`` cells centred on the part: :func:`trajsynth.data.features.occupancy_grids`
+    puts its coarser grid last and centres it on the points' mean; the export's README describes
+    one such block."""
+    g = np.asarray(pc_grid, dtype=float).ravel()
+    if len(g) < cells**3:
+        raise ValueError(f"a point-cloud grid of {len(g)} numbers has no {cells}^3 block")
+    block = g[-(cells**3) :].reshape(cells, cells, cells)
+    idx = np.argwhere(block > 0)
+    return (idx - (cells - 1) / 2.0) * cell_m, block[block > 0]
+
+
+def plot_answers(panels: Sequence[dict], path: str | Path) -> Path:
+    """One 3-D panel per pair: the part's point cloud (grey cells, larger where denser), the
+    expert (black, dashed), the retrieved answer (green, dotted) and generated answers (blue):
+    whether the generated trajectories reach the part the expert reaches.
+
+    Each panel: {"title", "pc_grid", "expert" (T, 10), "retrieved" (T, 10), "generated" (n, T, 10)}.
+    """
+    n = len(panels)
+    cols = min(n, 3)
+    rows = int(np.ceil(n / cols))
+    fig = plt.figure(figsize=(5.2 * cols, 4.6 * rows))
+    for i, p in enumerate(panels):
+        ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
+        pts, val = grid_points(p["pc_grid"])
+        if len(pts):
+            ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], color="grey", s=4 + 30 * val / val.max(), alpha=0.35)
+        ax.scatter([0], [0], [0], color="grey", marker="x", s=40, label="part (its point cloud)")
+        _draw(ax, p["expert"], "black", "expert", "--")
+        _draw(ax, p["retrieved"], "tab:green", "retrieved (raw_pool_mbr)", ":")
+        for k, g in enumerate(p["generated"]):
+            _draw(ax, g, "tab:blue", "generated" if k == 0 else None)
+        ax.set_title(p["title"], fontsize=8)
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_zlabel("z (m)")
+        if i == 0:
+            ax.legend(fontsize=7, loc="upper left")
+    fig.suptitle("markers: + open, * closed, o holding; the part frame (the part at the origin)", fontsize=9)
+    return save_figure(fig, path)

@@ -294,6 +294,12 @@ DECODING_TEXT = {
 }
 
 
+FLOW_TEXT = {
+    "flow_mbr": "whole-trajectory flow on raw features; the medoid of 30 samples (no retrieval)",
+    "flow_rmbr": "whole-trajectory flow on raw features; of 100 samples the one the retrieved pool agrees with most",
+}
+
+
 CONTEXT_TEXT = {
     "none": "no context",
     "full": "DME embedding + start pose",
@@ -336,6 +342,8 @@ def generator_section(reports: Path) -> Section | None:
         how = (
             "each fold's validation choice"
             if m == "generator_chosen"
+            else FLOW_TEXT[m]
+            if m in FLOW_TEXT
             else "competitor"
             if variant_decoding is None
             else CONTEXT_TEXT.get(variant_decoding[0], variant_decoding[0])

@@ -18,6 +18,7 @@ from ..device import resolve_device
 from ..errors import MissingStageOutputError
 from ..evaluation.crossval import CHOSEN, FoldSettings, FoldSplit, run_fold
 from ..evaluation.decoding import Decoding
+from ..evaluation.flow_generator import FlowSettings
 from ..evaluation.headline import PAIRED_METRICS, headline_table, target_verdict, wide
 from ..evaluation.scoring import HEADLINE_METRIC
 from ..io import atomic_path, read_csv, read_json, write_json
@@ -89,9 +90,18 @@ def fold_settings(c: Config, ds: ProcessedDataset, fold: int) -> FoldSettings:
         control_candidates=e.control_candidates,
         decodings=[Decoding(**dataclasses.asdict(d)) for d in e.decodings],
         guided=e.guided,
+        flow=flow_settings(e.flow),
         seed=c.seed + fold,
         device=str(resolve_device(c.device)),
     )
+
+
+def flow_settings(f) -> FlowSettings | None:
+    """evaluate.flow as the fold's FlowSettings; None when it is not enabled."""
+    if not f.enabled:
+        return None
+    fields = {k: getattr(f, k) for k in FlowSettings.__dataclass_fields__}
+    return FlowSettings(**{**fields, "noise_grid": [float(x) for x in fields["noise_grid"]]})
 
 
 def run_crossval(c: Config, run: StageRunContext) -> dict:

@@ -142,6 +142,44 @@ def example_query(ds: ProcessedDataset, bundle: ModelBundle, raw: Path) -> Query
     return Query(ds.pc_grid[j].astype(np.float32), ds.bow[j].astype(np.float32))
 
 
+FIGURE_PAIRS = 3  # test pairs drawn in figures/deployed.png
+FIGURE_ANSWERS = 3  # the deployed model's answers drawn per pair
+
+
+def answers_figure(ds: ProcessedDataset, bundle: ModelBundle, path: Path, seed: int) -> Path:
+    """figures/deployed.png: for test pairs of the data's split (evenly spread over them), the
+    deployed model's answers (its default decoding) beside the pair's expert (its optimal
+    demonstration) and the retrieved answer (the pool's MBR pick, ``raw_pool_mbr``), over the
+    part's point cloud; each title gives the interaction-pose translation error of both."""
+    from ..generation.generate import generate, retrieve
+    from ..metrics import dtw_mt_matrix, optimal_demos
+    from ..metrics.interaction import interaction_error
+    from ..plots.trajectories import plot_answers
+
+    demo_pair = ds.demos["pair_id"].to_numpy()
+    test = ds.split_index("test", of="pairs")
+    test = test[np.isin(test, demo_pair)]
+    chosen = test[np.unique(np.linspace(0, len(test) - 1, min(FIGURE_PAIRS, len(test))).round().astype(int))]
+    panels = []
+    for k, j in enumerate(chosen):
+        own = np.flatnonzero(demo_pair == j)
+        local = optimal_demos(dtw_mt_matrix(list(ds.traj15[own]), progress=False), np.zeros(len(own), int), [0])
+        expert = ds.traj25[own[local[0]]]
+        query = Query(ds.pc_grid[j].astype(np.float32), ds.bow[j].astype(np.float32))
+        generated = generate(bundle, query, n_samples=FIGURE_ANSWERS, seed=seed + k).trajectories
+        retrieved = bundle.library.traj25[retrieve(bundle, query).pool_mbr]
+        gen_cm = interaction_error(generated, np.repeat(expert[None], len(generated), 0))[0]
+        ret_cm = interaction_error(retrieved[None], expert[None])[0][0]
+        title = (
+            f"test pair {int(j)}: interaction error generated {np.median(gen_cm):.1f} cm (median of "
+            f"{len(generated)}), retrieved {ret_cm:.1f} cm"
+        )
+        panels.append(
+            {"title": title, "pc_grid": ds.pc_grid[j], "expert": expert, "retrieved": retrieved, "generated": generated}
+        )
+    return plot_answers(panels, path)
+
+
 def log_and_register(bundle_dir: Path, example: pd.DataFrame, *, uri: str, run_id: str, name: str, tags: dict) -> dict:
     """Log the bundle as the run's ``model`` (pyfunc from code, with the package's code, signature,
     input example and the model card among its artifacts) and register it as a new version of ``name``."""
@@ -239,4 +277,6 @@ def run_package(c: Config, run: StageRunContext) -> dict:
         tags={"data_source": c.data.source, "git_commit": commit},
     )
     write_json(reports / "registered_model.json", registered)
+    answers_figure(ds, bundle, reports / "figures" / "deployed.png", seed=c.seed)
+    run.log_artifact(reports / "figures" / "deployed.png")
     return registered
