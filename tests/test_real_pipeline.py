@@ -56,3 +56,30 @@ def test_no_gaming_floor_wins_the_headline_metric():
     # the published metric is the one that was gamed: hovering 1 m away beats chance there
     assert fair[("hover_far", "dtw_mt")] < fair[("chance", "dtw_mt")]
     assert ("random_replay_rmbr", head) in fair.index and ("generator_chosen", f"{head}_paired_diff") in fair.index
+
+
+def test_target_json_is_the_verdict_of_the_committed_headline():
+    """target.json says what headline.csv says, part by part; the flow's rows and every
+    generator's paired difference to the control are in the table."""
+    import json
+
+    import pytest
+
+    from trajsynth.evaluation.headline import target_verdict
+
+    t = pd.read_csv(REAL / "headline.csv")
+    committed = json.loads((REAL / "target.json").read_text())
+    again = target_verdict(t)
+    for part in ("dtw_mt_expert", "dtw_mt", "interaction_translation_cm", "interaction_rotation_deg"):
+        for key, value in again[part].items():
+            # headline.csv keeps 6 significant digits; target.json was computed before the rounding
+            if isinstance(value, dict):  # vs_control
+                value = {k: pytest.approx(v, rel=1e-4, abs=1e-4) if k != "control" else v for k, v in value.items()}
+            elif isinstance(value, float | list):
+                value = pytest.approx(value, rel=1e-4, abs=1e-4)
+            assert committed[part][key] == value, (part, key)
+    assert committed["met"] == again["met"]
+    fair = t[t.protocol == "fair"]
+    assert {"flow_mbr", "flow_rmbr"} <= set(fair.method)
+    control = fair[fair.metric == "dtw_mt_expert_vs_control_paired_diff"]
+    assert {"flow_mbr", "flow_rmbr", "generator_chosen"} <= set(control.method)
