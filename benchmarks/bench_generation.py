@@ -15,6 +15,7 @@ Asserts nothing (the machine is shared: the load average is printed).
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import time
 from pathlib import Path
@@ -78,7 +79,7 @@ def main() -> None:
             f"{d.name} (start {d.start}, selection {d.selection}, {d.n_candidates:>3} samples)", times, out, deployed
         )
     f = FlowSettings(**{k: v for k, v in evaluate["flow"].items() if k != "enabled"})
-    f = FlowSettings(**{**f.__dict__, "iterations": 1})  # timing only: the weights do not change the time
+    f = dataclasses.replace(f, iterations=1)  # timing only: the weights do not change the time
     feats = rng.random((8, 1250))  # 8 pairs of raw features (grid + bag of words)
     flow = fit_flow(pool[0], feats[np.arange(args.pool) % 8], feats, f, seed=0)
     for name in FLOW_DECODINGS:

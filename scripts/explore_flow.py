@@ -59,7 +59,8 @@ def main() -> None:
     demo_pair, t25 = ds.demos["pair_id"].to_numpy(), ds.traj25
     train_demos, val_demos = crossval.fold_demos(demo_pair, split)
     val = split.val_pairs[np.isin(split.val_pairs, demo_pair[val_demos])]
-    experts = t25[crossval.optimal_among(dtw15, demo_pair, val, val_demos)]
+    expert_demos = crossval.optimal_among(dtw15, demo_pair, val, val_demos)
+    experts = t25[expert_demos]
     s, _ = crossval.choose_pool(
         ds, val, crossval.optimal_among(dtw15, demo_pair, val, val_demos), train_demos, split.train_pairs, s
     )
