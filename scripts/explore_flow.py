@@ -61,9 +61,7 @@ def main() -> None:
     val = split.val_pairs[np.isin(split.val_pairs, demo_pair[val_demos])]
     expert_demos = crossval.optimal_among(dtw15, demo_pair, val, val_demos)
     experts = t25[expert_demos]
-    s, _ = crossval.choose_pool(
-        ds, val, crossval.optimal_among(dtw15, demo_pair, val, val_demos), train_demos, split.train_pairs, s
-    )
+    s, _ = crossval.choose_pool(ds, val, expert_demos, train_demos, split.train_pairs, s)
     train_pairs = split.train_pairs[np.isin(split.train_pairs, demo_pair[train_demos])]
     pool, weights, pick = crossval.retrieved_pools(ds, val, train_demos, train_pairs, s)
     pools = [t25[p] for p in pool]
