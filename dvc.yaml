@@ -368,6 +368,38 @@ stages:
       - reports/summary.json:
           cache: false
 
+  train_flow:  # the deployed generator: the flow the cross-validation scores, trained on the training split
+    cmd: python src/train_flow.py
+    deps:
+      - data/processed
+      - src/train_flow.py
+      - conf/train_flow.yaml
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/models
+      - src/trajsynth/paths.py
+      - src/trajsynth/plots
+      - src/trajsynth/progress.py
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/training
+      - src/trajsynth/workflows
+    params:
+      - seed
+      - threads
+      - device
+      - evaluate.flow
+    outs:
+      - models/flow
+      - reports/runs/train_flow.json:
+          cache: false
+
   package:  # the model people use: bundle + model card + an MLflow pyfunc model, registered as `trajsynth`
     cmd: python src/package.py
     deps:
@@ -375,6 +407,7 @@ stages:
       - data/raw  # the input example: a test pair's point cloud
       - models/encoder
       - models/decoder
+      - models/flow
       - reports/tables/decoder  # the model card's scores (Table 5-3)
       - src/package.py
       - conf/package.yaml
@@ -401,6 +434,8 @@ stages:
       - evaluate.pool_pairs
       - evaluate.pool_temperature
       - evaluate.decodings
+      - evaluate.flow.mbr_candidates  # which headline row the card names
+      - evaluate.flow.rmbr_candidates
       - preprocess.grid_cells
       - preprocess.voxel_sizes
     outs:

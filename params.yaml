@@ -124,7 +124,9 @@ evaluate:                   # the cross-validated evaluation (stages crossval, h
     noise_grid: [0.25, 0.5, 1.0]
     mbr_candidates: 30
     rmbr_candidates: 100
-    sample_steps: 16
+    sample_steps: 4         # validation pairs of folds 0, 2 (scripts/explore_flow.py --sample-steps 16 4, before
+                            #   the run): best flow_rmbr 8.35 / 10.5 at 4 steps, 8.66 / 10.5 at 16; flow_mbr 10.9 /
+                            #   13.3 against 11.6 / 12.9; a quarter of the network evaluations
   bootstrap_resamples: 2000
   groups:                   # the export has no object ids: how its pairs are grouped
     adjacent_corr: 0.9      # consecutive rows (sorted by point-cloud file) this alike: one object
@@ -133,11 +135,14 @@ evaluate:                   # the cross-validated evaluation (stages crossval, h
     copy_tolerance_m: 0.001 # every waypoint this close: a copy (kept out of the fold that holds the other out)
 
 package:                    # the model `package` bundles, logs to MLflow and registers (README "Use the model")
-  variant: full             # which train_decoder model
-  start: pool               # its default decoding: the one chosen on the real export's validation pairs
-  selection: pool           #   (rnn_mdn_full_rstart_rmbr); each request may change it
+  generator: flow           # who answers: the generator row best on the real export's validation pairs
+                            #   (reports/real/validation.csv: flow_rmbr); each request may change it
+  variant: full             # the train_decoder model bundled beside it (generator=rnn_mdn)
+  start: pool               # rnn_mdn's start: the retrieved pool's pick (rnn_mdn_full_rstart_rmbr)
+  selection: pool           # the sample the retrieved pool agrees with most (flow_rmbr / *_rstart_rmbr)
   n_candidates: 100
-  bias: 0.0
+  bias: 0.0                 # rnn_mdn's sampling bias
+  noise_scale: 0.5          # the flow's: flow_rmbr's choice on the folds' validation pairs 0.5, 0.5, 1, 0.25, 0.5
   max_samples: 100          # the most trajectories one request may ask for
   registered_name: trajsynth
 

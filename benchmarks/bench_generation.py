@@ -7,7 +7,7 @@ One pair at a time, as a user would ask: draw the decoding's candidates from a d
 thesis's size (2 x 256 LSTM, 5 + 5 mixtures), then select (MBR among the samples, or against
 a retrieved pool of ``--pool`` trajectories: about the pool size of the real export, 5 pairs
 of about 5 demonstrations). The flow: a network of params.yaml's size, its sample_steps Euler
-steps, its candidates selected the same ways. The deployed decoding (package) is marked.
+steps, its candidates selected the same ways. The deployed generator and decoding (package) is marked.
 Prints the median and 95th percentile per pair; the aim is at most 50 ms.
 Asserts nothing (the machine is shared: the load average is printed).
 """
@@ -70,7 +70,7 @@ def main() -> None:
             t0 = time.perf_counter()
             out = decode(gen, d, emb, start, list(pool), weights, bias=1.0, seed=k)
             times.append(time.perf_counter() - t0)
-        deployed = (d.start, d.selection, d.n_candidates) == (
+        deployed = package["generator"] == "rnn_mdn" and (d.start, d.selection, d.n_candidates) == (
             package["start"],
             package["selection"],
             package["n_candidates"],
@@ -84,12 +84,14 @@ def main() -> None:
     flow = fit_flow(pool[0], feats[np.arange(args.pool) % 8], feats, f, seed=0)
     for name in FLOW_DECODINGS:
         times = []
-        n = f.mbr_candidates if name == "flow_mbr" else f.rmbr_candidates
+        n, selection = (f.mbr_candidates, "self") if name == "flow_mbr" else (f.rmbr_candidates, "pool")
+        deployed = package["generator"] == "flow" and (package["selection"], package["n_candidates"]) == (selection, n)
         for k in range(args.pairs):
             t0 = time.perf_counter()
             out = flow_answers(flow, name, feats[:1], list(pool), weights, f, noise_scale=0.5, seed=k)
             times.append(time.perf_counter() - t0)
-        _print(f"{name} ({f.hidden} x {f.blocks} blocks, {f.sample_steps} steps, {n:>3} samples)", times, out, False)
+        label = f"{name} ({f.hidden} x {f.blocks} blocks, {f.sample_steps} steps, {n:>3} samples)"
+        _print(label, times, out, deployed)
 
 
 def _print(label: str, times: list[float], out: np.ndarray, deployed: bool) -> None:

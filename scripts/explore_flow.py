@@ -2,6 +2,7 @@
 one fold's validation pairs only, never a test pair.
 
     python scripts/explore_flow.py [--fold 0] [--hidden 512] [--iterations 3000] [--feature-scale 0.43]
+        [--sample-steps 16 8 4]   # Euler steps tried on the one trained flow (decoding speed)
 
 Takes the fold's split and the pool it chooses on its validation pairs as the crossval stage does
 (no encoder: the flow reads raw features), trains the flow on the fold's training demonstrations
@@ -44,6 +45,7 @@ def main() -> None:
     parser.add_argument("--hidden", type=int)
     parser.add_argument("--iterations", type=int)
     parser.add_argument("--feature-scale", type=float)
+    parser.add_argument("--sample-steps", type=int, nargs="+", help="Euler steps tried on the trained flow")
     args = parser.parse_args()
     torch.set_num_threads(1)
     register()
@@ -83,10 +85,12 @@ def main() -> None:
     show("random_replay_rmbr", mbr_select(replays, pools, weights))
     feats = methods.raw_features(ds.pc_grid, ds.bow)
     gen = fit_flow(t25[train_demos], feats[demo_pair[train_demos]], feats[train_pairs], f, seed=s.seed)
-    for noise in f.noise_grid:
-        for j, name in enumerate(DECODINGS):
-            a = flow_answers(gen, name, feats[val], pools, weights, f, noise_scale=noise, seed=s.seed + j)
-            show(f"{name} noise {noise:g}", a)
+    for steps in args.sample_steps or [f.sample_steps]:
+        g = dataclasses.replace(gen, sample_steps=steps)
+        for noise in f.noise_grid:
+            for j, name in enumerate(DECODINGS):
+                a = flow_answers(g, name, feats[val], pools, weights, f, noise_scale=noise, seed=s.seed + j)
+                show(f"{name} {steps} steps noise {noise:g}", a)
 
 
 if __name__ == "__main__":

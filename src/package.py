@@ -1,6 +1,7 @@
-"""Stage `package`: the trained DME and RNN-MDN with everything generation needs (vocabulary,
-grid settings, normalisation statistics, the training library retrieval reads, the resolved
-config) as one bundle (models/bundle, trajsynth.generation.bundle), its model card, and an
+"""Stage `package`: the trained flow (the default generator, package.generator), DME and RNN-MDN
+with everything generation needs (vocabulary, grid settings, normalisation statistics, the
+training library retrieval reads, the resolved config) as one bundle (models/bundle,
+trajsynth.generation.bundle), its model card, the deployed model's figure, and an
 ``mlflow.pyfunc`` model logged to this run and registered as ``trajsynth`` (a new version per run,
 tagged with the data source). Writes reports/model_card.md and reports/registered_model.json.
 """
@@ -19,7 +20,8 @@ log = logging.getLogger(__name__)
 @hydra.main(config_path="../conf", config_name="package", version_base="1.3")
 def main(cfg: DictConfig) -> float:
     models = Path(cfg.paths.models)
-    with run_stage(cfg, inputs=[cfg.paths.processed, models / "encoder", models / "decoder"], use_torch=True) as (
+    inputs = [cfg.paths.processed, models / "encoder", models / "decoder", models / "flow"]
+    with run_stage(cfg, inputs=inputs, use_torch=True) as (
         c,
         run,
     ):

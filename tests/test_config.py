@@ -26,6 +26,7 @@ STAGES = (
     "train_decoder",
     "ablations",
     "report",
+    "train_flow",
     "package",
     "generate",
 )
@@ -103,6 +104,10 @@ def test_top_level_sweep_keys():
         ("evaluate.decodings.1.name=mbr", "evaluate.decodings"),  # two decodings named mbr
         ("package.selection=best", "package.selection"),
         ("package.n_candidates=0", "package.n_candidates"),
+        ("package.generator=gan", "package.generator"),
+        ("package.noise_scale=0", "package.noise_scale"),
+        ("generate.generator=gan", "generate.generator"),
+        ("generate.noise_scale=0", "generate.noise_scale"),
         ("generate.selection=best", "generate.selection"),
         ("generate.n_candidates=0", "generate.n_candidates"),
         ("generate.bias=-1", "generate.bias"),

@@ -84,11 +84,12 @@ def test_generate_writes_every_output_and_reads_back(generated):
     )
     doc = json.loads((out / "trajectories.json").read_text())
     assert len(doc["trajectories"]) == 3 and doc["seed"] == 7
+    assert doc["generator"] == "flow" and doc["noise_scale"] == 0.5  # the deployed default (params.yaml package)
     for i, t in enumerate(doc["trajectories"]):
         back = parse_demonstration(out / f"trajectory_{i}")
         np.testing.assert_allclose(back[:, 3:], np.array(t["waypoints"]), atol=1e-8)
         assert [["open", "close", "hold"][k] for k in back[:, :3].argmax(1)] == t["gripper"]
-        assert np.isfinite(t["log_likelihood"])
+        assert t["log_likelihood"] is None  # the flow has none
     assert (out / "trajectories.png").stat().st_size > 10_000
     assert "plotly" in (out / "trajectories.html").read_text()[:20000].lower()
 
@@ -155,9 +156,13 @@ def test_generate_reads_a_runs_uri(tiny_pipeline, tmp_path):
         f"generate.instruction='{instruction}'",
         "generate.n_samples=1",
         "generate.figures=false",
+        "generate.generator=rnn_mdn",  # the thesis decoder, bundled beside the flow
         f"generate.out={tmp_path / 'o'}",
     )
     assert sorted(p.name for p in (tmp_path / "o").iterdir()) == ["trajectories.json", "trajectory_0"]
+    doc = json.loads((tmp_path / "o" / "trajectories.json").read_text())
+    assert doc["generator"] == "rnn_mdn" and doc["decoding"]["start"] == "pool"
+    assert np.isfinite(doc["trajectories"][0]["log_likelihood"])
 
 
 def test_the_served_model_answers_and_refuses_with_4xx(tiny_pipeline, generated):
@@ -180,6 +185,7 @@ def test_the_served_model_answers_and_refuses_with_4xx(tiny_pipeline, generated)
         assert ok.status_code == 200, ok.text[:500]
         predictions = ok.json()["predictions"]
         assert [p["sample"] for p in predictions] == [0, 1] and len(predictions[0]["waypoints"]) == 25
+        assert predictions[0]["log_likelihood"] is None  # the deployed flow has none: JSON null, not NaN
         bad = {
             "no instruction": {"dataframe_records": [{"point_cloud": points}]},
             "too many": {
@@ -192,6 +198,10 @@ def test_the_served_model_answers_and_refuses_with_4xx(tiny_pipeline, generated)
             },
             "NaN cloud": {"dataframe_records": [{"point_cloud": [[0.0, 0.1, None]], "instruction": instruction}]},
             "empty cloud": {"dataframe_records": [{"point_cloud": [], "instruction": instruction}]},
+            "unknown generator": {
+                "dataframe_records": [{"point_cloud": points, "instruction": instruction}],
+                "params": {"generator": "gan"},
+            },
         }
         for name, body in bad.items():
             r = requests.post(f"{url}/invocations", json=body, timeout=60)

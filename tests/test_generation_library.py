@@ -10,6 +10,7 @@ import pandas as pd
 import pytest
 
 from trajsynth.data.raw_reader import parse_demonstration
+from trajsynth.errors import DamagedStageOutputError
 from trajsynth.evaluation.decoding import Decoding
 from trajsynth.generation.bundle import ModelBundle, ModelLoadError
 from trajsynth.generation.export import write_outputs
@@ -210,3 +211,116 @@ def test_an_export_model_takes_the_exports_rows_and_refuses_text(tmp_path):
 
     with pytest.raises(InputError, match="takes the export's grid rows"):
         cloud_grid(np.zeros((3, 3)), bundle.grid)
+
+
+def _query(made):
+    bundle, _, cloud, instruction, _ = made
+    return point_cloud_query(cloud, instruction, bundle.grid, bundle.vocabulary)
+
+
+def test_the_flow_answers_as_the_evaluations_flow_rows(made):
+    """generator=flow with selection pool / self is flow_rmbr / flow_mbr of the headline for one
+    pair: the same samples (same seed) and the same pick, against the same retrieved pool."""
+    from trajsynth.evaluation.flow_generator import FlowSettings, flow_answers
+    from trajsynth.evaluation.methods import raw_features
+
+    bundle, *_ = made
+    q = _query(made)
+    r = retrieve(bundle, q)
+    feats = raw_features(q.pc_grid[None], q.bow[None])
+    s = FlowSettings(mbr_candidates=4, rmbr_candidates=6)
+    for selection, name, n in (("pool", "flow_rmbr", 6), ("self", "flow_mbr", 4)):
+        g = generate(bundle, q, n_samples=1, decoding=Decoding("t", "pool", selection, n), seed=3, generator="flow")
+        want = flow_answers(
+            bundle.flow, name, feats, [bundle.library.traj25[r.pool]], [r.pool_weights], s, noise_scale=1.0, seed=3
+        )
+        np.testing.assert_array_equal(g.trajectories, want)
+        assert g.generator == "flow" and g.start_demo == -1 and np.isnan(g.log_likelihood).all()
+    raw = generate(bundle, q, n_samples=5, decoding=Decoding("t", "pool", "none", 5), seed=3, generator="flow")
+    assert raw.trajectories.shape == (5, 25, 10) and len({t.tobytes() for t in raw.trajectories}) == 5
+    np.testing.assert_allclose(np.linalg.norm(raw.trajectories[..., 6:], axis=-1), 1.0)  # unit quaternions
+    assert set(raw.trajectories[..., :3].sum(-1).ravel()) == {1.0}  # one gripper status each
+
+
+def test_the_noise_scale_is_the_flows_sampling_bias(made):
+    bundle, *_ = made
+    q = _query(made)
+    d = Decoding("t", "pool", "none", 20)
+    spread = {
+        s: generate(bundle, q, n_samples=20, decoding=d, seed=0, generator="flow", noise_scale=s)
+        .trajectories[..., 3:6]
+        .std(0)
+        .mean()
+        for s in (0.1, 1.0)
+    }
+    assert spread[0.1] < 0.5 * spread[1.0]
+
+
+def test_a_flow_bundle_round_trips_and_an_old_bundle_loads_as_the_rnn_mdn(made, tmp_path):
+    import dataclasses
+
+    bundle, *_ = made
+    q = _query(made)
+    flow_default = dataclasses.replace(bundle, decoding=dataclasses.replace(bundle.decoding, generator="flow"))
+    flow_default.save(tmp_path / "b")
+    again = ModelBundle.load(tmp_path / "b")
+    assert again.decoding.generator == "flow" and again.flow is not None
+    a, b = (generate(m, q, n_samples=2, seed=1).trajectories for m in (flow_default, again))
+    np.testing.assert_array_equal(a, b)
+    # a bundle made before the flow: no generator in bundle.json, no flow.pt
+    meta = json.loads((tmp_path / "b" / "bundle.json").read_text())
+    del meta["decoding"]["generator"], meta["decoding"]["noise_scale"]
+    (tmp_path / "b" / "bundle.json").write_text(json.dumps(meta))
+    (tmp_path / "b" / "flow.pt").unlink()
+    old = ModelBundle.load(tmp_path / "b")
+    assert old.flow is None and old.decoding.generator == "rnn_mdn"
+    assert np.isfinite(generate(old, q, n_samples=1, seed=0).log_likelihood).all()
+    with pytest.raises(InputError, match="has no flow"):
+        generate(old, q, n_samples=1, generator="flow")
+    meta["decoding"]["generator"] = "flow"  # a flow bundle that lost its flow.pt names the file
+    (tmp_path / "b" / "bundle.json").write_text(json.dumps(meta))
+    with pytest.raises(ModelLoadError, match="flow.pt"):
+        ModelBundle.load(tmp_path / "b")
+    meta["decoding"]["generator"] = "diffusion"
+    (tmp_path / "b" / "bundle.json").write_text(json.dumps(meta))
+    with pytest.raises(ModelLoadError, match="decoding.generator 'diffusion'"):
+        ModelBundle.load(tmp_path / "b")
+
+
+def test_flow_requests_are_checked_and_reach_the_pyfunc(made):
+    from mlflow.exceptions import MlflowException
+
+    bundle, *_ = made
+    q = _query(made)
+    with pytest.raises(InputError, match="noise_scale: must be > 0"):
+        generate(bundle, q, n_samples=1, generator="flow", noise_scale=0.0)
+    with pytest.raises(InputError, match="generator: 'gan' is not one of"):
+        generate(bundle, q, n_samples=1, generator="gan")
+    df = predict(bundle, input_example(bundle, q), {"n_samples": 2, "seed": 3, "generator": "flow", "noise_scale": 0.5})
+    g = generate(bundle, q, n_samples=2, seed=3, generator="flow", noise_scale=0.5)
+    np.testing.assert_allclose(np.array(df["waypoints"].tolist()), g.trajectories[:, :, 3:], atol=1e-8)
+    assert df["log_likelihood"].isna().all()  # the flow has no likelihood
+    model = TrajsynthModel()
+    model.bundle = bundle
+    with pytest.raises(MlflowException, match="generator"):
+        model.predict(None, input_example(bundle, q), {"generator": "gan"})
+
+
+def test_a_saved_flow_loads_with_weights_only_and_projects_as_its_pca(made, tmp_path):
+    import torch
+
+    from trajsynth.workflows.flow import LinearProjection, load_flow, save_flow
+
+    bundle, ds, *_ = made
+    save_flow(bundle.flow, tmp_path / "flow.pt")
+    blob = torch.load(tmp_path / "flow.pt", weights_only=True)
+    assert blob["config"]["hidden"] == 16 and blob["sample_steps"] == 2
+    loaded = load_flow(tmp_path / "flow.pt")
+    assert isinstance(loaded.projection, LinearProjection)
+    x = bundle.library.pair_features
+    np.testing.assert_allclose(loaded.context(x), bundle.flow.context(x), atol=1e-5)
+    a = bundle.flow.generate(x[:2], n_samples=3, noise_scale=1.0, seed=0)
+    np.testing.assert_allclose(loaded.generate(x[:2], n_samples=3, noise_scale=1.0, seed=0), a, atol=1e-5)
+    (tmp_path / "flow.pt").write_bytes(b"junk")
+    with pytest.raises(DamagedStageOutputError, match=r"flow.pt is damaged .*: rerun"):
+        load_flow(tmp_path / "flow.pt")

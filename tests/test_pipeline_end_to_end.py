@@ -35,7 +35,9 @@ STAGE_OUTPUTS = {
     ],
     "ablations": ["reports/ablations.csv", "reports/metrics/ablations.json"],
     "report": ["reports/report.md", "reports/report.html", "reports/summary.json"],
+    "train_flow": ["models/flow/flow.pt"],
     "package": [
+        "models/bundle/flow.pt",
         "models/bundle/bundle.json",
         "models/bundle/MODEL_CARD.md",
         "reports/model_card.md",

@@ -83,3 +83,22 @@ def test_target_json_is_the_verdict_of_the_committed_headline():
     assert {"flow_mbr", "flow_rmbr"} <= set(fair.method)
     control = fair[fair.metric == "dtw_mt_expert_vs_control_paired_diff"]
     assert {"flow_mbr", "flow_rmbr", "generator_chosen"} <= set(control.method)
+
+
+def test_the_real_package_deploys_the_generator_row_best_on_validation():
+    """`package` ships the generator row with the lowest pooled validation score of the headline
+    metric over the folds (reports/real/validation.csv: validation pairs only, never test), and
+    the model card names that row."""
+    from trajsynth.config import validate
+    from trajsynth.evaluation.crossval import CHOSEN, GENERATOR_PREFIXES
+    from trajsynth.evaluation.scoring import HEADLINE_METRIC
+    from trajsynth.workflows.package import headline_row
+
+    from .helpers.project import compose_config
+
+    v = pd.read_csv(REAL / "validation.csv")
+    v = v[(v.protocol == "fair") & (v.metric == HEADLINE_METRIC) & v.method.str.startswith(GENERATOR_PREFIXES)]
+    best = v[v.method != CHOSEN].set_index("method")["mean"].idxmin()
+    row = headline_row(validate(compose_config("package", ["experiment=real_data"])))
+    assert row == best
+    assert f"**{row}** (this recipe)" in (REAL / "model_card.md").read_text()

@@ -345,6 +345,40 @@ stages:
       - reports/real/summary.json:
           cache: false
 
+  train_flow:  # the deployed generator: the flow the cross-validation scores, trained on the training split
+    wdir: ../..
+    cmd: python src/train_flow.py experiment=real_data
+    deps:
+      - data/real/processed
+      - src/train_flow.py
+      - conf/train_flow.yaml
+      - conf/experiment/real_data.yaml
+      - src/trajsynth/__init__.py
+      - src/trajsynth/config
+      - src/trajsynth/data
+      - src/trajsynth/device.py
+      - src/trajsynth/errors.py
+      - src/trajsynth/evaluation
+      - src/trajsynth/io.py
+      - src/trajsynth/metrics
+      - src/trajsynth/models
+      - src/trajsynth/paths.py
+      - src/trajsynth/plots
+      - src/trajsynth/progress.py
+      - src/trajsynth/stage.py
+      - src/trajsynth/tracking
+      - src/trajsynth/training
+      - src/trajsynth/workflows
+    params:
+      - seed
+      - threads
+      - device
+      - evaluate.flow
+    outs:
+      - models/real/flow
+      - reports/real/runs/train_flow.json:
+          cache: false
+
   package:  # the model people use: bundle + model card + an MLflow pyfunc model, registered as `trajsynth`
     wdir: ../..
     cmd: python src/package.py experiment=real_data
@@ -353,6 +387,7 @@ stages:
       - data/real/raw  # the input example: a test pair's point cloud
       - models/real/encoder
       - models/real/decoder
+      - models/real/flow
       - reports/real/headline.csv  # the model card's scores (cross-validated)
       - conf/experiment/real_data.yaml
       - src/package.py
@@ -380,6 +415,8 @@ stages:
       - evaluate.pool_pairs
       - evaluate.pool_temperature
       - evaluate.decodings
+      - evaluate.flow.mbr_candidates  # which headline row the card names
+      - evaluate.flow.rmbr_candidates
       - preprocess.grid_cells
       - preprocess.voxel_sizes
     outs:

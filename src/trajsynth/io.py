@@ -154,10 +154,13 @@ def load_arrays(path: str | Path, keys: Sequence[str], stage: str | None = None)
 
 def load_torch(path: str | Path, keys: Sequence[str] = (), stage: str | None = None) -> Any:
     """``torch.load(path, weights_only=True)``; with ``keys``, a dict holding each of them."""
+    import struct
+
     import torch
 
-    # torch's zip reader reports a truncated file as a RuntimeError
-    with reading(path, stage, also=(RuntimeError,)) as p:
+    # torch's zip reader reports a truncated file as a RuntimeError, its legacy reader a
+    # file of a few bytes as a struct.error
+    with reading(path, stage, also=(RuntimeError, struct.error)) as p:
         blob = torch.load(p, weights_only=True)
         missing = [k for k in keys if not isinstance(blob, dict) or k not in blob]
         if missing:

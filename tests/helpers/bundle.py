@@ -1,4 +1,4 @@
-"""A small model bundle in a second: tiny synthetic data, untrained (seeded) encoder and decoder.
+"""A small model bundle in a second: tiny synthetic data, untrained (seeded) encoder, decoder and flow.
 
 Untrained weights are enough for what these tests check (shapes, determinism, round trips,
 refusals); the trained tiny pipeline's model is tested in tests/test_generation.py.
@@ -14,10 +14,15 @@ from tests.helpers.params import decoder_config, encoder_config, synthetic_args
 from trajsynth.data.preprocess import PreprocessSettings, preprocess_raw
 from trajsynth.data.raw_writer import write_raw_dataset
 from trajsynth.data.synthetic import generate_synthetic
+from trajsynth.evaluation.flow_generator import FlowSettings
 from trajsynth.evaluation.synthesis import Generator
 from trajsynth.generation.bundle import DefaultDecoding, ModelBundle, build_library
 from trajsynth.models.decoder import TrajectoryDecoder, context_dim_for
 from trajsynth.models.encoder import DMEEncoder
+from trajsynth.workflows.flow import train_split_flow
+
+# a flow of 2 training steps: generation's plumbing, not its quality, is what these tests check
+TINY_FLOW = FlowSettings(iterations=2, batch_size=8, hidden=16, blocks=1, feature_dim=4, sample_steps=2)
 
 GRID = {"cells": 10, "voxel_sizes": [0.01, 0.025]}
 
@@ -61,6 +66,7 @@ def _untrained(ds, grid, variant: str = "full") -> ModelBundle:
         )
     ).eval()
     dec = TrajectoryDecoder(decoder_config(context_dim=context_dim_for(variant, 8), hidden_size=16)).eval()
+    flow = train_split_flow(ds, TINY_FLOW, seed=0, device="cpu")
     return ModelBundle(
         enc,
         Generator(dec, variant, ds.norm_mean, ds.norm_std),
@@ -71,6 +77,7 @@ def _untrained(ds, grid, variant: str = "full") -> ModelBundle:
         pool_pairs=2,
         decoding=DefaultDecoding("pool", "pool", 6, 0.0),
         max_samples=20,
+        flow=flow,
     )
 
 

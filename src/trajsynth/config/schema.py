@@ -235,14 +235,17 @@ class EvaluateConfig:
 
 @dataclass
 class PackageConfig:
-    # What the `package` stage bundles and registers (trajsynth.generation): the train_decoder
-    # model of `variant`, answering with the decoding below unless a request changes it. The
-    # default is the decoding chosen on validation on the real export (rnn_mdn_full_rstart_rmbr).
+    # What the `package` stage bundles and registers (trajsynth.generation): the train_flow
+    # flow and the train_decoder model of `variant`, answering with `generator` and the decoding
+    # below unless a request changes them. The defaults are what the real export's validation
+    # pairs chose (reports/real/validation.csv): flow_rmbr, its noise scale the folds' median.
+    generator: str = spec(choices=("flow", "rnn_mdn"))  # which one answers by default
     variant: str = spec(choices=CONTEXT_VARIANTS)
-    start: str = spec(choices=("nn", "pool"))
-    selection: str = spec(choices=("none", "self", "pool"))
+    start: str = spec(choices=("nn", "pool"))  # rnn_mdn only: the flow generates its own start
+    selection: str = spec(choices=("none", "self", "pool"))  # flow: none, self = flow_mbr, pool = flow_rmbr
     n_candidates: int = spec(ge=1)
-    bias: float = spec(ge=0.0)
+    bias: float = spec(ge=0.0)  # rnn_mdn's sampling bias
+    noise_scale: float = spec(gt=0.0)  # the flow's: its starting noise's scale
     max_samples: int = spec(ge=1)  # the most trajectories one request may ask for
     registered_name: str = MISSING  # the name in the MLflow model registry
 
@@ -258,10 +261,12 @@ class GenerateConfig:
     bow: str | None = None  # export models: a .npy/.csv of bag-of-words rows (l_data_248.npy)
     bow_row: int = spec(ge=0)
     n_samples: int = spec(ge=1)  # trajectories written (at most the model's max_samples)
+    generator: str | None = None  # null: the model's; flow | rnn_mdn
     start: str | None = None  # null: the model's; nn | pool
     selection: str | None = None  # null: the model's; none | self | pool
     n_candidates: int | None = None  # null: the model's
     bias: float | None = None  # null: the model's
+    noise_scale: float | None = None  # null: the model's
     out: str = MISSING  # output folder (relative to where the command runs)
     figures: bool = MISSING  # the 3-D figure and the interactive page
 
@@ -349,10 +354,12 @@ def _walk(obj: Any, prefix: str = "") -> None:
 def _check_generate(g: GenerateConfig) -> None:
     """generate's optional overrides of the model's decoding: null, or a value the decodings allow."""
     for key, ok, allowed in (
+        ("generator", g.generator in (None, "flow", "rnn_mdn"), "flow | rnn_mdn"),
         ("start", g.start in (None, "nn", "pool"), "nn | pool"),
         ("selection", g.selection in (None, "none", "self", "pool"), "none | self | pool"),
         ("n_candidates", g.n_candidates is None or g.n_candidates >= 1, "x >= 1"),
         ("bias", g.bias is None or g.bias >= 0, "x >= 0.0"),
+        ("noise_scale", g.noise_scale is None or g.noise_scale > 0, "x > 0.0"),
     ):
         if not ok:
             raise ConfigError(f"generate.{key}", f"got {getattr(g, key)!r}; allowed: null (the model's) or {allowed}")

@@ -47,7 +47,7 @@ class FlowSettings:
     noise_grid: list[float] = field(default_factory=lambda: [0.25, 0.5, 1.0])  # validation picks one per row
     mbr_candidates: int = 30
     rmbr_candidates: int = 100  # as many as the control selects among
-    sample_steps: int = 16  # Euler steps of the flow
+    sample_steps: int = 4  # Euler steps of the flow (16 scored no better on two folds' validation pairs)
 
 
 @dataclass
@@ -56,7 +56,7 @@ class FlowGenerator:
     coding: TrajectoryCoding
     projection: PCA
     scale: float  # multiplies the PCA coordinates: feature_scale standard deviation on the training pairs
-    sample_steps: int = 16
+    sample_steps: int = 4
 
     def context(self, raw_feats: np.ndarray) -> np.ndarray:
         """(n, F) raw features -> (n, feature_dim) conditioning (float32)."""
@@ -64,9 +64,10 @@ class FlowGenerator:
 
     def generate(self, raw_feats: np.ndarray, *, n_samples: int, noise_scale: float, seed: int) -> np.ndarray:
         """(n, n_samples, T, 10) trajectories for n pairs' raw features, all in one batch."""
-        cond = torch.as_tensor(np.repeat(self.context(raw_feats), n_samples, axis=0))  # (n * S, C)
+        device = next(self.model.parameters()).device
+        cond = torch.as_tensor(np.repeat(self.context(raw_feats), n_samples, axis=0), device=device)  # (n * S, C)
         x = self.model.sample(cond, len(cond), n_steps=self.sample_steps, noise_scale=noise_scale, seed=seed)
-        return self.coding.decode(x.numpy()).reshape(len(raw_feats), n_samples, *self.coding.mean.shape)
+        return self.coding.decode(x.cpu().numpy()).reshape(len(raw_feats), n_samples, *self.coding.mean.shape)
 
 
 def fit_flow(

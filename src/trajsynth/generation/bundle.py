@@ -3,9 +3,10 @@ the MLflow model read it.
 
 ```
 bundle.json     format, data source, vocabulary, grid settings, normalisation statistics,
-                decoder variant, default decoding, retrieval settings, what it was trained on
+                decoder variant, default generator and decoding, retrieval settings, what it was trained on
 encoder.pt      the DME (config + weights; torch.load(weights_only=True))
 decoder.pt      the RNN-MDN (config + weights)
+flow.pt         the whole-trajectory flow (trajsynth.workflows.flow; absent in bundles made before it)
 library.npz     the training demonstrations the fair start and the retrieved pool come from:
                 pair_features (P, V + G) raw features of the training pairs with demonstrations,
                 demo_pair (D,) row of pair_features, demo_emb (D, M) DME embeddings,
@@ -25,6 +26,7 @@ import numpy as np
 
 from ..data.processed import save_npz
 from ..errors import DamagedStageOutputError, TrajsynthError, why
+from ..evaluation.flow_generator import FlowGenerator
 from ..evaluation.synthesis import Generator
 from ..io import atomic_path
 
@@ -47,13 +49,19 @@ class Library:
     traj25: np.ndarray
 
 
+GENERATORS = ("flow", "rnn_mdn")
+
+
 @dataclass
 class DefaultDecoding:
-    # The decoding the bundle answers with unless a request says otherwise (evaluation.decoding).
-    start: str = "pool"
+    # How the bundle answers unless a request says otherwise (evaluation.decoding). A bundle made
+    # before the flow has no generator in its bundle.json: the RNN-MDN answered then.
+    start: str = "pool"  # rnn_mdn only: the flow generates its own start
     selection: str = "pool"
     n_candidates: int = 100
-    bias: float = 0.0
+    bias: float = 0.0  # rnn_mdn's sampling bias
+    generator: str = "rnn_mdn"
+    noise_scale: float = 1.0  # the flow's sampling bias: its starting noise's scale
 
 
 @dataclass
@@ -70,6 +78,7 @@ class ModelBundle:
     max_samples: int = 100  # the most trajectories one request may ask for
     trained_on: dict = field(default_factory=dict)
     config_yaml: str = ""
+    flow: FlowGenerator | None = None  # the whole-trajectory flow; None in bundles made before it
 
     @property
     def pc_dim(self) -> int:
@@ -82,11 +91,14 @@ class ModelBundle:
     def to_device(self, device) -> ModelBundle:
         self.encoder.to(device)
         self.generator.model.to(device)
+        if self.flow is not None:
+            self.flow.model.to(device)
         return self
 
     def save(self, folder: str | Path, card: str = "") -> None:
         from ..workflows.decoder import save_model
         from ..workflows.encoder import save_encoder
+        from ..workflows.flow import save_flow
 
         g = self.generator
         meta = {
@@ -109,6 +121,8 @@ class ModelBundle:
             (tmp / "bundle.json").write_text(json.dumps(meta, indent=2) + "\n")
             save_encoder(self.encoder, tmp / "encoder.pt")
             save_model(g.model, tmp / "decoder.pt")
+            if self.flow is not None:
+                save_flow(self.flow, tmp / "flow.pt")
             save_npz(tmp / "library.npz", {k: getattr(self.library, k) for k in LIBRARY_KEYS})
             (tmp / "config.yaml").write_text(self.config_yaml)
             if card:
@@ -120,6 +134,7 @@ class ModelBundle:
         naming the file."""
         from ..workflows.decoder import load_model
         from ..workflows.encoder import load_encoder
+        from ..workflows.flow import load_flow
 
         folder = Path(folder)
         meta_path = folder / "bundle.json"
@@ -130,7 +145,10 @@ class ModelBundle:
         if meta.get("format") != FORMAT:
             raise ModelLoadError(f"{meta_path}: format {meta.get('format')!r}, expected {FORMAT!r}")
         loaded = {}
-        for name, loader in (("encoder.pt", load_encoder), ("decoder.pt", load_model)):
+        files = [("encoder.pt", load_encoder), ("decoder.pt", load_model)]
+        if (folder / "flow.pt").exists() or meta["decoding"].get("generator") == "flow":
+            files.append(("flow.pt", load_flow))  # a flow bundle without its flow.pt fails here, naming it
+        for name, loader in files:
             try:
                 loaded[name] = loader(folder / name)
             except DamagedStageOutputError as e:  # the loader's rerun hint is for the pipeline, not here
@@ -149,17 +167,23 @@ class ModelBundle:
             np.asarray(meta["norm_std"]),
             steps=meta["steps"],
         )
+        decoding = DefaultDecoding(**meta["decoding"])
+        if decoding.generator not in GENERATORS:
+            raise ModelLoadError(
+                f"{meta_path}: decoding.generator {decoding.generator!r}, expected one of {GENERATORS}"
+            )
         config = folder / "config.yaml"
         return cls(
             encoder=loaded["encoder.pt"].eval(),
             generator=generator,
             library=library,
+            flow=loaded.get("flow.pt"),
             source=meta["source"],
             vocabulary=meta["vocabulary"],
             grid=meta["grid"],
             pool_pairs=meta["pool_pairs"],
             pool_temperature=meta["pool_temperature"],
-            decoding=DefaultDecoding(**meta["decoding"]),
+            decoding=decoding,
             max_samples=meta["max_samples"],
             trained_on=meta.get("trained_on", {}),
             config_yaml=config.read_text() if config.exists() else "",

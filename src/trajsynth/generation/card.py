@@ -12,23 +12,40 @@ def model_card(bundle: ModelBundle, scores: pd.DataFrame, *, scores_from: str, r
     """Markdown. ``scores``: columns method, dtw_mt, ci_low, ci_high, accuracy (one row per
     method, the packaged recipe's row named ``row``); ``scores_from`` says which evaluation."""
     t, d = bundle.trained_on, bundle.decoding
+    flow = d.generator == "flow"
+    what = (
+        "a flow-matching model that generates all 25 waypoints at once in the part's frame, conditioned on"
+        " the point cloud's occupancy grid and the instruction's bag of words (`trajsynth.models.flow`), each"
+        " answer the one of its samples the retrieved training demonstrations agree with most"
+        if flow and d.selection == "pool"
+        else "a flow-matching model that generates all 25 waypoints at once in the part's frame, conditioned on"
+        " the point cloud's occupancy grid and the instruction's bag of words (`trajsynth.models.flow`)"
+        if flow
+        else 'a Deep Multimodal Embedding encoder and an LSTM mixture-density decoder (thesis "Generating'
+        ' Robotic Manipulation Trajectories with Neural Networks"), with retrieval-based starting and selection'
+    )
     lines = [
         f"# Model card: trajsynth ({bundle.source} data)",
         "",
         "Generates robot manipulation trajectories (gripper status, position, orientation, 25 waypoints)"
-        " for an object part's point cloud and a natural-language instruction: a Deep Multimodal Embedding"
-        ' encoder and an LSTM mixture-density decoder (thesis "Generating Robotic Manipulation Trajectories'
-        ' with Neural Networks"), with retrieval-based starting and selection.',
+        f" for an object part's point cloud and a natural-language instruction: {what}.",
         "",
         "## Training data",
         f"- Source: `{bundle.source}`; {t.get('train_pairs', '?')} training pairs with"
         f" {t.get('train_demos', '?')} demonstrations (the pipeline's training split; data hash"
         f" `{str(t.get('data_hash', '?'))[:12]}`).",
-        f"- Decoder variant `{bundle.generator.variant}`; code commit `{commit}`.",
+        f"- Default generator `{d.generator}`"
+        + (" (the thesis's RNN-MDN is bundled beside it: `generator=rnn_mdn`)" if flow else "")
+        + f"; decoder variant `{bundle.generator.variant}`; code commit `{commit}`.",
         "",
         "## Decoding (defaults; each request may change them)",
-        f"- start `{d.start}`, selection `{d.selection}`, {d.n_candidates} candidates per answer, bias {d.bias:g};"
-        f" at most {bundle.max_samples} trajectories per request.",
+        (
+            f"- flow: selection `{d.selection}`, {d.n_candidates} candidates per answer, noise scale {d.noise_scale:g}"
+            f"; RNN-MDN: start `{d.start}`, bias {d.bias:g}; at most {bundle.max_samples} trajectories per request."
+            if flow
+            else f"- start `{d.start}`, selection `{d.selection}`, {d.n_candidates} candidates per answer,"
+            f" bias {d.bias:g}; at most {bundle.max_samples} trajectories per request."
+        ),
         "",
         "## How well it does",
         f"{scores_from} DTW-MT is the thesis's trajectory distance (lower is better; accuracy = share"
@@ -60,8 +77,13 @@ def model_card(bundle: ModelBundle, scores: pd.DataFrame, *, scores_from: str, r
         "## Limits",
         "- No collision checking and no robot dynamics or kinematics: a trajectory may be unreachable or unsafe.",
         "- Trajectories are in the object part's frame (metres, quaternions x y z w), not the robot's.",
-        "- Answers start from a retrieved training demonstration's first waypoint; parts and instructions far"
-        " from the training data get the nearest thing the model knows, with no warning.",
+        (
+            "- Parts and instructions far from the training data get what the model knows of the nearest ones,"
+            " with no warning; the flow gives no likelihood to tell them apart (`log_likelihood` is empty)."
+            if flow
+            else "- Answers start from a retrieved training demonstration's first waypoint; parts and instructions"
+            " far from the training data get the nearest thing the model knows, with no warning."
+        ),
         "- The DME export model takes the export's grid and bag-of-words rows only: its vocabulary was not exported.",
         "- The waypoint closest to the part can land centimetres from the expert's (`interaction_translation_cm`"
         " in the report and the table above): review a trajectory before a robot executes it.",

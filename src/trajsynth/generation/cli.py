@@ -99,7 +99,16 @@ def run(c) -> dict:
         decoding = Decoding("cli", g.start or d.start, g.selection or d.selection, g.n_candidates or d.n_candidates)
     except ValueError as e:
         raise InputError(f"generate: {e}") from None
-    out = generate(bundle, query, n_samples=g.n_samples, decoding=decoding, bias=g.bias, seed=c.seed)
+    out = generate(
+        bundle,
+        query,
+        n_samples=g.n_samples,
+        decoding=decoding,
+        bias=g.bias,
+        seed=c.seed,
+        generator=g.generator,
+        noise_scale=g.noise_scale,
+    )
     return write_outputs(to_absolute_path(g.out), out, query, model=g.model, figures=g.figures)
 
 

@@ -1,7 +1,13 @@
 """Trajectories for one query: retrieve the fair start and the pool from the training library,
-sample with the decoder, select, and score each answer under the model.
+sample with the bundle's generator, select, and score each answer under the model.
 
-This is the fair protocol of the evaluation (``evaluation.crossval.answers``) for a single new
+``generator: flow`` (the deployed default) samples whole trajectories from the flow conditioned
+on the query's raw features, as the evaluation's ``flow_*`` rows do: ``selection: self`` is
+``flow_mbr`` and ``pool`` is ``flow_rmbr`` (each answer the MBR pick among ``n_candidates``
+samples), ``none`` returns the samples; ``start`` does not apply and the flow gives no
+likelihood (``log_likelihood`` is NaN). ``generator: rnn_mdn`` is the thesis decoder:
+
+this is the fair protocol of the evaluation (``evaluation.crossval.answers``) for a single new
 pair: the start waypoint is the DME nearest neighbour's first one (``start: nn``) or the
 retrieved pool's weighted medoid's (``start: pool``); ``selection`` and ``n_candidates`` are
 those of :class:`~trajsynth.evaluation.decoding.Decoding`. Each of the ``n_samples`` answers
@@ -20,22 +26,25 @@ from ..data.preprocess import normalised_offsets
 from ..data.records import GRIPPER, POSE
 from ..evaluation import methods
 from ..evaluation.decoding import Decoding, decode
+from ..evaluation.selection import mbr_select
 from ..models.decoder import ROT, TRANS, build_context, split_teacher_forcing
 from ..models.mdn import mixture_nll
-from .bundle import ModelBundle
+from .bundle import GENERATORS, ModelBundle
 from .query import InputError, Query
 
 
 @dataclass
 class Generated:
     trajectories: np.ndarray  # (n, T, 10) absolute waypoints [open, close, hold, t(3), q(4)]
-    log_likelihood: np.ndarray  # (n,) mean log-density per predicted step under the decoder
-    start_demo: int  # library row whose first waypoint started every answer
+    log_likelihood: np.ndarray  # (n,) mean log-density per predicted step under the decoder; NaN: the flow's
+    start_demo: int  # library row whose first waypoint started every answer; -1: the flow's own start
     pool: np.ndarray  # library rows of the retrieved pool
     pool_weights: np.ndarray
     decoding: Decoding
-    bias: float
+    bias: float  # the RNN-MDN's sampling bias (unused by the flow)
     seed: int
+    generator: str = "rnn_mdn"
+    noise_scale: float | None = None  # the flow's starting-noise scale (None: the RNN-MDN answered)
 
 
 @dataclass
@@ -69,7 +78,15 @@ def retrieve(bundle: ModelBundle, query: Query) -> Retrieved:
     return Retrieved(emb, nn, members, weight, int(members[local]))
 
 
-def check_request(bundle: ModelBundle, n_samples: int, decoding: Decoding, bias: float) -> None:
+def check_request(
+    bundle: ModelBundle, n_samples: int, decoding: Decoding, bias: float, generator: str, noise_scale: float
+) -> None:
+    if generator not in GENERATORS:
+        raise InputError(f"generator: {generator!r} is not one of {GENERATORS}")
+    if generator == "flow" and bundle.flow is None:
+        raise InputError("generator: flow, but this model has no flow (a bundle made before it): use rnn_mdn")
+    if not noise_scale > 0:
+        raise InputError(f"noise_scale: must be > 0, got {noise_scale!r}")
     if not 1 <= n_samples <= bundle.max_samples:
         raise InputError(f"n_samples: {n_samples} is outside 1..{bundle.max_samples} (the model's max_samples)")
     if not 1 <= decoding.n_candidates <= 10 * bundle.max_samples:
@@ -86,15 +103,23 @@ def generate(
     decoding: Decoding | None = None,
     bias: float | None = None,
     seed: int = 0,
+    generator: str | None = None,
+    noise_scale: float | None = None,
 ) -> Generated:
     """``n_samples`` answers to ``query`` (see the module docstring); the same seed gives the same
-    trajectories."""
+    trajectories. ``None`` takes the bundle's default."""
     d = bundle.decoding
     decoding = decoding or Decoding("bundle", d.start, d.selection, d.n_candidates)
     bias = d.bias if bias is None else float(bias)
-    check_request(bundle, n_samples, decoding, bias)
+    generator = generator or d.generator
+    noise_scale = d.noise_scale if noise_scale is None else float(noise_scale)
+    check_request(bundle, n_samples, decoding, bias, generator, noise_scale)
     r = retrieve(bundle, query)
     lib = bundle.library
+    if generator == "flow":
+        trajs = flow_decode(bundle, query, r, n_samples, decoding, noise_scale, seed)
+        nan = np.full(len(trajs), np.nan)
+        return Generated(trajs, nan, -1, r.pool, r.pool_weights, decoding, bias, seed, "flow", noise_scale)
     start_demo = r.nn if decoding.start == "nn" else r.pool_mbr
     start = lib.traj25[start_demo, 0]
     pool_trajs = lib.traj25[r.pool]
@@ -116,7 +141,25 @@ def generate(
             seed=seed,
         )
     ll = log_likelihood(bundle, trajs, r.embedding)
-    return Generated(trajs, ll, start_demo, r.pool, r.pool_weights, decoding, bias, seed)
+    return Generated(trajs, ll, start_demo, r.pool, r.pool_weights, decoding, bias, seed, "rnn_mdn")
+
+
+def flow_decode(
+    bundle: ModelBundle, query: Query, r: Retrieved, n: int, decoding: Decoding, noise_scale: float, seed: int
+) -> np.ndarray:
+    """(n, T, 10) answers of the flow: its samples (``selection: none``), or for each answer the
+    MBR pick among its own ``n_candidates`` samples, against them (``self``, ``flow_mbr``) or
+    against the retrieved pool (``pool``, ``flow_rmbr``), all sampled in one batch."""
+    feats = methods.raw_features(query.pc_grid[None], query.bow[None])  # (1, F)
+    if decoding.selection == "none":
+        return bundle.flow.generate(feats, n_samples=n, noise_scale=noise_scale, seed=seed)[0]
+    samples = bundle.flow.generate(
+        np.repeat(feats, n, 0), n_samples=decoding.n_candidates, noise_scale=noise_scale, seed=seed
+    )  # (n, C, T, 10)
+    if decoding.selection == "self":
+        return mbr_select(list(samples))
+    pool = bundle.library.traj25[r.pool]
+    return mbr_select(list(samples), [pool] * n, [r.pool_weights] * n)
 
 
 @torch.no_grad()

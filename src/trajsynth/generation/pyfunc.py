@@ -3,8 +3,9 @@
 
 A request is a table, one row per query, with either ``point_cloud`` (a list of [x, y, z]) or
 ``pc_grid`` (the export's grid row), and either ``instruction`` (text) or ``bow`` (the export's
-bag-of-words row). Params (all optional): ``n_samples``, ``seed``, ``bias``, ``start``,
-``selection``, ``n_candidates``; a value left at its default (-1 / "" / 0) takes the bundle's.
+bag-of-words row). Params (all optional): ``n_samples``, ``seed``, ``generator`` (flow |
+rnn_mdn), ``noise_scale`` (the flow's), ``bias``, ``start`` (the RNN-MDN's), ``selection``,
+``n_candidates``; a value left at its default (-1 / "" / 0) takes the bundle's.
 The answer has one row per trajectory (:func:`answer_records`). A request the model cannot
 answer raises an ``MlflowException`` with INVALID_PARAMETER_VALUE, which the scoring server
 returns as a 400 with the message.
@@ -29,12 +30,21 @@ from .bundle import ModelBundle
 from .generate import Generated, generate, gripper_names
 from .query import InputError, Query, cloud_grid, export_row, instruction_bow
 
-DEFAULT_PARAMS = {"n_samples": 5, "seed": 0, "bias": -1.0, "start": "", "selection": "", "n_candidates": 0}
+DEFAULT_PARAMS = {
+    "n_samples": 5,
+    "seed": 0,
+    "generator": "",
+    "noise_scale": -1.0,
+    "bias": -1.0,
+    "start": "",
+    "selection": "",
+    "n_candidates": 0,
+}
 
 
 def answer_records(g: Generated, request: int = 0) -> list[dict]:
     """One dict per trajectory: ``request``, ``sample``, ``waypoints`` (T lists of x y z qx qy qz qw),
-    ``gripper`` (T statuses), ``log_likelihood``."""
+    ``gripper`` (T statuses), ``log_likelihood`` (None for the flow, which has none)."""
     names = gripper_names(g.trajectories)
     return [
         {
@@ -42,7 +52,7 @@ def answer_records(g: Generated, request: int = 0) -> list[dict]:
             "sample": i,
             "waypoints": t[:, 3:10].round(9).tolist(),
             "gripper": names[i],
-            "log_likelihood": round(float(g.log_likelihood[i]), 6),
+            "log_likelihood": None if np.isnan(g.log_likelihood[i]) else round(float(g.log_likelihood[i]), 6),
         }
         for i, t in enumerate(g.trajectories)
     ]
@@ -91,6 +101,8 @@ def request_options(bundle: ModelBundle, params: dict | None) -> dict:
         "seed": int(p["seed"]),
         "decoding": decoding,
         "bias": d.bias if float(p["bias"]) < 0 else float(p["bias"]),
+        "generator": str(p["generator"]) or d.generator,
+        "noise_scale": d.noise_scale if float(p["noise_scale"]) < 0 else float(p["noise_scale"]),
     }
 
 
@@ -154,7 +166,7 @@ def signature():
             ColSpec(DataType.long, "sample"),
             ColSpec(Array(Array(double)), "waypoints"),
             ColSpec(Array(DataType.string), "gripper"),
-            ColSpec(double, "log_likelihood"),
+            ColSpec(double, "log_likelihood", required=False),  # none for the flow
         ]
     )
     kinds = {int: DataType.long, float: DataType.double, str: DataType.string}

@@ -69,7 +69,7 @@ def interactive_view(trajs: np.ndarray, log_likelihood: np.ndarray, query: Query
                 y=t[:, 4],
                 z=t[:, 5],
                 mode="lines+markers",
-                name=f"trajectory {i} (log-lik {ll:.2f})",
+                name=f"trajectory {i}" + ("" if np.isnan(ll) else f" (log-lik {ll:.2f})"),  # the flow has none
                 text=grip,
                 hovertemplate="%{text}<br>x %{x:.3f} y %{y:.3f} z %{z:.3f}<extra></extra>",
                 marker={"size": 3},

@@ -145,10 +145,11 @@ class TrajectoryFlow(nn.Module):
     ) -> torch.Tensor:
         """(n, T*10) samples (Euler steps from t=0 to 1); ``cond`` (n, cond_dim) or None.
         ``noise_scale`` < 1 starts nearer the mean: the flow's analogue of a sampling bias."""
-        g = torch.Generator().manual_seed(seed)
-        x = noise_scale * torch.randn(n, self.cfg.steps * N_FEATURES, generator=g)
+        g = torch.Generator().manual_seed(seed)  # on the CPU: one seed, the same noise on any device
+        device = self.inp.weight.device
+        x = noise_scale * torch.randn(n, self.cfg.steps * N_FEATURES, generator=g).to(device)
         dt = 1.0 / n_steps
         for i in range(n_steps):
-            t = torch.full((n,), i * dt)
+            t = torch.full((n,), i * dt, device=device)
             x = x + dt * self.velocity(x, t, cond)
         return x

@@ -92,7 +92,7 @@ def grid_points(pc_grid: np.ndarray, cells: int = 10, cell_m: float = GRID_CELL_
     return (idx - (cells - 1) / 2.0) * cell_m, block[block > 0]
 
 
-def plot_answers(panels: Sequence[dict], path: str | Path) -> Path:
+def plot_answers(panels: Sequence[dict], path: str | Path, generated_label: str = "generated") -> Path:
     """One 3-D panel per pair: the part's point cloud (grey cells, larger where denser), the
     expert (black, dashed), the retrieved answer (green, dotted) and generated answers (blue):
     whether the generated trajectories reach the part the expert reaches.
@@ -107,17 +107,18 @@ def plot_answers(panels: Sequence[dict], path: str | Path) -> Path:
         ax = fig.add_subplot(rows, cols, i + 1, projection="3d")
         pts, val = grid_points(p["pc_grid"])
         if len(pts):
-            ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], color="grey", s=4 + 30 * val / val.max(), alpha=0.35)
+            ax.scatter(pts[:, 0], pts[:, 1], pts[:, 2], color="0.35", s=8 + 40 * val / val.max(), alpha=0.55)
         ax.scatter([0], [0], [0], color="grey", marker="x", s=40, label="part (its point cloud)")
         _draw(ax, p["expert"], "black", "expert", "--")
         _draw(ax, p["retrieved"], "tab:green", "retrieved (raw_pool_mbr)", ":")
         for k, g in enumerate(p["generated"]):
-            _draw(ax, g, "tab:blue", "generated" if k == 0 else None)
-        ax.set_title(p["title"], fontsize=8)
+            _draw(ax, g, "tab:blue", generated_label if k == 0 else None)
+        ax.set_title(p["title"], fontsize=8, pad=2)
         ax.set_xlabel("x (m)")
         ax.set_ylabel("y (m)")
         ax.set_zlabel("z (m)")
         if i == 0:
             ax.legend(fontsize=7, loc="upper left")
     fig.suptitle("markers: + open, * closed, o holding; the part frame (the part at the origin)", fontsize=9)
+    fig.tight_layout()
     return save_figure(fig, path)

@@ -19,6 +19,7 @@ from ..generation.query import Query
 from ..io import read_csv
 from .decoder import load_model
 from .encoder import load_encoder
+from .flow import FLOW_FILE, load_flow
 
 if TYPE_CHECKING:
     from ..stage import StageRunContext
@@ -56,7 +57,7 @@ def build_bundle(c: Config, ds: ProcessedDataset, *, models: Path, data_hash: st
         grid=grid,
         pool_pairs=e.pool_pairs,
         pool_temperature=e.pool_temperature,
-        decoding=DefaultDecoding(p.start, p.selection, p.n_candidates, p.bias),
+        decoding=DefaultDecoding(p.start, p.selection, p.n_candidates, p.bias, p.generator, p.noise_scale),
         max_samples=p.max_samples,
         trained_on={
             "train_pairs": int(ds.demos["pair_id"].iloc[train].nunique()),
@@ -64,22 +65,19 @@ def build_bundle(c: Config, ds: ProcessedDataset, *, models: Path, data_hash: st
             "data_hash": data_hash,
         },
         config_yaml=config_yaml,
+        flow=load_flow(models / "flow" / FLOW_FILE),
     )
 
 
-def card_scores(reports: Path, variant: str, decoding: str | None) -> tuple[pd.DataFrame, str, str]:
+def card_scores(reports: Path, row: str, variant: str) -> tuple[pd.DataFrame, str, str]:
     """The scores the card shows: the cross-validated headline (fair protocol) where the real
-    pipeline wrote one, else the synthesis table of train_decoder (Table 5-3 with its baselines)."""
+    pipeline wrote one, with the packaged recipe's ``row`` (:func:`headline_row`), else the
+    synthesis table of train_decoder (Table 5-3 with its baselines, the RNN-MDN ``variant``'s row)."""
     headline = reports / "headline.csv"
     if headline.exists():
         h = read_csv(headline, stage="headline")
         h = h[h["protocol"] == "fair"].pivot_table(
             index="method", columns="metric", values=["mean", "ci_low", "ci_high"]
-        )
-        row = (
-            f"rnn_mdn_{variant}_{decoding}"
-            if decoding and f"rnn_mdn_{variant}_{decoding}" in h.index
-            else f"rnn_mdn_{variant}"
         )
         keep = [m for m in (row, *CARD_BASELINES) if m in h.index]
         scores = pd.DataFrame(
@@ -115,18 +113,25 @@ def card_scores(reports: Path, variant: str, decoding: str | None) -> tuple[pd.D
     return (
         scores,
         "The synthesis evaluation of train_decoder (thesis Table 5-3, the pipeline's test split,"
-        " the thesis's decoding; the packaged decoding is not scored there).",
-        f"rnn_mdn_{variant}",
+        " the thesis's decoding; the packaged generator and decoding are not scored there).",
+        f"rnn_mdn_{variant}" if row.startswith("rnn_mdn_") else row,  # the flow has no row there
     )
 
 
-def decoding_name(c: Config) -> str | None:
-    """The evaluate.decodings entry the package's decoding matches, if any (its headline row)."""
+def headline_row(c: Config) -> str:
+    """The headline row that scores what the package answers with by default: ``flow_mbr`` /
+    ``flow_rmbr`` for the flow (its selection and candidate count as evaluate.flow scores them),
+    ``rnn_mdn_<variant>_<decoding>`` for the RNN-MDN where an evaluate.decodings entry matches,
+    else the thesis decoding's ``rnn_mdn_<variant>``."""
     p = c.package
+    if p.generator == "flow":
+        f = c.evaluate.flow
+        scored = {("self", f.mbr_candidates): "flow_mbr", ("pool", f.rmbr_candidates): "flow_rmbr"}
+        return scored.get((p.selection, p.n_candidates), "flow (this decoding is not scored)")
     for d in c.evaluate.decodings:
         if (d.start, d.selection, d.n_candidates) == (p.start, p.selection, p.n_candidates):
-            return d.name
-    return None
+            return f"rnn_mdn_{p.variant}_{d.name}"
+    return f"rnn_mdn_{p.variant}"
 
 
 def example_query(ds: ProcessedDataset, bundle: ModelBundle, raw: Path) -> Query:
@@ -171,13 +176,15 @@ def answers_figure(ds: ProcessedDataset, bundle: ModelBundle, path: Path, seed: 
         gen_cm = interaction_error(generated, np.repeat(expert[None], len(generated), 0))[0]
         ret_cm = interaction_error(retrieved[None], expert[None])[0][0]
         title = (
-            f"test pair {int(j)}: interaction error generated {np.median(gen_cm):.1f} cm (median of "
-            f"{len(generated)}), retrieved {ret_cm:.1f} cm"
+            f"test pair {int(j)}\ninteraction error: generated {np.median(gen_cm):.1f} cm"
+            f" (median of {len(generated)}), retrieved {ret_cm:.1f} cm"
         )
         panels.append(
             {"title": title, "pc_grid": ds.pc_grid[j], "expert": expert, "retrieved": retrieved, "generated": generated}
         )
-    return plot_answers(panels, path)
+    d = bundle.decoding
+    label = f"generated ({d.generator}, selection {d.selection})"
+    return plot_answers(panels, path, generated_label=label)
 
 
 def log_and_register(bundle_dir: Path, example: pd.DataFrame, *, uri: str, run_id: str, name: str, tags: dict) -> dict:
@@ -263,7 +270,7 @@ def run_package(c: Config, run: StageRunContext) -> dict:
         config_yaml=OmegaConf.to_yaml(run.raw_cfg, resolve=True),
     )
     reports = Path(c.paths.reports)
-    scores, scores_from, row = card_scores(reports, c.package.variant, decoding_name(c))
+    scores, scores_from, row = card_scores(reports, headline_row(c), c.package.variant)
     card = model_card(bundle, scores, scores_from=scores_from, row=row, commit=commit)
     bundle.save(c.paths.bundle, card)
     write_text(reports / "model_card.md", card)
