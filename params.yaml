@@ -142,7 +142,7 @@ package:                    # the model `package` bundles, logs to MLflow and re
   selection: pool           # the sample the retrieved pool agrees with most (flow_rmbr / *_rstart_rmbr)
   n_candidates: 100
   bias: 0.0                 # rnn_mdn's sampling bias
-  noise_scale: 0.5          # the flow's: flow_rmbr's choice on the folds' validation pairs 0.5, 0.5, 1, 0.25, 0.5
+  noise_scale: 0.5          # the flow's: the median of flow_rmbr's choices on the folds' validation pairs (0.5, 1, 0.5, 0.5, 0.5)
   max_samples: 100          # the most trajectories one request may ask for
   registered_name: trajsynth
 
