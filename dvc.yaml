@@ -20,7 +20,7 @@ plots:
       template: linear
       x: step
       y:
-        reports/plots/decoder_curves.json: [train/loss, test/loss, train/nll_trans, train/nll_rot, train/nll_gripper]
+        reports/plots/decoder_curves.json: [train/loss, val/loss, test/loss, train/nll_trans, train/nll_rot, train/nll_gripper]
   - decoder_dtw_mt:
       template: linear
       x: step

@@ -8,7 +8,7 @@ defaults:
   - _self_
 
 seed: 0                    # every random source derives from it
-threads: 0                 # torch/numba threads per process; 0 = all cores
+threads: 0                 # torch/numba threads per process; 0 = auto: the cores divided by the jobs run at once
 device: auto               # auto | cpu | cuda: where torch trains and generates (auto: CUDA when present)
 
 data:
@@ -76,6 +76,11 @@ train_decoder:
   n_samples: 10             # generated trajectories per test pair
   variants: [none, start_pose, embedding, full]   # context variants of Table 5-3
   n_figures: 6
+  # early stopping (issue 23): the decoders overfit after epoch 25-35 (test loss 32 -> 73 by epoch 100,
+  # synthetic), so every variant stops once its validation loss has not improved for `patience` epochs
+  # and keeps its best epoch; the validation groups are val_fraction of the training pairs. 0 = all epochs
+  patience: 8
+  val_fraction: 0.15
 
 ablations:                  # the ablations stage: one short decoder training per conf/ablation file
   epochs: 15

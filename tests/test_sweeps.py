@@ -60,6 +60,9 @@ def test_crossval_folds_run_as_sweep_jobs_and_the_headline_pools_them(prepared):
     children = [r for r in runs if "mlflow.parentRunId" in r.data.tags]
     assert len(parent) == 1 and sorted(r.data.params["evaluate.fold"] for r in children) == ["0", "1"]
     assert all(r.info.status == "FINISHED" for r in runs)
+    phases = ("encoder", "pool", "decoder_none", "decoder_full", "decoder_guided", "biases", "flow", "test_answers")
+    for r in children:  # each fold says where its time went
+        assert all(r.data.metrics[f"time/{p}_s"] >= 0 for p in phases)
     for k in (0, 1):
         assert (prepared / "reports" / "crossval" / f"fold_{k}" / "scores.csv").exists()
     record = json.loads((prepared / "reports" / "runs" / "crossval.json").read_text())

@@ -197,6 +197,7 @@ stages:
       - n_mix_trans
       - n_mix_rot
       - context
+      - evaluate.groups
     outs:
       - models/real/decoder
       - reports/real/figures/decoder

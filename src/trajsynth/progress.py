@@ -5,7 +5,9 @@ stays in the log as a line of its own."""
 from __future__ import annotations
 
 import sys
-from collections.abc import Iterable
+import time
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
 
 from tqdm.auto import tqdm
 
@@ -21,3 +23,26 @@ def progress_bar(iterable: Iterable | None = None, *, show: bool | None = True, 
     if not (hasattr(stream, "isatty") and stream.isatty()):
         options["mininterval"] = max(options.get("mininterval", 0.1), LOG_INTERVAL_S)
     return tqdm(iterable, disable=None if show is None else not show, **options)
+
+
+class Stopwatch:
+    """Wall-clock seconds per named phase of a long job, summed over repeats: where its time goes,
+    for a log line and the job's MLflow metrics (``time/<phase>_s``)."""
+
+    def __init__(self) -> None:
+        self.seconds: dict[str, float] = {}
+
+    @contextmanager
+    def phase(self, name: str) -> Iterator[None]:
+        start = time.perf_counter()
+        try:
+            yield
+        finally:
+            self.seconds[name] = self.seconds.get(name, 0.0) + time.perf_counter() - start
+
+    def metrics(self) -> dict[str, float]:
+        return {f"time/{name}_s": round(s, 2) for name, s in self.seconds.items()}
+
+    def summary(self) -> str:
+        """'encoder 86 s, decoders 433 s, ...' in the order the phases first ran."""
+        return ", ".join(f"{name} {s:.0f} s" for name, s in self.seconds.items())

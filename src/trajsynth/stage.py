@@ -42,16 +42,41 @@ def fail(message: str) -> None:
     raise SystemExit(2)
 
 
-def set_threads(n: int, use_torch: bool) -> int:
-    """Pin torch and numba to ``n`` threads (0 = all cores); returns the count used.
+def available_cores() -> int:
+    """The cores this process may run on (its CPU affinity, which taskset and cgroups narrow)."""
+    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
 
-    A fixed thread count makes CPU results repeatable to the bit. With n == 0 an
-    OMP_NUM_THREADS already set is kept: the joblib launcher sets one thread per job, and
-    oversubscribing the cores made two parallel jobs 4.7 times slower here.
+
+def resolve_threads(n: int, jobs: int = 1) -> tuple[int, str | None]:
+    """The ``threads`` setting -> (threads per process, the OpenMP wait policy to set, or None).
+
+    ``n > 0`` is taken as given. ``n == 0`` (auto) keeps an ``OMP_NUM_THREADS`` a launcher set
+    (the joblib launcher gives each of its jobs the cores divided by the jobs), else divides the
+    cores by the ``jobs`` this process runs at once. The count never depends on the machine's
+    load, so a rerun computes the same floats.
+
+    Every multi-thread process waits passively (``OMP_WAIT_POLICY=PASSIVE``, unless the user
+    set one): OpenMP's default spins a waiting thread on its core, and with one other busy
+    process on a 2-core machine a spinning 2-thread DME ran at 2 steps/s instead of 140-200
+    (README "Budgets", ``benchmarks/bench_threads.py``).
     """
-    n = n or int(os.environ.get("OMP_NUM_THREADS") or 0) or os.cpu_count() or 1
+    if n == 0:
+        n = int(os.environ.get("OMP_NUM_THREADS") or 0) or max(1, available_cores() // max(1, jobs))
+    wait = None if n == 1 or os.environ.get("OMP_WAIT_POLICY") else "PASSIVE"
+    return n, wait
+
+
+def set_threads(n: int, use_torch: bool, jobs: int = 1) -> int:
+    """Pin torch and numba to the threads :func:`resolve_threads` gives; returns the count used.
+
+    A fixed thread count makes CPU results repeatable to the bit. The environment variables
+    are read when OpenMP, MKL and numba load, so this runs before the stage imports torch.
+    """
+    n, wait = resolve_threads(n, jobs)
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
         os.environ[var] = str(n)  # read at import by libraries not imported yet
+    if wait:
+        os.environ["OMP_WAIT_POLICY"] = wait
     if use_torch:
         import torch
 

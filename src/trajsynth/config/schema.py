@@ -149,6 +149,11 @@ class TrainDecoderConfig:
     # context variants trained for Table 5-3 (the main model, `context`, is always trained)
     variants: list[str] = spec(choices_each=CONTEXT_VARIANTS)
     n_figures: int = spec(ge=0)  # test pairs drawn in the synthesis figure
+    # Early stopping: validation groups carved out of the training pairs, training stops once
+    # their loss has not improved for `patience` epochs and keeps the best epoch's weights
+    # (0: every epoch on all training pairs, the thesis's protocol). The test split is never read.
+    patience: int = spec(ge=0)
+    val_fraction: float = spec(gt=0.0, lt=1.0)
 
 
 @dataclass
@@ -283,7 +288,7 @@ class TrackingConfig:
 class Config:
     stage: str = "???"
     seed: int = MISSING  # every random source derives from it
-    threads: int = spec(ge=0)  # torch/numba threads; 0 = all cores
+    threads: int = spec(ge=0)  # torch/numba threads per process; 0 = auto (stage.resolve_threads)
     device: str = spec(choices=DEVICES)  # where torch trains and generates; auto = CUDA if seen
     paths: PathsConfig = field(default_factory=PathsConfig)
     data: DataConfig = field(default_factory=DataConfig)

@@ -16,6 +16,7 @@ Groups are the connected components of the union of those links (scipy.sparse.cs
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 from sklearn.model_selection import GroupKFold, GroupShuffleSplit
@@ -46,6 +47,20 @@ def export_groups(
     _, first = np.unique(labels, return_index=True)
     order = np.argsort(np.argsort(first))  # relabel by first appearance: stable, readable labels
     return order[labels]
+
+
+def pair_groups(ds, groups) -> np.ndarray:
+    """(P,) group of every pair of a ProcessedDataset: its object, or for the export (no object
+    ids) the rule of :func:`export_groups` with the settings ``groups`` (``evaluate.groups``)."""
+    if ds.meta.get("source") == "dme_npy":
+        return export_groups(
+            ds.pc_grid,
+            ds.bow,
+            adjacent_corr=groups.adjacent_corr,
+            duplicate_corr=groups.duplicate_corr,
+            same_instruction=groups.same_instruction,
+        )
+    return pd.factorize(ds.pairs["object_id"])[0]
 
 
 def grouped_folds(groups, n_folds: int, seed: int) -> np.ndarray:

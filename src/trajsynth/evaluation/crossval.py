@@ -16,6 +16,7 @@ out of the fold (:func:`fold_demos`), so no held-out expert can be looked up in 
 from __future__ import annotations
 
 import dataclasses
+import logging
 import math
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -32,6 +33,7 @@ from ..data.records import GRIPPER, POSE, POSITION
 from ..metrics import dtw_mt, optimal_demos
 from ..models.decoder import DecoderConfig, TrajectoryDecoder, build_context, context_dim_for
 from ..models.encoder import DMEEncoder, EncoderConfig
+from ..progress import Stopwatch
 from ..training.decoder_training import train_decoder
 from ..training.encoder_training import EncoderData, train_encoder
 from . import methods
@@ -42,6 +44,8 @@ from .flow_generator import FlowGenerator, FlowSettings, fit_flow, flow_answers
 from .scoring import HEADLINE_METRIC, pairwise_scores, score_method
 from .selection import mbr_index
 from .synthesis import Generator
+
+logger = logging.getLogger(__name__)
 
 
 @dataclass
@@ -534,14 +538,21 @@ class FittedFold:
 
 
 def fit_fold(
-    ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit, s: FoldSettings, log: Callable | None = None
+    ds: ProcessedDataset,
+    dtw15: np.ndarray,
+    split: FoldSplit,
+    s: FoldSettings,
+    log: Callable | None = None,
+    stopwatch: Stopwatch | None = None,
 ) -> FittedFold:
     """Train the encoder and the decoders on the training pairs; on the validation pairs the DME
     snapshot, early stopping, the pool, the sampling biases, the generator to deploy and the
-    validation scores of every method."""
+    validation scores of every method. ``stopwatch`` times each phase."""
+    phase = (stopwatch or Stopwatch()).phase
     demo_pair = ds.demos["pair_id"].to_numpy()
     train_demos, val_demos = fold_demos(demo_pair, split)
-    encoder, encoder_choice = train_fold_encoder(ds, dtw15, split, s, log=_prefixed(log, "encoder"))
+    with phase("encoder"):
+        encoder, encoder_choice = train_fold_encoder(ds, dtw15, split, s, log=_prefixed(log, "encoder"))
     with torch.no_grad():
         pair_emb = encoder.embed_pairs(
             torch.as_tensor(ds.pc_grid, dtype=torch.float32), torch.as_tensor(ds.bow, dtype=torch.float32)
@@ -549,17 +560,20 @@ def fit_fold(
         train_emb = encoder.embed_trajs(torch.as_tensor(ds.traj15[train_demos], dtype=torch.float32)).numpy()
     val_pairs = split.val_pairs[np.isin(split.val_pairs, demo_pair[val_demos])]
     val_experts = optimal_among(dtw15, demo_pair, val_pairs, val_demos)
-    s, pool_choice = choose_pool(ds, val_pairs, val_experts, train_demos, split.train_pairs, s)
+    with phase("pool"):
+        s, pool_choice = choose_pool(ds, val_pairs, val_experts, train_demos, split.train_pairs, s)
     generators, bias, choices = {}, {}, {"dme": encoder_choice, "pool": pool_choice}
     choices["copies"] = {
         "train_demos_left_out": int(len(_demos_of(demo_pair, split.train_pairs)) - len(train_demos)),
         "val_demos_left_out": int(len(_demos_of(demo_pair, split.val_pairs)) - len(val_demos)),
     }
     val_r = retrieve(ds, dtw15, val_pairs, pair_emb, train_emb, train_demos, split.train_pairs, s)
-    trained = {
-        v: train_fold_decoder(v, ds, pair_emb, train_demos, val_demos, s, log=_prefixed(log, f"rnn_mdn_{v}"))
-        for v in s.models
-    }
+    trained = {}
+    for v in s.models:
+        with phase(f"decoder_{v}"):
+            trained[v] = train_fold_decoder(
+                v, ds, pair_emb, train_demos, val_demos, s, log=_prefixed(log, f"rnn_mdn_{v}")
+            )
     if s.guided:  # the full context plus a retrieved trajectory: the pool pick of the demonstration's pair
         val_pick = dict(zip(val_pairs, val_r.pool_mbr))
         guides = np.concatenate(
@@ -568,29 +582,33 @@ def fit_fold(
                 [val_pick[p] for p in demo_pair[val_demos]],
             ]
         ).astype(int)
-        trained["guided"] = train_fold_decoder(
-            "full", ds, pair_emb, train_demos, val_demos, s, log=_prefixed(log, "rnn_mdn_guided"), guides=guides
-        )
+        with phase("decoder_guided"):
+            trained["guided"] = train_fold_decoder(
+                "full", ds, pair_emb, train_demos, val_demos, s, log=_prefixed(log, "rnn_mdn_guided"), guides=guides
+            )
     for variant, (gen, final) in trained.items():
-        bias[variant], per_bias = choose_bias(gen, ds, val_r, pair_emb[val_pairs], val_experts, s)
-        generators[variant] = gen
-        choices[f"rnn_mdn_{variant}"] = {
-            "best_epoch": final.get("best_epoch"),
-            "epochs_run": final.get("epochs_run"),
-            "val_loss": final.get("test/loss"),
-            "bias": bias[variant],
-            "val_by_bias": per_bias,
-        }
-        for d in s.decodings:
-            name = f"{variant}_{d.name}"
-            bias[name], per_bias = choose_bias(gen, ds, val_r, pair_emb[val_pairs], val_experts, s, decoding=d)
-            choices[f"rnn_mdn_{name}"] = {"bias": bias[name], "val_by_bias": per_bias}
+        with phase("biases"):
+            bias[variant], per_bias = choose_bias(gen, ds, val_r, pair_emb[val_pairs], val_experts, s)
+            generators[variant] = gen
+            choices[f"rnn_mdn_{variant}"] = {
+                "best_epoch": final.get("best_epoch"),
+                "epochs_run": final.get("epochs_run"),
+                "val_loss": final.get("test/loss"),
+                "bias": bias[variant],
+                "val_by_bias": per_bias,
+            }
+            for d in s.decodings:
+                name = f"{variant}_{d.name}"
+                bias[name], per_bias = choose_bias(gen, ds, val_r, pair_emb[val_pairs], val_experts, s, decoding=d)
+                choices[f"rnn_mdn_{name}"] = {"bias": bias[name], "val_by_bias": per_bias}
     flow = None
     if s.flow is not None:
-        flow, choices["flow"] = fit_fold_flow(ds, train_demos, split.train_pairs, val_r, val_experts, s, log)
+        with phase("flow"):
+            flow, choices["flow"] = fit_fold_flow(ds, train_demos, split.train_pairs, val_r, val_experts, s, log)
         bias.update(choices["flow"]["noise_scale"])
-    val_answers = answers(ds, val_r, pair_emb[val_pairs], generators, bias, s, "fair", seed=s.seed, flow=flow)
-    val_scores = score_fold(ds, {"fair": val_answers}, val_pairs, val_experts, train_demos, split.copy_labels)
+    with phase("validation_answers"):
+        val_answers = answers(ds, val_r, pair_emb[val_pairs], generators, bias, s, "fair", seed=s.seed, flow=flow)
+        val_scores = score_fold(ds, {"fair": val_answers}, val_pairs, val_experts, train_demos, split.copy_labels)
     if generators or flow is not None:
         choices[CHOSEN] = chosen_generator(val_scores)
         val_scores = with_chosen(val_scores, choices[CHOSEN])
@@ -668,25 +686,27 @@ def run_fold(
 ) -> FoldResult:
     """Train, choose on validation, answer and score the test pairs of one fold."""
     demo_pair = ds.demos["pair_id"].to_numpy()
-    fitted = fit_fold(ds, dtw15, split, s, log)
+    stopwatch = Stopwatch()
+    fitted = fit_fold(ds, dtw15, split, s, log, stopwatch)
     test_pairs = split.test_pairs[np.isin(split.test_pairs, demo_pair)]
-    r, fair = fair_answers(ds, dtw15, fitted, split, test_pairs)
-    experts = optimal_demos(dtw15, demo_pair, test_pairs)  # the test demonstrations are read from here on
-    thesis = answers(
-        ds,
-        r,
-        fitted.pair_emb[test_pairs],
-        fitted.generators,
-        fitted.bias,
-        fitted.settings,
-        "thesis",
-        ds.traj25[experts],
-        seed=fitted.settings.seed + 2000,
-        flow=fitted.flow,
-    )
-    scores = score_fold(
-        ds, {"fair": fair, "thesis": thesis}, test_pairs, experts, fitted.train_demos, split.copy_labels
-    )
+    with stopwatch.phase("test_answers"):
+        r, fair = fair_answers(ds, dtw15, fitted, split, test_pairs)
+        experts = optimal_demos(dtw15, demo_pair, test_pairs)  # the test demonstrations are read from here on
+        thesis = answers(
+            ds,
+            r,
+            fitted.pair_emb[test_pairs],
+            fitted.generators,
+            fitted.bias,
+            fitted.settings,
+            "thesis",
+            ds.traj25[experts],
+            seed=fitted.settings.seed + 2000,
+            flow=fitted.flow,
+        )
+        scores = score_fold(
+            ds, {"fair": fair, "thesis": thesis}, test_pairs, experts, fitted.train_demos, split.copy_labels
+        )
     if CHOSEN in fitted.choices:
         scores = with_chosen(scores, fitted.choices[CHOSEN])
     scores.insert(0, "fold", split.fold)
@@ -697,6 +717,9 @@ def run_fold(
     }
     val_scores = fitted.val_scores.copy()
     val_scores.insert(0, "fold", split.fold)
+    logger.info(f"fold {split.fold}: {stopwatch.summary()}")
+    if log is not None:
+        log(stopwatch.metrics(), 0)
     return FoldResult(scores=scores, choices=choices, val_scores=val_scores)
 
 

@@ -134,7 +134,7 @@ def decoder_sections(reports: Path) -> list[Section]:
             history,
             "step",
             {
-                "loss": ["train/loss", "test/loss"],
+                "loss": ["train/loss", "val/loss", "test/loss"],  # val/: with early stopping
                 "loss terms (train)": ["train/nll_trans", "train/nll_rot", "train/nll_gripper"],
                 "teacher-forced DTW-MT": ["train/dtw_mt_tf", "test/dtw_mt_tf"],
             },
@@ -143,12 +143,21 @@ def decoder_sections(reports: Path) -> list[Section]:
         s = Section("Decoder (RNN-MDN) training")
         s.text.append(
             "Loss (Equation 3-15, per predicted step) and its terms, and the DTW-MT of the "
-            "teacher-forced predictions, per epoch, of the main model."
+            "teacher-forced predictions, per epoch, of the main model. Training stops once the "
+            "validation loss (val/loss: groups held out of the training pairs) has not improved for "
+            "train_decoder.patience epochs, and keeps its best epoch; the test loss is drawn, never used."
         )
         s.figures.append(("decoder curves", fig))
         if dec:
-            params = {k.split("/")[1]: dec[k] for k in dec if k.startswith("final/") and k.endswith("/parameters")}
-            s.tables.append(("parameters per context variant", pd.DataFrame([params])))
+            per_variant = {
+                label: {k.split("/")[1]: dec[k] for k in dec if k.startswith("final/") and k.endswith(f"/{key}")}
+                for label, key in (
+                    ("parameters", "parameters"),
+                    ("kept epoch", "best_epoch"),
+                    ("epochs run", "epochs_run"),
+                )
+            }
+            s.tables.append(("per context variant", pd.DataFrame(per_variant).T.dropna(how="all")))
         out.append(s)
     t12 = _csv(tables / "table_5_1_2.csv", index_col=0)
     if t12 is not None:

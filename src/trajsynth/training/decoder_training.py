@@ -147,6 +147,7 @@ def train_decoder(
     eval_fn: EvalFn | None = None,
     progress: bool = True,
     patience: int | None = None,
+    heldout: str = "test",
 ) -> dict[str, float]:  # pragma: no mutate block
     """Train ``model`` in place; return the last epoch's metrics (with ``patience``: the best epoch's).
 
@@ -162,6 +163,7 @@ def train_decoder(
     stops once ``test/loss`` has not improved for ``patience`` epochs, the model is left with
     the weights of its best epoch, and the result carries ``best_epoch``; the best weights are
     kept in the checkpoint, so a resumed run stops where an uninterrupted one would.
+    ``heldout`` names the held-out split's metrics (``val`` when it is a validation split).
     Raises :class:`TrainingDivergedError` when a loss term turns NaN/inf.
     """
     epochs = settings.epochs
@@ -209,17 +211,17 @@ def train_decoder(
         scheduler.step()
         if has_test:
             test = evaluate_loss(model, test_inputs, test_context, alpha=alpha, beta=beta, gamma=gamma)
-            metrics.update({f"test/{k}": v for k, v in test.items()})
+            metrics.update({f"{heldout}/{k}": v for k, v in test.items()})
         metrics["lr"] = lr_now
         if eval_fn is not None:
             metrics.update({k: float(v) for k, v in (eval_fn(model, epoch) or {}).items()})
         if log_fn is not None:
             log_fn(metrics, step=epoch)
         history.append({"epoch": epoch, **metrics})
-        if patience is not None and metrics["test/loss"] < best["loss"]:
+        if patience is not None and metrics[f"{heldout}/loss"] < best["loss"]:
             best = {
                 "epoch": epoch,
-                "loss": metrics["test/loss"],
+                "loss": metrics[f"{heldout}/loss"],
                 "state": {k: v.detach().clone() for k, v in model.state_dict().items()},
             }
         if checkpoint_path is not None:
@@ -234,7 +236,7 @@ def train_decoder(
             )
         postfix = {"loss": f"{metrics['train/loss']:.3f}"}
         if has_test:
-            postfix["test"] = f"{metrics['test/loss']:.3f}"
+            postfix[heldout] = f"{metrics[f'{heldout}/loss']:.3f}"
         bar.set_postfix(postfix)
         if patience is not None and epoch - best["epoch"] >= patience:
             break  # no better validation loss for `patience` epochs

@@ -49,7 +49,10 @@ def run_ablations(c: Config, run: StageRunContext) -> dict:
     groups = pd.factorize(ds.pairs["object_id"])[0]
     _, val_pairs = validation_split(train_pairs, groups, c.evaluate.val_fraction, c.seed)
     fit = with_validation(ds, val_pairs)
-    short = dataclasses.replace(c, train_decoder=dataclasses.replace(c.train_decoder, epochs=c.ablations.epochs))
+    # a fixed short training: each job's validation pairs score it, so none is spent on early stopping
+    short = dataclasses.replace(
+        c, train_decoder=dataclasses.replace(c.train_decoder, epochs=c.ablations.epochs, patience=0)
+    )
     final = train_variants(
         short,
         fit,

@@ -12,7 +12,7 @@ import pandas as pd
 
 from ..config.schema import Config
 from ..data.copies import copy_labels
-from ..data.groups import export_groups, grouped_folds, validation_split
+from ..data.groups import grouped_folds, pair_groups, validation_split
 from ..data.processed import ProcessedDataset
 from ..device import resolve_device
 from ..errors import MissingStageOutputError
@@ -30,23 +30,8 @@ if TYPE_CHECKING:
     from ..stage import StageRunContext
 
 
-def pair_groups(c: Config, ds: ProcessedDataset) -> np.ndarray:
-    """(P,) group of every pair: its object, or for the export (no object ids) the rule of
-    :func:`trajsynth.data.groups.export_groups`."""
-    if ds.meta.get("source") == "dme_npy":
-        g = c.evaluate.groups
-        return export_groups(
-            ds.pc_grid,
-            ds.bow,
-            adjacent_corr=g.adjacent_corr,
-            duplicate_corr=g.duplicate_corr,
-            same_instruction=g.same_instruction,
-        )
-    return pd.factorize(ds.pairs["object_id"])[0]
-
-
 def fold_split(c: Config, ds: ProcessedDataset, fold: int) -> FoldSplit:
-    groups = pair_groups(c, ds)
+    groups = pair_groups(ds, c.evaluate.groups)
     folds = grouped_folds(groups, c.evaluate.n_folds, c.seed)
     train, val = validation_split(np.flatnonzero(folds != fold), groups, c.evaluate.val_fraction, c.seed + fold)
     return FoldSplit(

@@ -15,6 +15,7 @@ from scipy.spatial.transform import Rotation
 
 from ..config.schema import Config
 from ..data.contexts import Contexts
+from ..data.groups import pair_groups, validation_split
 from ..data.processed import ProcessedDataset
 from ..device import resolve_device
 from ..evaluation.baselines import chance_baseline
@@ -22,7 +23,7 @@ from ..evaluation.synthesis import Generator, hallucination_tables, synthesis_ta
 from ..io import atomic_path, load_torch, write_json
 from ..metrics import ACCURACY_THRESHOLD_TEACHER_FORCED, accuracy, dtw_mt, translation_rmse
 from ..models.decoder import DecoderConfig, TrajectoryDecoder, build_context, context_dim_for
-from ..training.decoder_training import teacher_forced_predictions, train_decoder
+from ..training.decoder_training import evaluate_loss, teacher_forced_predictions, train_decoder
 
 log = logging.getLogger(__name__)
 
@@ -104,6 +105,18 @@ def load_model(path: Path) -> TrajectoryDecoder:
 TRAIN_CURVE_DEMOS = 250  # per-epoch train curves on a fixed sample of this many training demos
 
 
+def validation_demos(c: Config, ds: ProcessedDataset) -> tuple[np.ndarray, np.ndarray]:
+    """(fit, val) training demonstrations: ``train_decoder.val_fraction`` of the training pairs'
+    groups (objects; the export's rebuilt groups) held out for early stopping, by seed."""
+    train_pairs = ds.split_index("train", of="pairs")
+    _, val_pairs = validation_split(
+        train_pairs, pair_groups(ds, c.evaluate.groups), c.train_decoder.val_fraction, c.seed
+    )
+    train = ds.split_index("train")
+    is_val = np.isin(ds.demos["pair_id"].to_numpy()[train], val_pairs)
+    return train[~is_val], train[is_val]
+
+
 def train_variant(
     c: Config,
     ds: ProcessedDataset,
@@ -121,20 +134,35 @@ def train_variant(
     ``model_path``; returns its final metrics. Every epoch is logged as ``<prefix>/<metric>``
     (``prefix`` defaults to the variant's name).
 
-    With ``curves``, each epoch also scores the teacher-forced predictions (RMSE, DTW-MT) on
-    the test split and on a fixed seeded sample of training demonstrations (the whole training
-    split would make that evaluation a quarter of the epoch's time).
+    With ``train_decoder.patience`` > 0 it trains on the training pairs less a validation share
+    (:func:`validation_demos`) and stops early on their loss (``val/*``), keeping the best epoch;
+    the returned ``test/*`` loss terms are then the kept model's on the test split.
+    With ``curves``, each epoch also scores the teacher-forced predictions (RMSE, DTW-MT) and the
+    loss on the test split, and the predictions on a fixed seeded sample of training
+    demonstrations (the whole training split would make that evaluation a quarter of the
+    epoch's time). Curves are for reading; no choice is made on them.
     """
     torch.set_num_threads(threads)
     emb_dim = ctx.pair_embedding.shape[1]
     torch.manual_seed(c.seed)
     model = TrajectoryDecoder(decoder_config(c, variant, emb_dim)).to(resolve_device(c.device))
+    t = c.train_decoder
     train, test = ds.split_index("train"), ds.split_index("test")
+    early = t.patience > 0
+    fit, val = validation_demos(c, ds) if early else (train, test)
     rng = np.random.default_rng(c.seed)
-    curve_train = np.sort(rng.choice(train, size=min(TRAIN_CURVE_DEMOS, len(train)), replace=False))
+    curve_train = np.sort(rng.choice(fit, size=min(TRAIN_CURVE_DEMOS, len(fit)), replace=False))
+    weights = dict(alpha=c.alpha, beta=c.beta, gamma=c.gamma)
+
+    def test_loss(m) -> dict:
+        if not len(test):
+            return {}
+        terms = evaluate_loss(m, ds.dec_inputs[test], demo_contexts(ctx, test, variant), **weights)
+        return {f"test/{k}": v for k, v in terms.items()}
 
     def eval_fn(m, epoch):
         return {
+            **(test_loss(m) if early else {}),  # without early stopping the loop scores the test split itself
             **teacher_forced_metrics(m, ds, ctx, variant, "train", curve_train),
             **teacher_forced_metrics(m, ds, ctx, variant, "test"),
         }
@@ -145,19 +173,22 @@ def train_variant(
 
     final = train_decoder(
         model,
-        ds.dec_inputs[train],
-        demo_contexts(ctx, train, variant),
-        ds.dec_inputs[test] if len(test) else None,
-        demo_contexts(ctx, test, variant) if len(test) else None,
-        c.train_decoder,
-        alpha=c.alpha,
-        beta=c.beta,
-        gamma=c.gamma,
+        ds.dec_inputs[fit],
+        demo_contexts(ctx, fit, variant),
+        ds.dec_inputs[val] if len(val) else None,
+        demo_contexts(ctx, val, variant) if len(val) else None,
+        t,
+        **weights,
         seed=c.seed,
         checkpoint_path=checkpoint,
         log_fn=log_fn,
         eval_fn=eval_fn if curves else None,
+        patience=t.patience if early else None,
+        heldout="val" if early else "test",
     )
+    if early:
+        final.update(test_loss(model))  # the kept (best) epoch's test loss, not the last epoch's
+        final["train_demos"], final["val_demos"] = len(fit), len(val)
     final["parameters"] = model.num_parameters()
     save_model(model.cpu().eval(), model_path)  # saved and evaluated on the CPU, wherever it trained
     return final
@@ -179,11 +210,11 @@ def train_variants(
     """Train the variants in parallel processes, one thread each (with two cores, two
     one-thread jobs beat one two-thread job: LSTM steps this small do not scale across
     threads). Each variant's result depends only on the config, not on the scheduling."""
-    import os
-
     from joblib import Parallel, delayed
 
-    cores = int(os.environ.get("OMP_NUM_THREADS") or 0) or os.cpu_count() or 1
+    from ..stage import resolve_threads
+
+    cores = resolve_threads(c.threads)[0]  # the stage's thread budget: its setting, a launcher's or the cores
     jobs = jobs or max(1, min(len(variants), cores))
     threads = max(1, cores // jobs)
     kwargs = [
@@ -276,6 +307,7 @@ def run_train_decoder(c: Config, run: StageRunContext) -> dict:
         f"{c.context}/{k}"
         for k in (
             "train/loss",
+            "val/loss",
             "test/loss",
             "train/nll_trans",
             "train/nll_rot",
