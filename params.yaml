@@ -92,6 +92,9 @@ evaluate:                   # the cross-validated evaluation (stages crossval, h
   val_fraction: 0.15        # validation groups carved out of each fold's training pairs
   models: [none, full]      # decoder context variants scored beside the baselines
   encoder_iterations: 8000  # at most; the snapshot with the best validation retrieval is kept
+  encoder_patience: 4000    # steps without a better snapshot before a fold's encoder stops (0 = never). The
+                            #   folds of acc9518 improved at most 4000 steps apart (fold 1: 1000 -> 5000), so
+                            #   they keep the snapshots they kept with 8000 steps, in 79% of the steps
   max_epochs: 60            # at most; early stopping on the validation loss stops sooner
   patience: 8
   bias_grid: [0.0, 1.0, 3.0]   # sampling biases; the validation pairs choose one per model

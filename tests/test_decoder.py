@@ -72,7 +72,8 @@ def test_shapes_for_every_context_variant(variant):
         assert (context[:, 25:] == 0).all()
     model = tiny(context_dim=context.shape[1])
     x, y = split_teacher_forcing(random_sequences(B, T))
-    params, loss = model(x, context, y)
+    raw, loss = model(x, context, y)
+    params = model.parse(raw)
     assert params.gripper_logits.shape == (B, T - 1, 3)
     assert params.trans.means.shape == (B, T - 1, 3, 3) and params.trans.scale_tril.shape == (B, T - 1, 3, 3, 3)
     assert params.rot.means.shape == (B, T - 1, 2, 4) and params.rot.scale_tril.shape == (B, T - 1, 2, 4, 4)
@@ -134,8 +135,9 @@ def test_gradients_reach_every_parameter():
 def test_loss_is_weighted_mean_per_predicted_step():
     model = tiny()
     x, y = split_teacher_forcing(random_sequences(3))
-    params, loss = model(x, None, y, alpha=2.0, beta=0.5, gamma=7.0)
-    nll_trans = mixture_nll(params.trans, y[..., 3:6])  # (B, T-1)
+    raw, loss = model(x, None, y, alpha=2.0, beta=0.5, gamma=7.0)
+    params = model.parse(raw)
+    nll_trans = mixture_nll(params.trans, y[..., 3:6])  # (B, T-1): the torch.distributions reference
     log_p = torch.log_softmax(params.gripper_logits, -1).gather(-1, y[..., :3].argmax(-1, keepdim=True))[..., 0]
     torch.testing.assert_close(loss["nll_trans"], nll_trans.sum(1).mean() / (x.shape[1]))  # Eq. 3-13 / steps
     torch.testing.assert_close(loss["nll_gripper"], -log_p.mean())

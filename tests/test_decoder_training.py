@@ -358,7 +358,7 @@ def test_teacher_forced_predictions_are_the_most_probable_means():
     pred = teacher_forced_predictions(model, x, ctx)
     assert pred.shape == (5, 11, 10)
     np.testing.assert_array_equal(pred[..., :3].sum(-1).numpy(), 1.0)
-    params, _ = model(torch.tensor(x[:, :-1]), ctx)
+    params = model.parse(model(torch.tensor(x[:, :-1]), ctx)[0])
     torch.testing.assert_close(pred[..., 3:6], mixture_mode(params.trans))
     torch.testing.assert_close(pred[..., 6:], mixture_mode(params.rot))
     assert torch.equal(pred[..., :3].argmax(-1), params.gripper_logits.argmax(-1))

@@ -373,6 +373,32 @@ def test_most_violating_training_also_learns(one_thread):
     assert last["train/constraints_satisfied"] > first["train/constraints_satisfied"] + 0.4
 
 
+def test_stop_ends_training_at_an_evaluation_exactly_as_a_shorter_run(one_thread):
+    # early stopping: stop(step) is asked after every evaluation; the model is then the one a run of
+    # that many steps leaves (batches depend on (seed, step) only), and the record says where it stopped
+    data, dtw = toy_dataset(pairs_per_family=5)
+    config = small_config(data, h_pc=8, h_lang=8, h_pair=8, h_traj1=8, h_traj2=8, embed_dim=4)
+    kw = dict(progress=False, seed=3)
+    asked = []
+
+    def stop(step):
+        asked.append(step)
+        return step >= 8
+
+    torch.manual_seed(0)
+    stopped = DMEEncoder(config)
+    out = train_encoder(
+        stopped, data, dtw, encoder_training(iterations=20, batch_size=16, eval_every=4), stop=stop, **kw
+    )
+    torch.manual_seed(0)
+    short = DMEEncoder(config)
+    out_short = train_encoder(short, data, dtw, encoder_training(iterations=8, batch_size=16, eval_every=4), **kw)
+    assert asked == [4, 8] and out["step"] == 8 and [h["step"] for h in out["history"]] == [0, 4, 8]
+    for (name, a), (_, b) in zip(stopped.state_dict().items(), short.state_dict().items()):
+        assert torch.equal(a, b), name
+    assert out["history"] == out_short["history"]
+
+
 def test_resume_from_checkpoint_equals_uninterrupted_run(tmp_path, one_thread):
     data, dtw = toy_dataset(pairs_per_family=5)
     settings = encoder_training(iterations=12, batch_size=16, eval_every=4, checkpoint_every=4)

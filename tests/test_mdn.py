@@ -16,6 +16,7 @@ from trajsynth.models.mdn import (
     parse_mixture,
     sample_mixture,
 )
+from trajsynth.models.mdn_loss import fused_mixture_nll
 
 EPS = 1e-4
 
@@ -145,3 +146,43 @@ def test_extreme_outputs_stay_finite():
     nll = mixture_nll(parse_mixture(raw, K, D, EPS), raw[:, K : K + D])
     assert torch.isfinite(nll).all()
     np.testing.assert_allclose(nll.item(), 0.5 * D * math.log(2 * math.pi * EPS), rtol=1e-4)
+
+
+# -- the fused training loss (models/mdn_loss.py) against the torch.distributions reference ----
+
+
+@pytest.mark.parametrize("D", [3, 4])
+@pytest.mark.parametrize("K", [1, 5])
+def test_fused_loss_equals_reference_value_and_gradient(D, K):
+    # float64 end to end, so any difference is the formula's, not rounding's
+    g = torch.Generator().manual_seed(D * 10 + K)
+    raw = (torch.randn(7, 3, mixture_output_size(K, D), generator=g, dtype=torch.float64) * 1.5).requires_grad_()
+    target = torch.randn(7, 3, D, generator=g, dtype=torch.float64) * 2
+    reference = -parse_mixture(raw, K, D, EPS).distribution().log_prob(target)  # (7, 3)
+    weights = torch.rand(7, 3, generator=g, dtype=torch.float64)  # a non-uniform upstream gradient
+    (ref_grad,) = torch.autograd.grad((reference * weights).sum(), raw)
+    fused = fused_mixture_nll(raw, target, K, D, EPS)
+    (fused_grad,) = torch.autograd.grad((fused * weights).sum(), raw)
+    torch.testing.assert_close(fused, reference, rtol=1e-10, atol=1e-10)
+    torch.testing.assert_close(fused_grad, ref_grad, rtol=1e-6, atol=1e-8)
+    assert fused_grad[..., K + K * D :].abs().sum() > 0  # the covariance entries do get a gradient
+
+
+def test_fused_loss_passes_gradcheck():
+    raw = torch.randn(4, mixture_output_size(3, 4), dtype=torch.float64, requires_grad=True)
+    target = torch.randn(4, 4, dtype=torch.float64)
+    assert torch.autograd.gradcheck(lambda r: fused_mixture_nll(r, target, 3, 4, EPS), (raw,), eps=1e-6, atol=1e-5)
+
+
+def test_fused_loss_float32_matches_scipy_and_rejects_bad_shapes():
+    rng = np.random.default_rng(3)
+    raw = rng.normal(size=(5, mixture_output_size(5, 4))).astype(np.float32)
+    target = rng.normal(size=(5, 4)).astype(np.float32)
+    ours = fused_mixture_nll(torch.tensor(raw), torch.tensor(target), 5, 4, EPS)
+    assert ours.dtype == torch.float32
+    expected = [reference_nll(raw[b].astype(float), target[b].astype(float), 5, 4, EPS) for b in range(5)]
+    np.testing.assert_allclose(ours.numpy(), expected, rtol=1e-5, atol=1e-5)
+    with pytest.raises(ValueError, match="raw outputs"):
+        fused_mixture_nll(torch.tensor(raw), torch.tensor(target), 5, 3, EPS)
+    with pytest.raises(ValueError, match="target must be"):
+        fused_mixture_nll(torch.tensor(raw), torch.tensor(target[:, :3]), 5, 4, EPS)

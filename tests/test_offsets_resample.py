@@ -46,6 +46,18 @@ def test_integrate_is_batched():
     assert np.allclose(batched, single)
 
 
+def test_offsets_are_batched_bit_for_bit():
+    # the evaluation replays and preprocess stack many trajectories at once: each must come out as alone
+    rng = np.random.default_rng(3)
+    trajs = np.stack(
+        [np.stack([random_traj(rng, 9, gripper=g % 3) for g in range(4)]) for _ in range(3)]
+    )  # (3, 4, 9, 10)
+    batched = to_offsets(trajs)
+    assert batched.shape == trajs.shape
+    assert np.array_equal(batched, np.stack([[to_offsets(t) for t in row] for row in trajs]))
+    assert np.array_equal(to_offsets(trajs[:, :, :1]), np.stack([[to_offsets(t[:1]) for t in row] for row in trajs]))
+
+
 def test_integrate_zero_rotation_vector_is_identity_not_nan():
     off = np.zeros((3, 10))
     off[:, 0] = 1

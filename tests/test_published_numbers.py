@@ -19,7 +19,7 @@ from scipy.spatial.transform import Rotation
 from tests.helpers.params import decoder_config
 from trajsynth.evaluation import crossval, methods
 from trajsynth.evaluation.baselines import evaluate_retrieval, retrieval_distances
-from trajsynth.evaluation.decoding import Decoding
+from trajsynth.evaluation.decoding import Decoding, decode_many
 from trajsynth.evaluation.headline import COLUMNS, COMPETITORS, RETRIEVAL, best_of, headline_table, wide
 from trajsynth.evaluation.scoring import METRICS, score_method, score_set
 from trajsynth.evaluation.statistics import mean_ci, paired_difference_ci
@@ -762,7 +762,7 @@ def test_answers_give_each_method_its_own_trajectories():
         ],
     )
     gens = {"none": FakeGenerator("none"), "full": FakeGenerator("full")}
-    bias = {"none": 0.0, "full": 3.0, "none_rmbr": 0.5, "none_mbr": 1.5, "full_rmbr": 2.5, "full_mbr": 3.5}
+    bias = {"none": 0.0, "full": 3.0, "none_rmbr": 0.5, "none_mbr": 0.0, "full_rmbr": 2.5, "full_mbr": 3.5}
     out = crossval.answers(ds, r, np.zeros((1, 2)), gens, bias, s, "fair", seed=7)
     assert list(out) == [
         "stand_still",
@@ -793,14 +793,18 @@ def test_answers_give_each_method_its_own_trajectories():
     # the control: both candidates replayed from the pool pick's start (yaw 0); against the pool (yaw 0 and
     # 7.5, open) the closed-gripper one costs 0.5 * 0 + 0.5 * 2 * 2 = 2, the open one 0.5 * 0 + 0.5 * 2 = 1
     np.testing.assert_allclose(out["random_replay_rmbr"], still(0, steps=T)[None], atol=1e-12)
-    calls = gens["none"].calls[:1] + gens["full"].calls[:1]
-    assert [c["bias"] for c in calls] == [0.0, 3.0] and [c["seed"] for c in calls] == [7, 8]
-    assert gens["full"].calls[0]["first_gripper"].tolist() == [GRIPPER["hold"]]
-    # decodings: each its own bias and seed (seed + 100 * (j + 1) + k), start and number of samples
-    rmbr, mbr = gens["full"].calls[1:]
-    assert (rmbr["bias"], rmbr["seed"], rmbr["n_samples"]) == (2.5, 7 + 100 + 1, 2)
-    assert (mbr["bias"], mbr["seed"], mbr["n_samples"]) == (3.5, 7 + 200 + 1, 3)
-    assert [c["seed"] for c in gens["none"].calls[1:]] == [107, 207]
+    # one draw per generator, start and bias (seed + 100 * k + group), as many samples as its largest decoding:
+    # none's samples and its mbr share the neighbour's start and bias 0, so one draw of 3 serves both
+    plain, rmbr, mbr = gens["full"].calls
+    assert [(c["bias"], c["seed"], c["n_samples"]) for c in (plain, rmbr, mbr)] == [
+        (3.0, 107, 2),
+        (2.5, 108, 2),
+        (3.5, 109, 3),
+    ]
+    assert plain["first_gripper"].tolist() == [GRIPPER["hold"]]
+    assert [(c["bias"], c["seed"], c["n_samples"]) for c in gens["none"].calls] == [(0.0, 7, 3), (0.5, 8, 2)]
+    assert out["rnn_mdn_none"].shape == (1, 2, T, 10)  # the first 2 of the shared 3: yaw 37.5, 45 (hold)
+    np.testing.assert_allclose(out["rnn_mdn_none"][0, 1], still(45, steps=T, gripper="hold"), atol=1e-12)
     np.testing.assert_allclose(rmbr["start_pose"], ds.traj25[[0], 0, 3:10])  # the pool pick's start (yaw 0, open)
     assert rmbr["first_gripper"].tolist() == [GRIPPER["open"]]
     np.testing.assert_allclose(mbr["start_pose"], ds.traj25[[3], 0, 3:10])  # the neighbour's (yaw 30, hold)
@@ -892,23 +896,45 @@ def test_choose_bias_takes_the_lowest_validation_score():
         seed=4,
     )
     gen = BiasedGenerator("full")
-    bias, per = crossval.choose_bias(gen, ds, r, np.zeros((1, 2)), np.array([0]), s)
-    assert bias == 2.0
+    chosen = crossval.choose_biases("full", gen, ds, r, np.zeros((1, 2)), np.array([0]), s)
+    bias, per = chosen["full"]  # the thesis's samples: no decodings in s
+    assert set(chosen) == {"full"} and bias == 2.0
     assert per == pytest.approx({0.0: 4.0, 1.0: 2.0, 2.0: 0.0, 3.0: 2.0})
     assert {c["n_samples"] for c in gen.calls} == {2} and {c["seed"] for c in gen.calls} == {4}
-    # a decoding is chosen the same way, from its own start (the pool pick, demo 3: hold) with its own samples
+    # a decoding is chosen the same way, from its own start (the pool pick, demo 3: hold) with its own samples;
+    # decodings of one start draw once per bias, as many samples as the largest needs
+    s.decodings = [
+        Decoding("d", start="pool", selection="self", n_candidates=3),
+        Decoding("e", start="pool", selection="none", n_candidates=5),
+    ]
     gen = BiasedGenerator("full")
-    bias, per = crossval.choose_bias(
-        gen,
-        ds,
-        r,
-        np.zeros((1, 2)),
-        np.array([0]),
-        s,
-        decoding=Decoding("d", start="pool", selection="self", n_candidates=3),
-    )
+    chosen = crossval.choose_biases("full", gen, ds, r, np.zeros((1, 2)), np.array([0]), s)
+    assert set(chosen) == {"full", "full_d", "full_e"}
+    bias, per = chosen["full_d"]
     assert bias == 2.0 and per[0.0] == pytest.approx(8.0)  # yaw 15 off (4) and hold against open (x 2)
-    assert {c["n_samples"] for c in gen.calls} == {3} and gen.calls[0]["first_gripper"].tolist() == [GRIPPER["hold"]]
+    assert chosen["full_e"][1] == pytest.approx(per)  # the same start and samples, scored as a set
+    assert len(gen.calls) == 2 * len(s.bias_grid)  # one draw per start and bias
+    by_start = {c["first_gripper"].tolist()[0]: c["n_samples"] for c in gen.calls}
+    assert by_start[GRIPPER["hold"]] == 5 and by_start[GRIPPER["open"]] == 2
+
+
+def test_decode_many_draws_once_when_the_starts_agree():
+    # the thesis protocol gives every decoding the expert's start: "nn" and "pool" then share one draw
+    start = np.concatenate([[0.0, 0.0, 1.0], np.zeros(3), [0.0, 0.0, 0.0, 1.0]])[None]  # open, at the origin
+    gen = FakeGenerator("full")
+    decodings = [
+        ("a", Decoding("a", start="nn", selection="none", n_candidates=2), 1.0),
+        ("b", Decoding("b", start="pool", selection="none", n_candidates=4), 1.0),
+        ("c", Decoding("c", start="pool", selection="none", n_candidates=1), 2.0),
+    ]
+    pool = [still(0, steps=T)[None]]
+    out = decode_many(gen, decodings, np.zeros((1, 2)), {"nn": start, "pool": start.copy()}, pool, [[1.0]], seed=3)
+    assert [(c["n_samples"], c["bias"], c["seed"]) for c in gen.calls] == [(4, 1.0, 3), (1, 2.0, 4)]
+    assert list(out) == ["a", "b", "c"] and out["a"].shape == (1, 2, T, 10) and out["b"].shape == (1, 4, T, 10)
+    np.testing.assert_array_equal(out["a"], out["b"][:, :2])  # the first n of the group's draw
+    other = FakeGenerator("full")
+    decode_many(other, decodings[:2], np.zeros((1, 2)), {"nn": start, "pool": start + 0.1}, pool, [[1.0]], seed=3)
+    assert [c["n_samples"] for c in other.calls] == [2, 4]  # different starts: a draw each
 
 
 def test_score_fold_adds_the_three_ceilings():

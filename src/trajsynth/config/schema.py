@@ -217,6 +217,8 @@ class EvaluateConfig:
     # neighbours are closest to the validation experts is kept. On fold 0 of the real export the
     # validation NN DTW-MT was 16.0 / 16.5 / 15.9 / 17.4 after 2k / 4k / 8k / 20k steps.
     encoder_iterations: int = spec(ge=1)
+    # stop a fold's encoder once its validation retrieval has not improved for this many steps (0 = never)
+    encoder_patience: int = spec(ge=0)
     max_epochs: int = spec(ge=1)  # decoder epochs at most; early stopping on validation loss ends sooner
     patience: int = spec(ge=1)  # epochs without a better validation loss before stopping
     bias_grid: list[float] = spec(ge=0.0)  # sampling biases tried; validation picks one

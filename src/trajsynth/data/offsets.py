@@ -31,22 +31,25 @@ def make_sign_continuous(quats: np.ndarray) -> np.ndarray:
 
 def to_offsets(traj: np.ndarray) -> np.ndarray:
     """Absolute trajectory (T, 10) -> offsets (T, 10): gripper one-hot, d_position, d_quaternion.
+    Batched over leading dimensions: (..., T, 10) -> (..., T, 10), each trajectory as alone.
 
     Row 0 holds the first gripper status, a zero translation and the identity rotation.
     """
     traj = np.asarray(traj, dtype=float)
     out = np.empty_like(traj)
-    out[:, GRIPPER] = traj[:, GRIPPER]
-    pos = traj[:, POSITION]
-    q = make_sign_continuous(traj[:, QUATERNION] / np.linalg.norm(traj[:, QUATERNION], axis=1, keepdims=True))
-    out[0, POSITION] = 0.0
-    out[1:, POSITION] = pos[1:] - pos[:-1]
-    out[0, QUATERNION] = IDENTITY_QUAT
-    if len(traj) > 1:
-        out[1:, QUATERNION] = (Rotation.from_quat(q[1:]) * Rotation.from_quat(q[:-1]).inv()).as_quat()
+    out[..., GRIPPER] = traj[..., GRIPPER]
+    pos = traj[..., POSITION]
+    quat = traj[..., QUATERNION]
+    q = make_sign_continuous(quat / np.linalg.norm(quat, axis=-1, keepdims=True))
+    out[..., 0, POSITION] = 0.0
+    out[..., 1:, POSITION] = pos[..., 1:, :] - pos[..., :-1, :]
+    out[..., 0, QUATERNION] = IDENTITY_QUAT
+    if traj.shape[-2] > 1:
+        later, earlier = q[..., 1:, :].reshape(-1, 4), q[..., :-1, :].reshape(-1, 4)
+        d = (Rotation.from_quat(later) * Rotation.from_quat(earlier).inv()).as_quat()
         # Rotation.as_quat may return either sign: pick the one with w >= 0 (the short way).
-        flip = out[1:, 9] < 0
-        out[1:, QUATERNION] = np.where(flip[:, None], -out[1:, QUATERNION], out[1:, QUATERNION])
+        d = np.where(d[:, 3:] < 0, -d, d)
+        out[..., 1:, QUATERNION] = d.reshape(*q.shape[:-2], q.shape[-2] - 1, 4)
     return out
 
 

@@ -48,13 +48,13 @@ def normalisation_stats(offsets: np.ndarray, train_idx: np.ndarray) -> tuple[np.
 def normalised_offsets(traj25: np.ndarray, mean: np.ndarray, std: np.ndarray) -> np.ndarray:
     """(D, T, 10) absolute trajectories -> the decoder's inputs: offsets, the 7 pose features
     normalised with ``mean`` and ``std`` (float32)."""
-    inputs = np.stack([to_offsets(t) for t in traj25])  # (D, T, 10)
+    inputs = to_offsets(traj25)  # (D, T, 10)
     inputs[..., 3:10] = (inputs[..., 3:10] - mean) / std
     return inputs.astype(np.float32)
 
 
 def decoder_inputs(traj25: np.ndarray, train_idx: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    offsets = np.stack([to_offsets(t) for t in traj25])  # (D, T, 10)
+    offsets = to_offsets(traj25)  # (D, T, 10)
     mean, std = normalisation_stats(offsets, train_idx)
     inputs = offsets.copy()
     inputs[..., 3:10] = (offsets[..., 3:10] - mean) / std

@@ -29,7 +29,7 @@ from ..config.schema import TrainDecoderConfig, TrainEncoderConfig
 from ..data.copies import copies_of, distinct
 from ..data.preprocess import decoder_inputs
 from ..data.processed import ProcessedDataset
-from ..data.records import GRIPPER, POSE, POSITION
+from ..data.records import POSE, POSITION
 from ..metrics import dtw_mt, optimal_demos
 from ..models.decoder import DecoderConfig, TrajectoryDecoder, build_context, context_dim_for
 from ..models.encoder import DMEEncoder, EncoderConfig
@@ -38,7 +38,7 @@ from ..training.decoder_training import train_decoder
 from ..training.encoder_training import EncoderData, train_encoder
 from . import methods
 from .baselines import CHANCE_DRAWS, chance_baseline
-from .decoding import Decoding, decode
+from .decoding import Decoding, decode_many
 from .flow_generator import DECODINGS as FLOW_DECODINGS
 from .flow_generator import FlowGenerator, FlowSettings, fit_flow, flow_answers
 from .scoring import HEADLINE_METRIC, pairwise_scores, score_method
@@ -83,6 +83,7 @@ class FoldSettings:
     loss_weights: tuple[float, float, float]  # alpha, beta, gamma of Equation 3-15
     models: list[str] = field(default_factory=lambda: ["full"])  # context variants scored
     patience: int = 10
+    encoder_patience: int = 0  # steps without a better encoder snapshot before it stops (0 = never)
     bias_grid: list[float] = field(default_factory=lambda: [0.0])
     n_samples: int = 10
     k: int = 5
@@ -124,7 +125,8 @@ def train_fold_encoder(
 ) -> tuple[DMEEncoder, dict]:
     """The DME trained on the training pairs; of its snapshots (every ``eval_every`` steps) the
     one whose nearest neighbours are closest to the validation pairs' experts is kept (mean
-    DTW-MT at 25 waypoints). Only training and validation demonstrations enter."""
+    DTW-MT at 25 waypoints); training stops once ``s.encoder_patience`` steps have passed
+    without a better one. Only training and validation demonstrations enter."""
     demo_pair = ds.demos["pair_id"].to_numpy()
     train_demos, val_demos = fold_demos(demo_pair, split)
     known = np.union1d(train_demos, val_demos)
@@ -172,8 +174,18 @@ def train_fold_encoder(
         if log is not None:
             log(metrics, step)
 
+    def stale(step: int) -> bool:  # no better snapshot for encoder_patience steps: later ones rarely are
+        return s.encoder_patience > 0 and step - best["step"] >= s.encoder_patience
+
     train_encoder(
-        model, data, dtw15[np.ix_(known, known)], s.encoder_training, seed=s.seed, log_fn=select, progress=False
+        model,
+        data,
+        dtw15[np.ix_(known, known)],
+        s.encoder_training,
+        seed=s.seed,
+        log_fn=select,
+        progress=False,
+        stop=stale,
     )
     if best["state"] is not None:
         model.load_state_dict(best["state"])
@@ -372,7 +384,8 @@ def answers(
 ) -> dict[str, np.ndarray]:
     """Every method's trajectories for n pairs under ``protocol``; reads demonstrations of the
     pairs themselves only for the ``thesis`` protocol's start pose (``expert_traj``). The flow
-    (``flow``, rows ``flow_*``) takes no start pose: it answers alike under both protocols."""
+    (``flow``, rows ``flow_*``) takes no start pose: it answers alike under both protocols
+    (:func:`run_fold` gives the thesis protocol the fair protocol's flow answers)."""
     t25 = ds.traj25
     nn = t25[r.nn]
     start = methods.start_waypoints(protocol, nn, expert_traj)
@@ -396,34 +409,31 @@ def answers(
             out[name] = flow_answers(
                 flow, name, r.raw_feats, pool_trajs, r.pool_weights, s.flow, noise_scale=bias[name], seed=seed + 500 + j
             )
-    first = np.argmax(start[:, GRIPPER], axis=1)
+    starts = {"nn": start, "pool": pool_start}
+    decoded = {}
     for k, (variant, gen) in enumerate(generators.items()):
-        out[f"rnn_mdn_{variant}"] = gen.generate(
-            pair_emb,
-            start[:, POSE],
-            first,
-            n_samples=s.n_samples,
-            bias=bias[variant],
-            seed=seed + k,
-            **_guide(gen, t25, r),
+        decoded.update(
+            decode_many(
+                gen,
+                [(f"rnn_mdn_{name}", d, bias[name]) for name, d in generator_decodings(variant, s)],
+                pair_emb,
+                starts,
+                pool_trajs,
+                r.pool_weights,
+                seed=seed + 100 * k,
+                **_guide(gen, t25, r),
+            )
         )
-    if s.decodings:
-        starts = {"nn": start, "pool": pool_start}
-        for k, (variant, gen) in enumerate(generators.items()):
-            for j, d in enumerate(s.decodings):
-                name = f"{variant}_{d.name}"
-                out[f"rnn_mdn_{name}"] = decode(
-                    gen,
-                    d,
-                    pair_emb,
-                    starts[d.start],
-                    pool_trajs,
-                    r.pool_weights,
-                    bias=bias[name],
-                    seed=seed + 100 * (j + 1) + k,
-                    **_guide(gen, t25, r),
-                )
-    return out
+    # every variant's thesis samples first, then the decodings (the tables' row order)
+    out.update({f"rnn_mdn_{v}": decoded.pop(f"rnn_mdn_{v}") for v in generators})
+    return {**out, **decoded}
+
+
+def generator_decodings(variant: str, s: FoldSettings) -> list[tuple[str, Decoding]]:
+    """``variant``'s rows (without ``rnn_mdn_``) and how each answers: the thesis's ``n_samples``
+    samples from the nearest neighbour's start (row ``<variant>``), then every ``s.decodings``."""
+    plain = Decoding("samples", start="nn", selection="none", n_candidates=s.n_samples)
+    return [(variant, plain), *((f"{variant}_{d.name}", d) for d in s.decodings)]
 
 
 def _guide(gen, t25: np.ndarray, r: Retrieval) -> dict:
@@ -431,31 +441,38 @@ def _guide(gen, t25: np.ndarray, r: Retrieval) -> dict:
     return {"guide": t25[r.pool_mbr]} if getattr(gen, "guided", False) else {}
 
 
-def choose_bias(
+def choose_biases(
+    variant: str,
     gen: Generator,
     ds: ProcessedDataset,
     r: Retrieval,
     pair_emb: np.ndarray,
     experts: np.ndarray,
     s: FoldSettings,
-    decoding: Decoding | None = None,
-) -> tuple[float, dict]:
-    """The sampling bias with the lowest mean headline metric on the validation pairs (fair
-    protocol), for ``decoding`` (default: all ``n_samples`` samples from the nearest neighbour's start)."""
-    d = decoding or Decoding("samples", n_candidates=s.n_samples)
-    start = methods.start_waypoints("fair", ds.traj25[r.pool_mbr if d.start == "pool" else r.nn])
+) -> dict[str, tuple[float, dict]]:
+    """For each of ``variant``'s rows (:func:`generator_decodings`), the sampling bias of
+    ``s.bias_grid`` with the lowest mean headline metric on the validation pairs (fair
+    protocol), and the mean at every bias: ``{row: (bias, {bias: mean})}``."""
+    decodings = generator_decodings(variant, s)
+    starts = {"nn": methods.start_waypoints("fair", ds.traj25[r.nn])}
+    starts["pool"] = methods.start_waypoints("fair", ds.traj25[r.pool_mbr])
     pool_trajs = [ds.traj25[p] for p in r.pool]
-    val = {}
+    val: dict[str, dict[float, float]] = {name: {} for name, _ in decodings}
     for b in s.bias_grid:
-        g = decode(
-            gen, d, pair_emb, start, pool_trajs, r.pool_weights, bias=b, seed=s.seed, **_guide(gen, ds.traj25, r)
+        answers_at = decode_many(
+            gen,
+            [(name, d, b) for name, d in decodings],
+            pair_emb,
+            starts,
+            pool_trajs,
+            r.pool_weights,
+            seed=s.seed,
+            **_guide(gen, ds.traj25, r),
         )
-        val[float(b)] = float(
-            score_method(g, ds.traj25[experts], range(len(experts)), "m", "fair")
-            .query("metric == @HEADLINE_METRIC")["value"]
-            .mean()
-        )
-    return min(val, key=val.get), val
+        for name, g in answers_at.items():
+            scores = score_method(g, ds.traj25[experts], range(len(experts)), "m", "fair")
+            val[name][float(b)] = float(scores.query("metric == @HEADLINE_METRIC")["value"].mean())
+    return {name: (min(v, key=v.get), v) for name, v in val.items()}
 
 
 def same_pair_scores(
@@ -588,19 +605,17 @@ def fit_fold(
             )
     for variant, (gen, final) in trained.items():
         with phase("biases"):
-            bias[variant], per_bias = choose_bias(gen, ds, val_r, pair_emb[val_pairs], val_experts, s)
             generators[variant] = gen
+            for name, (bias[name], per_bias) in choose_biases(
+                variant, gen, ds, val_r, pair_emb[val_pairs], val_experts, s
+            ).items():
+                choices[f"rnn_mdn_{name}"] = {"bias": bias[name], "val_by_bias": per_bias}
             choices[f"rnn_mdn_{variant}"] = {
                 "best_epoch": final.get("best_epoch"),
                 "epochs_run": final.get("epochs_run"),
                 "val_loss": final.get("test/loss"),
-                "bias": bias[variant],
-                "val_by_bias": per_bias,
+                **choices[f"rnn_mdn_{variant}"],
             }
-            for d in s.decodings:
-                name = f"{variant}_{d.name}"
-                bias[name], per_bias = choose_bias(gen, ds, val_r, pair_emb[val_pairs], val_experts, s, decoding=d)
-                choices[f"rnn_mdn_{name}"] = {"bias": bias[name], "val_by_bias": per_bias}
     flow = None
     if s.flow is not None:
         with phase("flow"):
@@ -702,8 +717,8 @@ def run_fold(
             "thesis",
             ds.traj25[experts],
             seed=fitted.settings.seed + 2000,
-            flow=fitted.flow,
         )
+        thesis.update({name: fair[name] for name in fair if name.startswith("flow_")})  # no start pose: alike
         scores = score_fold(
             ds, {"fair": fair, "thesis": thesis}, test_pairs, experts, fitted.train_demos, split.copy_labels
         )

@@ -66,8 +66,47 @@ def decode(
     samples = gen.generate(
         pair_emb, start[:, POSE], first, n_samples=decoding.n_candidates, bias=bias, seed=seed, **guide
     )
+    return _select(samples, decoding, pool_trajs, pool_weights)
+
+
+def _select(samples: np.ndarray, decoding: Decoding, pool_trajs, pool_weights) -> np.ndarray:
+    """(n, S, T, 10) samples -> what ``decoding.selection`` returns of them."""
     if decoding.selection == "none":
         return samples
     if decoding.selection == "self":
         return mbr_select(list(samples))
     return mbr_select(list(samples), pool_trajs, pool_weights)
+
+
+def decode_many(
+    gen,
+    decodings: Sequence[tuple[str, Decoding, float]],
+    pair_emb: np.ndarray,
+    starts: dict[str, np.ndarray],
+    pool_trajs: Sequence[np.ndarray],
+    pool_weights: Sequence[np.ndarray],
+    *,
+    seed: int,
+    **guide,
+) -> dict[str, np.ndarray]:
+    """Every ``(name, decoding, bias)``'s answers (as :func:`decode`), drawing once per start
+    and bias: a decoding of n candidates reads the first n of the most any decoding of its
+    group needs. Each sample is an independent draw, so the first n are a draw of n; what the
+    decodings of one group share is only which draws they see (issue 23: the samples were the
+    evaluation's largest cost). ``starts`` maps :data:`STARTS` to (n, 10) start waypoints; two
+    starts with equal waypoints (the thesis protocol's) are one group."""
+    canonical = {}
+    for name in starts:
+        canonical[name] = next(k for k in starts if np.array_equal(starts[k], starts[name]))
+    groups: dict[tuple[str, float], list[tuple[str, Decoding]]] = {}
+    for name, d, bias in decodings:
+        groups.setdefault((canonical[d.start], float(bias)), []).append((name, d))
+    out = {}
+    for g, ((start_name, bias), members) in enumerate(groups.items()):
+        start = starts[start_name]
+        first = np.argmax(start[:, GRIPPER], axis=1)
+        n = max(d.n_candidates for _, d in members)
+        samples = gen.generate(pair_emb, start[:, POSE], first, n_samples=n, bias=bias, seed=seed + g, **guide)
+        for name, d in members:
+            out[name] = _select(samples[:, : d.n_candidates], d, pool_trajs, pool_weights)
+    return {name: out[name] for name, _, _ in decodings}  # in the order asked

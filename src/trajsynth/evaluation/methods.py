@@ -174,7 +174,7 @@ def scaled_away(trajs: np.ndarray, factor: float) -> np.ndarray:
 def replay(source: np.ndarray, start: np.ndarray) -> np.ndarray:
     """The offsets of ``source`` (n, T, 10) applied from ``start`` (n, 10)'s pose; gripper
     statuses are the source's."""
-    offsets = np.stack([to_offsets(t) for t in source])
+    offsets = to_offsets(source)  # (n, T, 10), each trajectory's own
     return integrate_offsets(offsets, start[:, POSITION], start[:, QUATERNION])
 
 

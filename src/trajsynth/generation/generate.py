@@ -176,7 +176,7 @@ def log_likelihood(bundle: ModelBundle, trajs: np.ndarray, embedding: np.ndarray
             np.repeat(embedding, len(trajs), 0), trajs[:, 0, POSE], gen.variant, embedding_dim=embedding.shape[1]
         ).to(device)
     x, y = split_teacher_forcing(seq)
-    params, _ = model(x, ctx)
+    params = model.parse(model(x, ctx)[0])
     nll = (
         mixture_nll(params.trans, y[..., TRANS])
         + mixture_nll(params.rot, y[..., ROT])

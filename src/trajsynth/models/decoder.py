@@ -35,6 +35,7 @@ from ..data.records import POSITION as TRANS  # offsets keep the waypoint layout
 from ..data.records import QUATERNION as ROT  # ... and the rotation head's
 from ..errors import ConfigError
 from .mdn import MixtureParams, mixture_nll, mixture_output_size, parse_mixture
+from .mdn_loss import fused_mixture_nll
 
 START_POSE_DIM = 7  # position (3) + quaternion (4)
 
@@ -196,31 +197,41 @@ class TrajectoryDecoder(nn.Module):
         alpha: float = 1.0,
         beta: float = 1.0,
         gamma: float = 100.0,
-    ) -> tuple[DecoderParams, dict[str, torch.Tensor] | None]:
+    ) -> tuple[torch.Tensor, dict[str, torch.Tensor] | None]:
         """Teacher forcing: x = x_0..x_{T-2} (B, T-1, 10), targets = x_1..x_{T-1} (same shape).
 
-        Returns the predictive distributions and, given targets, the loss of Equation 3-15
+        Returns the raw head outputs (B, T-1, 128; :meth:`parse` turns them into the predictive
+        distributions) and, given targets, the loss of Equation 3-15
         ``alpha NLL_trans + beta NLL_rot + gamma NLL_gripper`` with each term. Normalisation:
         every term is the sum over time of Equation 3-13 divided by the number of predicted
         steps (T-1) and by the batch, i.e. the mean negative log-likelihood per predicted step
         (multiply by T-1 for the thesis's per-sequence value).
         """
         raw, _ = self.run(x, context)
-        params = self.parse(raw)
         if targets is None:
-            return params, None
+            return raw, None
         if targets.shape != x.shape:
             raise ValueError(f"targets must match the inputs' shape {tuple(x.shape)}, got {tuple(targets.shape)}")
-        return params, self.loss(params, targets, alpha=alpha, beta=beta, gamma=gamma)
+        return raw, self.loss(raw, targets, alpha=alpha, beta=beta, gamma=gamma)
 
-    @staticmethod
     def loss(
-        params: DecoderParams, targets: torch.Tensor, *, alpha: float = 1.0, beta: float = 1.0, gamma: float = 100.0
+        self, raw: torch.Tensor, targets: torch.Tensor, *, alpha: float = 1.0, beta: float = 1.0, gamma: float = 100.0
     ) -> dict[str, torch.Tensor]:
-        """Equation 3-15 as a mean per predicted step (see :meth:`forward`)."""
-        nll_trans = mixture_nll(params.trans, targets[..., TRANS]).mean()  # Eq. 3-9
-        nll_rot = mixture_nll(params.rot, targets[..., ROT]).mean()  # Eq. 3-10
+        """Equation 3-15 from the raw head outputs, as a mean per predicted step (see :meth:`forward`).
+
+        On the CPU the mixtures' terms take the fused pass (:mod:`.mdn_loss`, the same values
+        as the ``torch.distributions`` reference at a quarter of the cost); elsewhere the reference.
+        """
+        cfg = self.config
+        gripper, trans, rot = raw.split(self.out_sizes, dim=-1)
+        if raw.device.type == "cpu":
+            nll_trans = fused_mixture_nll(trans, targets[..., TRANS], cfg.n_mix_trans, 3, cfg.eps)
+            nll_rot = fused_mixture_nll(rot, targets[..., ROT], cfg.n_mix_rot, 4, cfg.eps)
+        else:
+            nll_trans = mixture_nll(parse_mixture(trans, cfg.n_mix_trans, 3, cfg.eps), targets[..., TRANS])
+            nll_rot = mixture_nll(parse_mixture(rot, cfg.n_mix_rot, 4, cfg.eps), targets[..., ROT])
+        nll_trans, nll_rot = nll_trans.mean(), nll_rot.mean()  # Eq. 3-9, 3-10
         gripper_target = targets[..., GRIPPER].argmax(dim=-1)  # one-hot -> class index
-        nll_gripper = F.cross_entropy(params.gripper_logits.flatten(0, -2), gripper_target.flatten())  # Eq. 3-11
+        nll_gripper = F.cross_entropy(gripper.flatten(0, -2), gripper_target.flatten())  # Eq. 3-11
         total = alpha * nll_trans + beta * nll_rot + gamma * nll_gripper
         return {"loss": total, "nll_trans": nll_trans, "nll_rot": nll_rot, "nll_gripper": nll_gripper}

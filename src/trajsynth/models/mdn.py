@@ -7,9 +7,12 @@ implementations this project imitates:
 
 1. :func:`parse_mixture`: raw network outputs -> :class:`MixtureParams` (log weights, means,
    Cholesky factor of Sigma), with the sampling bias b of Equations 3-17 and 3-18 applied.
-2. :func:`mixture_nll`: the negative log density of Equations 3-9 / 3-10, built with
-   ``torch.distributions`` (``MixtureSameFamily`` of ``MultivariateNormal(scale_tril=...)``)
-   and therefore computed in log space throughout (no ``log(sum(prob))`` underflow).
+2. :func:`mixture_nll`: the negative log density of Equations 3-9 / 3-10, in log space
+   throughout (``logsumexp`` over the components: no ``log(sum(prob))`` underflow). It is what
+   ``torch.distributions``' ``MixtureSameFamily`` of ``MultivariateNormal(scale_tril=...)``
+   computes (:meth:`MixtureParams.distribution`, which the tests hold it to), written for D <= 4:
+   the Mahalanobis term by forward substitution instead of a batched triangular solve, which on
+   thousands of 3x3 / 4x4 factors costs more than the two LSTM layers' backward (issue 23).
 3. :func:`sample_mixture` / :func:`mixture_mode`: a draw (component by weight, then the
    Gaussian; Section 3-1-2) with an explicit ``torch.Generator``, and the b -> infinity
    limit, the mean of the most probable component (Section 3-1-3).
@@ -110,8 +113,29 @@ def parse_mixture(raw: torch.Tensor, n_mix: int, dim: int, eps: float, bias: flo
 
 
 def mixture_nll(params: MixtureParams, target: torch.Tensor) -> torch.Tensor:
-    """-log sum_j pi_j N(target | mu_j, Sigma_j), Equations 3-9 / 3-10; (..., D) -> (...)."""
-    return -params.distribution().log_prob(target)
+    """-log sum_j pi_j N(target | mu_j, Sigma_j), Equations 3-9 / 3-10; (..., D) -> (...).
+
+    With Sigma_j = C_j C_j^T (``scale_tril``): log N_j = -(|C_j^-1 (x - mu_j)|^2 + D log 2 pi) / 2
+    - sum_i log C_j,ii; the same value as ``params.distribution().log_prob(target)``.
+    """
+    diff = target[..., None, :] - params.means  # (..., K, D)
+    white = _solve_lower(params.scale_tril, diff)  # (..., K, D): C^-1 (x - mu)
+    D = diff.shape[-1]
+    half_log_det = torch.diagonal(params.scale_tril, dim1=-2, dim2=-1).log().sum(-1)  # (..., K)
+    log_normal = -0.5 * (white.square().sum(-1) + D * math.log(2 * math.pi)) - half_log_det  # (..., K)
+    return -torch.logsumexp(params.log_weights + log_normal, dim=-1)
+
+
+def _solve_lower(tril: torch.Tensor, b: torch.Tensor) -> torch.Tensor:
+    """(..., D, D) lower-triangular C and (..., D) b -> C^-1 b, by forward substitution: D small
+    steps of elementwise work, where a batched ``solve_triangular`` pays per tiny matrix."""
+    rows: list[torch.Tensor] = []
+    for i in range(b.shape[-1]):
+        r = b[..., i]
+        if rows:
+            r = r - (tril[..., i, :i] * torch.stack(rows, dim=-1)).sum(-1)
+        rows.append(r / tril[..., i, i])
+    return torch.stack(rows, dim=-1)
 
 
 def mixture_mode(params: MixtureParams) -> torch.Tensor:

@@ -118,7 +118,7 @@ def teacher_forced_predictions(model: TrajectoryDecoder, inputs, context=None, b
     for start in range(0, len(x_all), batch_size):
         x, _ = split_teacher_forcing(x_all[start : start + batch_size])
         ctx = None if c_all is None else c_all[start : start + batch_size]
-        params, _ = model(x, ctx)
+        params = model.parse(model(x, ctx)[0])
         out = torch.empty(*x.shape[:2], 10, device=x.device)
         out[..., GRIPPER] = torch.nn.functional.one_hot(params.gripper_logits.argmax(-1), 3).float()
         out[..., TRANS] = mixture_mode(params.trans)
@@ -156,11 +156,11 @@ def train_decoder(
     optimiser's values (epochs, batch_size, lr, lr_decay, clip; validated by the schema) and
     alpha, beta, gamma the loss weights of Equation 3-15. After every epoch e
     (1-based) ``log_fn(metrics, step=e)`` gets ``train/loss``, ``train/nll_*`` (running means over
-    the epoch's batches, per predicted step), ``test/loss``, ``test/nll_*``, ``lr`` (the rate used
-    in the epoch) and whatever ``eval_fn(model, e)`` returned; then the checkpoint is written.
-    If ``checkpoint_path`` exists, training resumes after its last epoch (its settings must match).
-    With ``patience`` (early stopping; ``test_inputs`` are then the validation split) training
-    stops once ``test/loss`` has not improved for ``patience`` epochs, the model is left with
+    the epoch's batches, per predicted step), ``<heldout>/loss``, ``<heldout>/nll_*``, ``lr`` (the
+    rate used in the epoch) and whatever ``eval_fn(model, e)`` returned; then the checkpoint is
+    written. If ``checkpoint_path`` exists, training resumes after its last epoch (its settings must
+    match). With ``patience`` (early stopping; ``test_inputs`` are then the validation split) training
+    stops once ``<heldout>/loss`` has not improved for ``patience`` epochs, the model is left with
     the weights of its best epoch, and the result carries ``best_epoch``; the best weights are
     kept in the checkpoint, so a resumed run stops where an uninterrupted one would.
     ``heldout`` names the held-out split's metrics (``val`` when it is a validation split).

@@ -413,6 +413,7 @@ def train_encoder(
     checkpoint_path: str | Path | None = None,
     log_fn: Callable[[dict[str, float], int], None] | None = None,
     progress: bool = True,
+    stop: Callable[[int], bool] | None = None,
 ) -> dict:  # pragma: no mutate block
     """Train ``model`` in place on the training split (Section 4-4); returns the run's record.
 
@@ -427,7 +428,8 @@ def train_encoder(
 
     Every ``eval_every`` steps (and at step 0 and the end) ``log_fn(metrics, step)`` gets
     ``train/loss``, ``train/constraints_satisfied``, ``test/loss``, ``test/constraints_satisfied``;
-    the test split's constraints are built on its own demos. With ``checkpoint_path`` the
+    the test split's constraints are built on its own demos. ``stop(step)``, asked after each
+    of those evaluations, ends training there when it returns True (early stopping). With ``checkpoint_path`` the
     state is saved atomically every ``checkpoint_every`` steps and at the end, and a run
     finding the file resumes from it: batches depend only on (seed, step) and the torch RNG
     (dropout) is restored, so on CPU with fixed threads a resumed run equals an
@@ -524,6 +526,7 @@ def train_encoder(
         if start == 0:
             record(0)
         model.train()
+        reached = iterations  # the step training ends at: iterations, or where stop() ended it
         for step in range(start, iterations):
             pick = torch.from_numpy(_batch_indices(seed, step, n_samples, batch_size)).to(device)
             rows, cols = train.pos_rows[pick], train.pos_cols[pick]  # (B,), (B,)
@@ -549,16 +552,23 @@ def train_encoder(
             optimizer.step()
             scheduler.step()
             done = step + 1
-            if done == iterations or (eval_every and done % eval_every == 0):
+            evaluated = done == iterations or bool(eval_every and done % eval_every == 0)
+            if evaluated:
                 record(done)
-            if checkpoint_path is not None and (done == iterations or done % settings.checkpoint_every == 0):
+            stopping = evaluated and stop is not None and stop(done)
+            if checkpoint_path is not None and (
+                done == iterations or stopping or done % settings.checkpoint_every == 0
+            ):
                 save(done)
             bar.update(1)
+            if stopping:
+                reached = done
+                break
         bar.close()
     model.eval()
     final = {k: v for k, v in history[-1].items() if k != "step"} if history else {}
     return {
-        "step": max(start, iterations),
+        "step": max(start, reached),
         "metrics": final,
         "history": history,
         "seconds": time.perf_counter() - began,

@@ -65,6 +65,7 @@ def fold_settings(c: Config, ds: ProcessedDataset, fold: int) -> FoldSettings:
         loss_weights=(c.alpha, c.beta, c.gamma),
         models=list(e.models),
         patience=e.patience,
+        encoder_patience=e.encoder_patience,
         bias_grid=list(e.bias_grid),
         n_samples=e.n_samples,
         k=e.k,
