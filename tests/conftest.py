@@ -7,11 +7,30 @@ data, few steps, one thread, every path and the tracking store in a temp folder)
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
-import pytest
+# Under xdist each worker is one job of a launcher: its share of the cores, set before torch loads
+# (the project's own rule, trajsynth.stage.resolve_threads), so the workers never oversubscribe.
+if os.environ.get("PYTEST_XDIST_WORKER_COUNT"):
+    _share = max(1, len(os.sched_getaffinity(0)) // int(os.environ["PYTEST_XDIST_WORKER_COUNT"]))
+    os.environ.setdefault("OMP_NUM_THREADS", str(_share))
+
+import pytest  # noqa: E402
 
 from .helpers.project import clone, compose_config, make_project_copy, run_in, seed_store, tiny_overrides
+
+# Session fixtures that run the tiny project's `dvc repro`: built once per worker process that asks
+PIPELINE_FIXTURES = {"prepared_project", "tiny_pipeline"}
+
+
+def pytest_collection_modifyitems(config, items):
+    """Under xdist (addopts -n auto --dist loadgroup), every test that needs the tiny project's
+    pipeline goes to one worker: the fixture's minutes are spent once, and the other worker
+    runs the rest meanwhile."""
+    for item in items:
+        if PIPELINE_FIXTURES & set(getattr(item, "fixturenames", ())):
+            item.add_marker(pytest.mark.xdist_group("tiny_project"))
 
 
 @pytest.fixture
