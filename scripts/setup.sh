@@ -5,7 +5,11 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-$(command -v python3.11 || command -v python3)}
 [ -x .venv/bin/python ] || "$PY" -m venv .venv
-.venv/bin/python -m pip install --quiet --disable-pip-version-check -e '.[dev]'
+# pip compiles every installed file to bytecode one at a time (1 min 47 s of its 3 min 57 s here):
+# skip that, then compile on every core at once (about 1 min; a file that does not compile, such as a
+# package's Python-2 test fixture, is skipped, as pip skips it)
+.venv/bin/python -m pip install --quiet --disable-pip-version-check --no-compile -e '.[dev]'
+.venv/bin/python -m compileall -q -j 0 .venv/lib >/dev/null 2>&1 || true
 # ruff and nbstripout at every commit (.pre-commit-config.yaml: local hooks, nothing downloaded)
 if [ -d .git ]; then .venv/bin/pre-commit install >/dev/null; fi
 # The page tests open HTML in a real headless browser: Debian's Chromium and its driver.

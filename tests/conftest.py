@@ -7,7 +7,9 @@ data, few steps, one thread, every path and the tracking store in a temp folder)
 
 from __future__ import annotations
 
+import fcntl
 import os
+import shutil
 from pathlib import Path
 
 # Under xdist each worker is one job of a launcher: its share of the cores, set before torch loads
@@ -20,14 +22,15 @@ import pytest  # noqa: E402
 
 from .helpers.project import clone, compose_config, make_project_copy, run_in, seed_store, tiny_overrides
 
-# Session fixtures that run the tiny project's `dvc repro`: built once per worker process that asks
-PIPELINE_FIXTURES = {"prepared_project", "tiny_pipeline"}
+# The session fixture that runs the tiny project's whole `dvc repro`: built by the one worker that runs its tests
+PIPELINE_FIXTURES = {"tiny_pipeline"}
 
 
 def pytest_collection_modifyitems(config, items):
     """Under xdist (addopts -n auto --dist loadgroup), every test that needs the tiny project's
-    pipeline goes to one worker: the fixture's minutes are spent once, and the other worker
-    runs the rest meanwhile."""
+    whole pipeline goes to one worker: the fixture's minutes are spent once, and the other worker
+    runs the rest meanwhile. (The tests that need only `prepared_project` run on either worker:
+    that fixture is built once for all of them, see there.)"""
     for item in items:
         if PIPELINE_FIXTURES & set(getattr(item, "fixturenames", ())):
             item.add_marker(pytest.mark.xdist_group("tiny_project"))
@@ -59,10 +62,27 @@ def store_template(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="session")
-def prepared_project(tmp_path_factory, store_template) -> Path:
+def prepared_project(tmp_path_factory, store_template, worker_id) -> Path:
     """A tiny project copy where `dvc repro export_contexts` has run (data, encoder, contexts).
-    Tests take a copy of it with :func:`clone`, so the first four stages run once per session."""
-    root = make_project_copy(tmp_path_factory.mktemp("prepared") / "project")
+    Tests only read it and take copies of it with :func:`clone`, so the first four stages run once
+    per session. Under xdist the first worker to ask builds it in the session's shared temp folder
+    while holding a lock; the others wait on the lock and take the same copy (pytest-xdist's recipe
+    for a session fixture shared by workers), so its tests can run on every worker."""
+    if worker_id == "master":  # no xdist: this process is the whole session
+        return _build_prepared(tmp_path_factory.mktemp("prepared") / "project", store_template)
+    shared = tmp_path_factory.getbasetemp().parent / "prepared"
+    shared.mkdir(exist_ok=True)
+    with open(shared / "lock", "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes, also if this worker dies
+        if not (shared / "built").exists():
+            shutil.rmtree(shared / "project", ignore_errors=True)  # a try that failed on another worker
+            _build_prepared(shared / "project", store_template)
+            (shared / "built").touch()
+    return shared / "project"
+
+
+def _build_prepared(root: Path, store_template: Path) -> Path:
+    make_project_copy(root)
     seed_store(root, store_template)
     proc = run_in(root, "dvc", "repro", "export_contexts", timeout=900)
     (root / "repro.log").write_text(proc.stdout + proc.stderr)

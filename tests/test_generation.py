@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import json
 import shutil
+import sys
 from pathlib import Path
 
 import matplotlib.image
@@ -111,22 +112,24 @@ def test_the_mlflow_model_gives_the_cli_trajectories(tiny_pipeline, generated, o
     assert answer.to_dict(orient="records") == cli
 
 
-@pytest.mark.parametrize(
-    "case, message",
-    [
-        ("missing", "no_such_cloud.csv"),
-        ("empty", "empty.csv: no points"),
-        ("nan", "nan.csv:2: non-finite number"),
-        ("unknown_words", "no word is in the model's vocabulary"),
-        ("too_many", "n_samples: 101 is outside 1..100"),
-        ("bad_model", "decoder.pt: does not load"),
-        ("no_model", "neither a model bundle nor an MLflow model"),
-    ],
-)
-def test_bad_input_is_one_line_and_exit_status_2(tiny_pipeline, tmp_path, case, message):
-    cloud, instruction = test_pair(tiny_pipeline)
+BAD_INPUT = {
+    "missing": "no_such_cloud.csv",
+    "empty": "empty.csv: no points",
+    "nan": "nan.csv:2: non-finite number",
+    "unknown_words": "no word is in the model's vocabulary",
+    "too_many": "n_samples: 101 is outside 1..100",
+    "bad_model": "decoder.pt: does not load",
+    "no_model": "neither a model bundle nor an MLflow model",
+}
+
+
+def bad_input_overrides(root, tmp_path, case) -> list[str]:
+    """The CLI's overrides for one kind of bad input (the files it names are written here)."""
+    cloud, instruction = test_pair(root)
     (tmp_path / "empty.csv").write_text("")
     (tmp_path / "nan.csv").write_text("0.1,0.2,0.3\n0.1,nan,0.3\n")
+    shutil.copytree(root / "models" / "bundle", tmp_path / "bundle")
+    (tmp_path / "bundle" / "decoder.pt").write_bytes(b"\x80\x02 truncated")
     args = {
         "missing": [f"generate.point_cloud={tmp_path / 'no_such_cloud.csv'}"],
         "empty": [f"generate.point_cloud={tmp_path / 'empty.csv'}"],
@@ -136,14 +139,35 @@ def test_bad_input_is_one_line_and_exit_status_2(tiny_pipeline, tmp_path, case, 
         "bad_model": [f"generate.model={tmp_path / 'bundle'}"],
         "no_model": [f"generate.model={tmp_path}"],
     }[case]
-    shutil.copytree(tiny_pipeline / "models" / "bundle", tmp_path / "bundle")
-    (tmp_path / "bundle" / "decoder.pt").write_bytes(b"\x80\x02 truncated")
     base = [f"generate.point_cloud={cloud}", f"generate.instruction='{instruction}'", f"generate.out={tmp_path / 'o'}"]
-    proc = generate_cli(tiny_pipeline, *base, *args, check=False)
-    lines = [x for x in proc.stderr.splitlines() if x.strip()]
-    assert proc.returncode == 2, proc.stderr[-2000:]
+    return [f"paths.root={root}", f"tracking.uri={store(root)}", "threads=1", *base, *args]
+
+
+def assert_one_line_refusal(status, stderr, message, out: Path):
+    lines = [x for x in stderr.splitlines() if x.strip()]
+    assert status == 2, stderr[-2000:]
     assert len(lines) == 1 and lines[0].startswith("error: ") and message in lines[0], lines
-    assert not (tmp_path / "o").exists()  # nothing half-written
+    assert not out.exists()  # nothing half-written
+
+
+@pytest.mark.parametrize("case", sorted(BAD_INPUT))
+def test_bad_input_is_one_line_and_exit_status_2(tiny_pipeline, tmp_path, monkeypatch, capfd, case):
+    """Every kind of bad input, through the CLI's own entry point in this process (a new process per
+    case would spend its seconds importing torch; the next test runs one as a user does)."""
+    from trajsynth.generation import cli
+
+    monkeypatch.setattr(sys, "argv", ["generate.py", *bad_input_overrides(tiny_pipeline, tmp_path, case)])
+    capfd.readouterr()
+    with pytest.raises(SystemExit) as exit_:
+        cli.main()
+    assert_one_line_refusal(exit_.value.code, capfd.readouterr().err, BAD_INPUT[case], tmp_path / "o")
+
+
+def test_bad_input_in_a_new_process_is_one_line_and_exit_status_2(tiny_pipeline, tmp_path):
+    """As a user runs it: the process's whole stderr (no import-time warning, no traceback) is the one line."""
+    overrides = bad_input_overrides(tiny_pipeline, tmp_path, "bad_model")
+    proc = run_in(tiny_pipeline, "python", "src/generate.py", *overrides, check=False, timeout=300)
+    assert_one_line_refusal(proc.returncode, proc.stderr, BAD_INPUT["bad_model"], tmp_path / "o")
 
 
 def test_generate_reads_a_runs_uri(tiny_pipeline, tmp_path):
