@@ -256,3 +256,30 @@ def test_pages_render_in_headless_chromium(tiny_pipeline, generated, tmp_path):
         driver.execute_script("arguments[0].scrollIntoView()", figure)
         figure.screenshot(str(tmp_path / "figure.png"))
         assert coloured_share(matplotlib.image.imread(str(tmp_path / "figure.png"))[..., :3]) > 0.001
+
+
+def test_bad_input_is_refused_before_the_model_loads(tmp_path, monkeypatch, capfd):
+    """A malformed point cloud is named even when the model does not exist: the input is read first."""
+    from trajsynth.generation import cli
+
+    (tmp_path / "header.csv").write_text("x,y,z\n0.1,0.2,0.3\n")
+    args = [f"paths.root={tmp_path}", f"generate.point_cloud={tmp_path / 'header.csv'}", "generate.instruction='push'"]
+    monkeypatch.setattr(sys, "argv", ["generate.py", *args, f"generate.model={tmp_path / 'no_model'}"])
+    with pytest.raises(SystemExit) as exit_:
+        cli.main()
+    assert_one_line_refusal(exit_.value.code, capfd.readouterr().err, "header.csv:1: not a number", tmp_path / "o")
+
+
+def test_the_console_names_every_file_and_the_hint_names_the_pipeline(tmp_path):
+    from trajsynth.generation.cli import rebuild_command, written
+
+    names = ["trajectories.json"] + [f"trajectory_{i}" for i in range(5)] + ["trajectories.png", "trajectories.html"]
+    line = written({n: tmp_path / n for n in names})
+    assert line == "trajectory_0 .. trajectory_4 (raw format), trajectories.json, trajectories.png, trajectories.html"
+    assert (
+        written({n: tmp_path / n for n in ["trajectories.json", "trajectory_0"]}) == "trajectory_0, trajectories.json"
+    )
+    assert rebuild_command(str(tmp_path / "models" / "real" / "bundle"), str(tmp_path)) == (
+        "dvc repro pipelines/real/dvc.yaml"
+    )
+    assert rebuild_command(str(tmp_path / "models" / "bundle"), str(tmp_path)) == "dvc repro"

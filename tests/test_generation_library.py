@@ -125,6 +125,11 @@ def test_unknown_words_warn_and_no_known_word_is_refused(made):
         ("", "no points"),
         ("0.1,0.2,0.3\n0.1,nan,0.3\n", r"cloud.csv:2: non-finite number"),
         ("0.1,0.2\n", "need at least x,y,z"),
+        (
+            "x,y,z\n0.1,0.2,0.3\n",
+            r"cloud.csv:1: not a number: 'x' \(line 'x,y,z' looks like a header; .*comma-separated",
+        ),
+        ("0.1 0.2 0.3\n0.2 0.3 0.4\n", r"cloud.csv:1: .*values separated by spaces or tabs; .*comma-separated"),
     ],
 )
 def test_bad_point_cloud_files_name_the_file(made, tmp_path, text, message):
@@ -324,3 +329,35 @@ def test_a_saved_flow_loads_with_weights_only_and_projects_as_its_pca(made, tmp_
     (tmp_path / "flow.pt").write_bytes(b"junk")
     with pytest.raises(DamagedStageOutputError, match=r"flow.pt is damaged .*: rerun"):
         load_flow(tmp_path / "flow.pt")
+
+
+def test_the_png_and_the_html_colour_each_trajectory_alike(made):
+    from matplotlib.colors import to_hex
+
+    from trajsynth.generation.views import interactive_figure, trajectory_figure
+
+    bundle, _, cloud, instruction, _ = made
+    q = point_cloud_query(cloud, instruction, bundle.grid, bundle.vocabulary)
+    g = generate(bundle, q, n_samples=3, seed=0)
+    fig = trajectory_figure(g.trajectories, q, "t")
+    png = [to_hex(line.get_color()) for line in fig.axes[0].lines]
+    traces = interactive_figure(g.trajectories, g.log_likelihood, q, "t").data
+    assert len(png) == 3 and len(set(png)) == 3
+    assert [t.line.color for t in traces[1:]] == [t.marker.color for t in traces[1:]] == png  # trace 0: the cloud
+
+
+def test_the_server_warms_up_every_generator_when_it_loads(made, monkeypatch, tmp_path):
+    from types import SimpleNamespace
+
+    from trajsynth.generation import pyfunc
+
+    bundle, *_ = made
+    bundle.save(tmp_path / "b")
+    calls = []
+    real_generate = pyfunc.generate
+    monkeypatch.setattr(pyfunc, "generate", lambda *a, **k: calls.append(k) or real_generate(*a, **k))
+    model = TrajsynthModel()
+    model.load_context(SimpleNamespace(artifacts={"bundle": str(tmp_path / "b")}))
+    expected = [bundle.decoding.generator] + [g for g in ("flow", "rnn_mdn") if g != bundle.decoding.generator]
+    assert [c["generator"] for c in calls] == [g for g in expected if g == "rnn_mdn" or bundle.flow is not None]
+    assert all(c["n_samples"] == 1 for c in calls)

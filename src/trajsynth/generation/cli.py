@@ -26,7 +26,14 @@ from ..paths import CONF_DIR
 register()
 
 
-def resolve_model(model: str, bundle_path: str, tracking_uri: str):
+def rebuild_command(bundle_path: str, root: str) -> str:
+    """The command that builds the pipeline's bundle at ``bundle_path``: the real pipeline's for
+    its own (``experiment=real_data`` puts the models under models/real), else the default one's."""
+    real = Path(root) / "models" / "real" / "bundle"
+    return "dvc repro pipelines/real/dvc.yaml" if Path(bundle_path).resolve() == real.resolve() else "dvc repro"
+
+
+def resolve_model(model: str, bundle_path: str, tracking_uri: str, rebuild: str = "dvc repro"):
     """``default`` / a folder (a bundle, or an MLflow model folder) / ``models:/`` / ``runs:/`` -> ModelBundle."""
     from ..errors import why
     from .bundle import ModelBundle, ModelLoadError
@@ -38,7 +45,7 @@ def resolve_model(model: str, bundle_path: str, tracking_uri: str):
     if not is_uri and (path / "bundle.json").exists():
         return ModelBundle.load(path)
     if not is_uri and not (path / "MLmodel").exists():
-        hint = " (run `dvc repro` to build the pipeline's model)" if model == bundle_path else ""
+        hint = f" (run `{rebuild}` to build the pipeline's model)" if model == bundle_path else ""
         raise ModelLoadError(f"generate.model: {model}: neither a model bundle nor an MLflow model{hint}")
     import mlflow
 
@@ -51,16 +58,24 @@ def resolve_model(model: str, bundle_path: str, tracking_uri: str):
         raise ModelLoadError(f"generate.model: {model} does not load ({why(e)})") from None
 
 
-def build_query(g, bundle):
-    """The query from generate.point_cloud or generate.grid, and generate.instruction or generate.bow;
-    warnings (unknown words) become one ``warning:`` line each."""
+def read_inputs(g):
+    """The point cloud's points (or None), read before anything heavy loads: a file that is
+    missing, empty, malformed or not finite is refused in a second, not after the model's load."""
+    from .query import read_cloud
+
+    return read_cloud(g.point_cloud) if g.point_cloud else None
+
+
+def build_query(g, bundle, points=None):
+    """The query from generate.point_cloud (its ``points``, read by :func:`read_inputs`) or
+    generate.grid, and generate.instruction or generate.bow; warnings (unknown words) become one
+    ``warning:`` line each."""
     from .query import InputError, Query, cloud_grid, instruction_bow, read_cloud, read_row_file
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
-        points = None
         if g.point_cloud:
-            points = read_cloud(g.point_cloud)
+            points = read_cloud(g.point_cloud) if points is None else points
             pc = cloud_grid(points, bundle.grid, g.point_cloud)
         elif g.grid:
             pc = read_row_file(g.grid, g.grid_row, bundle.pc_dim, "generate.grid")
@@ -78,7 +93,8 @@ def build_query(g, bundle):
 
 
 def run(c) -> dict:
-    """Resolve the model, read the query, generate, write; returns the written paths."""
+    """Read the input files, resolve the model, build the query, generate, write; returns the written paths."""
+    points = read_inputs(c.generate)  # first: bad input is refused before torch and the model load
     from hydra.utils import to_absolute_path
 
     from ..device import resolve_device
@@ -91,9 +107,10 @@ def run(c) -> dict:
 
     set_threads(c.threads, use_torch=True)  # float sums depend on the thread count: fix it, as the stages do
     g = c.generate
-    bundle = resolve_model(g.model, c.paths.bundle, resolve_uri(c.tracking.uri, c.paths.root))
+    rebuild = rebuild_command(c.paths.bundle, c.paths.root)
+    bundle = resolve_model(g.model, c.paths.bundle, resolve_uri(c.tracking.uri, c.paths.root), rebuild)
     bundle.to_device(resolve_device(c.device))
-    query = build_query(g, bundle)
+    query = build_query(g, bundle, points)
     d = bundle.decoding
     try:
         decoding = Decoding("cli", g.start or d.start, g.selection or d.selection, g.n_candidates or d.n_candidates)
@@ -120,4 +137,13 @@ def main(cfg: DictConfig) -> None:
         print("error: " + " ".join(str(e).split()), file=sys.stderr, flush=True)  # one line, always
         raise SystemExit(2) from None
     folder = next(iter(paths.values())).parent
-    print(f"[generate] {len(paths)} files in {folder}: " + ", ".join(sorted(p.name for p in paths.values())[:6]))
+    print(f"[generate] {len(paths)} files in {folder}: {written(paths)}")
+
+
+def written(paths: dict) -> str:
+    """Every file written, the raw-format trajectories as one range: ``trajectory_0 .. trajectory_4, ...``."""
+    names = [p.name for p in paths.values()]
+    raw = [n for n in names if n.startswith("trajectory_")]
+    rest = [n for n in names if n not in raw]
+    span = {0: [], 1: raw}.get(len(raw), [f"{raw[0]} .. {raw[-1]} (raw format)"])
+    return ", ".join(span + rest)

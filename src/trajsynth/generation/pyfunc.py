@@ -116,11 +116,28 @@ def predict(bundle: ModelBundle, model_input: pd.DataFrame, params: dict | None 
     return pd.DataFrame.from_records(records)
 
 
+def warm_up(bundle: ModelBundle) -> list[str]:
+    """Answer one small made-up request with each generator the bundle holds and throw the answers
+    away, so that the first real request does not pay for numba's compilation (or its cache's
+    load) and torch's first calls (7 s here before this). Returns the generators warmed."""
+    pc = np.ones(bundle.pc_dim, dtype=np.float32)  # any valid query takes the same code paths
+    bow = np.zeros(bundle.bow_dim, dtype=np.float32)
+    bow[0] = 1.0
+    d = bundle.decoding
+    order = [d.generator] + [g for g in ("flow", "rnn_mdn") if g != d.generator]  # the default first
+    warmed = [g for g in order if g == "rnn_mdn" or bundle.flow is not None]
+    decoding = Decoding("warm-up", d.start, d.selection, min(d.n_candidates, 2))
+    for g in warmed:
+        generate(bundle, Query(pc, bow), n_samples=1, decoding=decoding, generator=g)
+    return warmed
+
+
 class TrajsynthModel(PythonModel):
-    """``mlflow.pyfunc`` wrapper of a :class:`ModelBundle` (artifact ``bundle``)."""
+    """``mlflow.pyfunc`` wrapper of a :class:`ModelBundle` (artifact ``bundle``), warmed up at load."""
 
     def load_context(self, context) -> None:
         self.bundle = ModelBundle.load(context.artifacts["bundle"])
+        warm_up(self.bundle)
 
     def predict(self, context, model_input: pd.DataFrame, params: dict | None = None) -> pd.DataFrame:
         from mlflow.exceptions import MlflowException

@@ -9,6 +9,7 @@ bag-of-words row (the export's words are unknown, so no text can be turned into 
 
 from __future__ import annotations
 
+import re
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -17,7 +18,7 @@ import numpy as np
 
 from ..data.features import bag_of_words, occupancy_grids, tokenize
 from ..data.raw_reader import read_point_cloud
-from ..errors import TrajsynthError
+from ..errors import DataFormatError, TrajsynthError
 
 
 class InputError(TrajsynthError, ValueError):
@@ -102,11 +103,39 @@ def read_row_file(path: str | Path, row: int, size: int, key: str) -> np.ndarray
     return export_row(table[row], size, f"{path} row {row}")
 
 
+CLOUD_LAYOUT = "the file must hold numbers only: x,y,z (then optional colour columns) per line, comma-separated"
+
+
+def layout_hint(line: str) -> str:
+    """What a point-cloud line that did not parse looks like it is, for the refusal's message."""
+
+    def number(field: str) -> bool:
+        try:
+            float(field)  # nan and inf are numbers here: the reader names them as non-finite
+            return True
+        except ValueError:
+            return False
+
+    fields = line.split(",")
+    if any(re.search("[A-Za-z]", f) and not number(f) for f in fields):
+        return f"line {line.strip()[:40]!r} looks like a header; {CLOUD_LAYOUT}"
+    if "," not in line and len(line.split()) >= 3:
+        return f"values separated by spaces or tabs; {CLOUD_LAYOUT}"
+    return ""
+
+
 def read_cloud(path: str | Path) -> np.ndarray:
     """(k, 3) points of a raw point-cloud CSV; an unreadable, empty or non-finite file is an
-    :class:`InputError` naming the file (and the line, from the raw reader)."""
+    :class:`InputError` naming the file (and the line, from the raw reader). A header line or
+    another separator than the comma is named as such."""
     try:
         return read_point_cloud(path)[:, :3]
+    except DataFormatError as e:
+        hint = ""
+        if e.line is not None:
+            lines = Path(path).read_text(errors="replace").split("\n")
+            hint = layout_hint(lines[e.line - 1]) if e.line <= len(lines) else ""
+        raise InputError(f"{e} ({hint})" if hint else str(e)) from None
     except (OSError, ValueError) as e:
         raise InputError(str(e) if isinstance(e, ValueError) else f"{path}: {e.strerror or e}") from None
 

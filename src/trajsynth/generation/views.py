@@ -24,6 +24,14 @@ def cloud_points(query: Query, max_points: int = 4000) -> tuple[np.ndarray, str]
     return ((cells + 0.5) / side - 0.5) * EXPORT_EXTENT_M, "occupied grid cells (approximate positions)"
 
 
+def trajectory_colour(i: int) -> str:
+    """Trajectory ``i``'s colour in both pictures (matplotlib's default cycle, tab10), so the PNG
+    and the HTML page of one answer show each trajectory in the same colour."""
+    from matplotlib.colors import to_hex
+
+    return to_hex(f"C{i % 10}")
+
+
 def trajectory_figure(trajs: np.ndarray, query: Query, title: str):
     """A 3-D matplotlib figure: the cloud in grey, each trajectory a coloured line from a dot (start)."""
     import matplotlib
@@ -36,8 +44,8 @@ def trajectory_figure(trajs: np.ndarray, query: Query, title: str):
     ax = fig.add_subplot(projection="3d")
     ax.scatter(*pts.T, s=2, c="0.6", alpha=0.5, label=label)
     for i, t in enumerate(trajs):
-        line = ax.plot(*t[:, 3:6].T, lw=1.5, label=f"trajectory {i}")[0]
-        ax.scatter(*t[0, 3:6], s=25, color=line.get_color())
+        ax.plot(*t[:, 3:6].T, lw=1.5, color=trajectory_colour(i), label=f"trajectory {i}")
+        ax.scatter(*t[0, 3:6], s=25, color=trajectory_colour(i))
     ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
     ax.set_title(title[:80], fontsize=10)
     ax.legend(fontsize=7, loc="upper left")
@@ -47,6 +55,12 @@ def trajectory_figure(trajs: np.ndarray, query: Query, title: str):
 
 def interactive_view(trajs: np.ndarray, log_likelihood: np.ndarray, query: Query, title: str) -> str:
     """The same scene as a standalone HTML page (plotly.js inlined)."""
+    fig = interactive_figure(trajs, log_likelihood, query, title)
+    return fig.to_html(include_plotlyjs=True, full_html=True, div_id="trajectories")
+
+
+def interactive_figure(trajs: np.ndarray, log_likelihood: np.ndarray, query: Query, title: str):
+    """The plotly figure of :func:`interactive_view`: the cloud, then one trace per trajectory."""
     import plotly.graph_objects as go
 
     pts, label = cloud_points(query)
@@ -72,8 +86,8 @@ def interactive_view(trajs: np.ndarray, log_likelihood: np.ndarray, query: Query
                 name=f"trajectory {i}" + ("" if np.isnan(ll) else f" (log-lik {ll:.2f})"),  # the flow has none
                 text=grip,
                 hovertemplate="%{text}<br>x %{x:.3f} y %{y:.3f} z %{z:.3f}<extra></extra>",
-                marker={"size": 3},
-                line={"width": 4},
+                marker={"size": 3, "color": trajectory_colour(i)},
+                line={"width": 4, "color": trajectory_colour(i)},
             )
         )
     fig.update_layout(
@@ -82,4 +96,4 @@ def interactive_view(trajs: np.ndarray, log_likelihood: np.ndarray, query: Query
         margin={"l": 0, "r": 0, "t": 40, "b": 0},
         legend={"itemclick": "toggle"},
     )
-    return fig.to_html(include_plotlyjs=True, full_html=True, div_id="trajectories")
+    return fig
