@@ -54,7 +54,6 @@ def main() -> None:
     model = a.model or newest("trajsynth", a.tracking_uri)
     body = serving_example(model, a.tracking_uri)
     body["params"] = {**body.get("params", {}), "n_samples": a.n_samples}
-    (ROOT / "logs").mkdir(exist_ok=True)  # a fresh clone has none
     with served(model, a.tracking_uri, workers=a.workers, log=ROOT / "logs" / "bench_serving.log") as url:
         session = requests.Session()
         warm = session.post(f"{url}/invocations", json=body, timeout=300)  # loads the model, compiles DTW-MT

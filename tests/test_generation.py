@@ -189,7 +189,7 @@ def test_generate_reads_a_runs_uri(tiny_pipeline, tmp_path):
     assert np.isfinite(doc["trajectories"][0]["log_likelihood"])
 
 
-def test_the_served_model_answers_and_refuses_with_4xx(tiny_pipeline, generated):
+def test_the_served_model_answers_and_refuses_with_4xx(tiny_pipeline, generated, tmp_path):
     import requests
 
     from trajsynth.generation.serving import served
@@ -197,7 +197,8 @@ def test_the_served_model_answers_and_refuses_with_4xx(tiny_pipeline, generated)
     _, _, cloud, instruction = generated
     reg = json.loads((tiny_pipeline / "reports" / "registered_model.json").read_text())
     points = read_point_cloud(cloud)[:, :3].tolist()
-    with served(reg["model_uri"], store(tiny_pipeline), log=tiny_pipeline / "serve.log") as url:
+    log = tmp_path / "logs" / "serve.log"  # a folder that does not exist yet: served() makes it
+    with served(reg["model_uri"], store(tiny_pipeline), log=log) as url:
         ok = requests.post(
             f"{url}/invocations",
             timeout=300,
@@ -233,6 +234,7 @@ def test_the_served_model_answers_and_refuses_with_4xx(tiny_pipeline, generated)
             assert "Traceback" not in r.text and r.json()["message"], name
         r = requests.post(f"{url}/invocations", data="{not json", headers={"Content-Type": "application/json"})
         assert r.status_code == 400
+    assert "Application startup complete" in log.read_text()  # the server's own log, in the folder served() made
 
 
 def test_pages_render_in_headless_chromium(tiny_pipeline, generated, tmp_path):

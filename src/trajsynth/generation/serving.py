@@ -39,6 +39,8 @@ def served(
     port = port or free_port()
     env = {**os.environ, "MLFLOW_TRACKING_URI": tracking_uri, "MLFLOW_REGISTRY_URI": tracking_uri}
     mlflow_cli = Path(sys.executable).parent / "mlflow"
+    if log:
+        Path(log).parent.mkdir(parents=True, exist_ok=True)  # a fresh clone has no logs/ yet
     out = open(log, "w") if log else subprocess.DEVNULL
     proc = subprocess.Popen(
         [
