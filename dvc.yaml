@@ -1,5 +1,5 @@
-# The pipeline. Every stage runs one Hydra script; its values come from params.yaml
-# (through conf/params.yaml), so `params:` below lists exactly the keys each stage reads
+# The synthetic pipeline. Every stage runs one Hydra script; its values come from params.yaml
+# (through conf/params/synthetic.yaml), so `params:` below lists exactly the keys each stage reads
 # and `dvc repro` reruns the stages whose params or deps changed. The one metrics file is
 # reports/summary.json (the report stage's dozen headline numbers, so `dvc exp show` fits a
 # screen); each stage's full numbers (reports/metrics/, the tables) are plain outputs. Each
@@ -8,26 +8,41 @@
 plots:
   - encoder_loss:
       template: linear
+      title: "Encoder: loss per training step, training and test pairs"
+      x_label: training step
+      y_label: loss
       x: step
       y:
         reports/plots/encoder_curves.json: [train/loss, test/loss]
   - encoder_constraints:
       template: linear
+      title: "Encoder: share of its ranking constraints satisfied"
+      x_label: training step
+      y_label: share satisfied
       x: step
       y:
         reports/plots/encoder_curves.json: [train/constraints_satisfied, test/constraints_satisfied]
   - decoder_loss:
       template: linear
+      title: "Decoder (main variant): losses per epoch"
+      x_label: epoch
+      y_label: negative log-likelihood
       x: step
       y:
         reports/plots/decoder_curves.json: [train/loss, val/loss, test/loss, train/nll_trans, train/nll_rot, train/nll_gripper]
   - decoder_dtw_mt:
       template: linear
+      title: "Decoder (main variant): teacher-forced DTW-MT per epoch"
+      x_label: epoch
+      y_label: DTW-MT (lower is better)
       x: step
       y:
         reports/plots/decoder_curves.json: [train/dtw_mt_tf, test/dtw_mt_tf]
   - tsne:
       template: scatter
+      title: "t-SNE map of the encoder's embedding of the pairs"
+      x_label: t-SNE 1
+      y_label: t-SNE 2
       x: x
       y:
         reports/plots/tsne.json: y
@@ -154,8 +169,7 @@ stages:
           cache: false
       - reports/runs/train_encoder.json:
           cache: false
-    plots:
-      - reports/plots/encoder_curves.json:
+      - reports/plots/encoder_curves.json:  # drawn by the plots above (encoder_loss, encoder_constraints)
           cache: false
 
   export_contexts:
@@ -217,8 +231,7 @@ stages:
       - reports/figures/tsne
       - reports/runs/tsne.json:
           cache: false
-    plots:
-      - reports/plots/tsne.json:
+      - reports/plots/tsne.json:  # drawn by the plot tsne above
           cache: false
 
   train_decoder:
@@ -266,8 +279,7 @@ stages:
           cache: false
       - reports/runs/train_decoder.json:
           cache: false
-    plots:
-      - reports/plots/decoder_curves.json:
+      - reports/plots/decoder_curves.json:  # drawn by the plots above (decoder_loss, decoder_dtw_mt)
           cache: false
 
   ablations:
@@ -355,6 +367,8 @@ stages:
       - src/trajsynth/tracking
       - src/trajsynth/training
       - src/trajsynth/workflows
+    params:
+      - profile_name  # a profile's run is labelled as one
     outs:
       - reports/report.md:
           cache: false
@@ -430,6 +444,7 @@ stages:
       - src/trajsynth/workflows
     params:
       - seed
+      - profile_name  # a profile's run says so in the model card and the registry
       - package
       - evaluate.pool_pairs
       - evaluate.pool_temperature

@@ -1,13 +1,15 @@
-# The single source of every tracked value: every stage's Hydra config reads this file
-# (conf/params.yaml links here) after the group defaults in conf/, and DVC tracks the keys
-# each stage lists in dvc.yaml, so what DVC records is what the stage runs with.
-# Edit here, or: dvc exp run -S dropout=0.2. A profile (conf/profile) is written into this file
-# before a run: python -m trajsynth.config.profile quick (README "Configuration").
+# The synthetic pipeline's tracked values (dvc.yaml); the real pipeline has its own file,
+# pipelines/real/params.yaml, beside its dvc.yaml, so a change here never stales it. Every stage's
+# Hydra config reads this file (conf/params/synthetic.yaml links here) after the group defaults in
+# conf/, and DVC tracks the keys each stage lists in dvc.yaml: what DVC records is what the stage
+# runs with. Edit here, or: dvc exp run -S dropout=0.2. A profile (conf/profile) is written into
+# this file before a run: python -m trajsynth.config.profile quick (README "Configuration").
 defaults:
-  - data: synthetic        # data source: synthetic | robobarista | dme_npy
+  - /data: synthetic       # data source: synthetic | robobarista | dme_npy
   - _self_
 
 seed: 0                    # every random source derives from it
+profile_name: none         # the profile these values come from (set by python -m trajsynth.config.profile)
 threads: 0                 # torch/numba threads per process; 0 = auto: the cores divided by the jobs run at once
 device: auto               # auto | cpu | cuda: where torch trains and generates (auto: CUDA when present)
 

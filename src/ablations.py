@@ -12,14 +12,19 @@ import logging
 import hydra
 from omegaconf import DictConfig
 
+from trajsynth.config.command_line import check_command_line
 from trajsynth.stage import run_stage
 
 log = logging.getLogger(__name__)
+# The sweep objective, minimised: each ablation's decoders on the validation pairs (never a test score).
+OBJECTIVE = "val/dtw_mt_from_nn"
 
 
 @hydra.main(config_path="../conf", config_name="ablations", version_base="1.3")
-def main(cfg: DictConfig) -> float:
-    with run_stage(cfg, inputs=[cfg.paths.processed, cfg.paths.contexts], resumable=True, use_torch=True) as (c, run):
+def main(cfg: DictConfig) -> float | None:
+    with run_stage(
+        cfg, objective=OBJECTIVE, inputs=[cfg.paths.processed, cfg.paths.contexts], resumable=True, use_torch=True
+    ) as (c, run):
         from trajsynth.workflows.ablations import run_ablations
 
         metrics = run_ablations(c, run)
@@ -28,8 +33,9 @@ def main(cfg: DictConfig) -> float:
             f"(test {metrics.get('test/dtw_mt_from_nn', float('nan')):.2f})"
         )
     # a sweeper optimises the validation score, never the test one
-    return metrics.get("val/dtw_mt_from_nn", float("nan"))
+    return run.objective(metrics)
 
 
 if __name__ == "__main__":
+    check_command_line("ablations")  # a config mistake: one error line, exit 2, before Hydra starts
     main()

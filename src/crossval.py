@@ -13,14 +13,17 @@ import logging
 import hydra
 from omegaconf import DictConfig
 
+from trajsynth.config.command_line import check_command_line
 from trajsynth.stage import run_stage
 
 log = logging.getLogger(__name__)
+# The sweep objective, minimised: the fold's chosen generator on its validation pairs (never a test score).
+OBJECTIVE = "val/generator_chosen/dtw_mt_expert"
 
 
 @hydra.main(config_path="../conf", config_name="crossval", version_base="1.3")
-def main(cfg: DictConfig) -> float:
-    with run_stage(cfg, inputs=[cfg.paths.processed, cfg.paths.dtw], use_torch=True) as (c, run):
+def main(cfg: DictConfig) -> float | None:
+    with run_stage(cfg, objective=OBJECTIVE, inputs=[cfg.paths.processed, cfg.paths.dtw], use_torch=True) as (c, run):
         from trajsynth.workflows.crossval import run_crossval
 
         metrics = run_crossval(c, run)
@@ -37,8 +40,9 @@ def main(cfg: DictConfig) -> float:
                 )
             )
         )
-    return metrics.get(f"fair/rnn_mdn_{c.evaluate.models[-1]}/dtw_mt", float("nan"))
+    return run.objective(metrics)
 
 
 if __name__ == "__main__":
+    check_command_line("crossval")  # a config mistake: one error line, exit 2, before Hydra starts
     main()

@@ -10,22 +10,26 @@ import logging
 import hydra
 from omegaconf import DictConfig
 
+from trajsynth.config.command_line import check_command_line
 from trajsynth.stage import run_stage
 
 log = logging.getLogger(__name__)
+# The sweep objective: none, nothing here is tuned.
+OBJECTIVE = None
 
 
 @hydra.main(config_path="../conf", config_name="dtw_matrix", version_base="1.3")
-def main(cfg: DictConfig) -> float:
-    with run_stage(cfg, inputs=[cfg.paths.processed]) as (c, run):
+def main(cfg: DictConfig) -> float | None:
+    with run_stage(cfg, objective=OBJECTIVE, inputs=[cfg.paths.processed]) as (c, run):
         from trajsynth.workflows.dtw import run_dtw_matrix
 
         out = run_dtw_matrix(c, run)
         log.info(
             f"[dtw_matrix] {out['n_demos']} x {out['n_demos']} DTW-MT matrix -> {c.paths.dtw} in {out['seconds']:.1f}s"
         )
-    return float(out["n_demos"])
+    return run.objective(out)
 
 
 if __name__ == "__main__":
+    check_command_line("dtw_matrix")  # a config mistake: one error line, exit 2, before Hydra starts
     main()

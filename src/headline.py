@@ -11,14 +11,17 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig
 
+from trajsynth.config.command_line import check_command_line
 from trajsynth.stage import run_stage
 
 log = logging.getLogger(__name__)
+# The sweep objective: none, as it aggregates the folds' test scores, a result and never a choice.
+OBJECTIVE = None
 
 
 @hydra.main(config_path="../conf", config_name="headline", version_base="1.3")
-def main(cfg: DictConfig) -> float:
-    with run_stage(cfg, inputs=[Path(cfg.paths.reports) / "crossval"]) as (c, run):
+def main(cfg: DictConfig) -> float | None:
+    with run_stage(cfg, objective=OBJECTIVE, inputs=[Path(cfg.paths.reports) / "crossval"]) as (c, run):
         from trajsynth.evaluation.scoring import HEADLINE_METRIC
         from trajsynth.report.build import verdict_text
         from trajsynth.workflows.crossval import run_headline
@@ -29,9 +32,9 @@ def main(cfg: DictConfig) -> float:
             t = out["target"]
             for metric in (HEADLINE_METRIC, "dtw_mt"):
                 log.info(f"[headline] {t['model']} (each fold's validation choice), {verdict_text(t[metric], metric)}")
-    model = out["target"]["model"] if out["target"] else f"rnn_mdn_{c.evaluate.models[-1]}"
-    return out["metrics"].get(f"{model}/{HEADLINE_METRIC}_paired_diff", float("nan"))
+    return run.objective(out["metrics"])
 
 
 if __name__ == "__main__":
+    check_command_line("headline")  # a config mistake: one error line, exit 2, before Hydra starts
     main()

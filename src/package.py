@@ -12,16 +12,19 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig
 
+from trajsynth.config.command_line import check_command_line
 from trajsynth.stage import run_stage
 
 log = logging.getLogger(__name__)
+# The sweep objective: none, nothing here is tuned.
+OBJECTIVE = None
 
 
 @hydra.main(config_path="../conf", config_name="package", version_base="1.3")
-def main(cfg: DictConfig) -> float:
+def main(cfg: DictConfig) -> float | None:
     models = Path(cfg.paths.models)
     inputs = [cfg.paths.processed, models / "encoder", models / "decoder", models / "flow"]
-    with run_stage(cfg, inputs=inputs, use_torch=True) as (
+    with run_stage(cfg, objective=OBJECTIVE, inputs=inputs, use_torch=True) as (
         c,
         run,
     ):
@@ -29,8 +32,9 @@ def main(cfg: DictConfig) -> float:
 
         registered = run_package(c, run)
         log.info(f"[package] {c.paths.bundle}; registered {registered['model_uri']} (run {run.run_id})")
-    return float(registered["version"])
+    return run.objective(registered)
 
 
 if __name__ == "__main__":
+    check_command_line("package")  # a config mistake: one error line, exit 2, before Hydra starts
     main()

@@ -10,14 +10,17 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig
 
+from trajsynth.config.command_line import check_command_line
 from trajsynth.stage import run_stage
 
 log = logging.getLogger(__name__)
+# The sweep objective: none, nothing here is tuned.
+OBJECTIVE = None
 
 
 @hydra.main(config_path="../conf", config_name="preprocess", version_base="1.3")
-def main(cfg: DictConfig) -> float:
-    with run_stage(cfg, inputs=[cfg.paths.raw]) as (c, run):
+def main(cfg: DictConfig) -> float | None:
+    with run_stage(cfg, objective=OBJECTIVE, inputs=[cfg.paths.raw]) as (c, run):
         import time
 
         from trajsynth.data.difficulty import difficulty
@@ -38,8 +41,9 @@ def main(cfg: DictConfig) -> float:
             f"[preprocess] {card['n_pairs']} pairs, {card['n_demos']} demos "
             f"({card['n_skipped']} skipped) -> {c.paths.processed} in {seconds:.1f}s"
         )
-    return float(card["n_skipped"])
+    return run.objective(card)
 
 
 if __name__ == "__main__":
+    check_command_line("preprocess")  # a config mistake: one error line, exit 2, before Hydra starts
     main()

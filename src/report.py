@@ -10,20 +10,24 @@ import logging
 import hydra
 from omegaconf import DictConfig
 
+from trajsynth.config.command_line import check_command_line
 from trajsynth.stage import run_stage
 
 log = logging.getLogger(__name__)
+# The sweep objective: none, nothing here is tuned.
+OBJECTIVE = None
 
 
 @hydra.main(config_path="../conf", config_name="report", version_base="1.3")
-def main(cfg: DictConfig) -> float:
-    with run_stage(cfg) as (c, run):
+def main(cfg: DictConfig) -> float | None:
+    with run_stage(cfg, objective=OBJECTIVE) as (c, run):
         from trajsynth.workflows.report import run_report
 
         out = run_report(c, run)
         log.info(f"[report] {out['markdown']} and {out['html']} ({out['sections']} sections)")
-    return float(out["sections"])
+    return run.objective(out)
 
 
 if __name__ == "__main__":
+    check_command_line("report")  # a config mistake: one error line, exit 2, before Hydra starts
     main()

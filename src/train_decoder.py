@@ -10,14 +10,19 @@ import logging
 import hydra
 from omegaconf import DictConfig
 
+from trajsynth.config.command_line import check_command_line
 from trajsynth.stage import run_stage
 
 log = logging.getLogger(__name__)
+# The sweep objective, minimised: the main variant's validation loss at its kept epoch (never a test score).
+OBJECTIVE = "val/loss"
 
 
 @hydra.main(config_path="../conf", config_name="train_decoder", version_base="1.3")
-def main(cfg: DictConfig) -> float:
-    with run_stage(cfg, inputs=[cfg.paths.processed, cfg.paths.contexts], resumable=True, use_torch=True) as (c, run):
+def main(cfg: DictConfig) -> float | None:
+    with run_stage(
+        cfg, objective=OBJECTIVE, inputs=[cfg.paths.processed, cfg.paths.contexts], resumable=True, use_torch=True
+    ) as (c, run):
         from trajsynth.workflows.decoder import run_train_decoder
 
         metrics = run_train_decoder(c, run)
@@ -25,8 +30,9 @@ def main(cfg: DictConfig) -> float:
             f"[train_decoder] {c.context}: test DTW-MT {metrics.get('test/dtw_mt', float('nan')):.2f}, "
             f"accuracy {metrics.get('test/accuracy', float('nan')):.3f}"
         )
-    return metrics.get("test/dtw_mt", float("nan"))
+    return run.objective(metrics)
 
 
 if __name__ == "__main__":
+    check_command_line("train_decoder")  # a config mistake: one error line, exit 2, before Hydra starts
     main()

@@ -11,21 +11,25 @@ import logging
 import hydra
 from omegaconf import DictConfig
 
+from trajsynth.config.command_line import check_command_line
 from trajsynth.stage import run_stage
 
 log = logging.getLogger(__name__)
+# The sweep objective: none, as it has no validation split (crossval's flows choose on validation pairs).
+OBJECTIVE = None
 
 
 @hydra.main(config_path="../conf", config_name="train_flow", version_base="1.3")
-def main(cfg: DictConfig) -> float:
-    with run_stage(cfg, inputs=[cfg.paths.processed], use_torch=True) as (c, run):
+def main(cfg: DictConfig) -> float | None:
+    with run_stage(cfg, objective=OBJECTIVE, inputs=[cfg.paths.processed], use_torch=True) as (c, run):
         from trajsynth.workflows.flow import run_train_flow
 
         metrics = run_train_flow(c, run)
         loss = metrics.get("train/loss", float("nan"))
         log.info(f"[train_flow] {c.paths.models}/flow/flow.pt; last training loss {loss:.4f}")
-    return metrics.get("train/loss", float("nan"))
+    return run.objective(metrics)
 
 
 if __name__ == "__main__":
+    check_command_line("train_flow")  # a config mistake: one error line, exit 2, before Hydra starts
     main()

@@ -179,8 +179,11 @@ def test_stage_help_says_what_the_stage_does_reads_and_writes():
     text = stage_help("train_decoder")
     assert text.startswith("Stage `train_decoder`: the RNN-MDN")
     assert "Reads:  data/processed, data/contexts\n" in text and "Writes: models/decoder," in text
-    assert "Tracked values" in text and "dropout" in text
-    assert "Stage of pipelines/real/dvc.yaml" in stage_help("crossval")
+    assert "Values DVC tracks for it (params.yaml;" in text and "\n  dropout: 0.0\n" in text
+    assert "\n  defaults" not in text  # the data-source choice is no value to set
+    crossval = stage_help("crossval")  # only in the real pipeline: its own params file
+    assert "Stage of pipelines/real/dvc.yaml" in crossval and "(pipelines/real/params.yaml;" in crossval
+    assert stage_help("report").endswith("\n  profile_name: none")
     assert "not a pipeline stage" in stage_help("generate")
 
 
@@ -190,4 +193,5 @@ def test_help_flag_opens_with_the_stage_description():
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.startswith("Stage `package`:") and "Writes: models/bundle" in proc.stdout
-    assert "== Config (the values this run would use) ==" in proc.stdout and "registered_name: trajsynth" in proc.stdout
+    assert "\n  package.registered_name: trajsynth\n" in proc.stdout and "Config groups (group=option):" in proc.stdout
+    assert "${" not in proc.stdout and len(proc.stdout.splitlines()) < 80  # resolved, and short

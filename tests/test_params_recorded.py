@@ -1,6 +1,8 @@
 """What DVC records is what ran: for every stage of both pipelines and every profile, the
-config the stage composes from its `dvc.yaml` command equals the values of its `params` in
-params.yaml, and params.yaml holds every tracked value (no hidden value in a group file)."""
+config the stage composes from its `dvc.yaml` command equals the values of its `params` in its
+pipeline's params file (params.yaml; pipelines/real/params.yaml for the real pipeline), and that
+file holds every tracked value (no hidden value in a group file). A profile is written into
+params.yaml only, so the real pipeline's values stay what its own file says."""
 
 from __future__ import annotations
 
@@ -24,6 +26,7 @@ UNTRACKED = (
     "paths",
     "tracking",
     "stage",
+    "outputs",  # where an ad-hoc run writes: no number depends on it
     "ablation",
     "sweep_summary",
     "generate",
@@ -58,15 +61,23 @@ def stage_compose_args(stage: dict) -> tuple[str, list[str]]:
     return Path(words[1]).stem, [w for w in words[2:] if w != "-m"]
 
 
-def tracked_keys(stage: dict) -> list[str]:
-    keys = []
+# each pipeline's params file, and the conf/params option that reaches it (a symlink in conf/params/)
+PARAMS_FILES = {"params.yaml": "synthetic", "pipelines/real/params.yaml": "real"}
+
+
+def tracked_keys(stage: dict) -> tuple[str, list[str]]:
+    """(the params file, its keys) a stage's ``params:`` lists; one file per stage."""
+    keys, files = [], set()
     for entry in stage.get("params", []):
-        if isinstance(entry, dict):  # {file: [keys]}: only params.yaml is used here
-            assert set(entry) == {"params.yaml"}, entry
-            keys += list(entry["params.yaml"])
+        if isinstance(entry, dict):  # {file: [keys]}
+            (file,) = entry
+            files.add(file)
+            keys += list(entry[file])
         else:
+            files.add("params.yaml")
             keys.append(entry)
-    return keys
+    assert len(files) <= 1 and files <= set(PARAMS_FILES), files
+    return (files.pop() if files else "params.yaml"), keys
 
 
 def lookup(tree: dict, dotted: str):
@@ -77,13 +88,14 @@ def lookup(tree: dict, dotted: str):
 
 @pytest.fixture(scope="module")
 def conf_dirs(tmp_path_factory) -> dict:
-    """A copy of conf/ per profile, its params.yaml with the profile written in (as users do)."""
+    """A copy of conf/ per profile, params.yaml with the profile written in (as users do); the real
+    pipeline's file as it is (the profile writer never touches it)."""
     dirs = {}
     for profile in PROFILES:
         conf = tmp_path_factory.mktemp(f"conf_{profile}") / "conf"
-        shutil.copytree(CONF_DIR, conf, symlinks=False)  # conf/params.yaml: a real file in the copy
+        shutil.copytree(CONF_DIR, conf, symlinks=False)  # conf/params/*.yaml: real files in the copy
         if profile:
-            apply_profile(conf / "params.yaml", profile, conf / "profile")
+            apply_profile(conf / "params" / "synthetic.yaml", profile, conf / "profile")
         dirs[profile] = conf
     return dirs
 
@@ -94,10 +106,11 @@ def test_the_values_dvc_records_are_the_values_the_stage_runs_with(conf_dirs, pr
     conf = conf_dirs[profile]
     config_name, overrides = stage_compose_args(stage)
     cfg = compose_config(config_name, overrides, conf_dir=conf)
-    recorded = yaml.safe_load((conf / "params.yaml").read_text())
-    for key in tracked_keys(stage):
-        if key == "defaults":  # params.yaml's defaults list: DVC records the data source chosen there
-            choice = next(d["data"] for d in recorded["defaults"] if isinstance(d, dict) and "data" in d)
+    file, keys = tracked_keys(stage)
+    recorded = yaml.safe_load((conf / "params" / f"{PARAMS_FILES[file]}.yaml").read_text())
+    for key in keys:
+        if key == "defaults":  # the params file's defaults list: DVC records the data source chosen there
+            choice = next(d["/data"] for d in recorded["defaults"] if isinstance(d, dict) and "/data" in d)
             assert cfg.data.source == choice, f"{dvc_file.relative_to(ROOT)}:{name}: defaults data={choice}"
             continue
         used = OmegaConf.select(cfg, key)
@@ -120,16 +133,15 @@ def leaves(tree, prefix=""):
 
 @pytest.mark.parametrize(("dvc_file", "name", "stage"), list(stages()))
 def test_params_yaml_holds_every_value_a_stage_composes(dvc_file, name, stage):
-    """A value set anywhere but params.yaml (a group file, the schema) would be invisible to DVC."""
+    """A value set anywhere but the pipeline's params file (a group file, the schema) would be invisible to DVC."""
     config_name, overrides = stage_compose_args(stage)
     cfg = OmegaConf.to_container(compose_config(config_name, overrides), resolve=True)
-    params = yaml.safe_load((ROOT / "params.yaml").read_text())
+    file = "pipelines/real/params.yaml" if dvc_file.parent.name == "real" else "params.yaml"
+    params = yaml.safe_load((ROOT / file).read_text())
     for key, value in leaves(cfg):
         if untracked(key):
             continue
-        assert key.split(".")[0] in params and lookup(params, key) == value, (
-            f"{name}: {key}={value!r} not from params.yaml"
-        )
+        assert key.split(".")[0] in params and lookup(params, key) == value, f"{name}: {key}={value!r} not from {file}"
 
 
 def test_a_profile_written_into_params_changes_only_values_and_keeps_comments(tmp_path):
@@ -163,7 +175,7 @@ def test_a_stage_run_logs_the_params_dvc_tracks_for_it_and_the_overrides():
     overrides = ["dropout=0.2", "train_decoder.epochs=3"]
     params = run_params(validate(compose_config("train_decoder", overrides)), overrides)
     entry = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]["train_decoder"]
-    sections = {k for k in tracked_keys(entry) if k != "defaults"} | {"data.source", "ablation"}
+    sections = {k for k in tracked_keys(entry)[1] if k != "defaults"} | {"data.source", "ablation"}
     assert {k if k in sections else k.split(".")[0] for k in params} == sections
     assert params["dropout"] == 0.2 and params["train_decoder.epochs"] == 3 and params["decoder.hidden_size"] == 256
     assert not any(k.startswith(("paths.", "tracking.", "evaluate.", "train_encoder.")) for k in params)

@@ -42,8 +42,8 @@ def test_dvc_exp_run_set_param_changes_what_the_stage_runs_with(project):
 
 
 def test_stage_scripts_log_one_run_each_with_params_tags_and_metrics(project):
-    run_in(project, "python", "src/download.py")
-    run_in(project, "python", "src/preprocess.py")
+    run_in(project, "python", "src/download.py", "outputs=pipeline")
+    run_in(project, "python", "src/preprocess.py", "outputs=pipeline")
     from mlflow.tracking import MlflowClient
 
     client = MlflowClient(f"sqlite:///{project}/mlflow.db")
@@ -62,8 +62,8 @@ def test_stage_scripts_log_one_run_each_with_params_tags_and_metrics(project):
 @needs_real_data
 def test_dme_npy_through_both_stages(project):
     extra = ["data=dme_npy", f"data.path={DME_EXPORT_DIR}"]
-    run_in(project, "python", "src/download.py", *extra)
-    run_in(project, "python", "src/preprocess.py", *extra)
+    run_in(project, "python", "src/download.py", "outputs=pipeline", *extra)
+    run_in(project, "python", "src/preprocess.py", "outputs=pipeline", *extra)
     ds = ProcessedDataset.load(project / "data" / "processed")
     assert ds.traj15.shape == (1225, 15, 10) and ds.pc_grid.shape == (248, 1000) and ds.bow.shape == (248, 250)
     # the split groups by pair: no pair in both
@@ -88,10 +88,11 @@ def test_fabricated_dme_export_through_both_stages(project, tmp_path):
     fab = fabricate_export(tmp_path / "dme", per_pair, repeats_previous=(5,), vocabulary=14, grid=27, seed=1)
     n_demos, n_pairs = sum(per_pair), len(per_pair)
     extra = ["data=dme_npy", f"data.path={fab.folder}", sha256_override(fab.checksums)]
-    refused = run_in(project, "python", "src/download.py", "data=dme_npy", f"data.path={fab.folder}", check=False)
+    bad = ["outputs=pipeline", "data=dme_npy", f"data.path={fab.folder}"]
+    refused = run_in(project, "python", "src/download.py", *bad, check=False)
     assert refused.returncode != 0 and "sha256 mismatch" in refused.stdout + refused.stderr
-    run_in(project, "python", "src/download.py", *extra)
-    run_in(project, "python", "src/preprocess.py", *extra)
+    run_in(project, "python", "src/download.py", "outputs=pipeline", *extra)
+    run_in(project, "python", "src/preprocess.py", "outputs=pipeline", *extra)
     ds = ProcessedDataset.load(project / "data" / "processed")
     assert ds.traj15.shape == (n_demos, 15, 10) and ds.traj25.shape == (n_demos, 25, 10)
     assert ds.pc_grid.shape == (n_pairs, 27) and ds.bow.shape == (n_pairs, 14)  # sizes from the data

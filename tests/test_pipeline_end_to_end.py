@@ -65,10 +65,11 @@ def test_every_stage_has_a_finished_mlflow_run(tiny_pipeline):
     stages = {r.data.tags.get("stage") for r in runs if "mlflow.parentRunId" not in r.data.tags}
     assert stages >= set(STAGE_OUTPUTS)
     assert all(r.info.status == "FINISHED" for r in runs)
-    for r in runs:  # the fields MLflow's UI shows: user, source, version
+    for r in runs:  # the fields MLflow's UI shows: user, source, version (a variant's child run: its stage's)
         t = r.data.tags
+        stage = t.get("stage") or t["parent_stage"]
         assert t["mlflow.user"] and t["mlflow.source.type"] == "LOCAL", t
-        assert t["mlflow.source.name"] == f"src/{t['stage']}.py" and len(t["mlflow.source.git.commit"]) == 40, t
+        assert t["mlflow.source.name"] == f"src/{stage}.py" and len(t["mlflow.source.git.commit"]) == 40, t
 
 
 def _recorded_run(root, stage: str) -> str:
@@ -150,7 +151,7 @@ def test_report_cites_the_runs_behind_the_outputs_not_newer_ad_hoc_runs(tiny_pip
     assert len(newer) == 3 and before not in newer  # the single run, the sweep's parent and its job
     assert _recorded_run(root, "preprocess") == before
     assert json.loads((elsewhere / "reports" / "runs" / "preprocess.json").read_text())["run_id"] in newer
-    run_in(root, "python", "src/report.py")
+    run_in(root, "python", "src/report.py", "outputs=pipeline")
     md = (root / "reports" / "report.md").read_text()
     assert before in md and not any(r in md for r in newer)
 

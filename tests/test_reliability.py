@@ -108,17 +108,27 @@ def _checkpoint_epoch(root: Path, stage: str, name: str) -> int:
     [
         (
             "train_encoder",
-            ["train_encoder.iterations=600", "train_encoder.checkpoint_every=40", "train_encoder.eval_every=40"],
+            [
+                "outputs=pipeline",
+                "train_encoder.iterations=600",
+                "train_encoder.checkpoint_every=40",
+                "train_encoder.eval_every=40",
+            ],
             "encoder.pt",
             200,
             "test/constraints_satisfied",
         ),
         (
             "train_decoder",
-            ["train_decoder.epochs=6", "train_decoder.variants=[full]", "train_decoder.n_samples=1"],
+            [
+                "outputs=pipeline",
+                "train_decoder.epochs=6",
+                "train_decoder.variants=[full]",
+                "train_decoder.n_samples=1",
+            ],
             "full.pt",
             2,
-            "full/test/loss",
+            "test/loss",  # in the stage run's child for variant full
         ),
     ],
 )
@@ -141,8 +151,17 @@ def test_sigkill_midway_then_resume_matches_an_uninterrupted_run(
     assert runs[0].info.status == "FINISHED"
     (straight,) = new_runs(roots["straight"])
     clients = {k: MlflowClient(f"sqlite:///{roots[k]}/mlflow.db") for k in roots}
+
+    def series_run(k: str, run) -> str:  # the decoder's curves are in its variant's child run
+        if stage != "train_decoder":
+            return run.info.run_id
+        exp = run.info.experiment_id
+        (child,) = clients[k].search_runs([exp], f"tags.mlflow.parentRunId = '{run.info.run_id}'")
+        assert child.data.tags["variant"] == "full" and child.info.status == "FINISHED"
+        return child.info.run_id
+
     history = {
-        k: sorted(clients[k].get_metric_history(r.info.run_id, metric), key=lambda m: m.step)
+        k: sorted(clients[k].get_metric_history(series_run(k, r), metric), key=lambda m: m.step)
         for k, r in (("straight", straight), ("killed", runs[0]))
     }
     steps = {k: sorted({m.step for m in h}) for k, h in history.items()}

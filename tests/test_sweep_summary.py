@@ -378,10 +378,11 @@ def test_multirun_end_with_a_failed_job_fails_the_parent_and_keeps_both_rows(swe
     assert not (Path(cfg.paths.root) / "metrics").exists()
 
 
-def test_multirun_end_with_every_job_finished_finishes_the_parent_and_publishes(sweep_cfg, tmp_path):
-    """Pins the all-FINISHED case with sweep_summary set: the parent ends FINISHED with
+def test_multirun_end_with_every_job_finished_finishes_the_parent_and_publishes(sweep_cfg, tmp_path, monkeypatch):
+    """Pins the all-FINISHED case with sweep_summary set, run by DVC: the parent ends FINISHED with
     n_jobs="2"; the published CSV equals summary.csv; ``<paths.metrics>/<stage>.json`` is keyed by
     the swept dropout string and holds only the final metric."""
+    monkeypatch.setenv("DVC_STAGE", "train_decoder")  # the stage's own sweep under dvc repro
     published = tmp_path / "reports" / "dropout_sweep.csv"
     cfg = sweep_cfg(sweep_summary=str(published))
     client, exp_id, parent = start_sweep(cfg)
@@ -397,6 +398,20 @@ def test_multirun_end_with_every_job_finished_finishes_the_parent_and_publishes(
     assert published.read_text() == expected_csv
     metrics = json.loads((Path(cfg.paths.root) / "metrics" / "train_decoder.json").read_text())
     assert metrics == {"0.0": {"test/dtw_mt": 1.5}, "0.2": {"test/dtw_mt": 2.5}}
+
+
+def test_an_ad_hoc_sweep_publishes_into_its_own_folder_never_the_pipelines(sweep_cfg, monkeypatch):
+    """Not run by DVC, the same sweep writes its table and metrics under its sweep folder (the
+    project's layout mirrored there) and leaves the pipeline's metrics file alone."""
+    monkeypatch.delenv("DVC_STAGE", raising=False)
+    root = Path(sweep_cfg().paths.root)
+    cfg = sweep_cfg(sweep_summary=str(root / "reports" / "dropout_sweep.csv"))
+    client, exp_id, parent = start_sweep(cfg)
+    add_job(client, exp_id, parent, "0.0", 1.5, "FINISHED")
+    SweepCallback().on_multirun_end(cfg)
+    sweep = Path(cfg.hydra.sweep.dir)
+    assert (sweep / "reports" / "dropout_sweep.csv").exists() and (sweep / "metrics" / "train_decoder.json").exists()
+    assert not (root / "reports").exists() and not (root / "metrics").exists()
 
 
 def test_multirun_end_with_a_killed_job_fails_the_parent(sweep_cfg):
@@ -461,10 +476,13 @@ def test_the_sweep_folder_may_exist_and_artifacts_go_under_the_project_root(swee
     assert len(stored) == 1 and parent in str(stored[0])
 
 
-def test_only_a_stages_own_finished_sweep_records_its_parent_as_the_run_behind_the_outputs(sweep_cfg, tmp_path):
+def test_only_a_stages_own_finished_sweep_records_its_parent_as_the_run_behind_the_outputs(
+    sweep_cfg, tmp_path, monkeypatch
+):
     """A sweep declared by the stage (``hparams_search``, like ablations and crossval) writes
     ``<paths.reports>/runs/<stage>.json`` naming the parent run; an ad-hoc ``-m`` sweep does not,
     so the report keeps citing the run that produced the pipeline's outputs."""
+    monkeypatch.setenv("DVC_STAGE", "train_decoder")
     reports = tmp_path / "reports"
     extra = {
         "paths": {

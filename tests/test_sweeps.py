@@ -9,6 +9,7 @@ from .helpers.project import run_in
 
 
 def test_decoder_sweep_runs_two_jobs_under_one_parent_with_a_summary(prepared):
+    status_before = run_in(prepared, "dvc", "status", "--json").stdout
     out = run_in(
         prepared, "python", "src/train_decoder.py", "-m", "dropout=0,0.2", "train_decoder.variants=[full]", timeout=900
     ).stdout
@@ -36,6 +37,40 @@ def test_decoder_sweep_runs_two_jobs_under_one_parent_with_a_summary(prepared):
     assert not (prepared / "reports" / "runs" / "train_decoder.json").exists()  # an ad-hoc sweep: no record of its own
     assert len(list((prepared / "logs" / "multirun").rglob("reports/runs/train_decoder.json"))) == 2  # each job's
     assert "summary" in out
+    # the parent carries the sweep's answer: the best child by the stage's validation objective
+    best = min(children, key=lambda r: r.data.metrics["val/loss"])
+    p = client.get_run(parent[0].info.run_id).data
+    assert {r.data.tags["objective"] for r in children} == {"val/loss"}
+    assert p.tags["best_child_run_id"] == best.info.run_id and p.metrics["val/loss"] == best.data.metrics["val/loss"]
+    assert p.params["dropout"] == best.data.params["dropout"] and len(p.params) == len(best.data.params)
+    # the sweep left every DVC output as it was
+    assert run_in(prepared, "dvc", "status", "--json").stdout == status_before
+
+
+def test_an_ad_hoc_run_writes_its_own_folder_and_leaves_dvc_status_unchanged(prepared):
+    """`python src/train_decoder.py dropout=0.1` outside DVC: its outputs go under
+    logs/runs/train_decoder/<time>, the pipeline's models/ and reports/ are left as DVC made them."""
+    status_before = run_in(prepared, "dvc", "status", "--json").stdout
+    encoder = (prepared / "models" / "encoder" / "encoder.pt").read_bytes()
+    run_in(prepared, "python", "src/train_decoder.py", "dropout=0.1", "train_decoder.variants=[full]", timeout=600)
+    (folder,) = (prepared / "logs" / "runs" / "train_decoder").iterdir()
+    assert (folder / "models" / "decoder" / "full.pt").exists()
+    assert (folder / "reports" / "metrics" / "decoder.json").exists()
+    record = json.loads((folder / "reports" / "runs" / "train_decoder.json").read_text())
+    assert (
+        not (prepared / "models" / "decoder").exists()
+        and not (prepared / "reports" / "metrics" / "decoder.json").exists()
+    )
+    assert (prepared / "models" / "encoder" / "encoder.pt").read_bytes() == encoder
+    assert run_in(prepared, "dvc", "status", "--json").stdout == status_before
+    run = MlflowClient(f"sqlite:///{prepared}/mlflow.db").get_run(record["run_id"])
+    assert run.data.tags["run_folder"] == str(folder) and run.info.status == "FINISHED"
+    # outputs=pipeline writes the pipeline's folders, as a script chaining stages by hand wants
+    recorded = prepared / "reports" / "runs" / "export_contexts.json"
+    before = json.loads(recorded.read_text())["run_id"]
+    run_in(prepared, "python", "src/export_contexts.py", "outputs=pipeline", timeout=600)
+    assert json.loads(recorded.read_text())["run_id"] != before
+    assert not (prepared / "logs" / "runs" / "export_contexts").exists()
 
 
 def test_single_runs_write_to_the_configured_paths(tiny_cfg, tmp_path):
@@ -52,7 +87,9 @@ def test_single_runs_write_to_the_configured_paths(tiny_cfg, tmp_path):
 def test_crossval_folds_run_as_sweep_jobs_and_the_headline_pools_them(prepared):
     """`python src/crossval.py` runs one job per fold (children of one parent run), each writes
     its fold; `python src/headline.py` pools them into headline.csv with every floor and ceiling."""
-    run_in(prepared, "python", "src/crossval.py", "evaluate.fold=0,1", timeout=900)  # the tiny profile has 2 folds
+    run_in(
+        prepared, "python", "src/crossval.py", "outputs=pipeline", "evaluate.fold=0,1", timeout=900
+    )  # the tiny profile has 2 folds
     client = MlflowClient(f"sqlite:///{prepared}/mlflow.db")
     exp = client.get_experiment_by_name("trajsynth")
     runs = client.search_runs([exp.experiment_id], "tags.stage = 'crossval'")
@@ -67,7 +104,7 @@ def test_crossval_folds_run_as_sweep_jobs_and_the_headline_pools_them(prepared):
         assert (prepared / "reports" / "crossval" / f"fold_{k}" / "scores.csv").exists()
     record = json.loads((prepared / "reports" / "runs" / "crossval.json").read_text())
     assert record["run_id"] == parent[0].info.run_id  # the stage's own sweep: its parent stands for the folds
-    run_in(prepared, "python", "src/headline.py", timeout=300)
+    run_in(prepared, "python", "src/headline.py", "outputs=pipeline", timeout=300)
     table = pd.read_csv(prepared / "reports" / "headline.csv")
     assert list(table.columns) == ["method", "protocol", "metric", "mean", "ci_low", "ci_high", "n_folds", "n_pairs"]
     models = {

@@ -19,19 +19,17 @@ job_logging:
 callbacks:
   mlflow_sweep:  # a parent MLflow run per multirun, a summary table at the end
     _target_: trajsynth.tracking.sweep.SweepCallback
-help:  # `--help`: the stage's own description (trajsynth.config.help) before Hydra's listing
+help:  # `--help`: the stage's own part (trajsynth.config.help), short; the whole config: --cfg job --resolve
   app_name: ${stage}
   header: |
     ${stage_help:${stage}}
   footer: |
-    Override any value as key=value (python src/${stage}.py dropout=0.2); -m for a sweep. Hydra's own flags: --hydra-help
+    Override any value as key=value (python src/${stage}.py dropout=0.2), -m for a sweep (-m dropout=0,0.2).
+    The whole config this run would use: --cfg job --resolve. Hydra's own flags: --hydra-help
   template: |
     ${hydra.help.header}
 
-    == Configuration groups (group=option) ==
+    Config groups (group=option):
     $APP_CONFIG_GROUPS
-
-    == Config (the values this run would use) ==
-    $CONFIG
 
     ${hydra.help.footer}

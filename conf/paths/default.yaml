@@ -1,5 +1,6 @@
 # All paths from one place: the repository root, found from the package's own file.
 root: ${repo_root:}
+params: ${.root}/params.yaml   # the pipeline's params file (experiment=real_data: pipelines/real/params.yaml)
 data: ${.root}/data
 raw: ${.data}/raw
 processed: ${.data}/processed

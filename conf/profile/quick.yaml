@@ -1,6 +1,7 @@
 # @package _global_
 # The quick profile: every stage tiny, the whole pipeline in a few minutes.
 # Select it in params.yaml (`- profile: quick`) or ad hoc: python src/<stage>.py profile=quick
+profile_name: quick   # labels the report, model card and registry tags as a quick-profile run
 data:
   synthetic:
     n_objects: 24

@@ -1,5 +1,6 @@
 # @package _global_
 # The test suite's profile: every stage in seconds (tests/conftest.py selects it).
+profile_name: tiny   # labels the report, model card and registry tags as a tiny-profile run
 data:
   synthetic:
     n_objects: 10

@@ -2,7 +2,8 @@
 # its own, with its own dvc.lock beside this file:   dvc repro pipelines/real/dvc.yaml
 # Every stage is the synthetic pipeline's script with experiment=real_data (data/real,
 # models/real, reports/real), plus the cross-validated evaluation (crossval, headline).
-# Commands run from the repository root (wdir); params come from its params.yaml. As in the
+# Commands run from the repository root (wdir); params come from pipelines/real/params.yaml,
+# this pipeline's own (the synthetic pipeline's params.yaml never reaches it). As in the
 # synthetic pipeline, reports/real/summary.json is the only metrics file and each stage records
 # its MLflow run in reports/real/runs/<stage>.json.
 stages:
@@ -25,7 +26,8 @@ stages:
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
     params:
-      - seed
+      - pipelines/real/params.yaml:
+          - seed
     outs:
       - data/real/raw
       - reports/real/runs/download.json:
@@ -50,9 +52,10 @@ stages:
       - src/trajsynth/stage.py
       - src/trajsynth/tracking
     params:
-      - seed
-      - data.test_fraction
-      - preprocess
+      - pipelines/real/params.yaml:
+          - seed
+          - data.test_fraction
+          - preprocess
     outs:
       - data/real/processed
       - reports/real/metrics/data_card.json:
@@ -81,8 +84,9 @@ stages:
       - src/trajsynth/tracking
       - src/trajsynth/workflows
     params:
-      - seed
-      - threads
+      - pipelines/real/params.yaml:
+          - seed
+          - threads
     outs:
       - data/real/dtw
       - reports/real/runs/dtw_matrix.json:
@@ -114,11 +118,12 @@ stages:
       - src/trajsynth/training
       - src/trajsynth/workflows
     params:
-      - seed
-      - threads
-      - device
-      - train_encoder
-      - encoder
+      - pipelines/real/params.yaml:
+          - seed
+          - threads
+          - device
+          - train_encoder
+          - encoder
     outs:
       - models/real/encoder
       - reports/real/figures/encoder
@@ -153,7 +158,8 @@ stages:
       - src/trajsynth/training
       - src/trajsynth/workflows
     params:
-      - seed
+      - pipelines/real/params.yaml:
+          - seed
     outs:
       - data/real/contexts
       - reports/real/runs/export_contexts.json:
@@ -185,19 +191,20 @@ stages:
       - src/trajsynth/training
       - src/trajsynth/workflows
     params:
-      - seed
-      - threads
-      - device
-      - train_decoder
-      - decoder
-      - alpha
-      - beta
-      - gamma
-      - dropout
-      - n_mix_trans
-      - n_mix_rot
-      - context
-      - evaluate.groups
+      - pipelines/real/params.yaml:
+          - seed
+          - threads
+          - device
+          - train_decoder
+          - decoder
+          - alpha
+          - beta
+          - gamma
+          - dropout
+          - n_mix_trans
+          - n_mix_rot
+          - context
+          - evaluate.groups
     outs:
       - models/real/decoder
       - reports/real/figures/decoder
@@ -235,19 +242,20 @@ stages:
       - src/trajsynth/training
       - src/trajsynth/workflows
     params:
-      - seed
-      - device
-      - evaluate
-      - train_encoder
-      - train_decoder
-      - encoder
-      - decoder
-      - alpha
-      - beta
-      - gamma
-      - dropout
-      - n_mix_trans
-      - n_mix_rot
+      - pipelines/real/params.yaml:
+          - seed
+          - device
+          - evaluate
+          - train_encoder
+          - train_decoder
+          - encoder
+          - decoder
+          - alpha
+          - beta
+          - gamma
+          - dropout
+          - n_mix_trans
+          - n_mix_rot
     outs:
       - reports/real/crossval
       - reports/real/runs/crossval.json:
@@ -278,10 +286,11 @@ stages:
       - src/trajsynth/training
       - src/trajsynth/workflows
     params:
-      - seed
-      - evaluate.n_folds
-      - evaluate.bootstrap_resamples
-      - evaluate.models
+      - pipelines/real/params.yaml:
+          - seed
+          - evaluate.n_folds
+          - evaluate.bootstrap_resamples
+          - evaluate.models
     outs:
       - reports/real/headline.csv:
           cache: false
@@ -333,6 +342,9 @@ stages:
       - src/trajsynth/tracking
       - src/trajsynth/training
       - src/trajsynth/workflows
+    params:
+      - pipelines/real/params.yaml:
+          - profile_name  # a profile's run is labelled as one
     outs:
       - reports/real/report.md:
           cache: false
@@ -371,10 +383,11 @@ stages:
       - src/trajsynth/training
       - src/trajsynth/workflows
     params:
-      - seed
-      - threads
-      - device
-      - evaluate.flow
+      - pipelines/real/params.yaml:
+          - seed
+          - threads
+          - device
+          - evaluate.flow
     outs:
       - models/real/flow
       - reports/real/runs/train_flow.json:
@@ -411,15 +424,17 @@ stages:
       - src/trajsynth/training
       - src/trajsynth/workflows
     params:
-      - seed
-      - package
-      - evaluate.pool_pairs
-      - evaluate.pool_temperature
-      - evaluate.decodings
-      - evaluate.flow.mbr_candidates  # which headline row the card names
-      - evaluate.flow.rmbr_candidates
-      - preprocess.grid_cells
-      - preprocess.voxel_sizes
+      - pipelines/real/params.yaml:
+          - seed
+          - profile_name  # a profile's run says so in the model card and the registry
+          - package
+          - evaluate.pool_pairs
+          - evaluate.pool_temperature
+          - evaluate.decodings
+          - evaluate.flow.mbr_candidates  # which headline row the card names
+          - evaluate.flow.rmbr_candidates
+          - preprocess.grid_cells
+          - preprocess.voxel_sizes
     outs:
       - models/real/bundle
       - reports/real/model_card.md:

@@ -20,16 +20,21 @@ import json
 import logging
 import os
 import random
+import shutil
+import signal
+import socket
 import subprocess
 import sys
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from datetime import datetime
 from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
 from .config import Config, flatten, register, validate
-from .config.pipeline import run_params
+from .config.pipeline import OUTPUT_KEYS, run_folder_paths, run_params, stage_entry
 from .errors import TrajsynthError
 from .tracking.store import check_server, default_uri, open_store, resolve_uri
 
@@ -230,6 +235,81 @@ def output_dirs(c: Config) -> tuple[Path, Path]:
     return Path(c.paths.models), Path(c.paths.reports)
 
 
+def run_folder(cfg: DictConfig) -> Path | None:
+    """Where this run writes instead of the pipeline's folders, or None where it writes those.
+
+    DVC runs a stage (``dvc repro``, ``dvc exp run``) with ``DVC_STAGE`` set: its outputs are the
+    pipeline's. Any other run of a pipeline stage (``python src/train_decoder.py dropout=0.1``, a
+    sweep's job) is ad hoc and writes under a folder of its own, as lightning-hydra-template's
+    ``logs/train/runs/<time>``: ``logs/runs/<stage>/<time>``, or the sweep job's folder. So it never
+    overwrites a DVC output (``dvc status`` stays clean). ``outputs=pipeline`` writes the
+    pipeline's folders by hand (scripts that chain stages without DVC)."""
+    if os.environ.get("DVC_STAGE") or cfg.get("outputs") == "pipeline":
+        return None
+    try:
+        from hydra.core.hydra_config import HydraConfig
+        from hydra.types import RunMode
+
+        hc = HydraConfig.get()
+        if hc.mode == RunMode.MULTIRUN:
+            return Path(hc.runtime.output_dir)
+    except ValueError:  # no Hydra context (a library call): a folder of its own all the same
+        pass
+    base = Path(cfg.paths.logs) / "runs" / str(cfg.stage) / datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
+    folder, n = base, 1
+    while folder.exists():  # two runs in one second
+        n += 1
+        folder = base.with_name(f"{base.name}_{n}")
+    return folder
+
+
+def redirect_outputs(cfg: DictConfig, overrides: Sequence[str] = ()) -> Path | None:
+    """Move an ad-hoc run's outputs to its :func:`run_folder` (``paths.*`` changed in ``cfg``) and
+    copy there the stage's inputs that live under a moved folder (the report's metrics, package's
+    models), so it reads what the pipeline made and writes only its own folder. Returns the
+    folder, or None when the run writes the pipeline's folders."""
+    found = stage_entry(str(cfg.stage), overrides, Path(cfg.paths.root))
+    folder = run_folder(cfg) if found is not None else None
+    if folder is None:
+        return None
+    paths = {k: str(cfg.paths[k]) for k in ("root", *OUTPUT_KEYS)}
+    given = {o.lstrip("+").split("=", 1)[0].removeprefix("paths.") for o in overrides}
+    moved, copies = run_folder_paths(paths, found[1], folder, fixed=given)  # a folder the command line names wins
+    for key, value in moved.items():
+        cfg.paths[key] = value
+    root = Path(paths["root"])
+    for rel in copies:
+        src, dst = root / rel, folder / rel
+        dst.parent.mkdir(parents=True, exist_ok=True)
+        if src.is_dir():
+            shutil.copytree(src, dst, dirs_exist_ok=True)
+        else:
+            shutil.copy2(src, dst)
+    folder.mkdir(parents=True, exist_ok=True)
+    log.info(f"[{cfg.stage}] not run by DVC: outputs in {folder} (the pipeline's are left as DVC made them)")
+    return folder
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill``, a scheduler's time limit, ``timeout``): the run ends KILLED, as on Ctrl-C."""
+
+
+def _terminate(signum, frame):
+    raise Terminated()
+
+
+def _on_sigterm():
+    """Route SIGTERM to :class:`Terminated` (only the main thread may set a handler); returns the old one."""
+    if threading.current_thread() is not threading.main_thread():
+        return None
+    return signal.signal(signal.SIGTERM, _terminate)
+
+
+def _restore_sigterm(previous) -> None:
+    if previous is not None:
+        signal.signal(signal.SIGTERM, previous)
+
+
 @contextmanager
 def run_stage(
     cfg: DictConfig,
@@ -238,11 +318,17 @@ def run_stage(
     resumable: bool = False,
     use_torch: bool = False,
     preflight: Callable[[Config], None] | None = None,
+    objective: str | None = None,
 ) -> Iterator[tuple[Config, StageRunContext]]:
     """Validate ``cfg`` (and run ``preflight``, the stage's own cheap input checks), pin
-    threads, seed, and open the stage's MLflow run around the body."""
+    threads, seed, and open the stage's MLflow run around the body. ``objective``: the metric a
+    sweeper minimises (a validation metric, never a test one; None where a stage has none); the
+    run is tagged with it, and the sweep's parent run takes the best child's params and value."""
     try:
-        c = validate(cfg)
+        c = validate(cfg)  # unknown keys too: nothing is written before the config is right
+        folder = redirect_outputs(cfg, _task_overrides())
+        if folder is not None:
+            c = validate(cfg)  # with the run folder's paths
         if preflight is not None:
             preflight(c)
         uri = resolve_uri(c.tracking.uri, c.paths.root)
@@ -257,27 +343,40 @@ def run_stage(
         fail(str(e))
     set_threads(c.threads, use_torch)
     seed_everything(c.seed, use_torch)
-    ctx = StageRunContext(c, cfg, uri, inputs, resumable)
+    ctx = StageRunContext(c, cfg, uri, inputs, resumable, objective)
+    ctx.folder = folder
+    previous = _on_sigterm()
     try:
         ctx.open()
         yield c, ctx
     except TrajsynthError as e:
         ctx.close("FAILED")
         fail(str(e))
+    except Terminated:
+        ctx.close("KILLED")
+        raise SystemExit(128 + signal.SIGTERM) from None
     except KeyboardInterrupt:
         ctx.close("KILLED")
         raise
     except BaseException:
         ctx.close("FAILED")
         raise
-    ctx.close("FINISHED")
+    else:
+        ctx.close("FINISHED")
+    finally:
+        _restore_sigterm(previous)
 
 
 class StageRunContext:
     """The stage's MLflow run plus the stage's bookkeeping (input hash, checkpoint folder)."""
 
-    def __init__(self, c: Config, raw_cfg: DictConfig, uri: str, inputs: Sequence, resumable: bool):
+    def __init__(
+        self, c: Config, raw_cfg: DictConfig, uri: str, inputs: Sequence, resumable: bool, objective: str | None = None
+    ):
         self.c = c
+        self.objective_key = objective
+        self.folder: Path | None = None  # an ad-hoc run's own folder (run_folder)
+        self.children: dict[str, str] = {}  # child runs not finished yet: name -> run id
         self.raw_cfg = raw_cfg
         self.uri = uri
         self.inputs = [Path(p) for p in inputs]
@@ -295,6 +394,9 @@ class StageRunContext:
         resume = run_id_file.read_text().strip() if self.resumable and run_id_file.exists() else None
         parent, sweep = _sweep_parent()
         commit = self.commit = git_commit(self.c.paths.root)
+        host = socket.gethostname()
+        # a run a SIGKILL left RUNNING is marked KILLED (SIGINT and SIGTERM mark their own)
+        StageRun.mark_dead_runs_killed(client, exp_id, host, keep=resume)
         tags = {
             "stage": self.c.stage,
             "dvc_stage": self.c.stage,
@@ -302,8 +404,15 @@ class StageRunContext:
             "data_hash": self.data_hash,
             "data_source": self.c.data.source,
             "config_hash": self.checkpoints.name,
+            "profile": self.c.profile_name,  # "none": the full sizes; else a quick look, not a result
+            "host": host,  # with pid: a RUNNING run whose process is gone was killed
+            "pid": str(os.getpid()),
             **mlflow_system_tags(self.c.paths.root, commit),
         }
+        if self.folder is not None:
+            tags["run_folder"] = str(self.folder)  # an ad-hoc run: its outputs are there
+        if self.objective_key:
+            tags["objective"] = self.objective_key  # what the sweep parent ranks its children by
         if parent:
             tags["mlflow.parentRunId"] = parent
         if sweep:
@@ -313,8 +422,26 @@ class StageRunContext:
             self.checkpoints.mkdir(parents=True, exist_ok=True)
             run_id_file.write_text(self.run.run_id + "\n")
         self.run.log_params(run_params(self.c, _task_overrides()))  # what DVC tracks, not every path
+        if self.inputs and resume is None:
+            self._log_input()
         self.run.log_text(OmegaConf.to_yaml(self.raw_cfg, resolve=True), "config/resolved.yaml")
         log.info(f"[{self.c.stage}] MLflow run {self.run.run_id} in {self.uri}")
+
+    def _log_input(self) -> None:
+        """The stage's inputs as an MLflow dataset (the UI's Datasets column): the data source and
+        the input folders, with the hash of their bytes as its digest."""
+        from mlflow.entities import Dataset, DatasetInput, InputTag
+
+        root = Path(self.c.paths.root)
+        names = [str(p.relative_to(root)) if p.is_relative_to(root) else str(p) for p in self.inputs]
+        dataset = Dataset(
+            name=f"{self.c.data.source}: {', '.join(names)}",
+            digest=self.data_hash[:16],
+            source_type="local",
+            source=json.dumps({"uris": [str(p) for p in self.inputs]}),
+        )
+        context = InputTag(key="mlflow.data.context", value=self.c.stage)
+        self.run.client.log_inputs(self.run.run_id, datasets=[DatasetInput(dataset, tags=[context])])
 
     # thin delegates, so a stage script reads `run.log_metrics(...)`
     def log_metrics(self, metrics, step=None):
@@ -326,11 +453,57 @@ class StageRunContext:
     def set_tags(self, tags):
         self.run.set_tags(tags)
 
-    def logger(self):
-        """A picklable ``log(metrics, step)`` into this run, for worker processes."""
+    def logger(self, run_id: str | None = None):
+        """A picklable ``log(metrics, step)`` into this run (or its child ``run_id``), for worker processes."""
         from .tracking.run import MetricLogger
 
-        return MetricLogger(self.uri, self.run.run_id)
+        return MetricLogger(self.uri, run_id or self.run.run_id)
+
+    def child_run(self, name: str, tags: dict[str, str] | None = None) -> str:
+        """A child of this stage's run (one per decoder variant, nested under it in the MLflow UI);
+        returns its id. A resumed stage carries on in the children it had. It ends with the stage's
+        run unless :meth:`finish_child` ends it first."""
+        marker = self.checkpoints / f"child_run_{name}"
+        run_id = marker.read_text().strip() if self.resumable and marker.exists() else None
+        client = self.run.client
+        if run_id is not None:
+            try:
+                client.update_run(run_id, status="RUNNING")
+            except Exception:  # the store was reset: a new child
+                run_id = None
+        if run_id is None:
+            own = {
+                "mlflow.parentRunId": self.run.run_id,
+                "parent_stage": self.c.stage,  # not `stage`: the stage's own runs stay one per run
+                "host": socket.gethostname(),
+                "pid": str(os.getpid()),
+                **mlflow_system_tags(self.c.paths.root, self.commit),  # the UI's user, source and version
+                **(tags or {}),
+            }
+            run_id = client.create_run(self.run.experiment_id, run_name=name, tags=own).info.run_id
+            if self.resumable:
+                self.checkpoints.mkdir(parents=True, exist_ok=True)
+                marker.write_text(run_id + "\n")
+        else:
+            client.set_tag(run_id, "pid", str(os.getpid()))
+        self.children[name] = run_id
+        return run_id
+
+    def finish_child(self, name: str, metrics: dict, params: dict) -> None:
+        """Log a child's final ``metrics`` and ``params`` and end it FINISHED."""
+        from .tracking.run import StageRun
+
+        child = StageRun(self.run.client, self.children.pop(name), self.run.experiment_id)
+        child.log_params(params)
+        child.log_metrics(metrics)
+        child.finish("FINISHED")
+
+    def objective(self, metrics: dict) -> float | None:
+        """The stage's return value: its objective's value in ``metrics`` (NaN when it is missing),
+        None for a stage that has no objective."""
+        if self.objective_key is None:
+            return None
+        return float(metrics.get(self.objective_key, float("nan")))
 
     @property
     def run_id(self) -> str:
@@ -340,6 +513,8 @@ class StageRunContext:
         if self.run is None:
             return
         try:
+            for run_id in self.children.values():  # children the stage did not finish end as it does
+                self.run.client.set_terminated(run_id, status=status)
             self.run.finish(status)
             if status == "FINISHED":
                 from .tracking.provenance import record_run
@@ -355,6 +530,4 @@ class StageRunContext:
                 )
         finally:
             if status == "FINISHED" and self.resumable:
-                import shutil
-
                 shutil.rmtree(self.checkpoints, ignore_errors=True)

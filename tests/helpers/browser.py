@@ -15,7 +15,8 @@ DRIVER = shutil.which("chromedriver") or "/usr/bin/chromedriver"
 
 
 @contextmanager
-def chromium():
+def chromium(offline: bool = False):
+    """A headless Chromium; ``offline``: every host name fails to resolve (no CDN can load)."""
     from selenium import webdriver
     from selenium.webdriver.chrome.service import Service
 
@@ -34,6 +35,8 @@ def chromium():
         "--use-angle=swiftshader",
     ):
         options.add_argument(arg)
+    if offline:
+        options.add_argument("--host-resolver-rules=MAP * ~NOTFOUND")
     options.set_capability("goog:loggingPrefs", {"browser": "ALL"})
     driver = webdriver.Chrome(options=options, service=Service(DRIVER))
     try:

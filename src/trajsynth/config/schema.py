@@ -9,9 +9,10 @@ one line naming the key and what is allowed.
 from __future__ import annotations
 
 from dataclasses import dataclass, field, fields, is_dataclass
-from typing import Any
+from difflib import get_close_matches
+from typing import Any, get_args, get_type_hints
 
-from omegaconf import MISSING, DictConfig, OmegaConf
+from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
 
 from ..device import DEVICES
 from ..errors import ConfigError
@@ -31,6 +32,7 @@ def spec(**meta: Any) -> Any:
 @dataclass
 class PathsConfig:
     root: str = "???"  # the repository root (conf/paths/default.yaml resolves it)
+    params: str = "???"  # the pipeline's params file: params.yaml, or pipelines/real/params.yaml
     data: str = "???"
     raw: str = "???"  # download's output: the raw layout, or the imported export
     processed: str = "???"  # preprocess's output (ProcessedDataset)
@@ -290,6 +292,9 @@ class TrackingConfig:
 class Config:
     stage: str = "???"
     seed: int = MISSING  # every random source derives from it
+    # The profile (conf/profile) these values come from: "none" for the full sizes. A profile sets
+    # it with its values, so a report, model card or registered model of a quick look says so.
+    profile_name: str = "none"
     threads: int = spec(ge=0)  # torch/numba threads per process; 0 = auto (stage.resolve_threads)
     device: str = spec(choices=DEVICES)  # where torch trains and generates; auto = CUDA if seen
     paths: PathsConfig = field(default_factory=PathsConfig)
@@ -304,6 +309,10 @@ class Config:
     evaluate: EvaluateConfig = field(default_factory=EvaluateConfig)
     package: PackageConfig = field(default_factory=PackageConfig)
     generate: GenerateConfig | None = None  # only the generate entry point (conf/generate.yaml) sets it
+    # auto: the pipeline's folders under DVC (dvc repro, dvc exp run), else the run's own folder under
+    # logs/runs (trajsynth.stage.run_folder); pipeline: the pipeline's folders, for scripts that
+    # chain stages by hand. Not a tracked value: where a run writes changes none of its numbers.
+    outputs: str = field(default="auto", metadata={"choices": ("auto", "pipeline")})
     ablation: str = "default"  # the name of the ablation a job runs (set by conf/ablation/*.yaml)
     sweep_summary: str | None = None  # where a multirun also writes its summary table
     # Decoder knobs a sweep varies, top-level so `-m dropout=0,0.2` works as written.
@@ -372,11 +381,51 @@ def _check_generate(g: GenerateConfig) -> None:
             raise ConfigError(f"generate.{key}", f"got {getattr(g, key)!r}; allowed: null (the model's) or {allowed}")
 
 
+def suggest_key(key: str) -> str | None:
+    """The schema's key nearest to a mistyped dotted ``key`` among its siblings (``dropoutt`` ->
+    ``dropout``), or None."""
+    cls, parts = Config, key.split(".")
+    for part in parts[:-1]:
+        inner = [
+            a for a in get_args(get_type_hints(cls).get(part)) or (get_type_hints(cls).get(part),) if is_dataclass(a)
+        ]
+        if not inner:
+            return None
+        cls = inner[0]
+    near = get_close_matches(parts[-1], list(get_type_hints(cls)), n=1)
+    return ".".join([*parts[:-1], near[0]]) if near else None
+
+
+def check_keys(cfg: DictConfig, cls: type = None, prefix: str = "") -> None:
+    """Refuse a key the schema does not have (``+foo=1``, ``+train_decoder.epoch=3``): Hydra's ``+``
+    appends one even to a structured config, and it would be ignored. ``hydra`` is Hydra's own."""
+    cls = cls or Config
+    hints = get_type_hints(cls)
+    for key in cfg.keys():
+        if not prefix and key == "hydra":
+            continue
+        name = f"{prefix}{key}"
+        if key not in hints:
+            near = suggest_key(name)  # a sibling: the likely typo
+            raise ConfigError(name, "no such key" + (f"; did you mean {near}?" if near else ""))
+        inner = [a for a in (get_args(hints[key]) or (hints[key],)) if is_dataclass(a)]
+        node = cfg._get_node(key)
+        if inner and isinstance(node, DictConfig) and not node._is_none():
+            check_keys(node, inner[0], name + ".")
+        elif inner and isinstance(node, ListConfig):
+            for i, item in enumerate(node):
+                if isinstance(item, DictConfig):
+                    check_keys(item, inner[0], f"{name}[{i}].")
+
+
 def validate(cfg: DictConfig | Config) -> Config:
-    """Range and choice checks beyond types; returns the typed :class:`Config`.
+    """Unknown keys refused, then range and choice checks beyond types; returns the typed
+    :class:`Config`.
 
     Raises :class:`ConfigError` naming the first offending key and what is allowed.
     """
+    if isinstance(cfg, DictConfig):
+        check_keys(cfg)
     c: Config = OmegaConf.to_object(cfg) if isinstance(cfg, DictConfig) else cfg
     _walk(c)
     s, d, t = c.data.synthetic, c.data, c.train_encoder

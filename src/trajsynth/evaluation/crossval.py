@@ -41,6 +41,7 @@ from .baselines import CHANCE_DRAWS, chance_baseline
 from .decoding import Decoding, decode_many
 from .flow_generator import DECODINGS as FLOW_DECODINGS
 from .flow_generator import FlowGenerator, FlowSettings, fit_flow, flow_answers
+from .methods import CHOSEN
 from .scoring import HEADLINE_METRIC, pairwise_scores, score_method
 from .selection import mbr_index
 from .synthesis import Generator
@@ -517,7 +518,6 @@ def score_fold(
     return pd.concat(frames, ignore_index=True)
 
 
-CHOSEN = "generator_chosen"  # the row of the generator each fold's validation pairs chose
 GENERATOR_PREFIXES = ("rnn_mdn_", "flow_")  # the thesis's RNN-MDN rows, the flow's rows
 
 

@@ -181,3 +181,6 @@ def replay(source: np.ndarray, start: np.ndarray) -> np.ndarray:
 def oracle(expert: np.ndarray, train_traj: np.ndarray) -> np.ndarray:
     """(n,) row of ``train_traj`` with the smallest DTW-MT to each expert."""
     return np.argmin(dtw_mt_matrix(list(train_traj), list(expert), progress=False).T, axis=1)
+
+
+CHOSEN = "generator_chosen"  # the row of the generator each fold's validation pairs chose

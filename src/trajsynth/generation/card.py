@@ -8,9 +8,12 @@ import pandas as pd
 from .bundle import ModelBundle
 
 
-def model_card(bundle: ModelBundle, scores: pd.DataFrame, *, scores_from: str, row: str, commit: str) -> str:
+def model_card(
+    bundle: ModelBundle, scores: pd.DataFrame, *, scores_from: str, row: str, commit: str, profile: str = "none"
+) -> str:
     """Markdown. ``scores``: columns method, dtw_mt, ci_low, ci_high, accuracy (one row per
-    method, the packaged recipe's row named ``row``); ``scores_from`` says which evaluation."""
+    method, the packaged recipe's row named ``row``); ``scores_from`` says which evaluation;
+    ``profile``: the profile (conf/profile) the pipeline ran with, "none" for the full sizes."""
     t, d = bundle.trained_on, bundle.decoding
     flow = d.generator == "flow"
     what = (
@@ -30,6 +33,15 @@ def model_card(bundle: ModelBundle, scores: pd.DataFrame, *, scores_from: str, r
         "Generates robot manipulation trajectories (gripper status, position, orientation, 25 waypoints)"
         f" for an object part's point cloud and a natural-language instruction: {what}.",
         "",
+        *(
+            [
+                f"**Trained with profile {profile}** (conf/profile/{profile}.yaml): toy sizes for a quick look,"
+                " not a model to use; its scores below are no result.",
+                "",
+            ]
+            if profile != "none"
+            else []
+        ),
         "## Training data",
         f"- Source: `{bundle.source}`; {t.get('train_pairs', '?')} training pairs with"
         f" {t.get('train_demos', '?')} demonstrations (the pipeline's training split; data hash"

@@ -21,7 +21,7 @@ from omegaconf import DictConfig
 
 from ..config import register, validate
 from ..errors import TrajsynthError
-from ..paths import CONF_DIR
+from ..paths import CONF_DIR, ROOT, root_notice
 
 register()
 
@@ -131,6 +131,9 @@ def run(c) -> dict:
 
 @hydra.main(config_path=str(CONF_DIR), config_name="generate", version_base="1.3")
 def main(cfg: DictConfig) -> None:
+    notice = root_notice(ROOT)  # another clone's environment is active (on stdout: stderr is for errors)
+    if notice:
+        print(notice, flush=True)
     try:
         paths = run(validate(cfg))
     except TrajsynthError as e:

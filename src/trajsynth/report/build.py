@@ -14,6 +14,7 @@ import pandas as pd
 
 from ..io import read_csv, read_json
 from . import thesis_results
+from .summary import summary_metrics
 
 STAGES = (
     "download",
@@ -211,10 +212,42 @@ def ablation_section(reports: Path) -> Section | None:
             f"(validation {best['val/dtw_mt_from_nn']:.2f}; its test score, "
             f"{best.get('test/dtw_mt_from_nn', float('nan')):.2f}, is reported, not used)."
         )
-    first = [
-        c for c in ("ablation", "val/dtw_mt_from_nn", "val/dtw_mt", "test/dtw_mt_from_nn", "test/dtw_mt") if c in keep
+    # the columns that tell the ablations apart; every other one is in reports/ablations.csv
+    shown = [
+        c
+        for c in (
+            "ablation",
+            "val/dtw_mt_from_nn",
+            "test/dtw_mt_from_nn",
+            "test/dtw_mt_ci_low_from_nn",
+            "test/dtw_mt_ci_high_from_nn",
+            "test/accuracy_from_nn",
+            "test/interaction_translation_cm_from_nn",
+            "val/dtw_mt",
+            "test/dtw_mt",
+            "run_id",
+        )
+        if c in keep
     ]
-    s.tables.append(("ablations", t[first + [c for c in keep if c not in first]].round(4)))
+    s.text.append(f"The table shows {len(shown)} of its {len(t.columns)} columns; all are in reports/ablations.csv.")
+    s.tables.append(("ablations", t[shown]))
+    return s
+
+
+def glance_section(reports: Path) -> Section | None:
+    """The pipeline's summary numbers first (reports/summary.json, what `dvc exp show` shows), for a
+    report without the cross-validated headline: the results before the data card."""
+    numbers = summary_metrics(reports)
+    if not numbers:
+        return None
+    s = Section("Results at a glance")
+    s.text.append(
+        "The pipeline's summary (reports/summary.json): the main decoder from the nearest neighbour's start "
+        "(Table 5-4) against that neighbour, chance and standing still, on the test pairs of its single split "
+        "(DTW-MT, lower is better; accuracy = share below 10). The cross-validated evaluation with intervals "
+        "is the real pipeline's (its section below, and reports/real/report.md)."
+    )
+    s.tables.append(("summary", pd.DataFrame({"number": list(numbers), "value": list(numbers.values())})))
     return s
 
 
@@ -390,12 +423,17 @@ def generator_section(reports: Path) -> Section | None:
 
 
 def build_sections(
-    root: Path, reports: Path, runs: pd.DataFrame, params_text: str, real_reports: Path | None = None
+    root: Path,
+    reports: Path,
+    runs: pd.DataFrame,
+    params_text: str,
+    real_reports: Path | None = None,
+    params_name: str = "params.yaml",
 ) -> list[Section]:
     sections = [
         s
         for s in [
-            headline_section(reports),
+            headline_section(reports) or glance_section(reports),
             generator_section(reports),
             data_section(reports),
             *encoder_sections(reports),
@@ -425,7 +463,7 @@ def build_sections(
     prov = Section("Provenance")
     prov.text.append(
         "The MLflow run, git commit and data source behind each stage's numbers (each stage records the "
-        "run that wrote its outputs in reports/runs/); the values every stage ran with are params.yaml "
+        f"run that wrote its outputs in reports/runs/); the values every stage ran with are {params_name} "
         "below (plus the group defaults in conf/)."
     )
     prov.tables.append(("runs", runs))

@@ -10,6 +10,7 @@ import html
 import os
 from pathlib import Path
 
+import pandas as pd
 from markdown_it import MarkdownIt
 
 from .build import Section
@@ -23,6 +24,31 @@ th{background:#f3f3f3}img{max-width:100%;border:1px solid #eee}pre{background:#f
 h2{border-bottom:1px solid #ddd;padding-bottom:.2em}"""
 
 
+def _cell(value) -> str:
+    """A number as a reader wants it: whole numbers without ``.0``, others to 4 significant digits."""
+    if isinstance(value, bool) or value is None:
+        return "" if value is None else str(value)
+    if isinstance(value, float):
+        if value != value:  # NaN: an empty cell
+            return ""
+        if value.is_integer() and abs(value) < 1e12:
+            return str(int(value))
+        return f"{value:.0f}" if abs(value) >= 1e4 else f"{value:.4g}"
+    return str(value)
+
+
+def display_table(table: pd.DataFrame) -> pd.DataFrame:
+    """The table as the report shows it: a named index becomes a column and a plain 0, 1, 2 index is
+    left out, one header row (no empty row for an index or column-axis name), every cell a string."""
+    t = table if isinstance(table.index, pd.RangeIndex) else table.reset_index()
+    t = t.reset_index(drop=True)
+    if isinstance(t.columns, pd.MultiIndex):
+        t.columns = [" ".join(str(p) for p in col if str(p)) for col in t.columns]
+    t.columns = [str(c) for c in t.columns]
+    t.columns.name = None
+    return t.map(_cell)
+
+
 def to_markdown(title: str, intro: str, sections: list[Section], base: Path) -> str:
     lines = [f"# {title}", "", intro, ""]
     for s in sections:
@@ -30,7 +56,7 @@ def to_markdown(title: str, intro: str, sections: list[Section], base: Path) -> 
         for t in s.text:
             lines += [t, ""]
         for name, table in s.tables:
-            lines += [f"**{name}**", "", table.to_markdown(), ""]
+            lines += [f"**{name}**", "", display_table(table).to_markdown(index=False), ""]
         for caption, path in s.figures:
             if Path(path).exists():
                 lines += [f"![{caption}]({os.path.relpath(path, base)})", ""]
@@ -54,7 +80,7 @@ def to_html(title: str, intro: str, sections: list[Section]) -> str:
         for t in s.text:
             parts.append(_MARKDOWN.render(t))
         for name, table in s.tables:
-            parts.append(f"<h4>{html.escape(name)}</h4>{table.to_html(border=0, na_rep='')}")
+            parts.append(f"<h4>{html.escape(name)}</h4>{display_table(table).to_html(border=0, index=False)}")
         for caption, path in s.figures:
             if Path(path).exists():
                 parts.append(f"<figure>{_image(path)}<figcaption>{html.escape(caption)}</figcaption></figure>")

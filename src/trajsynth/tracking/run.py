@@ -27,11 +27,27 @@ class StageRun:
             try:
                 run = client.get_run(resume_run_id)
                 client.update_run(resume_run_id, status="RUNNING")
+                client.set_tag(resume_run_id, "pid", tags.get("pid", ""))  # its new process
                 return cls(client, run.info.run_id, run.info.experiment_id)
             except Exception:  # the store was reset: start afresh
                 pass
         run = client.create_run(experiment_id, run_name=name, tags=dict(tags))
         return cls(client, run.info.run_id, experiment_id)
+
+    @staticmethod
+    def mark_dead_runs_killed(client, experiment_id: str, host: str, keep: str | None = None) -> list[str]:
+        """Stage runs left RUNNING on this ``host`` by a process that is gone (killed with
+        SIGKILL, or its machine stopped): marked KILLED, as MLflow marks a run it saw killed.
+        ``keep``: a run about to be resumed. Returns the ids marked."""
+        marked = []
+        runs = client.search_runs([experiment_id], filter_string="attributes.status = 'RUNNING'", max_results=500)
+        for r in runs:
+            pid, run_host = r.data.tags.get("pid"), r.data.tags.get("host")
+            if r.info.run_id == keep or run_host != host or not (pid or "").isdigit() or _alive(int(pid)):
+                continue
+            client.set_terminated(r.info.run_id, status="KILLED")
+            marked.append(r.info.run_id)
+        return marked
 
     def log_params(self, params: Mapping[str, Any]) -> None:
         from mlflow.entities import Param
@@ -66,6 +82,18 @@ class StageRun:
 
     def finish(self, status: str = "FINISHED") -> None:
         self.client.set_terminated(self.run_id, status=status)
+
+
+def _alive(pid: int) -> bool:
+    import os
+
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # another user's process: alive
+        return True
+    return True
 
 
 def _param_value(v: Any) -> str:

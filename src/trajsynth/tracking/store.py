@@ -91,9 +91,17 @@ def ensure_schema(uri: str):
     return client
 
 
+# The MLflow UI opens an experiment on the page its kind names: without this tag MLflow 3 guesses
+# and may open a GenAI experiment's "traces" page; this one holds model-training runs.
+EXPERIMENT_KIND = {"mlflow.experimentKind": "custom_model_development"}
+
+
 def _experiment_id(client, name: str, artifact_root: Path | None) -> str:
     exp = client.get_experiment_by_name(name)
-    if exp is not None:
-        return exp.experiment_id
-    location = (artifact_root / name).resolve().as_uri() if artifact_root is not None else None
-    return client.create_experiment(name, artifact_location=location)
+    if exp is None:
+        location = (artifact_root / name).resolve().as_uri() if artifact_root is not None else None
+        return client.create_experiment(name, artifact_location=location, tags=EXPERIMENT_KIND)
+    for key, value in EXPERIMENT_KIND.items():  # a store made before the tag
+        if exp.tags.get(key) != value:
+            client.set_experiment_tag(exp.experiment_id, key, value)
+    return exp.experiment_id

@@ -12,6 +12,7 @@ metrics, the run id), logs it to the parent and closes the parent; for a stage's
 from __future__ import annotations
 
 import logging
+import os
 from pathlib import Path
 from typing import Any
 
@@ -44,6 +45,35 @@ def summarise(runs: pd.DataFrame) -> pd.DataFrame:
     table = runs[varying + metrics + ["run_id", "status"]].sort_values(varying or ["run_id"])
     table.columns = [c.split(".", 1)[1] if c.startswith(("params.", "metrics.")) else c for c in table.columns]
     return table.reset_index(drop=True)
+
+
+def best_child(runs: pd.DataFrame) -> dict | None:
+    """The finished child with the lowest value of the objective its stage declared (the runs' tag
+    ``objective``, a validation metric): its run id, the objective, its value and its params. None
+    when the stage declares no objective or no child has a value."""
+    if runs.empty or "tags.objective" not in runs:
+        return None
+    objective = runs["tags.objective"].dropna()
+    column = f"metrics.{objective.iloc[0]}" if len(objective) else None
+    if column not in runs:
+        return None
+    done = runs[(runs["status"] == "FINISHED") & runs[column].notna()]
+    if done.empty:
+        return None
+    best = done.loc[done[column].idxmin()]
+    params = {c.split(".", 1)[1]: v for c, v in best.items() if c.startswith("params.") and pd.notna(v)}
+    return {"run_id": best["run_id"], "objective": objective.iloc[0], "value": float(best[column]), "params": params}
+
+
+def log_best_child(client, parent_id: str, best: dict) -> None:
+    """The sweep's answer on its parent run, as MLflow's tuning guide has it: the best child's params
+    and objective value, and a tag naming that child."""
+    from mlflow.entities import Metric, Param
+
+    params = [Param(k, str(v)[:6000]) for k, v in sorted(best["params"].items())]
+    metric = Metric(best["objective"], best["value"], int(pd.Timestamp.now().timestamp() * 1000), 0)
+    client.log_batch(parent_id, metrics=[metric], params=params)
+    client.set_tag(parent_id, "best_child_run_id", best["run_id"])
 
 
 def child_runs(config: DictConfig, parent_id: str) -> pd.DataFrame:
@@ -96,13 +126,27 @@ class SweepCallback(Callback):
         _, client, _ = _store(config)
         status = "FAILED"
         try:
-            table = summarise(child_runs(config, parent))
+            runs = child_runs(config, parent)
+            table = summarise(runs)
+            best = best_child(runs)
+            if best is not None:
+                log_best_child(client, parent, best)
+                log.info(f"[sweep] best job by {best['objective']}: {best['value']:.4g} (run {best['run_id']})")
             summary = sweep_dir / "summary.csv"
             table.to_csv(summary, index=False)
             client.log_artifact(parent, str(summary))
             client.set_tag(parent, "n_jobs", str(len(table)))
+            # run by DVC, the stage's own sweep writes the stage's outputs; ad hoc, the sweep's folder
+            # (trajsynth.stage.run_folder: an ad-hoc run never overwrites a DVC output)
+            ad_hoc = not os.environ.get("DVC_STAGE") and config.get("outputs") != "pipeline"
+            root = Path(config.paths.root)
+
+            def out(path) -> Path:  # a path outside the project is no DVC output: left as given
+                inside = Path(path).is_relative_to(root)
+                return sweep_dir / Path(path).relative_to(root) if ad_hoc and inside else Path(path)
+
             if config.get("sweep_summary"):
-                publish(table, Path(config.sweep_summary), Path(config.paths.metrics) / f"{config.stage}.json")
+                publish(table, out(config.sweep_summary), out(config.paths.metrics) / f"{config.stage}.json")
             failed = int((table["status"] != "FINISHED").sum()) if len(table) else 0
             # A sweep none of whose jobs recorded a run did not finish either.
             status = "FINISHED" if len(table) and failed == 0 else "FAILED"
@@ -112,7 +156,7 @@ class SweepCallback(Callback):
                 from ..stage import git_commit
 
                 record_run(
-                    config.paths.reports,
+                    out(config.paths.reports),
                     stage=str(config.stage),
                     run_id=parent,
                     experiment=config.tracking.experiment,

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+from collections import Counter
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -109,6 +110,9 @@ def run_crossval(c: Config, run: StageRunContext) -> dict:
         (tmp / "split.json").write_text(json.dumps(pairs) + "\n")
     fair = result.scores.query("protocol == 'fair'").groupby(["method", "metric"])["value"].mean()
     metrics = {f"fair/{m}/{k}": float(v) for (m, k), v in fair.items()}
+    # the fold's validation pairs, what every choice of the fold was made on (the sweep objective)
+    val = result.val_scores.query("protocol == 'fair'").groupby(["method", "metric"])["value"].mean()
+    metrics |= {f"val/{m}/{k}": float(v) for (m, k), v in val.items()}
     run.log_metrics(metrics)
     run.log_artifact(folder)
     return metrics
@@ -144,7 +148,9 @@ def run_headline(c: Config, run: StageRunContext) -> dict:
         table.to_csv(tmp, index=False, float_format="%.4f")
     with atomic_path(reports / "validation.csv") as tmp:
         val.to_csv(tmp, index=False, float_format="%.4f")
-    figure = plot_headline(table, reports / "figures" / "headline.png")
+    picked = Counter(ch.get(CHOSEN) for ch in choices.values() if ch.get(CHOSEN))
+    chosen = ", ".join(f"{m} in {k} of {n} folds" for m, k in picked.most_common()) or None
+    figure = plot_headline(table, reports / "figures" / "headline.png", chosen=chosen)
     fair = table[table.protocol == "fair"].set_index(["method", "metric"])["mean"]
     kept = (HEADLINE_METRIC, "success", "dtw_mt", "accuracy", *(f"{m}_paired_diff" for m in PAIRED_METRICS))
     metrics = {f"{m}/{k}": float(v) for (m, k), v in fair.items() if k in kept}

@@ -167,9 +167,11 @@ def train_variant(
             **teacher_forced_metrics(m, ds, ctx, variant, "test"),
         }
 
+    name = variant if prefix is None else prefix  # "": the run is the variant's own, no prefix
+
     def log_fn(metrics, step):
         if log is not None:
-            log({f"{prefix or variant}/{k}": v for k, v in metrics.items()}, step)
+            log({(f"{name}/{k}" if name else k): v for k, v in metrics.items()}, step)
 
     final = train_decoder(
         model,
@@ -206,10 +208,12 @@ def train_variants(
     jobs: int | None = None,
     curves: bool = True,
     prefix: str | None = None,
+    variant_logs: dict[str, LogFn] | None = None,
 ) -> dict[str, dict]:
     """Train the variants in parallel processes, one thread each (with two cores, two
     one-thread jobs beat one two-thread job: LSTM steps this small do not scale across
-    threads). Each variant's result depends only on the config, not on the scheduling."""
+    threads). Each variant's result depends only on the config, not on the scheduling.
+    ``variant_logs``: each variant's own log (its child run), its metrics unprefixed."""
     from joblib import Parallel, delayed
 
     from ..stage import resolve_threads
@@ -221,10 +225,10 @@ def train_variants(
         dict(
             checkpoint=checkpoints / f"{v}.pt",
             model_path=models_dir / f"{v}.pt",
-            log=log,
+            log=variant_logs[v] if variant_logs else log,
             threads=threads,
             curves=curves,
-            prefix=prefix,
+            prefix="" if variant_logs else prefix,
         )
         for v in variants
     ]
@@ -264,7 +268,18 @@ def run_train_decoder(c: Config, run: StageRunContext) -> dict:
     models, reports = output_dirs(c)
     models_dir = models / "decoder"
     variants = list(dict.fromkeys([*c.train_decoder.variants, c.context]))
-    finals = train_variants(c, ds, ctx, variants, models_dir=models_dir, checkpoints=run.checkpoints, log=run.logger())
+    # one child run per variant, nested under the stage's run: its curves and final numbers
+    children = {v: run.child_run(v, {"variant": v}) for v in variants}
+    finals = train_variants(
+        c,
+        ds,
+        ctx,
+        variants,
+        models_dir=models_dir,
+        checkpoints=run.checkpoints,
+        log=None,
+        variant_logs={v: run.logger(children[v]) for v in variants},
+    )
     for v in variants:  # logged here: the variants may train in worker processes, which have no log handler
         log.info(f"[train_decoder] variant {v}: {finals[v]['parameters']:,} parameters")
     generators = {
@@ -302,21 +317,21 @@ def run_train_decoder(c: Config, run: StageRunContext) -> dict:
         _write_csv(table, reports / "tables" / "decoder" / f"{name}.csv")
     metrics = _summary(finals, tables, c.context)
     write_json(reports / "metrics" / "decoder.json", metrics)
-    run.log_metrics(metrics)
+    run.log_metrics({k: v for k, v in metrics.items() if not k.startswith("final/")})  # the tables, the objective
+    for v in variants:  # each variant's final numbers in its own run
+        final = {k: val for k, val in finals[v].items() if isinstance(val, (int, float))}
+        run.finish_child(v, {f"final/{k}": val for k, val in final.items()}, {"variant": v})
     keys = [
-        f"{c.context}/{k}"
-        for k in (
-            "train/loss",
-            "val/loss",
-            "test/loss",
-            "train/nll_trans",
-            "train/nll_rot",
-            "train/nll_gripper",
-            "train/dtw_mt_tf",
-            "test/dtw_mt_tf",
-        )
+        "train/loss",
+        "val/loss",
+        "test/loss",
+        "train/nll_trans",
+        "train/nll_rot",
+        "train/nll_gripper",
+        "train/dtw_mt_tf",
+        "test/dtw_mt_tf",
     ]
-    curves = metric_history(run.run.client, run.run_id, keys).rename(columns=lambda k: k.split("/", 1)[-1])
+    curves = metric_history(run.run.client, children[c.context], keys)  # the main variant's
     write_json(reports / "plots" / "decoder_curves.json", curves.to_dict(orient="records"))
     for path in [
         *figures.values(),
@@ -396,6 +411,8 @@ def _summary(finals: dict, tables: dict, main: str) -> dict:
         for row in tables["table_5_5"].itertuples():
             for s in ("open", "close", "hold"):
                 out[f"table_5_5/{row.model}/{s}"] = getattr(row, s)
+    # the sweep objective (src/train_decoder.py): the main variant's validation loss at its kept epoch
+    out["val/loss"] = float(finals.get(main, {}).get("val/loss", float("nan")))
     if "table_5_4" in tables:
         t = tables["table_5_4"].set_index("model")
         out["test/dtw_mt"] = float(t.loc[f"rnn_{main}", "dtw_mt"]) if f"rnn_{main}" in t.index else float("nan")

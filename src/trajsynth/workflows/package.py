@@ -3,6 +3,7 @@ write the model card, log the bundle as an ``mlflow.pyfunc`` model and register 
 
 from __future__ import annotations
 
+import os
 import shutil
 import tempfile
 from pathlib import Path
@@ -187,9 +188,44 @@ def answers_figure(ds: ProcessedDataset, bundle: ModelBundle, path: Path, seed: 
     return plot_answers(panels, path, generated_label=label)
 
 
-def log_and_register(bundle_dir: Path, example: pd.DataFrame, *, uri: str, run_id: str, name: str, tags: dict) -> dict:
+REGISTRY_DESCRIPTION = (
+    "Robot manipulation trajectories (gripper status, position, orientation; 25 waypoints) for an object part's"
+    " point cloud and a natural-language instruction, trained on Robobarista-style demonstrations. One version per"
+    " pipeline run; the alias names the data source of the pipeline's main line (models:/trajsynth@real,"
+    " models:/trajsynth@synthetic); each version's tags say its data source, commit, profile and DVC experiment."
+)
+
+
+def registry_alias(data_source: str, profile: str, dvc_experiment: str, commit: str) -> str | None:
+    """The alias a new version takes: the pipeline's data source (``real`` for the export) when it
+    comes from the pipeline's main line (no profile, no ``dvc exp run``, a clean commit), else None."""
+    if profile != "none" or dvc_experiment or commit.endswith("-dirty") or commit.startswith("unknown"):
+        return None
+    return "real" if data_source == "dme_npy" else data_source
+
+
+def version_description(card: str) -> str:
+    """A model version's text in the registry: the card's summary and its scores table."""
+    summary = [line for line in card.split("## Training data")[0].splitlines()[1:] if line.strip()]
+    _, _, scores = card.partition("## How well it does")
+    table = scores.split("\n## ", 1)[0].strip()
+    return "\n\n".join([*summary, table]).strip()
+
+
+def log_and_register(
+    bundle_dir: Path,
+    example: pd.DataFrame,
+    *,
+    uri: str,
+    run_id: str,
+    name: str,
+    tags: dict,
+    description: str = "",
+    alias: str | None = None,
+) -> dict:
     """Log the bundle as the run's ``model`` (pyfunc from code, with the package's code, signature,
-    input example and the model card among its artifacts) and register it as a new version of ``name``."""
+    input example and the model card among its artifacts), register it as a new version of ``name``
+    with ``tags``, ``description`` and, when given, ``alias`` moved onto it."""
     import mlflow
 
     from ..generation.pyfunc import signature
@@ -214,17 +250,19 @@ def log_and_register(bundle_dir: Path, example: pd.DataFrame, *, uri: str, run_i
     client = mlflow.MlflowClient(uri, uri)
     version = str(info.registered_model_version)
     client.set_registered_model_tag(name, "project", "trajsynth")
-    for k, v in tags.items():  # the data source and commit per version: one name holds both pipelines' models
+    client.update_registered_model(name, description=REGISTRY_DESCRIPTION)
+    for k, v in tags.items():  # data source, commit, profile, DVC experiment: one name holds both pipelines' models
         client.set_model_version_tag(name, version, k, str(v))
-    client.update_model_version(
-        name, version, description=f"trajsynth on {tags.get('data_source')} data, run {run_id}; see MODEL_CARD.md"
-    )
+    client.update_model_version(name, version, description=description)
+    if alias:  # the pipeline's main line only: a profile's or a `dvc exp run`'s version gets none
+        client.set_registered_model_alias(name, alias, version)
     return {
         "name": name,
         "version": version,
         "model_uri": f"models:/{name}/{version}",
         "run_uri": f"runs:/{run_id}/model",
         "run_id": run_id,
+        "alias": alias,
         **tags,
     }
 
@@ -271,17 +309,26 @@ def run_package(c: Config, run: StageRunContext) -> dict:
     )
     reports = Path(c.paths.reports)
     scores, scores_from, row = card_scores(reports, headline_row(c), c.package.variant)
-    card = model_card(bundle, scores, scores_from=scores_from, row=row, commit=commit)
+    card = model_card(bundle, scores, scores_from=scores_from, row=row, commit=commit, profile=c.profile_name)
     bundle.save(c.paths.bundle, card)
     write_text(reports / "model_card.md", card)
     example = input_example(bundle, example_query(ds, bundle, Path(c.paths.raw)))
+    # DVC names a `dvc exp run` in DVC_EXP_NAME: its version is tagged as an experiment's, with no alias
+    tags = {
+        "data_source": c.data.source,
+        "git_commit": commit,
+        "profile": c.profile_name,
+        "dvc_experiment": os.environ.get("DVC_EXP_NAME", ""),
+    }
     registered = log_and_register(
         Path(c.paths.bundle),
         example,
         uri=run.uri,
         run_id=run.run_id,
         name=c.package.registered_name,
-        tags={"data_source": c.data.source, "git_commit": commit},
+        tags=tags,
+        description=version_description(card),
+        alias=registry_alias(c.data.source, c.profile_name, tags["dvc_experiment"], commit),
     )
     write_json(reports / "registered_model.json", registered)
     answers_figure(ds, bundle, reports / "figures" / "deployed.png", seed=c.seed)

@@ -1,0 +1,1 @@
+../../pipelines/real/params.yaml

@@ -1,0 +1,126 @@
+"""A stage's command line checked before Hydra starts: a config mistake ends in one ``error:`` line
+and exit status 2, before any MLflow run or folder is opened.
+
+Hydra reports its own composition errors (``dropoutt=0.2``, ``data=nonexistent``) in several lines
+with exit status 1, and its ``+`` appends a key the schema does not have (``+foo=1``) that the
+stage would ignore. So each stage script calls :func:`check_command_line` first: it composes the
+config its overrides give (for a sweep, each swept key's first value) and validates it, as the
+stage would.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+from hydra import compose, initialize_config_dir
+from hydra.core.global_hydra import GlobalHydra
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from hydra.errors import HydraException, MissingConfigException
+from omegaconf.errors import OmegaConfBaseException
+
+from ..errors import TrajsynthError
+from ..paths import CONF_DIR
+from . import register, validate
+from .schema import suggest_key
+
+# Flags that hand the command line to Hydra itself (help, config printing, completion, another
+# config): nothing of the stage runs, so nothing is checked here.
+HYDRA_OWN = ("-h", "--help", "--hydra-help", "--version", "-c", "--cfg", "-i", "--info", "-p", "--package")
+HYDRA_OWN += ("-sc", "--shell-completion", "-cp", "--config-path", "-cn", "--config-name", "-cd", "--config-dir")
+HYDRA_OWN += ("--experimental-rerun",)
+
+
+def _first_of_sweep(parser: OverridesParser, overrides: Sequence[str]) -> list[str]:
+    """The overrides with each sweep (``dropout=0,0.2``, ``range(0,5)``) replaced by its first value."""
+    out = []
+    for text, o in zip(overrides, parser.parse_overrides(list(overrides)), strict=True):
+        if not o.is_sweep_override():
+            out.append(text)
+            continue
+        try:
+            first = next(iter(o.sweep_string_iterator()))
+        except Exception:  # noqa: BLE001 - a glob over a group's options: Hydra checks it as it sweeps
+            continue
+        out.append(f"{o.get_key_element()}={first}")
+    return out
+
+
+OPTIONAL_GROUPS = ("experiment", "ablation", "profile", "hparams_search", "params")
+
+
+def _missing_option(overrides: Sequence[str]) -> str | None:
+    """An override choosing an option that is not there in an optional group (``experiment=nope``),
+    which Hydra would silently skip."""
+    for text in overrides:
+        key, _, value = text.lstrip("+").partition("=")
+        if key in OPTIONAL_GROUPS and value not in ("", "null"):
+            options = sorted(p.stem for p in (CONF_DIR / key).glob("*.yaml"))
+            for v in value.split(","):
+                if "(" not in v and v not in options:
+                    return f"{text}: no such option; allowed: {' | '.join(options)}"
+    return None
+
+
+def explain(err: Exception, overrides: Sequence[str], culprit: str | None = None) -> str:
+    """Hydra's message in one line, naming the override it concerns."""
+    if isinstance(err, MissingConfigException) and err.options:
+        group = (err.missing_cfg_file or "").rsplit("/", 1)[0]
+        given = next((o for o in overrides if o.lstrip("+~").split("=", 1)[0] == group), group)
+        return f"{given}: no such option; allowed: {' | '.join(sorted(err.options))}"
+    lines = [line.strip() for line in str(err).splitlines() if line.strip()]
+    first = lines[0] if lines else type(err).__name__
+    if first.startswith("Could not override '"):
+        key = first.split("'")[1]
+        given = next((o for o in overrides if o.split("=", 1)[0] == key), key)
+        near = suggest_key(key)
+        return f"{given}: no such key" + (f"; did you mean {near}?" if near else "")
+    cause = err.__cause__
+    detail = str(cause).splitlines()[0].strip() if cause is not None and str(cause).strip() else ""
+    where = f"{culprit}: " if culprit and culprit not in first else ""
+    return where + "; ".join(x for x in (first, detail) if x)
+
+
+def _culprit(config_name: str, overrides: Sequence[str]) -> str | None:
+    """The first override that fails on its own (for a message that does not name one)."""
+    for text in overrides:
+        try:
+            with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+                compose(config_name=config_name, overrides=[text])
+        except Exception:  # noqa: BLE001 - any failure names it
+            return text
+        finally:
+            GlobalHydra.instance().clear()
+    return None
+
+
+def check_command_line(config_name: str, argv: Sequence[str] | None = None) -> None:
+    """Compose and validate ``config_name`` with the overrides of ``argv`` (default: sys.argv);
+    on a mistake print one ``error:`` line and exit with status 2."""
+    args = list(sys.argv[1:] if argv is None else argv)
+    if any(a.split("=", 1)[0] in HYDRA_OWN for a in args):
+        return
+    overrides = [a for a in args if not a.startswith("-")]
+    register()
+    GlobalHydra.instance().clear()
+    missing = _missing_option(overrides)
+    if missing:
+        _fail(missing)
+    try:
+        parser = OverridesParser.create()
+        with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
+            cfg = compose(config_name=config_name, overrides=_first_of_sweep(parser, overrides))
+        validate(cfg)
+    except TrajsynthError as err:
+        _fail(str(err))
+    except (HydraException, OmegaConfBaseException, AssertionError, ValueError) as err:
+        # AssertionError: Hydra's answer to +key.sub=1 under a null section
+        GlobalHydra.instance().clear()
+        _fail(explain(err, overrides, _culprit(config_name, overrides)))
+    finally:
+        GlobalHydra.instance().clear()
+
+
+def _fail(message: str) -> None:
+    print(f"error: {message}", file=sys.stderr, flush=True)
+    raise SystemExit(2)
