@@ -33,3 +33,12 @@ def test_tables_show_what_a_reader_wants_not_pandas_leftovers():
     assert "<td>5500</td>" in page and "<td>12.35</td>" in page and "5500.0" not in page
     plain = display_table(pd.DataFrame({"x": [0.5, float("nan")]}))
     assert list(plain.columns) == ["x"] and list(plain["x"]) == ["0.5", ""]  # no index column, NaN empty
+
+
+def test_a_stages_own_markdown_sits_under_its_section():
+    from trajsynth.report.build import demote_headings
+
+    text = "# t-SNE clusters\n\n## cluster 0\n- a\n#not a heading\n"
+    assert demote_headings(text, 2) == "### t-SNE clusters\n\n#### cluster 0\n- a\n#not a heading\n"
+    page = to_html("Report", "", [Section(title="s", text=[demote_headings(text, 2)])])
+    assert "<h2>cluster 0</h2>" not in page and "<h4>cluster 0</h4>" in page

@@ -7,6 +7,7 @@ trajsynth.tracking.provenance): never from whichever run is newest in the MLflow
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -60,6 +61,12 @@ def beside_thesis(ours: pd.DataFrame, name: str) -> pd.DataFrame:
         if col not in thesis.columns:
             columns[col] = ours[col]
     return pd.DataFrame(columns, index=ours.index).round(3)
+
+
+def demote_headings(markdown: str, levels: int) -> str:
+    """A stage's own Markdown inside a section: every heading ``levels`` deeper, so its "# title" and
+    "## cluster 0" sit under the section's "##" instead of beside it."""
+    return re.sub(r"^(#{1,6}) ", lambda m: "#" * min(6, len(m.group(1)) + levels) + " ", markdown, flags=re.M)
 
 
 def data_section(reports: Path, title: str = "Data card") -> Section | None:
@@ -117,7 +124,7 @@ def encoder_sections(reports: Path) -> list[Section]:
         s = Section("t-SNE of the pair embeddings (thesis Figure 5-16)")
         s.figures.append(("t-SNE", tsne / "tsne.png"))
         if (tsne / "clusters.md").exists():
-            s.text.append((tsne / "clusters.md").read_text().replace("# ", "### ", 1))
+            s.text.append(demote_headings((tsne / "clusters.md").read_text(), 2))
         out.append(s)
     return out
 
