@@ -134,15 +134,20 @@ def _status(root: Path, pipeline: str) -> dict:
 
 def test_the_quick_profile_leaves_the_real_pipeline_unchanged(tmp_path):
     """The profile writer touches params.yaml, the synthetic pipeline's file: the real pipeline
-    reads pipelines/real/params.yaml, so its stages stay as they were."""
-    root = make_project_copy(tmp_path / "project", profile="tiny")
+    reads pipelines/real/params.yaml, so its stages stay as they were, while the synthetic
+    pipeline's stages see changed params."""
+    root = make_project_copy(tmp_path / "project")
     shutil.copytree(ROOT / "pipelines", root / "pipelines")
+    for name in ("params.yaml", "dvc.lock"):  # the committed values and locks, no profile yet
+        shutil.copy2(ROOT / name, root / name)
     real_before, synthetic_before = _status(root, "pipelines/real/dvc.yaml"), _status(root, "dvc.yaml")
+    assert "params.yaml" not in json.dumps(synthetic_before)  # the locks record these very values
     assert apply_profile(root / "params.yaml", "quick", root / "conf" / "profile")  # it changed values
     real_after, synthetic_after = _status(root, "pipelines/real/dvc.yaml"), _status(root, "dvc.yaml")
     assert real_after == real_before
     assert "params.yaml" not in json.dumps(real_after)  # no real stage has a changed param
-    assert synthetic_after != synthetic_before  # the synthetic pipeline saw the profile
+    changed = {s for s, entries in synthetic_after.items() if "params.yaml" in json.dumps(entries)}
+    assert {"train_encoder", "train_decoder", "ablations"} <= changed  # the synthetic pipeline saw it
     assert compose_config("train_decoder", ["experiment=real_data"]).paths.params.endswith("pipelines/real/params.yaml")
 
 
