@@ -353,3 +353,24 @@ def test_the_working_directorys_project_is_the_root_not_the_environments(tmp_pat
     out = subprocess.run([sys.executable, "-c", probe], cwd=tmp_path, env=env, capture_output=True, text=True)
     assert out.stdout.strip() == str(PACKAGE_ROOT)  # outside any project: the code's own clone
     assert root_notice(PACKAGE_ROOT) is None and str(other) in root_notice(other)
+
+
+@pytest.mark.parametrize(
+    ("pipeline", "overrides"), [("dvc.yaml", []), ("pipelines/real/dvc.yaml", ["experiment=real_data"])]
+)
+def test_an_ad_hoc_run_of_any_stage_of_either_pipeline_moves_every_dvc_output(pipeline, overrides, tmp_path):
+    """For every stage of both pipelines, the folders an ad-hoc run writes (run_folder_paths on its
+    dvc.yaml entry) hold every one of its outputs, and it reads what it needs from its own folder."""
+    from trajsynth.config.pipeline import OUTPUT_KEYS, entry_paths, run_folder_paths
+
+    cfg = compose_config("train_decoder", overrides)
+    paths = {k: str(cfg.paths[k]) for k in ("root", *OUTPUT_KEYS)}
+    run_dir = tmp_path / "logs" / "runs" / "x"
+    for stage, entry in yaml.safe_load((ROOT / pipeline).read_text())["stages"].items():
+        moved, copies = run_folder_paths(paths, entry, run_dir)
+        outs = [p for key in ("outs", "metrics", "plots") for p in entry_paths(entry.get(key))]
+        for out in outs:  # each output's new place: under a moved folder, inside the run folder
+            owners = [k for k in moved if (ROOT / out).is_relative_to(paths[k])]
+            assert owners, f"{pipeline}:{stage}: {out} would be written in place"
+        deps = entry_paths(entry.get("deps"))
+        assert set(copies) <= set(deps), stage  # it copies only its own inputs
