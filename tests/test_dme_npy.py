@@ -250,7 +250,9 @@ def test_fuzz_load_dme_npy(tmp_path_factory, data, key):
     try:
         export = load_dme_npy(folder)
     except DataFormatError as e:
-        assert e.path == str(path)
+        # the damaged file is named: as the error's file, or, for two files that disagree (6 columns
+        # in the pairs' file, 1 in the demonstrations'), in the message beside the other one
+        assert e.path == str(path) or path.name in str(e), str(e)
     else:
         assert len(export.demo_pair) == len(export.traj) and (export.demo_pair >= 0).all()
         assert np.isfinite(export.traj).all()
