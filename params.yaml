@@ -112,7 +112,7 @@ evaluate:                   # the cross-validated evaluation (stages crossval, h
   pool_pairs_grid: [3, 5, 10]
   pool_temperature_grid: [0.02, 0.035, 0.07]
   control_candidates: 100   # random_replay_rmbr: random training demonstrations it selects among (as rstart_rmbr's samples)
-  # How else each decoder variant answers (trajsynth.evaluation.decoding): rows rnn_mdn_<variant>_<name>,
+  # How else each decoder variant answers (trajsynth.inference.decoding): rows rnn_mdn_<variant>_<name>,
   # each with its bias chosen on each fold's validation pairs. n_candidates is fixed here, before any
   # fold runs (it was first looked at on an earlier fold 0's validation pairs: 30 / 100 / 300 samples).
   decodings:

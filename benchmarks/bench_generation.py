@@ -26,11 +26,12 @@ import torch
 import yaml
 
 from trajsynth.config import load_config
-from trajsynth.evaluation.decoding import Decoding, decode
-from trajsynth.evaluation.flow_generator import DECODINGS as FLOW_DECODINGS
-from trajsynth.evaluation.flow_generator import FlowSettings, fit_flow, flow_answers
-from trajsynth.evaluation.synthesis import Generator
+from trajsynth.inference.decoding import Decoding, decode
+from trajsynth.inference.flow import DECODINGS as FLOW_DECODINGS
+from trajsynth.inference.flow import flow_answers
+from trajsynth.inference.generator import Generator
 from trajsynth.models.decoder import TrajectoryDecoder
+from trajsynth.training.flow_training import FlowSettings, fit_flow
 from trajsynth.workflows.decoder import decoder_config
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -23,6 +23,7 @@ from trajsynth.evaluation.crossval import experts_with_copy, fold_demos, optimal
 from trajsynth.evaluation.crossval import retrieved_pools as pools
 from trajsynth.evaluation.headline import headline_table
 from trajsynth.evaluation.scoring import score_method
+from trajsynth.inference import retrieval
 from trajsynth.metrics import optimal_demos
 from trajsynth.workflows.crossval import fold_settings, fold_split
 from trajsynth.workflows.dtw import DTW_FILE, load_dtw_matrix
@@ -41,9 +42,9 @@ def fold_scores(ds, dtw, split, s) -> tuple[pd.DataFrame, int]:
     test = split.test_pairs[np.isin(split.test_pairs, demo_pair)]
     experts = optimal_demos(dtw, demo_pair, test)
     t25 = ds.traj25
-    feats = methods.raw_features(ds.pc_grid, ds.bow)
+    feats = retrieval.raw_features(ds.pc_grid, ds.bow)
     raw_nn = optimal_among(
-        dtw, demo_pair, train_pairs[methods.raw_feature_nn(feats[test], feats[train_pairs])], train_demos
+        dtw, demo_pair, train_pairs[retrieval.raw_feature_nn(feats[test], feats[train_pairs])], train_demos
     )
     pool, weights, pick = pools(ds, test, train_demos, train_pairs, s)
     rng = np.random.default_rng(s.seed + 7)

@@ -30,9 +30,11 @@ sys.path.insert(0, str(ROOT / "src"))
 from trajsynth.config import register, validate  # noqa: E402
 from trajsynth.data.processed import ProcessedDataset  # noqa: E402
 from trajsynth.evaluation import crossval, methods  # noqa: E402
-from trajsynth.evaluation.flow_generator import DECODINGS, fit_flow, flow_answers  # noqa: E402
 from trajsynth.evaluation.scoring import score_method  # noqa: E402
-from trajsynth.evaluation.selection import mbr_select  # noqa: E402
+from trajsynth.inference import retrieval  # noqa: E402
+from trajsynth.inference.flow import DECODINGS, flow_answers  # noqa: E402
+from trajsynth.inference.selection import mbr_select  # noqa: E402
+from trajsynth.training.flow_training import fit_flow  # noqa: E402
 from trajsynth.workflows.crossval import flow_settings, fold_settings, fold_split  # noqa: E402
 from trajsynth.workflows.dtw import DTW_FILE, load_dtw_matrix  # noqa: E402
 
@@ -83,7 +85,7 @@ def main() -> None:
         for i in range(len(val))
     ]
     show("random_replay_rmbr", mbr_select(replays, pools, weights))
-    feats = methods.raw_features(ds.pc_grid, ds.bow)
+    feats = retrieval.raw_features(ds.pc_grid, ds.bow)
     gen = fit_flow(t25[train_demos], feats[demo_pair[train_demos]], feats[train_pairs], f, seed=s.seed)
     for steps in args.sample_steps or [f.sample_steps]:
         g = dataclasses.replace(gen, sample_steps=steps)

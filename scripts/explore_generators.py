@@ -28,8 +28,8 @@ from trajsynth.config import register, validate  # noqa: E402
 from trajsynth.data.processed import ProcessedDataset  # noqa: E402
 from trajsynth.data.records import GRIPPER, POSE  # noqa: E402
 from trajsynth.evaluation import crossval, methods  # noqa: E402
-from trajsynth.evaluation.decoding import Decoding, decode  # noqa: E402
-from trajsynth.evaluation.selection import mbr_select  # noqa: E402
+from trajsynth.inference.decoding import Decoding, decode  # noqa: E402
+from trajsynth.inference.selection import mbr_select  # noqa: E402
 from trajsynth.metrics import dtw_mt  # noqa: E402
 from trajsynth.workflows.crossval import fold_settings, fold_split  # noqa: E402
 from trajsynth.workflows.dtw import DTW_FILE, load_dtw_matrix  # noqa: E402

@@ -61,7 +61,7 @@ def test_profiles_and_experiments_override_params():
 
 
 def test_decodings_reach_the_fold_settings():
-    from trajsynth.evaluation.decoding import Decoding
+    from trajsynth.inference.decoding import Decoding
     from trajsynth.workflows.crossval import fold_settings
 
     params = OmegaConf.load(ROOT / "params.yaml")

@@ -18,11 +18,11 @@ from trajsynth.data.contexts import Contexts
 from trajsynth.data.processed import ARRAY_KEYS, ProcessedDataset, save_npz
 from trajsynth.errors import CheckpointError, DamagedStageOutputError, MissingStageOutputError, TrajsynthError
 from trajsynth.io import read_csv, read_json, writer_of
+from trajsynth.models.decoder import load_decoder
+from trajsynth.models.encoder import load_encoder
 from trajsynth.paths import ROOT
 from trajsynth.training.checkpoint import load_checkpoint, save_checkpoint
-from trajsynth.workflows.decoder import load_model
 from trajsynth.workflows.dtw import DTW_FILE, demonstrations_key, load_dtw_matrix
-from trajsynth.workflows.encoder import load_encoder
 
 from .helpers.project import seed_store
 
@@ -109,7 +109,7 @@ def test_a_truncated_missing_or_stale_dtw_matrix_names_dtw_matrix(tmp_path):
     one_line_error(lambda: load_dtw_matrix(path, traj15), path, "dtw_matrix", kind=MissingStageOutputError)
 
 
-@pytest.mark.parametrize("load, stage", [(load_encoder, "train_encoder"), (load_model, "train_decoder")])
+@pytest.mark.parametrize("load, stage", [(load_encoder, "train_encoder"), (load_decoder, "train_decoder")])
 def test_a_truncated_or_foreign_model_names_its_stage(tmp_path, load, stage):
     path = tmp_path / "model.pt"
     torch.save({"config": {"hidden_size": 4}, "state_dict": {"w": torch.zeros(64)}}, path)

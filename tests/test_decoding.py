@@ -11,9 +11,10 @@ import pytest
 from tests.helpers.params import decoder_config
 from trajsynth.evaluation import methods
 from trajsynth.evaluation.crossval import CHOSEN, chosen_generator, with_chosen
-from trajsynth.evaluation.decoding import Decoding, decode
 from trajsynth.evaluation.headline import COLUMNS, metric_checks, target_verdict
-from trajsynth.evaluation.selection import mbr_index, mbr_select, risk_matrix
+from trajsynth.inference import retrieval
+from trajsynth.inference.decoding import Decoding, decode
+from trajsynth.inference.selection import mbr_index, mbr_select, risk_matrix
 from trajsynth.metrics import ALPHA_T, dtw_mt_matrix
 
 from .helpers.trajectories import GRIPPER, still
@@ -119,29 +120,29 @@ def test_decode_returns_samples_or_the_chosen_one():
 
 def test_raw_feature_neighbours_and_their_weights():
     train = np.array([[1.0, 0.0], [0.0, 1.0], [1.0, 1.0]])
-    rows, w = methods.raw_feature_neighbours(np.array([[2.0, 0.0]]), train, 2, temperature=0.1)
+    rows, w = retrieval.raw_feature_neighbours(np.array([[2.0, 0.0]]), train, 2, temperature=0.1)
     assert rows.tolist() == [[0, 2]]  # cosine 1, then 1/sqrt(2); the query's own norm changes nothing
     np.testing.assert_allclose(w, [[1.0, np.exp((1 / np.sqrt(2) - 1) / 0.1)]])
     with pytest.raises(ValueError, match="pool_temperature"):
-        methods.raw_feature_neighbours(np.array([[2.0, 0.0]]), train, 2, temperature=0.0)
+        retrieval.raw_feature_neighbours(np.array([[2.0, 0.0]]), train, 2, temperature=0.0)
 
 
 def test_pool_medoid_weighs_each_member():
     dtw = np.array([[abs(a - b) / 3.75 for b in (0, 10, 40)] for a in (0, 10, 40)])
-    assert methods.pool_medoid(np.array([0, 1, 2]), np.ones(3) / 3, dtw) == 1
-    assert methods.pool_medoid(np.array([2, 0]), np.array([0.9, 0.1]), dtw) == 2
+    assert retrieval.pool_medoid(np.array([0, 1, 2]), np.ones(3) / 3, dtw) == 1
+    assert retrieval.pool_medoid(np.array([2, 0]), np.array([0.9, 0.1]), dtw) == 2
 
 
 def test_pool_mbr_pick_weighs_each_member_under_the_selection_risk():
     pool = np.stack([still(0), still(10), still(40)])  # summed yaw gaps 50, 40, 70: the middle one
-    assert methods.pool_mbr_pick(pool, np.ones(3) / 3) == 1
-    assert methods.pool_mbr_pick(pool, np.array([0.1, 0.0, 0.9])) == 2  # 0.9 * 40 at yaw 0 vs 0.1 * 40 at 40
+    assert retrieval.pool_mbr_pick(pool, np.ones(3) / 3) == 1
+    assert retrieval.pool_mbr_pick(pool, np.array([0.1, 0.0, 0.9])) == 2  # 0.9 * 40 at yaw 0 vs 0.1 * 40 at 40
     # a member 1 m out: the published medoid is that member (2.44 + 2.49 against 5.11 and 5.16),
     # the expert-weighted pick the yaw-0 demonstration at the part (2.67 + 0.045 against 2.67 + 0.046)
     pool = np.stack([still(0, position=(1.0, 0.0, 0.0)), still(0), still(10)])
     w = np.ones(3) / 3
-    assert methods.pool_medoid(np.arange(3), w, dtw_mt_matrix(list(pool), progress=False)) == 0
-    assert methods.pool_mbr_pick(pool, w) == 1
+    assert retrieval.pool_medoid(np.arange(3), w, dtw_mt_matrix(list(pool), progress=False)) == 0
+    assert retrieval.pool_mbr_pick(pool, w) == 1
 
 
 def _table(rows):
@@ -338,7 +339,6 @@ def test_metric_checks_refuse_a_table_without_a_floor():
 
 
 def test_the_far_floors_go_straight_up_from_a_start_at_the_part():
-    from trajsynth.evaluation import methods
 
     start = np.zeros((2, 10))
     start[:, 0], start[:, 9] = 1.0, 1.0
@@ -397,7 +397,7 @@ def test_the_report_names_the_folds_choices_and_the_verdict(tmp_path):
 def _guided_generator(steps=5):
     import torch
 
-    from trajsynth.evaluation.synthesis import Generator
+    from trajsynth.inference.generator import Generator
     from trajsynth.models.decoder import TrajectoryDecoder
 
     torch.manual_seed(0)

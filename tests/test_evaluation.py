@@ -13,13 +13,14 @@ from scipy.spatial.transform import Rotation
 from trajsynth.data.groups import export_groups, grouped_folds, validation_split
 from trajsynth.evaluation import crossval, methods
 from trajsynth.evaluation.crossval import FoldSplit, fair_answers, fit_fold, run_fold
-from trajsynth.evaluation.decoding import Decoding
-from trajsynth.evaluation.flow_generator import FlowSettings
 from trajsynth.evaluation.headline import COLUMNS, RETRIEVAL, best_of, headline_table
 from trajsynth.evaluation.scoring import score_method, score_set
 from trajsynth.evaluation.statistics import mean_ci, paired_difference_ci
+from trajsynth.inference import retrieval
+from trajsynth.inference.decoding import Decoding
 from trajsynth.metrics import dtw_mt, dtw_mt_matrix
 from trajsynth.metrics.interaction import gripper_agreement, interaction_error, interaction_index
+from trajsynth.training.flow_training import FlowSettings
 
 from .helpers.fold_data import line, tiny_dataset, tiny_settings
 
@@ -88,16 +89,16 @@ def test_medoid_of_three_is_the_middle_one():
 def test_neighbours_rank_by_dot_product():
     emb = np.array([[1.0, 0.0]])
     train = np.array([[0.5, 0.0], [2.0, 0.0], [0.0, 3.0], [1.0, 1.0]])
-    assert methods.neighbours(emb, train, 3).tolist() == [[1, 3, 0]]
+    assert retrieval.neighbours(emb, train, 3).tolist() == [[1, 3, 0]]
 
 
 def test_raw_feature_nn_uses_both_words_and_grid():
     bow = np.array([[1.0, 0], [1.0, 0], [0, 1.0]])
     grid = np.array([[0, 1.0], [1.0, 0], [1.0, 0]])
-    f = methods.raw_features(grid, bow)
+    f = retrieval.raw_features(grid, bow)
     # the query has pair 0's words and pair 2's grid... and pair 1 shares both halves
-    query = methods.raw_features(np.array([[1.0, 0]]), np.array([[1.0, 0]]))
-    assert methods.raw_feature_nn(query, f).tolist() == [1]
+    query = retrieval.raw_features(np.array([[1.0, 0]]), np.array([[1.0, 0]]))
+    assert retrieval.raw_feature_nn(query, f).tolist() == [1]
 
 
 def test_oracle_picks_the_training_trajectory_closest_to_the_expert():

@@ -29,8 +29,9 @@ def tiny_data(prepared):
 
 
 def test_early_stopping_holds_out_validation_groups_and_keeps_the_best_epoch(tiny_data, tmp_path, one_thread):
+    from trajsynth.models.decoder import load_decoder
     from trajsynth.training.decoder_training import evaluate_loss
-    from trajsynth.workflows.decoder import demo_contexts, load_model, train_variant, validation_demos
+    from trajsynth.workflows.decoder import demo_contexts, train_variant, validation_demos
 
     c, ds, ctx = tiny_data("train_decoder.epochs=6", "train_decoder.patience=2", "train_decoder.val_fraction=0.3")
     logged: list[tuple[int, dict]] = []
@@ -52,7 +53,7 @@ def test_early_stopping_holds_out_validation_groups_and_keeps_the_best_epoch(tin
     assert final["best_epoch"] == min(val_losses, key=val_losses.get)
     assert final["epochs_run"] == 6 or final["epochs_run"] - final["best_epoch"] == 2
     # the saved model is the kept epoch's: its losses are the ones reported
-    model = load_model(tmp_path / "full.pt")
+    model = load_decoder(tmp_path / "full.pt")
     weights = dict(alpha=c.alpha, beta=c.beta, gamma=c.gamma)
     on_val = evaluate_loss(model, ds.dec_inputs[val], demo_contexts(ctx, val, "full"), **weights)
     on_test = evaluate_loss(model, ds.dec_inputs[test], demo_contexts(ctx, test, "full"), **weights)

@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 import torch
 
-from trajsynth.evaluation.flow_generator import FlowSettings, fit_flow, flow_answers
+from trajsynth.inference.flow import flow_answers
 from trajsynth.models.flow import FlowConfig, TrajectoryCoding, TrajectoryFlow, canonical_quaternions
-from trajsynth.training.flow_training import train_flow
+from trajsynth.training.flow_training import FlowSettings, fit_flow, train_flow
 
 
 def _trajs(n: int, seed: int = 0, steps: int = 25) -> np.ndarray:

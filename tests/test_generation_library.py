@@ -11,7 +11,6 @@ import pytest
 
 from trajsynth.data.raw_reader import parse_demonstration
 from trajsynth.errors import DamagedStageOutputError
-from trajsynth.evaluation.decoding import Decoding
 from trajsynth.generation.bundle import ModelBundle, ModelLoadError
 from trajsynth.generation.export import write_outputs
 from trajsynth.generation.generate import generate, retrieve
@@ -24,6 +23,7 @@ from trajsynth.generation.query import (
     point_cloud_query,
     read_row_file,
 )
+from trajsynth.inference.decoding import Decoding
 from trajsynth.metrics import dtw_mt_matrix
 
 from .helpers.bundle import cloud_file, export_bundle, tiny_bundle
@@ -226,8 +226,9 @@ def _query(made):
 def test_the_flow_answers_as_the_evaluations_flow_rows(made):
     """generator=flow with selection pool / self is flow_rmbr / flow_mbr of the headline for one
     pair: the same samples (same seed) and the same pick, against the same retrieved pool."""
-    from trajsynth.evaluation.flow_generator import FlowSettings, flow_answers
-    from trajsynth.evaluation.methods import raw_features
+    from trajsynth.inference.flow import flow_answers
+    from trajsynth.inference.retrieval import raw_features
+    from trajsynth.training.flow_training import FlowSettings
 
     bundle, *_ = made
     q = _query(made)
@@ -314,7 +315,7 @@ def test_flow_requests_are_checked_and_reach_the_pyfunc(made):
 def test_a_saved_flow_loads_with_weights_only_and_projects_as_its_pca(made, tmp_path):
     import torch
 
-    from trajsynth.workflows.flow import LinearProjection, load_flow, save_flow
+    from trajsynth.inference.flow import LinearProjection, load_flow, save_flow
 
     bundle, ds, *_ = made
     save_flow(bundle.flow, tmp_path / "flow.pt")

@@ -19,7 +19,6 @@ from scipy.spatial.transform import Rotation
 from tests.helpers.params import decoder_config
 from trajsynth.evaluation import crossval, methods
 from trajsynth.evaluation.baselines import evaluate_retrieval, retrieval_distances
-from trajsynth.evaluation.decoding import Decoding, decode_many
 from trajsynth.evaluation.headline import COLUMNS, COMPETITORS, RETRIEVAL, best_of, headline_table, wide
 from trajsynth.evaluation.scoring import METRICS, score_method, score_set
 from trajsynth.evaluation.statistics import mean_ci, paired_difference_ci
@@ -30,6 +29,8 @@ from trajsynth.evaluation.synthesis import (
     summary_row,
     synthesis_tables,
 )
+from trajsynth.inference import retrieval
+from trajsynth.inference.decoding import Decoding, decode_many
 from trajsynth.metrics import dtw_mt, gripper_share_difference
 
 from .helpers.trajectories import GRIPPER, path, quat_z, still, with_statuses
@@ -345,22 +346,22 @@ def test_wide_formats_mean_and_interval_and_sorts_by_dtw():
 
 def test_raw_feature_nn_is_cosine_not_dot_product():
     train = np.array([[10.0, 0.0], [1.0, 1.0]])
-    assert methods.raw_feature_nn(np.array([[1.0, 0.9]]), train).tolist() == [1]  # dot would pick row 0
+    assert retrieval.raw_feature_nn(np.array([[1.0, 0.9]]), train).tolist() == [1]  # dot would pick row 0
 
 
 def test_raw_features_normalise_each_half():
-    f = methods.raw_features(
+    f = retrieval.raw_features(
         np.array([[0.0, 2.0], [0.0, 0.0], [0.0, 0.5]]), np.array([[3.0, 4.0], [1.0, 0.0], [0.3, 0.4]])
     )
     np.testing.assert_allclose(f, [[0.6, 0.8, 0.0, 1.0], [1.0, 0.0, 0.0, 0.0], [0.6, 0.8, 0.0, 1.0]])
     short = np.array([[0.3, 0.0], [0.0, 0.5]])  # training rows shorter than 1 are normalised too
-    assert methods.raw_feature_nn(np.array([[1.0, 1.1]]), short).tolist() == [1]
+    assert retrieval.raw_feature_nn(np.array([[1.0, 1.1]]), short).tolist() == [1]
 
 
 def test_neighbours_keep_the_order_of_equals():
     sims = np.random.default_rng(0).integers(0, 3, size=200).astype(float)  # many ties
     train = np.stack([sims, np.zeros(200)], axis=1)
-    got = methods.neighbours(np.array([[1.0, 0.0]]), train, 200)[0]
+    got = retrieval.neighbours(np.array([[1.0, 0.0]]), train, 200)[0]
     want = [i for v in (2.0, 1.0, 0.0) for i in np.flatnonzero(sims == v)]  # by value, then by row
     assert got.tolist() == want
 
@@ -378,7 +379,7 @@ def test_chance_draws_edges():
 
 
 def test_neighbours_and_medoid_break_ties_towards_the_first():
-    assert methods.neighbours(np.array([[1.0, 0.0]]), np.array([[1.0, 0.0], [1.0, 0.0], [2.0, 0.0]]), 3).tolist() == [
+    assert retrieval.neighbours(np.array([[1.0, 0.0]]), np.array([[1.0, 0.0], [1.0, 0.0], [2.0, 0.0]]), 3).tolist() == [
         [2, 0, 1]
     ]
     dtw = np.array([[0, 1, 1], [1, 0, 1], [1, 1, 0.0]])  # every candidate equally central
@@ -996,7 +997,7 @@ def test_pairwise_scores_by_hand():
 def _tiny_generator(variant: str):
     import torch
 
-    from trajsynth.evaluation.synthesis import Generator
+    from trajsynth.inference.generator import Generator
     from trajsynth.models.decoder import TrajectoryDecoder, context_dim_for
 
     torch.manual_seed(0)
@@ -1112,7 +1113,7 @@ def test_fold_encoder_keeps_the_snapshot_with_the_best_validation_neighbours():
     with torch.no_grad():
         pe = model.embed_pairs(torch.as_tensor(ds.pc_grid[split.val_pairs]), torch.as_tensor(ds.bow[split.val_pairs]))
         de = model.embed_trajs(torch.as_tensor(ds.traj15[train_demos], dtype=torch.float32))
-    nn = train_demos[methods.neighbours(pe.numpy(), de.numpy(), 1)[:, 0]]
+    nn = train_demos[retrieval.neighbours(pe.numpy(), de.numpy(), 1)[:, 0]]
     dtw15 = dtw_mt_matrix(list(ds.traj15), progress=False)
     experts = ds.traj25[crossval.optimal_among(dtw15, demo_pair, split.val_pairs, val_demos)]
     assert np.mean([dtw_mt(a, b) for a, b in zip(ds.traj25[nn], experts)]) == pytest.approx(by_step[best])

@@ -14,11 +14,11 @@ from tests.helpers.params import decoder_config, encoder_config, synthetic_args
 from trajsynth.data.preprocess import PreprocessSettings, preprocess_raw
 from trajsynth.data.raw_writer import write_raw_dataset
 from trajsynth.data.synthetic import generate_synthetic
-from trajsynth.evaluation.flow_generator import FlowSettings
-from trajsynth.evaluation.synthesis import Generator
 from trajsynth.generation.bundle import DefaultDecoding, ModelBundle, build_library
+from trajsynth.inference.generator import Generator
 from trajsynth.models.decoder import TrajectoryDecoder, context_dim_for
 from trajsynth.models.encoder import DMEEncoder
+from trajsynth.training.flow_training import FlowSettings
 from trajsynth.workflows.flow import train_split_flow
 
 # a flow of 2 training steps: generation's plumbing, not its quality, is what these tests check

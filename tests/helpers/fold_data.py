@@ -9,7 +9,7 @@ from tests.helpers.params import decoder_config, encoder_config
 from tests.helpers.training import LOSS_WEIGHTS, decoder_training, encoder_training
 from trajsynth.data.processed import ProcessedDataset
 from trajsynth.evaluation.crossval import FoldSettings
-from trajsynth.evaluation.decoding import Decoding
+from trajsynth.inference.decoding import Decoding
 
 
 def line(start, end, T=25, gripper=0, quat=(0, 0, 0, 1.0)):

@@ -180,8 +180,9 @@ class GroupsConfig:
 
 @dataclass
 class FlowEvalConfig:
-    # The whole-trajectory flow-matching generator (trajsynth.evaluation.flow_generator): rows
-    # flow_mbr and flow_rmbr of the headline table, each with its noise scale chosen on validation.
+    # The whole-trajectory flow-matching generator (trajsynth.inference.flow; fitted by
+    # trajsynth.training.flow_training): rows flow_mbr and flow_rmbr of the headline table, each
+    # with its noise scale chosen on validation.
     enabled: bool = MISSING
     iterations: int = spec(ge=1)  # optimiser steps per fold
     batch_size: int = spec(ge=1)
@@ -199,7 +200,7 @@ class FlowEvalConfig:
 
 @dataclass
 class DecodingConfig:
-    # One way the trained decoder answers (trajsynth.evaluation.decoding): a row
+    # One way the trained decoder answers (trajsynth.inference.decoding): a row
     # rnn_mdn_<variant>_<name> of the headline table, its sampling bias chosen on validation.
     name: str = "???"
     start: str = spec(choices=("nn", "pool"))  # the DME neighbour's first waypoint, or the pool pick's

@@ -30,21 +30,23 @@ from ..data.copies import copies_of, distinct
 from ..data.preprocess import decoder_inputs
 from ..data.processed import ProcessedDataset
 from ..data.records import POSE, POSITION
+from ..inference import retrieval
+from ..inference.decoding import Decoding, decode_many
+from ..inference.flow import DECODINGS as FLOW_DECODINGS
+from ..inference.flow import FlowGenerator, flow_answers
+from ..inference.generator import Generator
+from ..inference.selection import mbr_index
 from ..metrics import dtw_mt, optimal_demos
 from ..models.decoder import DecoderConfig, TrajectoryDecoder, build_context, context_dim_for
 from ..models.encoder import DMEEncoder, EncoderConfig
 from ..progress import Stopwatch
 from ..training.decoder_training import train_decoder
 from ..training.encoder_training import EncoderData, train_encoder
+from ..training.flow_training import FlowSettings, fit_flow
 from . import methods
 from .baselines import CHANCE_DRAWS, chance_baseline
-from .decoding import Decoding, decode_many
-from .flow_generator import DECODINGS as FLOW_DECODINGS
-from .flow_generator import FlowGenerator, FlowSettings, fit_flow, flow_answers
 from .methods import CHOSEN
 from .scoring import HEADLINE_METRIC, pairwise_scores, score_method
-from .selection import mbr_index
-from .synthesis import Generator
 
 logger = logging.getLogger(__name__)
 
@@ -162,7 +164,7 @@ def train_fold_encoder(
                 )
                 pair_emb, demo_emb = pair_emb.cpu().numpy(), demo_emb.cpu().numpy()
             model.train(was_training)
-            nn = train_demos[methods.neighbours(pair_emb, demo_emb, 1)[:, 0]]
+            nn = train_demos[retrieval.neighbours(pair_emb, demo_emb, 1)[:, 0]]
             metrics["val/nn_dtw_mt"] = float(np.mean([dtw_mt(a, b) for a, b in zip(ds.traj25[nn], val_experts)]))
             if metrics["val/nn_dtw_mt"] < best["val/nn_dtw_mt"]:
                 best.update(
@@ -274,10 +276,10 @@ def retrieve(
     s: FoldSettings,
 ) -> Retrieval:
     demo_pair = ds.demos["pair_id"].to_numpy()
-    near = train_demos[methods.neighbours(pair_emb[pairs], train_demo_emb, s.k)]  # (n, k) dataset demo ids
-    feats = methods.raw_features(ds.pc_grid, ds.bow)
+    near = train_demos[retrieval.neighbours(pair_emb[pairs], train_demo_emb, s.k)]  # (n, k) dataset demo ids
+    feats = retrieval.raw_features(ds.pc_grid, ds.bow)
     train_pairs = train_pairs[np.isin(train_pairs, demo_pair[train_demos])]  # pairs with demonstrations
-    nearest_pair = train_pairs[methods.raw_feature_nn(feats[pairs], feats[train_pairs])]
+    nearest_pair = train_pairs[retrieval.raw_feature_nn(feats[pairs], feats[train_pairs])]
     raw_nn = optimal_among(dtw15, demo_pair, nearest_pair, train_demos)
     chance = train_demos[chance_baseline(len(pairs), len(train_demos), n_draws=s.chance_draws, seed=s.seed)]
     pool, pool_w, pool_mbr = retrieved_pools(ds, pairs, train_demos, train_pairs, s)
@@ -307,15 +309,15 @@ def retrieved_pools(
     ``train_pairs`` (dataset demo ids), their weights (each demo its pair's, summing to 1) and
     the pool's MBR pick (the member with the smallest weighted expert-weighted DTW-MT to the pool)."""
     demo_pair = ds.demos["pair_id"].to_numpy()
-    feats = methods.raw_features(ds.pc_grid, ds.bow)
-    rows, pair_w = methods.raw_feature_neighbours(feats[pairs], feats[train_pairs], s.pool_pairs, s.pool_temperature)
+    feats = retrieval.raw_features(ds.pc_grid, ds.bow)
+    rows, pair_w = retrieval.raw_feature_neighbours(feats[pairs], feats[train_pairs], s.pool_pairs, s.pool_temperature)
     pool, pool_w = [], []
     for near_pairs, w in zip(train_pairs[rows], pair_w):
         members = train_demos[np.isin(demo_pair[train_demos], near_pairs)]
         weight = np.array([w[list(near_pairs).index(p)] for p in demo_pair[members]])  # each demo its pair's weight
         pool.append(members)
         pool_w.append(weight / weight.sum())
-    pool_mbr = np.array([p[methods.pool_mbr_pick(ds.traj15[p], w)] for p, w in zip(pool, pool_w)], dtype=int)
+    pool_mbr = np.array([p[retrieval.pool_mbr_pick(ds.traj15[p], w)] for p, w in zip(pool, pool_w)], dtype=int)
     return pool, pool_w, pool_mbr
 
 
@@ -652,7 +654,7 @@ def fit_fold_flow(
     """The flow trained on the training demonstrations, and for each of its rows the noise scale
     of ``s.flow.noise_grid`` with the lowest mean headline metric on the validation pairs."""
     demo_pair = ds.demos["pair_id"].to_numpy()
-    feats = methods.raw_features(ds.pc_grid, ds.bow)
+    feats = retrieval.raw_features(ds.pc_grid, ds.bow)
     train_pairs = train_pairs[np.isin(train_pairs, demo_pair[train_demos])]
     gen = fit_flow(
         ds.traj25[train_demos],

@@ -6,7 +6,7 @@ bundle.json     format, data source, vocabulary, grid settings, normalisation st
                 decoder variant, default generator and decoding, retrieval settings, what it was trained on
 encoder.pt      the DME (config + weights; torch.load(weights_only=True))
 decoder.pt      the RNN-MDN (config + weights)
-flow.pt         the whole-trajectory flow (trajsynth.workflows.flow; absent in bundles made before it)
+flow.pt         the whole-trajectory flow (trajsynth.inference.flow; absent in bundles made before it)
 library.npz     the training demonstrations the fair start and the retrieved pool come from:
                 pair_features (P, V + G) raw features of the training pairs with demonstrations,
                 demo_pair (D,) row of pair_features, demo_emb (D, M) DME embeddings,
@@ -23,12 +23,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+import torch
 
 from ..data.processed import save_npz
 from ..errors import DamagedStageOutputError, TrajsynthError, why
-from ..evaluation.flow_generator import FlowGenerator
-from ..evaluation.synthesis import Generator
+from ..inference.flow import FlowGenerator, load_flow, save_flow
+from ..inference.generator import Generator
+from ..inference.retrieval import raw_features
 from ..io import atomic_path
+from ..models.decoder import load_decoder, save_decoder
+from ..models.encoder import load_encoder, save_encoder
 
 FORMAT = "trajsynth-bundle/1"
 LIBRARY_KEYS = ("pair_features", "demo_pair", "demo_emb", "traj15", "traj25")
@@ -54,7 +58,7 @@ GENERATORS = ("flow", "rnn_mdn")
 
 @dataclass
 class DefaultDecoding:
-    # How the bundle answers unless a request says otherwise (evaluation.decoding). A bundle made
+    # How the bundle answers unless a request says otherwise (trajsynth.inference.decoding). A bundle made
     # before the flow has no generator in its bundle.json: the RNN-MDN answered then.
     start: str = "pool"  # rnn_mdn only: the flow generates its own start
     selection: str = "pool"
@@ -96,10 +100,6 @@ class ModelBundle:
         return self
 
     def save(self, folder: str | Path, card: str = "") -> None:
-        from ..workflows.decoder import save_model
-        from ..workflows.encoder import save_encoder
-        from ..workflows.flow import save_flow
-
         g = self.generator
         meta = {
             "format": FORMAT,
@@ -120,7 +120,7 @@ class ModelBundle:
             tmp.mkdir()
             (tmp / "bundle.json").write_text(json.dumps(meta, indent=2) + "\n")
             save_encoder(self.encoder, tmp / "encoder.pt")
-            save_model(g.model, tmp / "decoder.pt")
+            save_decoder(g.model, tmp / "decoder.pt")
             if self.flow is not None:
                 save_flow(self.flow, tmp / "flow.pt")
             save_npz(tmp / "library.npz", {k: getattr(self.library, k) for k in LIBRARY_KEYS})
@@ -132,10 +132,6 @@ class ModelBundle:
     def load(cls, folder: str | Path) -> ModelBundle:
         """Read a bundle folder; anything missing or unreadable is a :class:`ModelLoadError`
         naming the file."""
-        from ..workflows.decoder import load_model
-        from ..workflows.encoder import load_encoder
-        from ..workflows.flow import load_flow
-
         folder = Path(folder)
         meta_path = folder / "bundle.json"
         try:
@@ -145,7 +141,7 @@ class ModelBundle:
         if meta.get("format") != FORMAT:
             raise ModelLoadError(f"{meta_path}: format {meta.get('format')!r}, expected {FORMAT!r}")
         loaded = {}
-        files = [("encoder.pt", load_encoder), ("decoder.pt", load_model)]
+        files = [("encoder.pt", load_encoder), ("decoder.pt", load_decoder)]
         if (folder / "flow.pt").exists() or meta["decoding"].get("generator") == "flow":
             files.append(("flow.pt", load_flow))  # a flow bundle without its flow.pt fails here, naming it
         for name, loader in files:
@@ -192,10 +188,6 @@ class ModelBundle:
 
 def build_library(ds, encoder) -> Library:
     """The training split of a processed dataset as retrieval reads it (see the module docstring)."""
-    import torch
-
-    from ..evaluation.methods import raw_features
-
     train = ds.split_index("train")
     demo_pair_ids = ds.demos["pair_id"].to_numpy()[train]
     pairs = np.unique(demo_pair_ids)  # training pairs that have demonstrations

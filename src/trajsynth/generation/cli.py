@@ -98,7 +98,7 @@ def run(c) -> dict:
     from hydra.utils import to_absolute_path
 
     from ..device import resolve_device
-    from ..evaluation.decoding import Decoding
+    from ..inference.decoding import Decoding
     from ..stage import set_threads
     from ..tracking.store import resolve_uri
     from .export import write_outputs

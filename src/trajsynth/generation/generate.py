@@ -10,7 +10,7 @@ likelihood (``log_likelihood`` is NaN). ``generator: rnn_mdn`` is the thesis dec
 this is the fair protocol of the evaluation (``evaluation.crossval.answers``) for a single new
 pair: the start waypoint is the DME nearest neighbour's first one (``start: nn``) or the
 retrieved pool's weighted medoid's (``start: pool``); ``selection`` and ``n_candidates`` are
-those of :class:`~trajsynth.evaluation.decoding.Decoding`. Each of the ``n_samples`` answers
+those of :class:`~trajsynth.inference.decoding.Decoding`. Each of the ``n_samples`` answers
 is drawn independently (one batched call), so with ``selection: pool`` every answer is the MBR
 pick among its own ``n_candidates`` samples.
 """
@@ -24,9 +24,9 @@ import torch
 
 from ..data.preprocess import normalised_offsets
 from ..data.records import GRIPPER, POSE
-from ..evaluation import methods
-from ..evaluation.decoding import Decoding, decode
-from ..evaluation.selection import mbr_select
+from ..inference import retrieval
+from ..inference.decoding import Decoding, decode
+from ..inference.selection import mbr_select
 from ..models.decoder import ROT, TRANS, build_context, split_teacher_forcing
 from ..models.mdn import mixture_nll
 from .bundle import GENERATORS, ModelBundle
@@ -68,13 +68,15 @@ def retrieve(bundle: ModelBundle, query: Query) -> Retrieved:
         .cpu()
         .numpy()
     )  # (1, M)
-    nn = int(methods.neighbours(emb, lib.demo_emb, 1)[0, 0])
-    feats = methods.raw_features(query.pc_grid[None], query.bow[None])
-    rows, pair_w = methods.raw_feature_neighbours(feats, lib.pair_features, bundle.pool_pairs, bundle.pool_temperature)
+    nn = int(retrieval.neighbours(emb, lib.demo_emb, 1)[0, 0])
+    feats = retrieval.raw_features(query.pc_grid[None], query.bow[None])
+    rows, pair_w = retrieval.raw_feature_neighbours(
+        feats, lib.pair_features, bundle.pool_pairs, bundle.pool_temperature
+    )
     members = np.flatnonzero(np.isin(lib.demo_pair, rows[0]))
     weight = np.array([pair_w[0][list(rows[0]).index(p)] for p in lib.demo_pair[members]])  # each demo its pair's
     weight = weight / weight.sum()
-    local = methods.pool_mbr_pick(lib.traj15[members], weight)  # as the evaluation's raw_pool_mbr
+    local = retrieval.pool_mbr_pick(lib.traj15[members], weight)  # as the evaluation's raw_pool_mbr
     return Retrieved(emb, nn, members, weight, int(members[local]))
 
 
@@ -150,7 +152,7 @@ def flow_decode(
     """(n, T, 10) answers of the flow: its samples (``selection: none``), or for each answer the
     MBR pick among its own ``n_candidates`` samples, against them (``self``, ``flow_mbr``) or
     against the retrieved pool (``pool``, ``flow_rmbr``), all sampled in one batch."""
-    feats = methods.raw_features(query.pc_grid[None], query.bow[None])  # (1, F)
+    feats = retrieval.raw_features(query.pc_grid[None], query.bow[None])  # (1, F)
     if decoding.selection == "none":
         return bundle.flow.generate(feats, n_samples=n, noise_scale=noise_scale, seed=seed)[0]
     samples = bundle.flow.generate(

@@ -25,7 +25,7 @@ try:
 except ImportError:  # pragma: no cover - mlflow is a dependency; this keeps the module importable alone
     PythonModel = object
 
-from ..evaluation.decoding import Decoding
+from ..inference.decoding import Decoding
 from .bundle import ModelBundle
 from .generate import Generated, generate, gripper_names
 from .query import InputError, Query, cloud_grid, export_row, instruction_bow

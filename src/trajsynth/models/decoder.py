@@ -22,7 +22,8 @@ the structure follows nanoGPT's model.py (config dataclass, forward returning (o
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -34,6 +35,7 @@ from ..data.records import GRIPPER
 from ..data.records import POSITION as TRANS  # offsets keep the waypoint layout: the translation head's columns
 from ..data.records import QUATERNION as ROT  # ... and the rotation head's
 from ..errors import ConfigError
+from ..io import atomic_path, load_torch
 from .mdn import MixtureParams, mixture_nll, mixture_output_size, parse_mixture
 from .mdn_loss import fused_mixture_nll
 
@@ -235,3 +237,16 @@ class TrajectoryDecoder(nn.Module):
         nll_gripper = F.cross_entropy(gripper.flatten(0, -2), gripper_target.flatten())  # Eq. 3-11
         total = alpha * nll_trans + beta * nll_rot + gamma * nll_gripper
         return {"loss": total, "nll_trans": nll_trans, "nll_rot": nll_rot, "nll_gripper": nll_gripper}
+
+
+# Saved as plain tensors and the config's fields (loaded with weights_only=True, never pickle).
+def save_decoder(model: TrajectoryDecoder, path: str | Path) -> None:
+    with atomic_path(path) as tmp:
+        torch.save({"config": asdict(model.config), "state_dict": model.state_dict()}, tmp)
+
+
+def load_decoder(path: str | Path) -> TrajectoryDecoder:
+    blob = load_torch(path, keys=("config", "state_dict"), stage="train_decoder")
+    model = TrajectoryDecoder(DecoderConfig(**blob["config"]))
+    model.load_state_dict(blob["state_dict"])
+    return model.eval()

@@ -16,6 +16,7 @@ same trajectory get different embeddings in different batches and so "cheat" the
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
+from pathlib import Path
 
 import numpy as np
 import torch
@@ -24,6 +25,7 @@ import torch.nn as nn
 from ..data.records import GRIPPER_STATES
 from ..data.records import N_FEATURES as WAYPOINT_FEATURES  # [open, close, hold, tx, ty, tz, qx, qy, qz, qw]
 from ..errors import ConfigError
+from ..io import atomic_path, load_torch
 
 GRIPPER_FEATURES = len(GRIPPER_STATES)  # the one-hot gripper status comes first in every waypoint
 
@@ -169,3 +171,16 @@ class DMEEncoder(nn.Module):
     def similarity(pair_emb: torch.Tensor, traj_emb: torch.Tensor) -> torch.Tensor:
         """sim(a, b) = a . b for every pair against every trajectory: (B, M), (D, M) -> (B, D)."""
         return pair_emb @ traj_emb.T
+
+
+# Saved as plain tensors and the config's fields (loaded with weights_only=True, never pickle).
+def save_encoder(model: DMEEncoder, path: str | Path) -> None:
+    with atomic_path(path) as tmp:
+        torch.save({"config": model.config.to_dict(), "state_dict": model.state_dict()}, tmp)
+
+
+def load_encoder(path: str | Path) -> DMEEncoder:
+    blob = load_torch(path, keys=("config", "state_dict"), stage="train_encoder")
+    model = DMEEncoder(EncoderConfig(**blob["config"]))
+    model.load_state_dict(blob["state_dict"])
+    return model.eval()

@@ -9,12 +9,16 @@ validation value says little about sample quality; the noise scale is chosen on 
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Callable
+from dataclasses import dataclass, field
 
 import numpy as np
 import torch
+from sklearn.decomposition import PCA
 
-from ..models.flow import TrajectoryFlow
+from ..inference.flow import FlowGenerator
+from ..models.flow import FlowConfig, TrajectoryCoding, TrajectoryFlow
 from ..progress import progress_bar
 from .decoder_training import check_finite
 
@@ -67,3 +71,55 @@ def train_flow(
                 log_fn(final, step)
     model.eval()
     return final
+
+
+@dataclass
+class FlowSettings:
+    iterations: int = 3000  # optimiser steps (about 2 min on one thread here at width 512)
+    batch_size: int = 128
+    lr: float = 1e-3
+    hidden: int = 512
+    blocks: int = 3
+    dropout: float = 0.1
+    feature_dim: int = 32  # PCA components of the raw features
+    feature_scale: float = 0.43  # their overall standard deviation as the flow sees them
+    noise_grid: list[float] = field(default_factory=lambda: [0.25, 0.5, 1.0])  # validation picks one per row
+    mbr_candidates: int = 30
+    rmbr_candidates: int = 100  # as many as the control selects among
+    sample_steps: int = 4  # Euler steps of the flow (16 scored no better on two folds' validation pairs)
+
+
+def fit_flow(
+    demo_traj: np.ndarray,
+    demo_feats: np.ndarray,
+    pair_feats: np.ndarray,
+    s: FlowSettings,
+    *,
+    seed: int,
+    device: str = "cpu",
+    log: Callable | None = None,
+) -> FlowGenerator:
+    """The flow trained on demonstrations ``demo_traj`` (N, T, 10), each with its pair's raw
+    features ``demo_feats`` (N, F); the PCA is fitted on the training pairs' ``pair_feats`` (P, F)."""
+    n_components = max(1, min(s.feature_dim, len(pair_feats) - 1, pair_feats.shape[1]))
+    projection = PCA(n_components, random_state=seed).fit(pair_feats)
+    scale = s.feature_scale / max(float(projection.transform(pair_feats).std()), 1e-9)
+    coding = TrajectoryCoding.fit(demo_traj)
+    torch.manual_seed(seed)
+    cfg = FlowConfig(
+        steps=demo_traj.shape[1], cond_dim=n_components, hidden=s.hidden, blocks=s.blocks, dropout=s.dropout
+    )
+    model = TrajectoryFlow(cfg).to(device)
+    gen = FlowGenerator(model, coding, projection, scale, s.sample_steps)
+    train_flow(
+        model,
+        coding.encode(demo_traj),
+        gen.context(demo_feats),
+        iterations=s.iterations,
+        batch_size=s.batch_size,
+        lr=s.lr,
+        seed=seed,
+        log_fn=log,
+        progress=False,
+    )
+    return dataclasses.replace(gen, model=model.cpu().eval())

@@ -21,10 +21,13 @@ from ..config.schema import Config
 from ..data.contexts import Contexts
 from ..data.groups import validation_split
 from ..data.processed import ProcessedDataset
-from ..evaluation.methods import neighbours
-from ..evaluation.synthesis import Generator, score_generator
-from .decoder import load_model, test_pair_arrays, train_variants
-from .encoder import embed, load_encoder
+from ..evaluation.synthesis import score_generator
+from ..inference.generator import Generator
+from ..inference.retrieval import neighbours
+from ..models.decoder import load_decoder
+from ..models.encoder import load_encoder
+from .decoder import test_pair_arrays, train_variants
+from .encoder import embed
 
 if TYPE_CHECKING:
     from ..stage import StageRunContext
@@ -71,7 +74,7 @@ def run_ablations(c: Config, run: StageRunContext) -> dict:
         **{k: v for k, v in final.items() if k.startswith("train/")},
     }
     gen = Generator(
-        load_model(models / f"{c.context}.pt"), c.context, ds.norm_mean, ds.norm_std, steps=ds.traj25.shape[1]
+        load_decoder(models / f"{c.context}.pt"), c.context, ds.norm_mean, ds.norm_std, steps=ds.traj25.shape[1]
     )
     kw = dict(n_samples=c.ablations.n_samples, bias=c.train_decoder.bias, seed=c.seed)
     # validation: experts are the pairs' optimal demonstrations, neighbours come from the fit demos only

@@ -18,12 +18,12 @@ from ..data.processed import ProcessedDataset
 from ..device import resolve_device
 from ..errors import MissingStageOutputError
 from ..evaluation.crossval import CHOSEN, FoldSettings, FoldSplit, run_fold
-from ..evaluation.decoding import Decoding
-from ..evaluation.flow_generator import FlowSettings
 from ..evaluation.headline import PAIRED_METRICS, headline_table, target_verdict, wide
 from ..evaluation.scoring import HEADLINE_METRIC
+from ..inference.decoding import Decoding
 from ..io import atomic_path, read_csv, read_json, write_json
 from ..models.decoder import DecoderConfig
+from ..training.flow_training import FlowSettings
 from .dtw import DTW_FILE, load_dtw_matrix
 from .encoder import encoder_config
 

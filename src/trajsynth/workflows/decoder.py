@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -19,10 +18,18 @@ from ..data.groups import pair_groups, validation_split
 from ..data.processed import ProcessedDataset
 from ..device import resolve_device
 from ..evaluation.baselines import chance_baseline
-from ..evaluation.synthesis import Generator, hallucination_tables, synthesis_tables
-from ..io import atomic_path, load_torch, write_json
+from ..evaluation.synthesis import hallucination_tables, synthesis_tables
+from ..inference.generator import Generator
+from ..io import atomic_path, write_json
 from ..metrics import ACCURACY_THRESHOLD_TEACHER_FORCED, accuracy, dtw_mt, translation_rmse
-from ..models.decoder import DecoderConfig, TrajectoryDecoder, build_context, context_dim_for
+from ..models.decoder import (
+    DecoderConfig,
+    TrajectoryDecoder,
+    build_context,
+    context_dim_for,
+    load_decoder,
+    save_decoder,
+)
 from ..training.decoder_training import evaluate_loss, teacher_forced_predictions, train_decoder
 
 log = logging.getLogger(__name__)
@@ -88,18 +95,6 @@ def teacher_forced_metrics(
         f"{split}/dtw_mt_tf": float(d.mean()),
         f"{split}/accuracy_tf": accuracy(d, ACCURACY_THRESHOLD_TEACHER_FORCED),
     }
-
-
-def save_model(model: TrajectoryDecoder, path: Path) -> None:
-    with atomic_path(path) as tmp:
-        torch.save({"config": asdict(model.config), "state_dict": model.state_dict()}, tmp)
-
-
-def load_model(path: Path) -> TrajectoryDecoder:
-    blob = load_torch(path, keys=("config", "state_dict"), stage="train_decoder")
-    model = TrajectoryDecoder(DecoderConfig(**blob["config"]))
-    model.load_state_dict(blob["state_dict"])
-    return model.eval()
 
 
 TRAIN_CURVE_DEMOS = 250  # per-epoch train curves on a fixed sample of this many training demos
@@ -192,7 +187,7 @@ def train_variant(
         final.update(test_loss(model))  # the kept (best) epoch's test loss, not the last epoch's
         final["train_demos"], final["val_demos"] = len(fit), len(val)
     final["parameters"] = model.num_parameters()
-    save_model(model.cpu().eval(), model_path)  # saved and evaluated on the CPU, wherever it trained
+    save_decoder(model.cpu().eval(), model_path)  # saved and evaluated on the CPU, wherever it trained
     return final
 
 
@@ -283,7 +278,7 @@ def run_train_decoder(c: Config, run: StageRunContext) -> dict:
     for v in variants:  # logged here: the variants may train in worker processes, which have no log handler
         log.info(f"[train_decoder] variant {v}: {finals[v]['parameters']:,} parameters")
     generators = {
-        v: Generator(load_model(models_dir / f"{v}.pt"), v, ds.norm_mean, ds.norm_std, steps=ds.traj25.shape[1])
+        v: Generator(load_decoder(models_dir / f"{v}.pt"), v, ds.norm_mean, ds.norm_std, steps=ds.traj25.shape[1])
         for v in variants
     }
 

@@ -14,8 +14,8 @@ from ..data.contexts import POSE_COLUMNS, Contexts
 from ..data.processed import ProcessedDataset
 from ..device import resolve_device
 from ..evaluation.baselines import chance_baseline, expert_demos, nearest_neighbour, retrieval_baselines
-from ..io import atomic_path, load_torch, write_json
-from ..models.encoder import DMEEncoder, EncoderConfig
+from ..io import write_json
+from ..models.encoder import DMEEncoder, EncoderConfig, load_encoder, save_encoder
 from ..training.encoder_training import EncoderData, train_encoder
 from .dtw import DTW_FILE, load_dtw_matrix
 
@@ -37,18 +37,6 @@ def encoder_config(c: Config, ds: ProcessedDataset) -> EncoderConfig:
         embed_dim=e.embed_dim,
         activation=e.activation,
     )
-
-
-def save_encoder(model: DMEEncoder, path: Path) -> None:
-    with atomic_path(path) as tmp:
-        torch.save({"config": model.config.to_dict(), "state_dict": model.state_dict()}, tmp)
-
-
-def load_encoder(path: Path) -> DMEEncoder:
-    blob = load_torch(path, keys=("config", "state_dict"), stage="train_encoder")
-    model = DMEEncoder(EncoderConfig(**blob["config"]))
-    model.load_state_dict(blob["state_dict"])
-    return model.eval()
 
 
 @torch.no_grad()

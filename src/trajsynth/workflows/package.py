@@ -14,13 +14,13 @@ import pandas as pd
 
 from ..config.schema import Config
 from ..data.processed import ProcessedDataset
-from ..evaluation.synthesis import Generator
 from ..generation.bundle import DefaultDecoding, ModelBundle, build_library
 from ..generation.query import Query
+from ..inference.flow import FLOW_FILE, load_flow
+from ..inference.generator import Generator
 from ..io import read_csv
-from .decoder import load_model
-from .encoder import load_encoder
-from .flow import FLOW_FILE, load_flow
+from ..models.decoder import load_decoder
+from ..models.encoder import load_encoder
 
 if TYPE_CHECKING:
     from ..stage import StageRunContext
@@ -41,7 +41,7 @@ CARD_BASELINES = (
 
 def build_bundle(c: Config, ds: ProcessedDataset, *, models: Path, data_hash: str, config_yaml: str) -> ModelBundle:
     encoder = load_encoder(models / "encoder" / "encoder.pt")
-    decoder = load_model(models / "decoder" / f"{c.package.variant}.pt")
+    decoder = load_decoder(models / "decoder" / f"{c.package.variant}.pt")
     p, e = c.package, c.evaluate
     grid = (
         None
