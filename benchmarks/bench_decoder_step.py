@@ -7,8 +7,8 @@ loss of Equation 3-15, the finite check, backward, clipping, Adam) at params.yam
 20, 25 waypoints, the full context). The bare layers are two ``nn.LSTM`` of the same widths
 (10 + 32 -> 256, 10 + 256 -> 256) on the same inputs, forward and backward only: what the step
 would cost if the mixture head, the loss and the optimiser were free. Prints both per-step
-times (median over the rounds, each round an epoch of 30 batches), their ratio (the issue-23
-aim: <= 1.2) and where the rest goes; asserts nothing.
+times (median over the rounds, each round an epoch of 30 batches), their ratio (the aim:
+<= 1.2) and where the rest goes; asserts nothing.
 """
 
 import argparse

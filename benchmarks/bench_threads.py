@@ -7,7 +7,7 @@ For each workload (the DME encoder's training step at the thesis's sizes, batch 
 process times steps for ``--seconds``: once on an idle machine and once while this benchmark
 keeps one other process busy (a pure-Python loop, like any other job sharing the machine).
 Settings: ``default`` is what a stage runs with when params.yaml says ``threads: 0``
-(:func:`trajsynth.stage.resolve_threads` for one job: its thread count and OpenMP wait policy);
+(:func:`trajsynth.runtime.resolve_threads` for one job: its thread count and OpenMP wait policy);
 ``all-cores-spin`` is the old default, every core with OpenMP's spinning wait. Prints ms per
 step alone and beside the busy process, and their ratio, the contention ratio (issue 23's
 aim: <= 2x for the default); asserts nothing. Run it on an otherwise idle machine.
@@ -77,7 +77,7 @@ def worker(workload: str, seconds: float) -> float:
 
 
 def environment(setting: str) -> dict[str, str]:
-    from trajsynth.stage import resolve_threads
+    from trajsynth.runtime import resolve_threads
 
     env = {k: v for k, v in os.environ.items() if k not in ("OMP_NUM_THREADS", "OMP_WAIT_POLICY")}
     cores = os.cpu_count() or 1
@@ -112,7 +112,7 @@ def main() -> None:
     if args.worker:
         print(json.dumps({"ms": worker(args.worker, args.seconds)}))
         return
-    from trajsynth.stage import resolve_threads
+    from trajsynth.runtime import resolve_threads
 
     threads, wait = resolve_threads(0, jobs=1)
     print(f"{os.cpu_count()} cores; threads: 0 resolves to {threads} thread(s), OpenMP wait policy {wait or 'default'}")

@@ -25,6 +25,7 @@ def main(cfg: DictConfig) -> float | None:
     with run_stage(
         cfg, objective=OBJECTIVE, inputs=[cfg.paths.processed, cfg.paths.contexts], resumable=True, use_torch=True
     ) as (c, run):
+        # lazy: the library loads torch, pandas and MLflow; a config mistake is refused before they load
         from trajsynth.workflows.ablations import run_ablations
 
         metrics = run_ablations(c, run)

@@ -24,6 +24,7 @@ OBJECTIVE = "val/generator_chosen/dtw_mt_expert"
 @hydra.main(config_path="../conf", config_name="crossval", version_base="1.3")
 def main(cfg: DictConfig) -> float | None:
     with run_stage(cfg, objective=OBJECTIVE, inputs=[cfg.paths.processed, cfg.paths.dtw], use_torch=True) as (c, run):
+        # lazy: the library loads torch, pandas and MLflow; a config mistake is refused before they load
         from trajsynth.workflows.crossval import run_crossval
 
         metrics = run_crossval(c, run)

@@ -22,6 +22,7 @@ OBJECTIVE = None
 @hydra.main(config_path="../conf", config_name="download", version_base="1.3")
 def main(cfg: DictConfig) -> float | None:
     with run_stage(cfg, objective=OBJECTIVE, preflight=lambda c: check_source(c.data)) as (c, run):
+        # lazy: the library loads torch, pandas and MLflow; a config mistake is refused before they load
         from trajsynth.data.sources import acquire
 
         summary = acquire(c.data, c.seed, c.paths.raw)

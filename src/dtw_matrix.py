@@ -21,6 +21,7 @@ OBJECTIVE = None
 @hydra.main(config_path="../conf", config_name="dtw_matrix", version_base="1.3")
 def main(cfg: DictConfig) -> float | None:
     with run_stage(cfg, objective=OBJECTIVE, inputs=[cfg.paths.processed]) as (c, run):
+        # lazy: the library loads torch, pandas and MLflow; a config mistake is refused before they load
         from trajsynth.workflows.dtw import run_dtw_matrix
 
         out = run_dtw_matrix(c, run)

@@ -25,6 +25,7 @@ def main(cfg: DictConfig) -> float | None:
         inputs=[cfg.paths.processed, Path(cfg.paths.models) / "encoder" / "encoder.pt"],
         use_torch=True,
     ) as (c, run):
+        # lazy: the library loads torch, pandas and MLflow; a config mistake is refused before they load
         from trajsynth.workflows.encoder import run_export_contexts
 
         sizes = run_export_contexts(c, run)

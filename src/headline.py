@@ -22,6 +22,7 @@ OBJECTIVE = None
 @hydra.main(config_path="../conf", config_name="headline", version_base="1.3")
 def main(cfg: DictConfig) -> float | None:
     with run_stage(cfg, objective=OBJECTIVE, inputs=[Path(cfg.paths.reports) / "crossval"]) as (c, run):
+        # lazy: the library loads torch, pandas and MLflow; a config mistake is refused before they load
         from trajsynth.evaluation.scoring import HEADLINE_METRIC
         from trajsynth.report.build import verdict_text
         from trajsynth.workflows.crossval import run_headline

@@ -28,6 +28,7 @@ def main(cfg: DictConfig) -> float | None:
         c,
         run,
     ):
+        # lazy: the library loads torch, pandas and MLflow; a config mistake is refused before they load
         from trajsynth.workflows.package import run_package
 
         registered = run_package(c, run)

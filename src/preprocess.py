@@ -5,6 +5,7 @@ trajectories, normalised decoder offsets, splits) and the data card.
 """
 
 import logging
+import time
 from pathlib import Path
 
 import hydra
@@ -21,8 +22,7 @@ OBJECTIVE = None
 @hydra.main(config_path="../conf", config_name="preprocess", version_base="1.3")
 def main(cfg: DictConfig) -> float | None:
     with run_stage(cfg, objective=OBJECTIVE, inputs=[cfg.paths.raw]) as (c, run):
-        import time
-
+        # lazy: the library loads torch, pandas and MLflow; a config mistake is refused before they load
         from trajsynth.data.difficulty import difficulty
         from trajsynth.data.preprocess import data_card
         from trajsynth.data.sources import process, settings

@@ -23,6 +23,7 @@ def main(cfg: DictConfig) -> float | None:
     with run_stage(
         cfg, objective=OBJECTIVE, inputs=[cfg.paths.processed, cfg.paths.contexts], resumable=True, use_torch=True
     ) as (c, run):
+        # lazy: the library loads torch, pandas and MLflow; a config mistake is refused before they load
         from trajsynth.workflows.decoder import run_train_decoder
 
         metrics = run_train_decoder(c, run)

@@ -20,6 +20,7 @@ OBJECTIVE = None
 @hydra.main(config_path="../conf", config_name="train_encoder", version_base="1.3")
 def main(cfg: DictConfig) -> float | None:
     with run_stage(cfg, objective=OBJECTIVE, inputs=[cfg.paths.processed], resumable=True, use_torch=True) as (c, run):
+        # lazy: the library loads torch, pandas and MLflow; a config mistake is refused before they load
         from trajsynth.workflows.encoder import run_train_encoder
 
         metrics = run_train_encoder(c, run)

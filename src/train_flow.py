@@ -22,6 +22,7 @@ OBJECTIVE = None
 @hydra.main(config_path="../conf", config_name="train_flow", version_base="1.3")
 def main(cfg: DictConfig) -> float | None:
     with run_stage(cfg, objective=OBJECTIVE, inputs=[cfg.paths.processed], use_torch=True) as (c, run):
+        # lazy: the library loads torch, pandas and MLflow; a config mistake is refused before they load
         from trajsynth.workflows.flow import run_train_flow
 
         metrics = run_train_flow(c, run)

@@ -18,6 +18,7 @@ OBJECTIVE = None
 @hydra.main(config_path="../conf", config_name="tsne", version_base="1.3")
 def main(cfg: DictConfig) -> float | None:
     with run_stage(cfg, objective=OBJECTIVE, inputs=[cfg.paths.processed, cfg.paths.contexts]) as (c, run):
+        # lazy: the library loads torch, pandas and MLflow; a config mistake is refused before they load
         from trajsynth.workflows.tsne import run_tsne
 
         out = run_tsne(c, run)

@@ -13,7 +13,7 @@ import shutil
 from pathlib import Path
 
 # Under xdist each worker is one job of a launcher: its share of the cores, set before torch loads
-# (the project's own rule, trajsynth.stage.resolve_threads), so the workers never oversubscribe.
+# (the project's own rule, trajsynth.runtime.resolve_threads), so the workers never oversubscribe.
 if os.environ.get("PYTEST_XDIST_WORKER_COUNT"):
     _share = max(1, len(os.sched_getaffinity(0)) // int(os.environ["PYTEST_XDIST_WORKER_COUNT"]))
     os.environ.setdefault("OMP_NUM_THREADS", str(_share))

@@ -10,7 +10,7 @@ import pytest
 import torch
 
 from trajsynth.config import validate
-from trajsynth.stage import resolve_threads
+from trajsynth.runtime import resolve_threads
 
 from .helpers.project import compose_config, tiny_overrides
 
@@ -89,7 +89,7 @@ def test_without_patience_every_epoch_trains_on_the_whole_training_split(tiny_da
     ],
 )
 def test_auto_threads_divide_the_cores_among_the_jobs_and_wait_passively(monkeypatch, threads, env, jobs, expected):
-    from trajsynth.stage import available_cores
+    from trajsynth.runtime import available_cores
 
     monkeypatch.delenv("OMP_NUM_THREADS", raising=False)
     monkeypatch.delenv("OMP_WAIT_POLICY", raising=False)
@@ -104,7 +104,7 @@ def test_auto_threads_divide_the_cores_among_the_jobs_and_wait_passively(monkeyp
 
 
 def test_set_threads_pins_torch_and_exports_the_count(monkeypatch):
-    from trajsynth.stage import set_threads
+    from trajsynth.runtime import set_threads
 
     for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS", "OMP_WAIT_POLICY"):
         monkeypatch.delenv(var, raising=False)  # restored after the test, whatever set_threads writes

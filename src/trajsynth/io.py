@@ -9,16 +9,21 @@ into a :class:`DamagedStageOutputError`: one line naming the file and the stage 
 
 from __future__ import annotations
 
+import glob
 import json
 import os
 import pickle
 import shutil
+import struct
 import tempfile
 import zipfile
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
+
+import numpy as np
+import yaml
 
 from .errors import DamagedStageOutputError, MissingStageOutputError, why
 from .paths import PIPELINES
@@ -68,8 +73,6 @@ def _remove_stale_temporaries(target: Path) -> None:
 
 
 def glob_escape(name: str) -> str:
-    import glob
-
     return glob.escape(name)
 
 
@@ -85,8 +88,6 @@ def write_text(target: str | Path, text: str) -> None:
 
 
 def _json_default(o: Any) -> Any:
-    import numpy as np
-
     if isinstance(o, np.generic):
         return o.item()
     if isinstance(o, np.ndarray):
@@ -128,14 +129,14 @@ def read_json(path: str | Path, stage: str | None = None) -> Any:
 
 
 def read_csv(path: str | Path, stage: str | None = None, **kw):
-    import pandas as pd
+    import pandas as pd  # lazy, as torch in load_torch
 
     with reading(path, stage) as p:
         return pd.read_csv(p, **kw)
 
 
 def read_parquet(path: str | Path, stage: str | None = None):
-    import pandas as pd
+    import pandas as pd  # lazy, as torch in load_torch
 
     with reading(path, stage) as p:
         return pd.read_parquet(p)
@@ -143,8 +144,6 @@ def read_parquet(path: str | Path, stage: str | None = None):
 
 def load_arrays(path: str | Path, keys: Sequence[str], stage: str | None = None) -> dict:
     """The arrays ``keys`` of an npz file, read in full; a missing one is damage too."""
-    import numpy as np
-
     with reading(path, stage) as p, np.load(p, allow_pickle=False) as z:
         missing = [k for k in keys if k not in z.files]
         if missing:
@@ -154,9 +153,7 @@ def load_arrays(path: str | Path, keys: Sequence[str], stage: str | None = None)
 
 def load_torch(path: str | Path, keys: Sequence[str] = (), stage: str | None = None) -> Any:
     """``torch.load(path, weights_only=True)``; with ``keys``, a dict holding each of them."""
-    import struct
-
-    import torch
+    import torch  # lazy: every stage imports this module at start-up, before its config is checked
 
     # torch's zip reader reports a truncated file as a RuntimeError, its legacy reader a
     # file of a few bytes as a struct.error
@@ -171,8 +168,6 @@ def load_torch(path: str | Path, keys: Sequence[str] = (), stage: str | None = N
 def writer_of(path: str | Path) -> tuple[Path, str, str] | None:
     """(project root, pipeline file, stage) of the DVC stage whose ``outs`` hold ``path``; the
     project is the nearest folder above ``path`` with a dvc.yaml."""
-    import yaml
-
     path = Path(path).resolve()
     root = next((d for d in path.parents if (d / "dvc.yaml").is_file()), None)
     if root is None:

@@ -15,15 +15,12 @@ and exit status 2, before any work where they concern the config or the tracking
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 import os
-import random
 import shutil
 import signal
 import socket
-import subprocess
 import sys
 import threading
 from collections.abc import Callable, Iterator, Sequence
@@ -33,9 +30,12 @@ from pathlib import Path
 
 from omegaconf import DictConfig, OmegaConf
 
-from .config import Config, flatten, register, validate
+from .config import Config, register, validate
+from .config.hydra_job import hydra_job
 from .config.pipeline import OUTPUT_KEYS, run_folder_paths, run_params, stage_entry
 from .errors import TrajsynthError
+from .runtime import seed_everything, set_threads
+from .tracking.provenance import config_hash, git_commit, hash_inputs, mlflow_system_tags, record_run
 from .tracking.store import check_server, default_uri, open_store, resolve_uri
 
 register()  # the schema and resolvers must be known before Hydra composes
@@ -47,214 +47,67 @@ def fail(message: str) -> None:
     raise SystemExit(2)
 
 
-def available_cores() -> int:
-    """The cores this process may run on (its CPU affinity, which taskset and cgroups narrow)."""
-    return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
-
-
-def resolve_threads(n: int, jobs: int = 1) -> tuple[int, str | None]:
-    """The ``threads`` setting -> (threads per process, the OpenMP wait policy to set, or None).
-
-    ``n > 0`` is taken as given. ``n == 0`` (auto) keeps an ``OMP_NUM_THREADS`` a launcher set
-    (the joblib launcher gives each of its jobs the cores divided by the jobs), else divides the
-    cores by the ``jobs`` this process runs at once. The count never depends on the machine's
-    load, so a rerun computes the same floats.
-
-    Every multi-thread process waits passively (``OMP_WAIT_POLICY=PASSIVE``, unless the user
-    set one): OpenMP's default spins a waiting thread on its core, and with one other busy
-    process on a 2-core machine a spinning 2-thread DME ran at 2 steps/s instead of 140-200
-    (README "Budgets", ``benchmarks/bench_threads.py``).
-    """
-    if n == 0:
-        n = int(os.environ.get("OMP_NUM_THREADS") or 0) or max(1, available_cores() // max(1, jobs))
-    wait = None if n == 1 or os.environ.get("OMP_WAIT_POLICY") else "PASSIVE"
-    return n, wait
-
-
-def set_threads(n: int, use_torch: bool, jobs: int = 1) -> int:
-    """Pin torch and numba to the threads :func:`resolve_threads` gives; returns the count used.
-
-    A fixed thread count makes CPU results repeatable to the bit. The environment variables
-    are read when OpenMP, MKL and numba load, so this runs before the stage imports torch.
-    """
-    n, wait = resolve_threads(n, jobs)
-    for var in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
-        os.environ[var] = str(n)  # read at import by libraries not imported yet
-    if wait:
-        os.environ["OMP_WAIT_POLICY"] = wait
-    if use_torch:
-        import torch
-
-        torch.set_num_threads(n)
-    if "numba" in sys.modules:
-        import numba
-
-        numba.set_num_threads(min(n, numba.config.NUMBA_NUM_THREADS))
-    return n
-
-
-def seed_everything(seed: int, use_torch: bool) -> None:
-    import numpy as np
-
-    random.seed(seed)
-    np.random.seed(seed)
-    if use_torch:
-        import torch
-
-        torch.manual_seed(seed)
-
-
-def hash_inputs(paths: Sequence[str | Path]) -> str:
-    """sha256 over the relative names and bytes of every file under ``paths``."""
-    h = hashlib.sha256()
-    for base in map(Path, paths):
-        files = sorted(p for p in base.rglob("*") if p.is_file()) if base.is_dir() else [base]
-        for f in files:
-            if not f.exists():
-                continue
-            h.update(str(f.relative_to(base.parent)).encode())
-            with open(f, "rb") as fh:
-                for chunk in iter(lambda: fh.read(1 << 20), b""):
-                    h.update(chunk)
-    return h.hexdigest()
-
-
-DIRTY_IGNORED = ("dvc.lock", "**/dvc.lock", "reports/**")  # written by the pipeline itself
-
-
-def git_commit(root: str | Path) -> str:
-    try:
-        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, capture_output=True, text=True, timeout=10)
-        sha = head.stdout.strip() if head.returncode == 0 else ""
-        # the pipeline's own outputs (dvc.lock files, reports/) change as it runs: only changed
-        # sources and configs make a commit dirty
-        dirty = subprocess.run(
-            [
-                "git",
-                "status",
-                "--porcelain",
-                "--untracked-files=no",
-                "--",
-                ".",
-                *(f":(exclude,glob){p}" for p in DIRTY_IGNORED),
-            ],
-            cwd=root,
-            capture_output=True,
-            text=True,
-            timeout=10,
-        ).stdout.strip()
-    except (OSError, subprocess.SubprocessError):
-        return "unknown"
-    return (sha or "unknown") + ("-dirty" if dirty else "")
-
-
-def config_hash(c: Config, data_hash: str) -> str:
-    """Identifies what a stage computes: every value but tracking and paths, plus the inputs."""
-    values = {k: v for k, v in flatten(c).items() if not k.startswith(("tracking.", "paths."))}
-    blob = json.dumps(values, sort_keys=True, default=str) + data_hash
-    return hashlib.sha256(blob.encode()).hexdigest()[:12]
-
-
 def checkpoint_dir(c: Config, data_hash: str) -> Path:
     """Where a stage keeps its checkpoints: outside DVC outputs (DVC deletes those before a
     run), keyed by the config and inputs so a changed stage never resumes a stale run."""
     return Path(c.paths.logs) / "checkpoints" / f"{c.stage}-{config_hash(c, data_hash)}"
 
 
-def mlflow_system_tags(root: str | Path, commit: str) -> dict[str, str]:
-    """The tags MLflow's fluent API sets and its UI shows (user, source, version): a run made with
-    ``MlflowClient.create_run`` gets none of them by itself."""
-    import getpass
-
-    script = Path(sys.argv[0]).resolve() if sys.argv and sys.argv[0] else None
-    try:
-        source = str(script.relative_to(Path(root).resolve())) if script else "unknown"
-    except ValueError:
-        source = str(script)
-    tags = {"mlflow.user": getpass.getuser(), "mlflow.source.name": source, "mlflow.source.type": "LOCAL"}
-    if commit and not commit.startswith("unknown"):
-        tags["mlflow.source.git.commit"] = commit.removesuffix("-dirty")
-    return tags
-
-
 def run_name(stage: str) -> str:
     """The stage's name; for a job of a sweep, the job's overrides (``dropout=0.2``), which tell the
     children of one parent run apart in the UI."""
-    try:
-        from hydra.core.hydra_config import HydraConfig
-        from hydra.types import RunMode
-
-        hc = HydraConfig.get()
-        if hc.mode == RunMode.MULTIRUN and hc.job.override_dirname:
-            return hc.job.override_dirname
-    except Exception:  # noqa: BLE001 - no Hydra context (a library call): the stage's name
-        pass
+    job = hydra_job()
+    if job is not None and job.multirun and job.override_dirname:
+        return job.override_dirname
     return stage
 
 
 def _task_overrides() -> list[str]:
     """The command line's overrides of this run (``experiment=real_data``, a sweep job's ``dropout=0.2``)."""
-    try:
-        from hydra.core.hydra_config import HydraConfig
-
-        return list(HydraConfig.get().overrides.task)
-    except Exception:  # noqa: BLE001 - no Hydra context (a library call): none
-        return []
+    job = hydra_job()
+    return list(job.overrides) if job is not None else []
 
 
 def _sweep_parent() -> tuple[str | None, str | None]:
     """(parent run id, sweep name) when this job is part of a Hydra multirun."""
-    try:
-        from hydra.core.hydra_config import HydraConfig
-        from hydra.types import RunMode
-
-        hc = HydraConfig.get()
-    except Exception:
+    job = hydra_job()
+    if job is None or not job.multirun:
         return None, None
-    if hc.mode != RunMode.MULTIRUN:
-        return None, None
-    marker = Path(hc.sweep.dir) / "parent_run_id"
+    marker = job.sweep_dir / "parent_run_id"
     parent = marker.read_text().strip() if marker.exists() else None
-    return parent, Path(hc.sweep.dir).name
+    return parent, job.sweep_dir.name
 
 
 def output_dirs(c: Config) -> tuple[Path, Path]:
     """(models, reports) folders a stage writes: ``paths.models`` and ``paths.reports`` for a
     single run; for a job of a Hydra multirun, folders in its own job directory, so parallel
     jobs never overwrite each other's (or the pipeline's) files."""
-    try:
-        from hydra.core.hydra_config import HydraConfig
-        from hydra.types import RunMode
-
-        hc = HydraConfig.get()
-        if hc.mode == RunMode.MULTIRUN:
-            job = Path(hc.runtime.output_dir)
-            return job / "models", job / "reports"
-    except Exception:
-        pass
+    job = hydra_job()
+    if job is not None and job.multirun:
+        return job.output_dir / "models", job.output_dir / "reports"
     return Path(c.paths.models), Path(c.paths.reports)
+
+
+def run_by_dvc() -> bool:
+    """DVC runs a stage (``dvc repro``, ``dvc exp run``) with ``DVC_STAGE`` set: its outputs are the
+    pipeline's."""
+    return bool(os.environ.get("DVC_STAGE"))
 
 
 def run_folder(cfg: DictConfig) -> Path | None:
     """Where this run writes instead of the pipeline's folders, or None where it writes those.
 
-    DVC runs a stage (``dvc repro``, ``dvc exp run``) with ``DVC_STAGE`` set: its outputs are the
-    pipeline's. Any other run of a pipeline stage (``python src/train_decoder.py dropout=0.1``, a
-    sweep's job) is ad hoc and writes under a folder of its own, as lightning-hydra-template's
-    ``logs/train/runs/<time>``: ``logs/runs/<stage>/<time>``, or the sweep job's folder. So it never
-    overwrites a DVC output (``dvc status`` stays clean). ``outputs=pipeline`` writes the
-    pipeline's folders by hand (scripts that chain stages without DVC)."""
-    if os.environ.get("DVC_STAGE") or cfg.get("outputs") == "pipeline":
+    A run DVC makes (:func:`run_by_dvc`) writes the pipeline's outputs. Any other run of a pipeline
+    stage (``python src/train_decoder.py dropout=0.1``, a sweep's job) is ad hoc and writes under a
+    folder of its own, as lightning-hydra-template's ``logs/train/runs/<time>``:
+    ``logs/runs/<stage>/<time>``, or the sweep job's folder. So it never overwrites a DVC output
+    (``dvc status`` stays clean). ``outputs=pipeline`` writes the pipeline's folders by hand
+    (scripts that chain stages without DVC)."""
+    if run_by_dvc() or cfg.get("outputs") == "pipeline":
         return None
-    try:
-        from hydra.core.hydra_config import HydraConfig
-        from hydra.types import RunMode
-
-        hc = HydraConfig.get()
-        if hc.mode == RunMode.MULTIRUN:
-            return Path(hc.runtime.output_dir)
-    except ValueError:  # no Hydra context (a library call): a folder of its own all the same
-        pass
+    job = hydra_job()
+    if job is not None and job.multirun:
+        return job.output_dir
     base = Path(cfg.paths.logs) / "runs" / str(cfg.stage) / datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
     folder, n = base, 1
     while folder.exists():  # two runs in one second
@@ -387,7 +240,7 @@ class StageRunContext:
         self.commit = "unknown"
 
     def open(self) -> None:
-        from .tracking.run import StageRun
+        from .tracking.run import StageRun  # lazy, as MLflow: a config mistake must fail before they load
 
         client, exp_id = open_store(self.uri, self.c.tracking.experiment, Path(self.c.paths.root) / "mlartifacts")
         run_id_file = self.checkpoints / "mlflow_run_id"
@@ -430,7 +283,7 @@ class StageRunContext:
     def _log_input(self) -> None:
         """The stage's inputs as an MLflow dataset (the UI's Datasets column): the data source and
         the input folders, with the hash of their bytes as its digest."""
-        from mlflow.entities import Dataset, DatasetInput, InputTag
+        from mlflow.entities import Dataset, DatasetInput, InputTag  # lazy: see open()
 
         root = Path(self.c.paths.root)
         names = [str(p.relative_to(root)) if p.is_relative_to(root) else str(p) for p in self.inputs]
@@ -455,7 +308,7 @@ class StageRunContext:
 
     def logger(self, run_id: str | None = None):
         """A picklable ``log(metrics, step)`` into this run (or its child ``run_id``), for worker processes."""
-        from .tracking.run import MetricLogger
+        from .tracking.run import MetricLogger  # lazy: see open()
 
         return MetricLogger(self.uri, run_id or self.run.run_id)
 
@@ -491,7 +344,7 @@ class StageRunContext:
 
     def finish_child(self, name: str, metrics: dict, params: dict) -> None:
         """Log a child's final ``metrics`` and ``params`` and end it FINISHED."""
-        from .tracking.run import StageRun
+        from .tracking.run import StageRun  # lazy: see open()
 
         child = StageRun(self.run.client, self.children.pop(name), self.run.experiment_id)
         child.log_params(params)
@@ -517,8 +370,6 @@ class StageRunContext:
                 self.run.client.set_terminated(run_id, status=status)
             self.run.finish(status)
             if status == "FINISHED":
-                from .tracking.provenance import record_run
-
                 # beside the outputs this run wrote: the report cites this run for them
                 record_run(
                     output_dirs(self.c)[1],

@@ -16,7 +16,7 @@ def register() -> None:
     if not OmegaConf.has_resolver("shared_root"):
         OmegaConf.register_new_resolver("shared_root", lambda: str(SHARED_DIR))
     if not OmegaConf.has_resolver("stage_help"):
-        from .help import stage_help
+        from .help import stage_help  # lazy: it reads dvc.yaml files, needed only to render --help
 
         OmegaConf.register_new_resolver("stage_help", stage_help)
 
@@ -24,6 +24,7 @@ def register() -> None:
 def load_config(stage: str, overrides: list[str] = ()) -> Config:
     """The validated config ``stage`` runs with (``conf/<stage>.yaml`` and params.yaml), for code
     outside a Hydra entry point: benchmarks, scripts, notebooks."""
+    # lazy: Hydra's compose API is for code outside an entry point, which the stages never need
     from hydra import compose, initialize_config_dir
     from hydra.core.global_hydra import GlobalHydra
 

@@ -14,8 +14,8 @@ from typing import Any, get_args, get_type_hints
 
 from omegaconf import MISSING, DictConfig, ListConfig, OmegaConf
 
-from ..device import DEVICES
 from ..errors import ConfigError
+from ..runtime import DEVICES
 
 DATA_SOURCES = ("synthetic", "robobarista", "dme_npy")
 CONTEXT_VARIANTS = ("none", "start_pose", "embedding", "full")
@@ -160,8 +160,8 @@ class TrainDecoderConfig:
 
 @dataclass
 class AblationsConfig:
-    # Each job trains one decoder for fewer epochs than the main run (stated in the table),
-    # so the default sweep of 10 jobs fits in about 10 minutes on two cores.
+    # Each job trains one decoder for fewer epochs than the main run (stated in the table), so
+    # the default sweep of 10 jobs costs a fraction of it (docs/benchmarks.md has the times).
     epochs: int = spec(ge=1)
     n_samples: int = spec(ge=1)  # generated trajectories per test pair
 
@@ -296,7 +296,7 @@ class Config:
     # The profile (conf/profile) these values come from: "none" for the full sizes. A profile sets
     # it with its values, so a report, model card or registered model of a quick look says so.
     profile_name: str = "none"
-    threads: int = spec(ge=0)  # torch/numba threads per process; 0 = auto (stage.resolve_threads)
+    threads: int = spec(ge=0)  # torch/numba threads per process; 0 = auto (trajsynth.runtime.resolve_threads)
     device: str = spec(choices=DEVICES)  # where torch trains and generates; auto = CUDA if seen
     paths: PathsConfig = field(default_factory=PathsConfig)
     data: DataConfig = field(default_factory=DataConfig)
@@ -328,7 +328,7 @@ class Config:
 
 def register_schema() -> None:
     """Store :class:`Config` in Hydra's ConfigStore as ``trajsynth_schema``."""
-    from hydra.core.config_store import ConfigStore
+    from hydra.core.config_store import ConfigStore  # lazy: library code validates without Hydra loaded
 
     ConfigStore.instance().store(name="trajsynth_schema", node=Config)
 

@@ -19,6 +19,7 @@ Files (written together into one folder, atomically):
 from __future__ import annotations
 
 import json
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,8 +34,6 @@ ARRAY_KEYS = ("pc_grid", "bow", "traj15", "traj25", "dec_inputs", "norm_mean", "
 def save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
     """Like ``np.savez``, but with fixed zip timestamps: the same arrays give the same bytes,
     so a rerun leaves the DVC hash of the output unchanged."""
-    import zipfile
-
     with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_STORED) as zf:
         for name, array in arrays.items():
             info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))

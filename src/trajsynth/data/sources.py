@@ -76,6 +76,7 @@ def acquire(data: DataConfig, seed: int, dest: str | Path, progress: bool = True
     start = time.perf_counter()
     dest = Path(dest)
     if data.source == "synthetic":
+        # lazy: each source loads only its own readers (see TYPE_CHECKING above)
         from .raw_writer import write_raw_dataset
         from .synthetic import generate_synthetic
 
@@ -83,11 +84,13 @@ def acquire(data: DataConfig, seed: int, dest: str | Path, progress: bool = True
         write_raw_dataset(raw, dest)
         summary = {"n_pairs": len(raw.pairs), "n_demos": len(raw.demos), "n_objects": len(raw.clouds)}
     elif data.source == "robobarista":
+        # lazy: each source loads only its own readers (see TYPE_CHECKING above)
         from .download import prepare_robobarista
 
         prepare_robobarista(url=data.url, sha256=data.sha256, path=data.path, dest_dir=dest)
         summary = {}
     elif dme_downloads(data):
+        # lazy: each source loads only its own readers (see TYPE_CHECKING above)
         from .dme_npy import dme_urls, download_dme_npy
 
         urls = dme_urls(data.dme_base_url, data.dme_repo, data.dme_commit, data.dme_dir)
@@ -100,6 +103,7 @@ def acquire(data: DataConfig, seed: int, dest: str | Path, progress: bool = True
             raise DownloadError(f"{e} ({why}: the export is fetched from {where})") from e
         summary = {"downloaded": 1}
     else:
+        # lazy: each source loads only its own readers (see TYPE_CHECKING above)
         from .dme_npy import import_dme_npy
 
         checksums = {"sha256": dict(data.file_sha256)} if data.file_sha256 else {}
@@ -110,6 +114,7 @@ def acquire(data: DataConfig, seed: int, dest: str | Path, progress: bool = True
 
 
 def settings(p: PreprocessConfig, data: DataConfig, seed: int) -> PreprocessSettings:
+    # lazy: each source loads only its own readers (see TYPE_CHECKING above)
     from .preprocess import PreprocessSettings
 
     return PreprocessSettings(
@@ -126,12 +131,15 @@ def settings(p: PreprocessConfig, data: DataConfig, seed: int) -> PreprocessSett
 
 def process(data: DataConfig, raw_dir: str | Path, s: PreprocessSettings) -> ProcessedDataset:
     """Read what :func:`acquire` wrote and build the processed dataset."""
+    # lazy: each source loads only its own readers (see TYPE_CHECKING above)
     from .preprocess import preprocess_dme, preprocess_raw
 
     if data.source == "dme_npy":
+        # lazy: each source loads only its own readers (see TYPE_CHECKING above)
         from .dme_npy import load_dme_npy
 
         return preprocess_dme(load_dme_npy(raw_dir), s)
+    # lazy: each source loads only its own readers (see TYPE_CHECKING above)
     from .raw_reader import read_raw_dataset
 
     return preprocess_raw(read_raw_dataset(raw_dir, strict=data.strict), s, data.source)

@@ -1,5 +1,5 @@
-"""Evaluation on the test split: the retrieval baselines of thesis Section 5-5-3 (baselines.py).
-
-Scores are DTW-MT to each test pair's expert demonstration and accuracy, the share below
-a threshold; the metric itself lives in :mod:`trajsynth.metrics`.
+"""The evaluation harness: floors, ceilings and the two protocols (methods), the thesis's
+tables (synthesis, baselines), the cross-validated folds (crossval), scoring and intervals
+(scoring, statistics) and the headline table over the folds (headline). How a model answers a
+pair lives in :mod:`trajsynth.inference`; the metric itself in :mod:`trajsynth.metrics`.
 """

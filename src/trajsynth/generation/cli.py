@@ -35,6 +35,7 @@ def rebuild_command(bundle_path: str, root: str) -> str:
 
 def resolve_model(model: str, bundle_path: str, tracking_uri: str, rebuild: str = "dvc repro"):
     """``default`` / a folder (a bundle, or an MLflow model folder) / ``models:/`` / ``runs:/`` -> ModelBundle."""
+    # lazy: --help and a bad argument are answered before torch and MLflow load
     from ..errors import why
     from .bundle import ModelBundle, ModelLoadError
 
@@ -47,6 +48,7 @@ def resolve_model(model: str, bundle_path: str, tracking_uri: str, rebuild: str 
     if not is_uri and not (path / "MLmodel").exists():
         hint = f" (run `{rebuild}` to build the pipeline's model)" if model == bundle_path else ""
         raise ModelLoadError(f"generate.model: {model}: neither a model bundle nor an MLflow model{hint}")
+    # lazy: --help and a bad argument are answered before torch and MLflow load
     import mlflow
 
     mlflow.set_tracking_uri(tracking_uri)
@@ -61,6 +63,7 @@ def resolve_model(model: str, bundle_path: str, tracking_uri: str, rebuild: str 
 def read_inputs(g):
     """The point cloud's points (or None), read before anything heavy loads: a file that is
     missing, empty, malformed or not finite is refused in a second, not after the model's load."""
+    # lazy: --help and a bad argument are answered before torch and MLflow load
     from .query import read_cloud
 
     return read_cloud(g.point_cloud) if g.point_cloud else None
@@ -70,6 +73,7 @@ def build_query(g, bundle, points=None):
     """The query from generate.point_cloud (its ``points``, read by :func:`read_inputs`) or
     generate.grid, and generate.instruction or generate.bow; warnings (unknown words) become one
     ``warning:`` line each."""
+    # lazy: --help and a bad argument are answered before torch and MLflow load
     from .query import InputError, Query, cloud_grid, instruction_bow, read_cloud, read_row_file
 
     with warnings.catch_warnings(record=True) as caught:
@@ -95,11 +99,11 @@ def build_query(g, bundle, points=None):
 def run(c) -> dict:
     """Read the input files, resolve the model, build the query, generate, write; returns the written paths."""
     points = read_inputs(c.generate)  # first: bad input is refused before torch and the model load
+    # lazy: --help and a bad argument are answered before torch and MLflow load
     from hydra.utils import to_absolute_path
 
-    from ..device import resolve_device
     from ..inference.decoding import Decoding
-    from ..stage import set_threads
+    from ..runtime import resolve_device, set_threads
     from ..tracking.store import resolve_uri
     from .export import write_outputs
     from .generate import generate

@@ -39,6 +39,7 @@ def write_outputs(folder: str | Path, g: Generated, query: Query, *, model: str,
         }
         (tmp / "trajectories.json").write_text(json.dumps(doc, indent=2) + "\n")
         if figures:
+            # lazy: matplotlib and plotly load only when figures are asked for
             from .views import interactive_view, trajectory_figure
 
             title = query.instruction or "export query"

@@ -23,7 +23,7 @@ import numpy as np
 import torch
 
 from ..data.preprocess import normalised_offsets
-from ..data.records import GRIPPER, POSE
+from ..data.records import GRIPPER, GRIPPER_STATES, POSE
 from ..inference import retrieval
 from ..inference.decoding import Decoding, decode
 from ..inference.selection import mbr_select
@@ -190,6 +190,5 @@ def log_likelihood(bundle: ModelBundle, trajs: np.ndarray, embedding: np.ndarray
 
 
 def gripper_names(trajs: np.ndarray) -> list[list[str]]:
-    from ..data.records import GRIPPER_STATES
 
     return [[GRIPPER_STATES[i] for i in np.argmax(t[:, GRIPPER], axis=1)] for t in trajs]

@@ -25,6 +25,11 @@ try:
 except ImportError:  # pragma: no cover - mlflow is a dependency; this keeps the module importable alone
     PythonModel = object
 
+from mlflow.exceptions import MlflowException
+from mlflow.models import ModelSignature
+from mlflow.protos.databricks_pb2 import INVALID_PARAMETER_VALUE
+from mlflow.types.schema import Array, ColSpec, DataType, ParamSchema, ParamSpec, Schema
+
 from ..inference.decoding import Decoding
 from .bundle import ModelBundle
 from .generate import Generated, generate, gripper_names
@@ -119,7 +124,7 @@ def predict(bundle: ModelBundle, model_input: pd.DataFrame, params: dict | None 
 def warm_up(bundle: ModelBundle) -> list[str]:
     """Answer one small made-up request with each generator the bundle holds and throw the answers
     away, so that the first real request does not pay for numba's compilation (or its cache's
-    load) and torch's first calls (7 s here before this). Returns the generators warmed."""
+    load) and torch's first calls. Returns the generators warmed."""
     pc = np.ones(bundle.pc_dim, dtype=np.float32)  # any valid query takes the same code paths
     bow = np.zeros(bundle.bow_dim, dtype=np.float32)
     bow[0] = 1.0
@@ -140,8 +145,6 @@ class TrajsynthModel(PythonModel):
         warm_up(self.bundle)
 
     def predict(self, context, model_input: pd.DataFrame, params: dict | None = None) -> pd.DataFrame:
-        from mlflow.exceptions import MlflowException
-        from mlflow.protos.databricks_pb2 import INVALID_PARAMETER_VALUE
 
         try:
             return predict(self.bundle, model_input, params)
@@ -165,9 +168,6 @@ def input_example(bundle: ModelBundle, query: Query) -> pd.DataFrame:
 
 def signature():
     """Every input column optional (a row needs one of each pair, checked in predict)."""
-    from mlflow.models import ModelSignature
-    from mlflow.types.schema import Array, ColSpec, DataType, ParamSchema, ParamSpec, Schema
-
     double = DataType.double
     inputs = Schema(
         [

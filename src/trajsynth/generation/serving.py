@@ -6,6 +6,7 @@ started in a process group of its own so that stopping it also stops its workers
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import socket
@@ -34,7 +35,7 @@ def served(
     log: Path | None = None,
 ) -> Iterator[str]:
     """Yield the base URL of a server of ``model_uri`` (``models:/trajsynth/3``, ``runs:/...``)."""
-    import requests
+    import requests  # lazy: only the serving tests and benchmarks start a server
 
     port = port or free_port()
     env = {**os.environ, "MLFLOW_TRACKING_URI": tracking_uri, "MLFLOW_REGISTRY_URI": tracking_uri}
@@ -94,9 +95,7 @@ def served(
 
 def serving_example(model_uri: str, tracking_uri: str) -> dict:
     """The request body MLflow stored with the model (``serving_input_example.json``)."""
-    import json
-
-    import mlflow
+    import mlflow  # lazy, as requests in served()
 
     mlflow.set_tracking_uri(tracking_uri)
     mlflow.set_registry_uri(tracking_uri)

@@ -27,6 +27,7 @@ def cloud_points(query: Query, max_points: int = 4000) -> tuple[np.ndarray, str]
 def trajectory_colour(i: int) -> str:
     """Trajectory ``i``'s colour in both pictures (matplotlib's default cycle, tab10), so the PNG
     and the HTML page of one answer show each trajectory in the same colour."""
+    # lazy: matplotlib and plotly load only when figures are asked for
     from matplotlib.colors import to_hex
 
     return to_hex(f"C{i % 10}")
@@ -34,9 +35,11 @@ def trajectory_colour(i: int) -> str:
 
 def trajectory_figure(trajs: np.ndarray, query: Query, title: str):
     """A 3-D matplotlib figure: the cloud in grey, each trajectory a coloured line from a dot (start)."""
+    # lazy: matplotlib and plotly load only when figures are asked for
     import matplotlib
 
     matplotlib.use("Agg")
+    # lazy: matplotlib and plotly load only when figures are asked for
     import matplotlib.pyplot as plt
 
     pts, label = cloud_points(query)
@@ -61,6 +64,7 @@ def interactive_view(trajs: np.ndarray, log_likelihood: np.ndarray, query: Query
 
 def interactive_figure(trajs: np.ndarray, log_likelihood: np.ndarray, query: Query, title: str):
     """The plotly figure of :func:`interactive_view`: the cloud, then one trace per trajectory."""
+    # lazy: matplotlib and plotly load only when figures are asked for
     import plotly.graph_objects as go
 
     pts, label = cloud_points(query)

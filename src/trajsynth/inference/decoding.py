@@ -92,8 +92,8 @@ def decode_many(
     """Every ``(name, decoding, bias)``'s answers (as :func:`decode`), drawing once per start
     and bias: a decoding of n candidates reads the first n of the most any decoding of its
     group needs. Each sample is an independent draw, so the first n are a draw of n; what the
-    decodings of one group share is only which draws they see (issue 23: the samples were the
-    evaluation's largest cost). ``starts`` maps :data:`STARTS` to (n, 10) start waypoints; two
+    decodings of one group share is only which draws they see (the samples are the evaluation's
+    largest cost). ``starts`` maps :data:`STARTS` to (n, 10) start waypoints; two
     starts with equal waypoints (the thesis protocol's) are one group."""
     canonical = {}
     for name in starts:

@@ -1,5 +1,5 @@
-"""Evaluation metrics: DTW-MT (dtw.py), the optimal demonstration it picks (optimal.py) and the
-thesis's other measures (trajectory_stats.py)."""
+"""Metrics: DTW-MT (dtw.py), the optimal demonstration it picks (optimal.py), the interaction-pose
+errors and success (interaction.py, success.py) and the thesis's other measures (trajectory_stats.py)."""
 
 from .dtw import (
     ALPHA_R,

@@ -12,7 +12,7 @@ implementations this project imitates:
    ``torch.distributions``' ``MixtureSameFamily`` of ``MultivariateNormal(scale_tril=...)``
    computes (:meth:`MixtureParams.distribution`, which the tests hold it to), written for D <= 4:
    the Mahalanobis term by forward substitution instead of a batched triangular solve, which on
-   thousands of 3x3 / 4x4 factors costs more than the two LSTM layers' backward (issue 23).
+   thousands of 3x3 / 4x4 factors costs more than the two LSTM layers' backward.
 3. :func:`sample_mixture` / :func:`mixture_mode`: a draw (component by weight, then the
    Gaussian; Section 3-1-2) with an explicit ``torch.Generator``, and the b -> infinity
    limit, the mean of the most probable component (Section 3-1-3).

@@ -4,9 +4,9 @@
 target)`` (:mod:`trajsynth.models.mdn`, built on ``torch.distributions``), computed in one
 compiled pass per row with its analytic gradient. Why it exists: at the thesis's sizes a step
 holds 480 rows x 5 components of 3x3 and 4x4 factors, and autograd through the batched Cholesky
-and triangular solves of the reference cost about 14 ms of a 60 ms training step (issue 23);
-this pass costs about 3. The reference stays the definition: tests hold this one to it, values
-and gradients, and sampling, the bias and scoring use the reference.
+and triangular solves of the reference was the largest part of the mixture head's cost in a
+training step; this pass removes most of it. The reference stays the definition: tests hold
+this one to it, values and gradients, and sampling, the bias and scoring use the reference.
 
 Per row and component k (Sigma_k = L_k L_k^T + eps I, C_k its Cholesky factor, d = x - mu_k,
 r_k the component's responsibility, z = Sigma_k^-1 d; all in float64):

@@ -7,6 +7,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 from matplotlib import pyplot as plt
+from matplotlib.lines import Line2D
 
 from ..evaluation.methods import CEILINGS, CHOSEN, CONTROLS, GAMING_FLOORS
 from .trajectories import save_figure
@@ -43,8 +44,6 @@ LEGEND = (
 def plot_headline(table: pd.DataFrame, path: str | Path, protocol: str = "fair", chosen: str | None = None) -> Path:
     """``chosen``: what the folds chose on their validation pairs (``flow_rmbr in 5 of 5 folds``),
     written beside the ``generator_chosen`` row, which is drawn as a star and named in bold."""
-    from matplotlib.lines import Line2D
-
     t = table[table.protocol == protocol]
     order = t[t.metric == PANELS[0][0]].sort_values("mean", ascending=False)["method"].tolist()
     fig, axes = plt.subplots(1, len(PANELS), figsize=(4.2 * len(PANELS), 0.35 * len(order) + 1.6), sharey=True)

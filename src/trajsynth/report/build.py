@@ -13,7 +13,11 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..evaluation.headline import COMPETITORS, best_of, is_generator, wide
+from ..evaluation.scoring import HEADLINE_METRIC
 from ..io import read_csv, read_json
+from ..metrics.success import SUCCESS_DTW_MT, SUCCESS_ROTATION_DEG, SUCCESS_TRANSLATION_CM
+from ..plots.embedding import plot_curves
 from . import thesis_results
 from .summary import summary_metrics
 
@@ -135,8 +139,6 @@ def decoder_sections(reports: Path) -> list[Section]:
     curves = _json(reports / "plots" / "decoder_curves.json")
     dec = _json(reports / "metrics" / "decoder.json")
     if curves:
-        from ..plots.embedding import plot_curves
-
         history = pd.DataFrame(curves)
         fig = plot_curves(
             history,
@@ -260,10 +262,6 @@ def glance_section(reports: Path) -> Section | None:
 
 def headline_section(reports: Path, title: str = "Headline: cross-validated evaluation") -> Section | None:
     """The headline table of the crossval/headline stages, both protocols, with intervals."""
-    from ..evaluation.headline import COMPETITORS, best_of, wide
-    from ..evaluation.scoring import HEADLINE_METRIC
-    from ..metrics.success import SUCCESS_DTW_MT, SUCCESS_ROTATION_DEG, SUCCESS_TRANSLATION_CM
-
     table = _csv(reports / "headline.csv")
     if table is None:
         return None
@@ -370,9 +368,6 @@ def verdict_text(v: dict, metric: str) -> str:
 def generator_section(reports: Path) -> Section | None:
     """Every generator row beside the competitors it must beat, with its validation score
     (where it was chosen), and the verdict on the generator issue's target."""
-    from ..evaluation.headline import is_generator
-    from ..evaluation.scoring import HEADLINE_METRIC
-
     table, val = _csv(reports / "headline.csv"), _csv(reports / "validation.csv")
     target = _json(reports / "target.json")
     if table is None or val is None or not target or HEADLINE_METRIC not in target:

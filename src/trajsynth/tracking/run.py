@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import os
 import time
 from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
+
+from mlflow.entities import Metric, Param, RunTag
+from mlflow.tracking import MlflowClient
 
 METRIC_BATCH = 900  # MLflow accepts at most 1000 metrics per log_batch call
 
@@ -50,7 +54,6 @@ class StageRun:
         return marked
 
     def log_params(self, params: Mapping[str, Any]) -> None:
-        from mlflow.entities import Param
 
         existing = self.client.get_run(self.run_id).data.params
         items = [Param(k, _param_value(v)) for k, v in params.items() if k not in existing]
@@ -58,12 +61,10 @@ class StageRun:
             self.client.log_batch(self.run_id, params=items[i : i + 100])
 
     def set_tags(self, tags: Mapping[str, Any]) -> None:
-        from mlflow.entities import RunTag
 
         self.client.log_batch(self.run_id, tags=[RunTag(k, str(v)) for k, v in tags.items()])
 
     def log_metrics(self, metrics: Mapping[str, float], step: int | None = None) -> None:
-        from mlflow.entities import Metric
 
         now = int(time.time() * 1000)
         items = [Metric(k, float(v), now, int(step or 0)) for k, v in metrics.items()]
@@ -85,7 +86,6 @@ class StageRun:
 
 
 def _alive(pid: int) -> bool:
-    import os
 
     try:
         os.kill(pid, 0)
@@ -114,7 +114,5 @@ class MetricLogger:
 
     def __call__(self, metrics: Mapping[str, float], step: int | None = None) -> None:
         if self._run is None:
-            from mlflow.tracking import MlflowClient
-
             self._run = StageRun(MlflowClient(self.uri), self.run_id, "")
         self._run.log_metrics(metrics, step)

@@ -14,6 +14,8 @@ import urllib.error
 import urllib.request
 from pathlib import Path
 
+from filelock import FileLock
+
 from ..errors import TrackingError
 
 BUSY_TIMEOUT_S = 120  # parallel sweep jobs wait for each other's writes this long
@@ -59,13 +61,13 @@ def open_store(uri: str, experiment: str, artifact_root: Path):
     lock: several processes creating a brand-new store at once would leave it broken, and
     several creating one experiment name at once could put runs into the Default one.
     """
+    # lazy: a stage imports this module at start-up; MLflow loads once its config is checked
     from mlflow.tracking import MlflowClient
 
     path = sqlite_path(uri)
     if path is None:
         client = MlflowClient(uri)
         return client, _experiment_id(client, experiment, None)
-    from filelock import FileLock
 
     path.parent.mkdir(parents=True, exist_ok=True)
     with FileLock(str(path) + ".lock", timeout=BUSY_TIMEOUT_S):
@@ -79,6 +81,7 @@ def ensure_schema(uri: str):
     Call under the store's file lock. WAL lets readers work beside the one writer, and the
     busy timeout in the URI makes parallel writers wait instead of failing with "locked".
     """
+    # lazy: a stage imports this module at start-up; MLflow loads once its config is checked
     from mlflow.tracking import MlflowClient
 
     path = sqlite_path(uri)

@@ -20,7 +20,8 @@ import pandas as pd
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from .provenance import record_run
+from ..io import atomic_path, write_json
+from .provenance import git_commit, mlflow_system_tags, record_run
 from .store import open_store, resolve_uri
 
 log = logging.getLogger(__name__)
@@ -68,6 +69,7 @@ def best_child(runs: pd.DataFrame) -> dict | None:
 def log_best_child(client, parent_id: str, best: dict) -> None:
     """The sweep's answer on its parent run, as MLflow's tuning guide has it: the best child's params
     and objective value, and a tag naming that child."""
+    # lazy: Hydra imports this callback at every start; MLflow loads only where a sweep talks to the store
     from mlflow.entities import Metric, Param
 
     params = [Param(k, str(v)[:6000]) for k, v in sorted(best["params"].items())]
@@ -77,6 +79,7 @@ def log_best_child(client, parent_id: str, best: dict) -> None:
 
 
 def child_runs(config: DictConfig, parent_id: str) -> pd.DataFrame:
+    # lazy: Hydra imports this callback at every start; MLflow loads only where a sweep talks to the store
     import mlflow
 
     uri, client, exp_id = _store(config)
@@ -86,8 +89,6 @@ def child_runs(config: DictConfig, parent_id: str) -> pd.DataFrame:
 
 def publish(table: pd.DataFrame, csv_path: Path, metrics_path: Path) -> None:
     """The sweep's table as a CSV and as DVC metrics keyed by the first swept value."""
-    from ..io import atomic_path, write_json
-
     with atomic_path(csv_path) as tmp:
         table.to_csv(tmp, index=False)
     key = "ablation" if "ablation" in table else (table.columns[0] if table.columns[0] != "run_id" else None)
@@ -103,7 +104,6 @@ class SweepCallback(Callback):
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         sweep_dir = Path(config.hydra.sweep.dir)
         sweep_dir.mkdir(parents=True, exist_ok=True)
-        from ..stage import git_commit, mlflow_system_tags
 
         _, client, exp_id = _store(config)
         root = config.paths.root
@@ -153,7 +153,7 @@ class SweepCallback(Callback):
             if status == "FINISHED" and OmegaConf.select(config, "hydra.runtime.choices.hparams_search"):
                 # the stage's own sweep (ablations, crossval): its parent run stands for the stage's
                 # outputs; an ad-hoc sweep (-m dropout=0,0.2) wrote nothing of the stage's
-                from ..stage import git_commit
+                from .provenance import git_commit
 
                 record_run(
                     out(config.paths.reports),

@@ -75,7 +75,7 @@ def train_flow(
 
 @dataclass
 class FlowSettings:
-    iterations: int = 3000  # optimiser steps (about 2 min on one thread here at width 512)
+    iterations: int = 3000  # optimiser steps
     batch_size: int = 128
     lr: float = 1e-3
     hidden: int = 512

@@ -26,6 +26,7 @@ from ..inference.generator import Generator
 from ..inference.retrieval import neighbours
 from ..models.decoder import load_decoder
 from ..models.encoder import load_encoder
+from ..stage import output_dirs
 from .decoder import test_pair_arrays, train_variants
 from .encoder import embed
 
@@ -44,8 +45,6 @@ def with_validation(ds: ProcessedDataset, val_pairs: np.ndarray) -> ProcessedDat
 def run_ablations(c: Config, run: StageRunContext) -> dict:
     """One job of the sweep: train, score on validation and test, record the scores in the job's
     run; returns them."""
-    from ..stage import output_dirs
-
     ds, ctx = ProcessedDataset.load(c.paths.processed), Contexts.load(c.paths.contexts)
     models = output_dirs(c)[0]
     train_pairs = ds.split_index("train", of="pairs")

@@ -15,7 +15,6 @@ from ..config.schema import Config
 from ..data.copies import copy_labels
 from ..data.groups import grouped_folds, pair_groups, validation_split
 from ..data.processed import ProcessedDataset
-from ..device import resolve_device
 from ..errors import MissingStageOutputError
 from ..evaluation.crossval import CHOSEN, FoldSettings, FoldSplit, run_fold
 from ..evaluation.headline import PAIRED_METRICS, headline_table, target_verdict, wide
@@ -23,6 +22,8 @@ from ..evaluation.scoring import HEADLINE_METRIC
 from ..inference.decoding import Decoding
 from ..io import atomic_path, read_csv, read_json, write_json
 from ..models.decoder import DecoderConfig
+from ..plots.headline import plot_headline
+from ..runtime import resolve_device
 from ..training.flow_training import FlowSettings
 from .dtw import DTW_FILE, load_dtw_matrix
 from .encoder import encoder_config
@@ -134,8 +135,6 @@ def run_headline(c: Config, run: StageRunContext) -> dict:
     """headline.csv, validation.csv, target.json, the figure and a small metrics file from the
     folds under ``<paths.reports>/crossval``, each recorded in the stage's run. Returns the tables,
     the metrics and the target's verdict."""
-    from ..plots.headline import plot_headline
-
     reports = Path(c.paths.reports)
     crossval_dir = reports / "crossval"
     n = c.evaluate.n_folds

@@ -10,13 +10,13 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pandas as pd
 import torch
+from joblib import Parallel, delayed
 from scipy.spatial.transform import Rotation
 
 from ..config.schema import Config
 from ..data.contexts import Contexts
 from ..data.groups import pair_groups, validation_split
 from ..data.processed import ProcessedDataset
-from ..device import resolve_device
 from ..evaluation.baselines import chance_baseline
 from ..evaluation.synthesis import hallucination_tables, synthesis_tables
 from ..inference.generator import Generator
@@ -30,6 +30,11 @@ from ..models.decoder import (
     load_decoder,
     save_decoder,
 )
+from ..models.sampling import sample_trajectories
+from ..plots.trajectories import plot_hallucinated, plot_synthesis
+from ..runtime import resolve_device, resolve_threads
+from ..stage import output_dirs
+from ..tracking.history import metric_history
 from ..training.decoder_training import evaluate_loss, teacher_forced_predictions, train_decoder
 
 log = logging.getLogger(__name__)
@@ -209,10 +214,6 @@ def train_variants(
     one-thread jobs beat one two-thread job: LSTM steps this small do not scale across
     threads). Each variant's result depends only on the config, not on the scheduling.
     ``variant_logs``: each variant's own log (its child run), its metrics unprefixed."""
-    from joblib import Parallel, delayed
-
-    from ..stage import resolve_threads
-
     cores = resolve_threads(c.threads)[0]  # the stage's thread budget: its setting, a launcher's or the cores
     jobs = jobs or max(1, min(len(variants), cores))
     threads = max(1, cores // jobs)
@@ -255,10 +256,6 @@ def test_pair_arrays(ds: ProcessedDataset, ctx: Contexts, seed: int):
 def run_train_decoder(c: Config, run: StageRunContext) -> dict:
     """Train every variant, evaluate; write the models, tables (CSV), figures, metrics and the
     training curves, and record them in the stage's run. Returns the metrics."""
-    from ..plots.trajectories import plot_hallucinated
-    from ..stage import output_dirs
-    from ..tracking.history import metric_history
-
     ds, ctx = ProcessedDataset.load(c.paths.processed), Contexts.load(c.paths.contexts)
     models, reports = output_dirs(c)
     models_dir = models / "decoder"
@@ -339,9 +336,6 @@ def run_train_decoder(c: Config, run: StageRunContext) -> dict:
 
 def _synthesis_figure(gen: Generator, ds, ctx, sel, emb, expert, nn, t, seed, path):
     """Figures 5-20 to 5-25: a few test pairs, expert vs generated vs nearest neighbour."""
-    from ..models.sampling import sample_trajectories
-    from ..plots.trajectories import plot_synthesis
-
     k = min(t.n_figures, len(sel))
     if k == 0:
         return None

@@ -10,6 +10,7 @@ demonstrations refuses it instead of using distances between other trajectories.
 from __future__ import annotations
 
 import hashlib
+import time
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -34,8 +35,6 @@ def demonstrations_key(traj15: np.ndarray) -> str:
 def run_dtw_matrix(c: Config, run: StageRunContext) -> dict:
     """The (D, D) DTW-MT matrix of the processed 15-waypoint demonstrations, written to
     ``<paths.dtw>/dtw_mt.npz``; its size and the seconds it took, recorded in the stage's run."""
-    import time
-
     start = time.perf_counter()
     traj15 = ProcessedDataset.load(c.paths.processed).traj15
     dtw = dtw_mt_matrix(list(traj15))

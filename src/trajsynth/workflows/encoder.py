@@ -12,10 +12,11 @@ import torch
 from ..config.schema import Config
 from ..data.contexts import POSE_COLUMNS, Contexts
 from ..data.processed import ProcessedDataset
-from ..device import resolve_device
 from ..evaluation.baselines import chance_baseline, expert_demos, nearest_neighbour, retrieval_baselines
 from ..io import write_json
 from ..models.encoder import DMEEncoder, EncoderConfig, load_encoder, save_encoder
+from ..plots.embedding import plot_curves
+from ..runtime import resolve_device
 from ..training.encoder_training import EncoderData, train_encoder
 from .dtw import DTW_FILE, load_dtw_matrix
 
@@ -77,8 +78,6 @@ def run_train_encoder(c: Config, run: StageRunContext) -> dict:
     """Train the DME (Section 4-4), save it, evaluate the two retrieval baselines; write the
     metrics, the training curves and their figure, each recorded in the stage's run. Returns
     the metrics."""
-    from ..plots.embedding import plot_curves
-
     ds = ProcessedDataset.load(c.paths.processed)
     dtw = load_dtw_matrix(Path(c.paths.dtw) / DTW_FILE, ds.traj15)
     torch.manual_seed(c.seed)

@@ -10,9 +10,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..data.processed import ProcessedDataset
+from ..errors import ConfigError
 from ..inference import retrieval
 from ..inference.flow import FLOW_FILE, FlowGenerator, save_flow
+from ..runtime import resolve_device
 from ..training.flow_training import FlowSettings, fit_flow
+from .crossval import flow_settings
 
 if TYPE_CHECKING:
     from ..config.schema import Config
@@ -32,13 +35,8 @@ def train_split_flow(ds: ProcessedDataset, s: FlowSettings, *, seed: int, device
 
 def run_train_flow(c: Config, run: StageRunContext) -> dict:
     """The stage: ``<paths.models>/flow/flow.pt``; returns the last logged training loss."""
-    from ..device import resolve_device
-    from .crossval import flow_settings
-
     s = flow_settings(c.evaluate.flow)
     if s is None:
-        from ..errors import ConfigError
-
         raise ConfigError("evaluate.flow.enabled", "false, but train_flow trains the flow that package deploys")
     ds = ProcessedDataset.load(c.paths.processed)
     losses = {}

@@ -6,21 +6,32 @@ from __future__ import annotations
 import os
 import shutil
 import tempfile
+from importlib import metadata
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+import mlflow
 import numpy as np
 import pandas as pd
+from omegaconf import OmegaConf
 
 from ..config.schema import Config
 from ..data.processed import ProcessedDataset
 from ..generation.bundle import DefaultDecoding, ModelBundle, build_library
-from ..generation.query import Query
+from ..generation.card import model_card
+from ..generation.generate import generate, retrieve
+from ..generation.pyfunc import input_example, signature
+from ..generation.query import Query, point_cloud_query
 from ..inference.flow import FLOW_FILE, load_flow
 from ..inference.generator import Generator
-from ..io import read_csv
+from ..io import read_csv, write_json, write_text
+from ..metrics import dtw_mt_matrix, optimal_demos
+from ..metrics.interaction import interaction_error
 from ..models.decoder import load_decoder
 from ..models.encoder import load_encoder
+from ..paths import ROOT
+from ..plots.trajectories import plot_answers
+from ..tracking.provenance import git_commit
 
 if TYPE_CHECKING:
     from ..stage import StageRunContext
@@ -137,8 +148,6 @@ def headline_row(c: Config) -> str:
 
 def example_query(ds: ProcessedDataset, bundle: ModelBundle, raw: Path) -> Query:
     """A test pair of the data as a request: its point cloud file (raw layouts) or grid row."""
-    from ..generation.query import point_cloud_query
-
     test = ds.split_index("test", of="pairs")
     j = int(test[0]) if len(test) else 0
     pair = ds.pairs.iloc[j]
@@ -157,11 +166,6 @@ def answers_figure(ds: ProcessedDataset, bundle: ModelBundle, path: Path, seed: 
     deployed model's answers (its default decoding) beside the pair's expert (its optimal
     demonstration) and the retrieved answer (the pool's MBR pick, ``raw_pool_mbr``), over the
     part's point cloud; each title gives the interaction-pose translation error of both."""
-    from ..generation.generate import generate, retrieve
-    from ..metrics import dtw_mt_matrix, optimal_demos
-    from ..metrics.interaction import interaction_error
-    from ..plots.trajectories import plot_answers
-
     demo_pair = ds.demos["pair_id"].to_numpy()
     test = ds.split_index("test", of="pairs")
     test = test[np.isin(test, demo_pair)]
@@ -226,11 +230,6 @@ def log_and_register(
     """Log the bundle as the run's ``model`` (pyfunc from code, with the package's code, signature,
     input example and the model card among its artifacts), register it as a new version of ``name``
     with ``tags``, ``description`` and, when given, ``alias`` moved onto it."""
-    import mlflow
-
-    from ..generation.pyfunc import signature
-    from ..paths import ROOT
-
     mlflow.set_tracking_uri(uri)
     mlflow.set_registry_uri(uri)
     with tempfile.TemporaryDirectory() as tmp, mlflow.start_run(run_id=run_id):
@@ -268,10 +267,9 @@ def log_and_register(
 
 
 def _requirements() -> list[str]:
-    from importlib.metadata import version
 
     return [
-        f"{p}=={version(p)}"
+        f"{p}=={metadata.version(p)}"
         for p in (
             "torch",
             "mlflow",
@@ -291,13 +289,6 @@ def run_package(c: Config, run: StageRunContext) -> dict:
     """The stage: bundle (paths.bundle), model card (also reports/model_card.md), the MLflow model
     logged to the stage's run and registered, reports/registered_model.json; returns what was
     registered."""
-    from omegaconf import OmegaConf
-
-    from ..generation.card import model_card
-    from ..generation.pyfunc import input_example
-    from ..io import write_json, write_text
-    from ..stage import git_commit
-
     ds = ProcessedDataset.load(c.paths.processed)
     commit = git_commit(c.paths.root)
     bundle = build_bundle(

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import shutil
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -11,7 +12,7 @@ from ..io import write_json, write_text
 from ..report.build import STAGES, build_sections
 from ..report.render import to_html, to_markdown
 from ..report.summary import summary_metrics
-from ..tracking.provenance import recorded_runs
+from ..tracking.provenance import git_commit, recorded_runs
 
 if TYPE_CHECKING:
     from ..stage import StageRunContext
@@ -22,8 +23,6 @@ TITLE = "trajsynth: results beside the thesis"
 def _gather_figures(sections, folder: Path) -> None:
     """Copy every figure the report shows into reports/figures/report/ (kept by git), so the
     Markdown report renders for a reader of the repository without running anything."""
-    import shutil
-
     folder.mkdir(parents=True, exist_ok=True)
     for s in sections:
         kept = []
@@ -49,8 +48,6 @@ def run_report(c: Config, run: StageRunContext) -> dict:
     """reports/report.md and reports/report.html (with the real pipeline's section where its
     reports exist), citing the run each stage recorded beside its outputs, and reports/summary.json;
     each recorded in the stage's run. Returns their paths and what they hold."""
-    from ..stage import git_commit
-
     root, reports = Path(c.paths.root), Path(c.paths.reports)
     real_reports = reports / "real" if c.data.source != "dme_npy" else None  # the real pipeline's own report has none
     commit = git_commit(c.paths.root)

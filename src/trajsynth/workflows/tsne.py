@@ -8,11 +8,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 import pandas as pd
+from sklearn.cluster import KMeans
+from sklearn.manifold import TSNE
 
 from ..config.schema import Config
 from ..data.contexts import Contexts
 from ..data.processed import ProcessedDataset
 from ..io import atomic_path, write_json, write_text
+from ..plots.embedding import plot_tsne
 
 if TYPE_CHECKING:
     from ..stage import StageRunContext
@@ -31,9 +34,6 @@ def dominant_gripper(ds: ProcessedDataset) -> np.ndarray:
 def tsne_map(ctx: Contexts, ds: ProcessedDataset, seed: int, n_examples: int = 5) -> tuple[pd.DataFrame, dict]:
     """scikit-learn t-SNE of the pair embeddings (perplexity 5, learning rate 10, Section 5-5-1)
     and, per k-means cluster of the map, a few instructions where the words are known."""
-    from sklearn.cluster import KMeans
-    from sklearn.manifold import TSNE
-
     emb = ctx.pair_embedding.astype(np.float64)
     perplexity = float(min(5.0, max(1.0, len(emb) - 1.0)))  # t-SNE needs perplexity < n
     xy = TSNE(n_components=2, perplexity=perplexity, learning_rate=10.0, init="pca", random_state=seed).fit_transform(
@@ -65,8 +65,6 @@ def tsne_map(ctx: Contexts, ds: ProcessedDataset, seed: int, n_examples: int = 5
 def run_tsne(c: Config, run: StageRunContext) -> dict:
     """The map as figure, CSV and plot data, the cluster listing as markdown, each recorded in
     the stage's run. Returns the number of pairs mapped and the figure's path."""
-    from ..plots.embedding import plot_tsne
-
     out = Path(c.paths.figures) / "tsne"
     table, info = tsne_map(Contexts.load(c.paths.contexts), ProcessedDataset.load(c.paths.processed), c.seed)
     with atomic_path(out / "tsne.csv") as tmp:

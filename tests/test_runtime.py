@@ -6,8 +6,8 @@ import pytest
 import torch
 
 from trajsynth.config import validate
-from trajsynth.device import resolve_device
 from trajsynth.errors import ConfigError
+from trajsynth.runtime import resolve_device
 
 from .helpers.project import compose_config
 
