@@ -1,5 +1,5 @@
 """The effect of keeping copies out of each fold's training data on the rows that read no trained
-model (README, "Copies: before and after"): every fold of the real pipeline, its test pairs
+model (docs/evaluation.md, "Copies: before and after"): every fold of the real pipeline, its test pairs
 answered from the fold's training demonstrations with and without the copy rule.
 
     python scripts/copies_effect.py            # after dvc repro pipelines/real/dvc.yaml:dtw_matrix

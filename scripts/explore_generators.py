@@ -1,5 +1,5 @@
 """The generator ideas tried on one fold's validation pairs and not kept in the pipeline
-(README, "Generators against retrieval"). Never reads a test pair.
+(docs/results.md, "Generators against retrieval"). Never reads a test pair.
 
     python scripts/explore_generators.py [--fold 0]        # after dvc repro pipelines/real/dvc.yaml
 

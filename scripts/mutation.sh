@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
-# Mutation testing of the code that makes published numbers (README "Mutation testing").
+# Mutation testing of the code that makes published numbers (docs/testing.md "Mutation testing").
 # Scope and test selection live in pyproject.toml [tool.mutmut]. From a clean clone:
 #   bash scripts/mutation.sh            # set up, run every mutant, print the summary
-# The run takes about 30 minutes on the project's 2-core machine; results stay in mutants/
+# The last complete run (3,623 mutants) took 52 min on the project's 2-core machine; the scope now
+# holds about 5,500 (docs/testing.md). Results stay in mutants/
 # (ignored by git): `mutmut results` lists survivors, `mutmut show <name>` shows one.
 set -euo pipefail
 cd "$(dirname "$0")/.."

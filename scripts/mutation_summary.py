@@ -1,5 +1,5 @@
 """After ``mutmut run``: count the verdicts, sort every surviving mutant into an equivalence
-reason or "not killed", and write the list (README "Mutation testing" quotes its totals).
+reason or "not killed", and write the list (docs/testing.md "Mutation testing" quotes its totals).
 
     python scripts/mutation_summary.py [--out reports/mutation.md]
 

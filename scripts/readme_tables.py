@@ -1,4 +1,4 @@
-"""README's tables of the real export's cross-validated evaluation, printed from the committed
+"""The tables of docs/results.md: the real export's cross-validated evaluation, printed from the committed
 reports/real/headline.csv and validation.csv (so no number in them is typed by hand).
 
     python scripts/readme_tables.py            # the headline's selected rows, then the generators

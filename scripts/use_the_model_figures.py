@@ -1,4 +1,4 @@
-"""The figures of README's "Use the model": `trajsynth-generate` on a test pair of the default data,
+"""The figures of docs/generation.md ("Use the model"): `trajsynth-generate` on a test pair of the default data,
 and a screenshot of its interactive view in headless Chromium (needs `dvc repro` first).
 
     python scripts/use_the_model_figures.py      # writes reports/use_the_model/

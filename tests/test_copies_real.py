@@ -45,7 +45,7 @@ def test_no_test_demonstration_has_a_copy_in_its_folds_training_data():
     e = _evaluate_params()
     labels = copy_labels(export.traj, e["groups"]["copy_tolerance_m"])
     sizes = np.bincount(labels)
-    assert (sizes[labels] > 1).sum() == 440  # demonstrations with a copy (README, data/copies.py)
+    assert (sizes[labels] > 1).sum() == 440  # demonstrations with a copy (docs/evaluation.md, data/copies.py)
     before = after = 0
     for split in _splits(export.pair_pc, export.pair_lang, export.traj, e):
         test = np.flatnonzero(np.isin(export.demo_pair, split.test_pairs))

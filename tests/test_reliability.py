@@ -1,4 +1,4 @@
-"""Reliability promises (README "Guarantees"): same inputs give the same outputs, a killed
+"""Reliability promises (docs/reproducibility.md "Guarantees"): same inputs give the same outputs, a killed
 stage resumes into the same MLflow run, parallel sweeps lose nothing, an unreachable tracking
 server fails fast, and a killed `dvc repro` leaves no half-written output."""
 
