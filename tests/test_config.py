@@ -2,7 +2,6 @@
 
 import subprocess
 import sys
-import time
 from types import SimpleNamespace
 
 import numpy as np
@@ -154,23 +153,25 @@ def test_robobarista_needs_a_url_or_a_path():
     ],
 )
 def test_stage_script_fails_fast_with_one_line(tmp_path, override, expected):
-    """A config error stops the stage in under 2 s, before any work, naming the key."""
+    """A config error stops the stage before any work, naming the key, and before torch or MLflow
+    load (what makes a refusal slow; their import times are what `-X importtime` lists)."""
     cmd = [
         sys.executable,
+        "-X",
+        "importtime",
         str(ROOT / "src" / "download.py"),
         *override.split(),
         f"paths.root={tmp_path}",
         f"tracking.uri=sqlite:///{tmp_path}/mlflow.db",
     ]
-    start = time.perf_counter()
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=60, cwd=tmp_path)
-    elapsed = time.perf_counter() - start
-    assert proc.returncode != 0
-    assert expected in proc.stderr
-    assert "Traceback" not in proc.stderr
+    imported = {line.rsplit("|", 1)[1].strip() for line in proc.stderr.splitlines() if line.startswith("import time:")}
+    message = [line for line in proc.stderr.splitlines() if not line.startswith("import time:")]
+    assert proc.returncode == 2
+    assert len(message) == 1 and expected in message[0], message
     assert not (tmp_path / "data").exists()  # nothing written
-    assert elapsed < 4.0, f"took {elapsed:.1f}s"  # the bar is 2 s; the interpreter start is in this figure
-    print(f"{override}: failed in {elapsed:.2f}s: {proc.stderr.strip().splitlines()[0]}")
+    assert not {"torch", "mlflow"} & imported, sorted({"torch", "mlflow"} & imported)
+    assert "trajsynth.stage" in imported  # the probe sees the project's own imports
 
 
 def test_stage_help_says_what_the_stage_does_reads_and_writes():

@@ -429,7 +429,6 @@ def build_sections(
     reports: Path,
     runs: pd.DataFrame,
     params_text: str,
-    real_reports: Path | None = None,
     params_name: str = "params.yaml",
 ) -> list[Section]:
     sections = [
@@ -444,24 +443,6 @@ def build_sections(
         ]
         if s is not None
     ]
-    if real_reports is not None and (real_reports / "metrics").exists():
-        real = [
-            s
-            for s in [
-                headline_section(real_reports, "Real data (dme_npy): headline, cross-validated"),
-                generator_section(real_reports),
-                data_section(real_reports, "Real data (dme_npy): data card"),
-                *encoder_sections(real_reports),
-                *decoder_sections(real_reports),
-            ]
-            if s is not None
-        ]
-        for s in real:
-            if not s.title.startswith("Real data"):
-                s.title = f"Real data (dme_npy): {s.title}"
-            # numbers only here: the real pipeline's own report (reports/real/report.md) has its figures
-            s.figures = []
-        sections += real
     prov = Section("Provenance")
     prov.text.append(
         "The MLflow run, git commit and data source behind each stage's numbers (each stage records the "
