@@ -19,9 +19,8 @@ import numpy as np
 import torch
 
 from trajsynth.config import load_config
-from trajsynth.models.decoder import TrajectoryDecoder
+from trajsynth.models.decoder import TrajectoryDecoder, context_dim_for, decoder_config
 from trajsynth.training.decoder_training import _train_epoch
-from trajsynth.workflows.decoder import decoder_config
 
 BATCHES = 30  # per timed epoch
 
@@ -41,7 +40,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     c = load_config("train_decoder")
     torch.manual_seed(0)
-    model = TrajectoryDecoder(decoder_config(c, "full", c.encoder.embed_dim))
+    model = TrajectoryDecoder(decoder_config(c, context_dim_for("full", c.encoder.embed_dim)))
     t = c.train_decoder
     bs, steps = t.batch_size, c.preprocess.decoder_waypoints
     rng = np.random.default_rng(0)

@@ -30,9 +30,8 @@ from trajsynth.inference.decoding import Decoding, decode
 from trajsynth.inference.flow import DECODINGS as FLOW_DECODINGS
 from trajsynth.inference.flow import flow_answers
 from trajsynth.inference.generator import Generator
-from trajsynth.models.decoder import TrajectoryDecoder
-from trajsynth.training.flow_training import FlowSettings, fit_flow
-from trajsynth.workflows.decoder import decoder_config
+from trajsynth.models.decoder import TrajectoryDecoder, context_dim_for, decoder_config
+from trajsynth.training.flow_training import fit_flow
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -47,10 +46,10 @@ def main() -> None:
     torch.manual_seed(0)
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
     evaluate, package = params["evaluate"], params["package"]
-    decodings = [Decoding(name="samples (thesis)", n_candidates=evaluate["n_samples"])]
+    decodings = [Decoding("samples (thesis)", "nn", "none", n_candidates=evaluate["n_samples"])]
     decodings += [Decoding(**d) for d in evaluate["decodings"]]
     emb_dim = 25
-    model = TrajectoryDecoder(decoder_config(load_config("train_decoder"), "full", emb_dim)).eval()
+    model = TrajectoryDecoder(decoder_config(load_config("train_decoder"), context_dim_for("full", emb_dim))).eval()
     gen = Generator(model, "full", norm_mean=np.zeros(7), norm_std=np.full(7, 0.05))
     rng = np.random.default_rng(0)
     emb = rng.normal(size=(1, emb_dim)).astype(np.float32)
@@ -79,10 +78,11 @@ def main() -> None:
         _print(
             f"{d.name} (start {d.start}, selection {d.selection}, {d.n_candidates:>3} samples)", times, out, deployed
         )
-    f = FlowSettings(**{k: v for k, v in evaluate["flow"].items() if k != "enabled"})
-    f = dataclasses.replace(f, iterations=1)  # timing only: the weights do not change the time
+    f = dataclasses.replace(
+        load_config("train_flow").evaluate.flow, iterations=1
+    )  # timing only: weights do not change it
     feats = rng.random((8, 1250))  # 8 pairs of raw features (grid + bag of words)
-    flow = fit_flow(pool[0], feats[np.arange(args.pool) % 8], feats, f, seed=0)
+    flow = fit_flow(pool[0], feats[np.arange(args.pool) % 8], feats, f, seed=0, device="cpu")
     for name in FLOW_DECODINGS:
         times = []
         n, selection = (f.mbr_candidates, "self") if name == "flow_mbr" else (f.rmbr_candidates, "pool")

@@ -14,9 +14,8 @@ import numpy as np
 import torch
 
 from trajsynth.config import load_config
-from trajsynth.models.decoder import TrajectoryDecoder
+from trajsynth.models.decoder import TrajectoryDecoder, context_dim_for, decoder_config
 from trajsynth.models.sampling import sample_trajectories
-from trajsynth.workflows.decoder import decoder_config
 
 
 def main() -> None:
@@ -27,7 +26,7 @@ def main() -> None:
     torch.set_num_threads(args.threads)
     torch.manual_seed(0)
     c = load_config("train_decoder")  # params.yaml's decoder: the thesis's 2 x 256 LSTM, 5 + 5 mixtures
-    model = TrajectoryDecoder(decoder_config(c, "full", c.encoder.embed_dim)).eval()
+    model = TrajectoryDecoder(decoder_config(c, context_dim_for("full", c.encoder.embed_dim))).eval()
     context = np.random.default_rng(0).normal(size=(args.n, 32)).astype(np.float32)
     pose = np.tile([0.0, -0.2, 0.0, 0.0, 0.0, 0.0, 1.0], (args.n, 1))
     kwargs = dict(context=context, start_pose=pose, first_gripper=0, norm_mean=np.zeros(7), norm_std=np.ones(7))

@@ -34,10 +34,10 @@ def worker(workload: str, seconds: float) -> float:
     torch.manual_seed(0)
     rng = np.random.default_rng(0)
     if workload == "encoder":
-        from trajsynth.models.encoder import DMEEncoder, EncoderConfig
+        from trajsynth.models.encoder import DMEEncoder, DMEEncoderConfig
 
         sizes = dict(h_pc=150, h_lang=175, h_pair=100, h_traj1=100, h_traj2=75, embed_dim=25, activation="relu")
-        model = DMEEncoder(EncoderConfig(pc_dim=2000, lang_dim=600, traj_dim=150, **sizes))
+        model = DMEEncoder(DMEEncoderConfig(pc_dim=2000, lang_dim=600, traj_dim=150, **sizes))
         pc, bow = (torch.as_tensor(rng.random((200, d), dtype=np.float32)) for d in (2000, 600))
         traj = torch.as_tensor(rng.normal(size=(1000, 150)).astype(np.float32))
         optimizer = torch.optim.Adam(model.parameters(), fused=True)
@@ -50,11 +50,10 @@ def worker(workload: str, seconds: float) -> float:
             optimizer.step()
     else:
         from trajsynth.config import load_config
-        from trajsynth.models.decoder import TrajectoryDecoder, split_teacher_forcing
-        from trajsynth.workflows.decoder import decoder_config
+        from trajsynth.models.decoder import TrajectoryDecoder, context_dim_for, decoder_config, split_teacher_forcing
 
         c = load_config("train_decoder")
-        model = TrajectoryDecoder(decoder_config(c, "full", c.encoder.embed_dim))
+        model = TrajectoryDecoder(decoder_config(c, context_dim_for("full", c.encoder.embed_dim)))
         optimizer = torch.optim.Adam(model.parameters())
         x = torch.as_tensor(rng.normal(size=(20, 25, 10)).astype(np.float32))
         x[..., :3] = torch.eye(3)[torch.as_tensor(rng.integers(0, 3, size=(20, 25)))]

@@ -35,7 +35,7 @@ from trajsynth.inference import retrieval  # noqa: E402
 from trajsynth.inference.flow import DECODINGS, flow_answers  # noqa: E402
 from trajsynth.inference.selection import mbr_select  # noqa: E402
 from trajsynth.training.flow_training import fit_flow  # noqa: E402
-from trajsynth.workflows.crossval import flow_settings, fold_settings, fold_split  # noqa: E402
+from trajsynth.workflows.crossval import fold_settings, fold_split  # noqa: E402
 from trajsynth.workflows.dtw import DTW_FILE, load_dtw_matrix  # noqa: E402
 
 METRICS = ("dtw_mt_expert", "dtw_mt", "success", "interaction_translation_cm", "interaction_rotation_deg")
@@ -57,7 +57,7 @@ def main() -> None:
     dtw15 = load_dtw_matrix(Path(c.paths.dtw) / DTW_FILE, ds.traj15)
     split = fold_split(c, ds, args.fold)
     s = fold_settings(c, ds, args.fold)
-    f = flow_settings(c.evaluate.flow)
+    f = c.evaluate.flow
     changes = {"hidden": args.hidden, "iterations": args.iterations, "feature_scale": args.feature_scale}
     f = dataclasses.replace(f, **{k: v for k, v in changes.items() if v is not None})
     demo_pair, t25 = ds.demos["pair_id"].to_numpy(), ds.traj25
@@ -74,7 +74,8 @@ def main() -> None:
         m = score_method(trajs, experts, val, name, "fair").groupby("metric")["value"].mean()
         print(f"{name:>24}: " + "  ".join(f"{k} {m[k]:.3g}" for k in METRICS), flush=True)
 
-    print(f"fold {args.fold}: {len(val)} validation pairs, pool {s.pool_pairs} pairs / {s.pool_temperature:g}; {f}")
+    e = s.evaluate
+    print(f"fold {args.fold}: {len(val)} validation pairs, pool {e.pool_pairs} pairs / {e.pool_temperature:g}; {f}")
     show("raw_pool_mbr", t25[pick])
     rng = np.random.default_rng(s.seed + 7)
     replays = [
@@ -86,7 +87,7 @@ def main() -> None:
     ]
     show("random_replay_rmbr", mbr_select(replays, pools, weights))
     feats = retrieval.raw_features(ds.pc_grid, ds.bow)
-    gen = fit_flow(t25[train_demos], feats[demo_pair[train_demos]], feats[train_pairs], f, seed=s.seed)
+    gen = fit_flow(t25[train_demos], feats[demo_pair[train_demos]], feats[train_pairs], f, seed=s.seed, device=s.device)
     for steps in args.sample_steps or [f.sample_steps]:
         g = dataclasses.replace(gen, sample_steps=steps)
         for noise in f.noise_grid:

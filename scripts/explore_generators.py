@@ -46,7 +46,8 @@ def main() -> None:
     ds = ProcessedDataset.load(c.paths.processed)
     dtw15 = load_dtw_matrix(Path(c.paths.dtw) / DTW_FILE, ds.traj15)
     split = fold_split(c, ds, args.fold)
-    s = dataclasses.replace(fold_settings(c, ds, args.fold), models=["full"], decodings=[], guided=False)
+    s = fold_settings(c, ds, args.fold)
+    s = dataclasses.replace(s, evaluate=dataclasses.replace(s.evaluate, models=["full"], decodings=[], guided=False))
     fitted = crossval.fit_fold(ds, dtw15, split, s)
     gen = fitted.generators["full"]
     demo_pair, t25 = ds.demos["pair_id"].to_numpy(), ds.traj25

@@ -68,7 +68,11 @@ def test_decodings_reach_the_fold_settings():
     ds = SimpleNamespace(pc_grid=np.zeros((1, 9)), bow=np.zeros((1, 4)), traj15=np.zeros((1, 15, 10)))
     s = fold_settings(c, ds, 2)
     assert s.decodings == [Decoding(**d) for d in OmegaConf.to_container(params.evaluate.decodings)]
-    assert (s.pool_pairs, s.pool_temperature) == (params.evaluate.pool_pairs, params.evaluate.pool_temperature)
+    assert (s.evaluate.pool_pairs, s.evaluate.pool_temperature) == (
+        params.evaluate.pool_pairs,
+        params.evaluate.pool_temperature,
+    )
+    assert s.evaluate is c.evaluate and s.seed == c.seed + 2  # the section as it is; the fold's own seed
 
 
 def test_top_level_sweep_keys():

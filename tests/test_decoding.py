@@ -8,7 +8,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tests.helpers.params import decoder_config
+from tests.helpers.params import decoder_config, fold_settings
 from trajsynth.evaluation import methods
 from trajsynth.evaluation.crossval import CHOSEN, chosen_generator, with_chosen
 from trajsynth.evaluation.headline import COLUMNS, metric_checks, target_verdict
@@ -444,9 +444,7 @@ def test_training_guides_never_come_from_the_demonstrations_own_pair():
         pc_grid=np.array([[1.0, 0.0], [1.0, 0.0], [0.0, 1.0]]),
         bow=np.array([[1.0], [1.0], [1.0]]),
     )
-    s = crossval.FoldSettings(
-        encoder=None, encoder_training=None, decoder=None, decoder_training=None, loss_weights=None, pool_pairs=1
-    )
+    s = fold_settings(pool_pairs=1)
     picks = crossval.leave_pair_out_picks(ds, np.arange(6), np.array([0, 1, 2]), s)
     assert (demos.pair_id.to_numpy()[picks] != demos.pair_id.to_numpy()).all()
     assert picks.tolist() == [2, 2, 0, 0, 0, 0]  # 0 <-> 1 (their twin), 2 -> pair 0 (tie with 1: the lower row)

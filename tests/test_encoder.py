@@ -16,7 +16,7 @@ from tests.helpers.training import encoder_training
 from trajsynth.config.schema import ACTIVATIONS
 from trajsynth.errors import ConfigError
 from trajsynth.metrics import optimal_demos
-from trajsynth.models.encoder import ACTIVATION_LAYERS, DMEEncoder, EncoderConfig
+from trajsynth.models.encoder import ACTIVATION_LAYERS, DMEEncoder, DMEEncoderConfig
 from trajsynth.training.encoder_training import (
     EncoderData,
     build_constraints,
@@ -73,7 +73,7 @@ def toy_dataset(seed: int = 0, pairs_per_family: int = 8, demos_per_pair: int = 
     return data, dtw
 
 
-def small_config(data: EncoderData, **kw) -> EncoderConfig:
+def small_config(data: EncoderData, **kw) -> DMEEncoderConfig:
     return encoder_config(pc_dim=data.pc_grid.shape[1], lang_dim=data.bow.shape[1], **kw)
 
 

@@ -20,9 +20,9 @@ from trajsynth.inference import retrieval
 from trajsynth.inference.decoding import Decoding
 from trajsynth.metrics import dtw_mt, dtw_mt_matrix
 from trajsynth.metrics.interaction import gripper_agreement, interaction_error, interaction_index
-from trajsynth.training.flow_training import FlowSettings
 
 from .helpers.fold_data import line, tiny_dataset, tiny_settings
+from .helpers.params import flow_section
 
 # ----------------------------------------------------------------------------- interaction metric
 
@@ -360,26 +360,19 @@ def _real_configuration_settings(ds):
     from trajsynth.paths import ROOT
 
     e = yaml.safe_load((ROOT / "params.yaml").read_text())["evaluate"]
-    return dataclasses.replace(
-        tiny_settings(ds),
+    s = tiny_settings(ds)
+    evaluate = dataclasses.replace(
+        s.evaluate,
         models=list(e["models"]),
         decodings=[Decoding(**d) for d in e["decodings"]],
         guided=bool(e["guided"]),
-        pool_grid=[(p, t) for p in e["pool_pairs_grid"] for t in e["pool_temperature_grid"]],
+        pool_pairs_grid=list(e["pool_pairs_grid"]),
+        pool_temperature_grid=list(e["pool_temperature_grid"]),
         control_candidates=int(e["control_candidates"]),
         # the real flow's candidate counts and noise grid, a tiny network and few steps
-        flow=FlowSettings(
-            iterations=30,
-            batch_size=16,
-            hidden=32,
-            blocks=1,
-            feature_dim=4,
-            noise_grid=[float(x) for x in e["flow"]["noise_grid"]],
-            mbr_candidates=int(e["flow"]["mbr_candidates"]),
-            rmbr_candidates=int(e["flow"]["rmbr_candidates"]),
-            sample_steps=4,
-        ),
+        flow=flow_section(iterations=30, batch_size=16, hidden=32, blocks=1, feature_dim=4, sample_steps=4),
     )
+    return dataclasses.replace(s, evaluate=evaluate)
 
 
 def test_fair_protocol_never_reads_the_test_trajectories():
@@ -418,7 +411,7 @@ def test_fair_protocol_never_reads_the_test_trajectories():
         fitted = fit_fold(data, d, split, s)
         answers.append(fair_answers(data, d, fitted, split, split.test_pairs)[1])
         choices.append(fitted.choices)
-    decodings = {f"rnn_mdn_{v}_{d.name}" for v in [*s.models, "guided"] for d in s.decodings}
+    decodings = {f"rnn_mdn_{v}_{d.name}" for v in [*s.evaluate.models, "guided"] for d in s.decodings}
     assert {d.name for d in s.decodings} == {"mbr", "rstart", "rstart_mbr", "rstart_rmbr"}
     assert set(answers[0]) == {
         "stand_still",
@@ -433,7 +426,7 @@ def test_fair_protocol_never_reads_the_test_trajectories():
         "raw_pool_mbr_x2",
         "raw_pool_mbr_x3",
         "random_replay_rmbr",
-        *(f"rnn_mdn_{v}" for v in [*s.models, "guided"]),
+        *(f"rnn_mdn_{v}" for v in [*s.evaluate.models, "guided"]),
         *decodings,
         "flow_mbr",
         "flow_rmbr",

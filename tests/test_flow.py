@@ -8,7 +8,9 @@ import torch
 
 from trajsynth.inference.flow import flow_answers
 from trajsynth.models.flow import FlowConfig, TrajectoryCoding, TrajectoryFlow, canonical_quaternions
-from trajsynth.training.flow_training import FlowSettings, fit_flow, train_flow
+from trajsynth.training.flow_training import fit_flow, train_flow
+
+from .helpers.params import flow_section
 
 
 def _trajs(n: int, seed: int = 0, steps: int = 25) -> np.ndarray:
@@ -111,7 +113,7 @@ def test_fitted_generator_answers_with_one_of_its_samples_per_pair():
     t = _trajs(24)
     feats = np.random.default_rng(0).random((6, 12))
     demo_pair = np.repeat(np.arange(6), 4)
-    s = FlowSettings(
+    s = flow_section(
         iterations=10,
         batch_size=8,
         hidden=16,
@@ -121,7 +123,7 @@ def test_fitted_generator_answers_with_one_of_its_samples_per_pair():
         rmbr_candidates=5,
         sample_steps=3,
     )
-    gen = fit_flow(t, feats[demo_pair], feats, s, seed=0)
+    gen = fit_flow(t, feats[demo_pair], feats, s, seed=0, device="cpu")
     samples = gen.generate(feats[:2], n_samples=4, noise_scale=1.0, seed=5)
     assert samples.shape == (2, 4, 25, 10) and np.isfinite(samples).all()
     assert np.array_equal(samples, gen.generate(feats[:2], n_samples=4, noise_scale=1.0, seed=5))

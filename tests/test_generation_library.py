@@ -9,6 +9,7 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from tests.helpers.params import flow_section
 from trajsynth.data.raw_reader import parse_demonstration
 from trajsynth.errors import DamagedStageOutputError
 from trajsynth.generation.bundle import ModelBundle, ModelLoadError
@@ -228,13 +229,12 @@ def test_the_flow_answers_as_the_evaluations_flow_rows(made):
     pair: the same samples (same seed) and the same pick, against the same retrieved pool."""
     from trajsynth.inference.flow import flow_answers
     from trajsynth.inference.retrieval import raw_features
-    from trajsynth.training.flow_training import FlowSettings
 
     bundle, *_ = made
     q = _query(made)
     r = retrieve(bundle, q)
     feats = raw_features(q.pc_grid[None], q.bow[None])
-    s = FlowSettings(mbr_candidates=4, rmbr_candidates=6)
+    s = flow_section(mbr_candidates=4, rmbr_candidates=6)
     for selection, name, n in (("pool", "flow_rmbr", 6), ("self", "flow_mbr", 4)):
         g = generate(bundle, q, n_samples=1, decoding=Decoding("t", "pool", selection, n), seed=3, generator="flow")
         want = flow_answers(

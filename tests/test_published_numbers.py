@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 from scipy.spatial.transform import Rotation
 
-from tests.helpers.params import decoder_config
+from tests.helpers.params import decoder_config, fold_settings
 from trajsynth.evaluation import crossval, methods
 from trajsynth.evaluation.baselines import evaluate_retrieval, retrieval_distances
 from trajsynth.evaluation.headline import COLUMNS, COMPETITORS, RETRIEVAL, best_of, headline_table, wide
@@ -674,16 +674,7 @@ def test_optimal_among_reads_only_the_candidates():
 
 def test_retrieve_maps_every_answer_to_dataset_demos():
     ds, dtw = _fold_dataset()
-    s = crossval.FoldSettings(
-        encoder=None,
-        encoder_training=None,
-        decoder=None,
-        decoder_training=None,
-        loss_weights=None,
-        k=2,
-        chance_draws=3,
-        seed=5,
-    )
+    s = fold_settings(k=2, chance_draws=3, seed=5)
     train_demos = np.arange(5)
     train_emb = np.array([[0.0, 1.0], [0.0, 2.0], [0.0, 0.5], [1.0, 0.0], [3.0, 0.0]])
     pair_emb = np.array([[9.0, 9.0], [9.0, 9.0], [1.0, 0.1]])  # pair 2 looks like demos 4 then 3
@@ -701,7 +692,9 @@ def test_retrieve_maps_every_answer_to_dataset_demos():
     assert [p.tolist() for p in r.pool] == [[0, 1, 2, 3, 4]]
     cos0, cos1 = (1 + 0.1 / np.hypot(0.1, 1)) / 2, (1 + 1 / np.hypot(0.1, 1)) / 2  # pair 2 against pairs 0 and 1
     w = r.pool_weights[0]
-    assert w.sum() == pytest.approx(1.0) and w[0] / w[3] == pytest.approx(np.exp(-(cos1 - cos0) / s.pool_temperature))
+    assert w.sum() == pytest.approx(1.0) and w[0] / w[3] == pytest.approx(
+        np.exp(-(cos1 - cos0) / s.evaluate.pool_temperature)
+    )
 
 
 @pytest.mark.parametrize("temperature, pick", [(1e6, 1), (0.1, 3)])
@@ -709,28 +702,10 @@ def test_pool_pick_is_the_weighted_medoid(temperature, pick):
     # yaws 0, 7.5, 60 (open) and 30, 37.5 (hold): summed DTW-MT 54, 44, 58, 46, 50, so demo 1 when both
     # pairs weigh alike; when pair 1 (demos 3, 4) dominates, demos 3 and 4 tie at 2 + w0 * (44 vs 48): demo 3
     ds, dtw = _fold_dataset()
-    s = crossval.FoldSettings(
-        encoder=None,
-        encoder_training=None,
-        decoder=None,
-        decoder_training=None,
-        loss_weights=None,
-        k=2,
-        pool_pairs=2,
-        pool_temperature=temperature,
-    )
+    s = fold_settings(k=2, pool_pairs=2, pool_temperature=temperature)
     r = crossval.retrieve(ds, dtw, np.array([2]), np.ones((3, 2)), np.ones((5, 2)), np.arange(5), np.array([0, 1]), s)
     assert r.pool_mbr.tolist() == [pick]
-    one = crossval.FoldSettings(
-        encoder=None,
-        encoder_training=None,
-        decoder=None,
-        decoder_training=None,
-        loss_weights=None,
-        k=2,
-        pool_pairs=1,
-        pool_temperature=temperature,
-    )
+    one = fold_settings(k=2, pool_pairs=1, pool_temperature=temperature)
     r1 = crossval.retrieve(
         ds, dtw, np.array([2]), np.ones((3, 2)), np.ones((5, 2)), np.arange(5), np.array([0, 1]), one
     )
@@ -750,12 +725,7 @@ def test_answers_give_each_method_its_own_trajectories():
         random_demos=np.array([[3, 1]]),  # the control's candidates: hold (yaw 30), open (yaw 7.5)
         far_direction=np.array([3.0, 0.0, 4.0]),
     )
-    s = crossval.FoldSettings(
-        encoder=None,
-        encoder_training=None,
-        decoder=None,
-        decoder_training=None,
-        loss_weights=None,
+    s = fold_settings(
         n_samples=2,
         decodings=[
             Decoding("rmbr", start="pool", selection="pool", n_candidates=2),
@@ -843,9 +813,7 @@ def test_answers_far_away_and_scaled_floors_by_hand():
         random_demos=np.array([[0]]),
         far_direction=np.array([0.0, 0.0, -2.0]),
     )
-    s = crossval.FoldSettings(
-        encoder=None, encoder_training=None, decoder=None, decoder_training=None, loss_weights=None
-    )
+    s = fold_settings()
     fair = crossval.answers(ds, r, np.zeros((1, 2)), {}, {}, s, "fair", seed=0)
     thesis = crossval.answers(ds, r, np.zeros((1, 2)), {}, {}, s, "thesis", expert_traj=traj[[2]], seed=0)
     hover = still(0, steps=T, gripper="close", position=(0, 0, -1.0))[None]
@@ -886,16 +854,7 @@ def test_choose_bias_takes_the_lowest_validation_score():
         random_demos=np.array([[0]]),
         far_direction=np.zeros(3),
     )
-    s = crossval.FoldSettings(
-        encoder=None,
-        encoder_training=None,
-        decoder=None,
-        decoder_training=None,
-        loss_weights=None,
-        bias_grid=[0.0, 1.0, 2.0, 3.0],
-        n_samples=2,
-        seed=4,
-    )
+    s = fold_settings(bias_grid=[0.0, 1.0, 2.0, 3.0], n_samples=2, seed=4)
     gen = BiasedGenerator("full")
     chosen = crossval.choose_biases("full", gen, ds, r, np.zeros((1, 2)), np.array([0]), s)
     bias, per = chosen["full"]  # the thesis's samples: no decodings in s
@@ -904,7 +863,7 @@ def test_choose_bias_takes_the_lowest_validation_score():
     assert {c["n_samples"] for c in gen.calls} == {2} and {c["seed"] for c in gen.calls} == {4}
     # a decoding is chosen the same way, from its own start (the pool pick, demo 3: hold) with its own samples;
     # decodings of one start draw once per bias, as many samples as the largest needs
-    s.decodings = [
+    s.evaluate.decodings = [
         Decoding("d", start="pool", selection="self", n_candidates=3),
         Decoding("e", start="pool", selection="none", n_candidates=5),
     ]
@@ -914,7 +873,7 @@ def test_choose_bias_takes_the_lowest_validation_score():
     bias, per = chosen["full_d"]
     assert bias == 2.0 and per[0.0] == pytest.approx(8.0)  # yaw 15 off (4) and hold against open (x 2)
     assert chosen["full_e"][1] == pytest.approx(per)  # the same start and samples, scored as a set
-    assert len(gen.calls) == 2 * len(s.bias_grid)  # one draw per start and bias
+    assert len(gen.calls) == 2 * len(s.evaluate.bias_grid)  # one draw per start and bias
     by_start = {c["first_gripper"].tolist()[0]: c["n_samples"] for c in gen.calls}
     assert by_start[GRIPPER["hold"]] == 5 and by_start[GRIPPER["open"]] == 2
 

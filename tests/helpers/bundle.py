@@ -10,7 +10,7 @@ from pathlib import Path
 
 import torch
 
-from tests.helpers.params import decoder_config, encoder_config, synthetic_args
+from tests.helpers.params import decoder_config, encoder_config, flow_section, synthetic_args
 from trajsynth.data.preprocess import PreprocessSettings, preprocess_raw
 from trajsynth.data.raw_writer import write_raw_dataset
 from trajsynth.data.synthetic import generate_synthetic
@@ -18,11 +18,10 @@ from trajsynth.generation.bundle import DefaultDecoding, ModelBundle, build_libr
 from trajsynth.inference.generator import Generator
 from trajsynth.models.decoder import TrajectoryDecoder, context_dim_for
 from trajsynth.models.encoder import DMEEncoder
-from trajsynth.training.flow_training import FlowSettings
 from trajsynth.workflows.flow import train_split_flow
 
 # a flow of 2 training steps: generation's plumbing, not its quality, is what these tests check
-TINY_FLOW = FlowSettings(iterations=2, batch_size=8, hidden=16, blocks=1, feature_dim=4, sample_steps=2)
+TINY_FLOW = flow_section(iterations=2, batch_size=8, hidden=16, blocks=1, feature_dim=4, sample_steps=2)
 
 GRID = {"cells": 10, "voxel_sizes": [0.01, 0.025]}
 

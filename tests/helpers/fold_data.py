@@ -5,10 +5,9 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from tests.helpers.params import decoder_config, encoder_config
+from tests.helpers.params import decoder_config, encoder_config, fold_settings
 from tests.helpers.training import LOSS_WEIGHTS, decoder_training, encoder_training
 from trajsynth.data.processed import ProcessedDataset
-from trajsynth.evaluation.crossval import FoldSettings
 from trajsynth.inference.decoding import Decoding
 
 
@@ -82,21 +81,23 @@ def tiny_dataset(seed=0, n_pairs=16, per_pair=3):
 
 
 def tiny_settings(ds):
-    return FoldSettings(
-        encoder=encoder_config(
-            pc_dim=ds.pc_grid.shape[1],
-            lang_dim=ds.bow.shape[1],
-            h_pc=8,
-            h_lang=8,
-            h_pair=8,
-            h_traj1=8,
-            h_traj2=8,
-            embed_dim=4,
+    return fold_settings(
+        nets=dict(
+            encoder=encoder_config(
+                pc_dim=ds.pc_grid.shape[1],
+                lang_dim=ds.bow.shape[1],
+                h_pc=8,
+                h_lang=8,
+                h_pair=8,
+                h_traj1=8,
+                h_traj2=8,
+                embed_dim=4,
+            ),
+            encoder_training=encoder_training(iterations=10, batch_size=8, eval_every=5, t_s=5.0, t_d=8.0),
+            decoder=decoder_config(hidden_size=8, num_layers=1, n_mix_trans=2, n_mix_rot=2),
+            decoder_training=decoder_training(epochs=3, batch_size=8),
+            loss_weights=tuple(LOSS_WEIGHTS.values()),
         ),
-        encoder_training=encoder_training(iterations=10, batch_size=8, eval_every=5, t_s=5.0, t_d=8.0),
-        decoder=decoder_config(hidden_size=8, num_layers=1, n_mix_trans=2, n_mix_rot=2),
-        decoder_training=decoder_training(epochs=3, batch_size=8),
-        loss_weights=tuple(LOSS_WEIGHTS.values()),
         models=["none", "full"],
         patience=2,
         bias_grid=[0.0, 1.0],

@@ -21,6 +21,9 @@ DATA_SOURCES = ("synthetic", "robobarista", "dme_npy")
 CONTEXT_VARIANTS = ("none", "start_pose", "embedding", "full")
 ACTIVATIONS = ("relu", "tanh", "sigmoid", "elu", "leaky_relu")
 NEGATIVES = ("most_violating", "all")
+GENERATORS = ("flow", "rnn_mdn")  # what a packaged model answers with
+STARTS = ("nn", "pool")  # where a decoder starts: the DME neighbour's first waypoint, or the pool pick's
+SELECTIONS = ("none", "self", "pool")  # which samples it returns: all, MBR against them, against the pool
 
 
 def spec(**meta: Any) -> Any:
@@ -203,8 +206,8 @@ class DecodingConfig:
     # One way the trained decoder answers (trajsynth.inference.decoding): a row
     # rnn_mdn_<variant>_<name> of the headline table, its sampling bias chosen on validation.
     name: str = "???"
-    start: str = spec(choices=("nn", "pool"))  # the DME neighbour's first waypoint, or the pool pick's
-    selection: str = spec(choices=("none", "self", "pool"))  # all samples, or MBR against them / the pool
+    start: str = spec(choices=STARTS)  # the DME neighbour's first waypoint, or the pool pick's
+    selection: str = spec(choices=SELECTIONS)  # all samples, or MBR against them / the pool
     n_candidates: int = spec(ge=1)  # samples drawn per pair
 
 
@@ -249,10 +252,10 @@ class PackageConfig:
     # flow and the train_decoder model of `variant`, answering with `generator` and the decoding
     # below unless a request changes them. The defaults are what the real export's validation
     # pairs chose (reports/real/validation.csv): flow_rmbr, its noise scale the folds' median.
-    generator: str = spec(choices=("flow", "rnn_mdn"))  # which one answers by default
+    generator: str = spec(choices=GENERATORS)  # which one answers by default
     variant: str = spec(choices=CONTEXT_VARIANTS)
-    start: str = spec(choices=("nn", "pool"))  # rnn_mdn only: the flow generates its own start
-    selection: str = spec(choices=("none", "self", "pool"))  # flow: none, self = flow_mbr, pool = flow_rmbr
+    start: str = spec(choices=STARTS)  # rnn_mdn only: the flow generates its own start
+    selection: str = spec(choices=SELECTIONS)  # flow: none, self = flow_mbr, pool = flow_rmbr
     n_candidates: int = spec(ge=1)
     bias: float = spec(ge=0.0)  # rnn_mdn's sampling bias
     noise_scale: float = spec(gt=0.0)  # the flow's: its starting noise's scale
@@ -371,9 +374,9 @@ def _walk(obj: Any, prefix: str = "") -> None:
 def _check_generate(g: GenerateConfig) -> None:
     """generate's optional overrides of the model's decoding: null, or a value the decodings allow."""
     for key, ok, allowed in (
-        ("generator", g.generator in (None, "flow", "rnn_mdn"), "flow | rnn_mdn"),
-        ("start", g.start in (None, "nn", "pool"), "nn | pool"),
-        ("selection", g.selection in (None, "none", "self", "pool"), "none | self | pool"),
+        ("generator", g.generator in (None, *GENERATORS), " | ".join(GENERATORS)),
+        ("start", g.start in (None, *STARTS), " | ".join(STARTS)),
+        ("selection", g.selection in (None, *SELECTIONS), " | ".join(SELECTIONS)),
         ("n_candidates", g.n_candidates is None or g.n_candidates >= 1, "x >= 1"),
         ("bias", g.bias is None or g.bias >= 0, "x >= 0.0"),
         ("noise_scale", g.noise_scale is None or g.noise_scale > 0, "x > 0.0"),

@@ -19,13 +19,13 @@ import dataclasses
 import logging
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 import pandas as pd
 import torch
 
-from ..config.schema import TrainDecoderConfig, TrainEncoderConfig
+from ..config.schema import EvaluateConfig, FlowEvalConfig, TrainDecoderConfig, TrainEncoderConfig
 from ..data.copies import copies_of, distinct
 from ..data.preprocess import decoder_inputs
 from ..data.processed import ProcessedDataset
@@ -37,14 +37,14 @@ from ..inference.flow import FlowGenerator, flow_answers
 from ..inference.generator import Generator
 from ..inference.selection import mbr_index
 from ..metrics import dtw_mt, optimal_demos
-from ..models.decoder import DecoderConfig, TrajectoryDecoder, build_context, context_dim_for
-from ..models.encoder import DMEEncoder, EncoderConfig
+from ..models.decoder import TrajectoryDecoder, TrajectoryDecoderConfig, build_context, context_dim_for
+from ..models.encoder import DMEEncoder, DMEEncoderConfig
 from ..progress import Stopwatch
 from ..training.decoder_training import train_decoder
 from ..training.encoder_training import EncoderData, train_encoder
-from ..training.flow_training import FlowSettings, fit_flow
+from ..training.flow_training import fit_flow
 from . import methods
-from .baselines import CHANCE_DRAWS, chance_baseline
+from .baselines import chance_baseline
 from .methods import CHOSEN
 from .scoring import HEADLINE_METRIC, pairwise_scores, score_method
 
@@ -77,31 +77,39 @@ def fold_demos(demo_pair: np.ndarray, split: FoldSplit) -> tuple[np.ndarray, np.
 
 @dataclass
 class FoldSettings:
-    """What a fold trains and how it chooses (the ``evaluate`` section of params.yaml)."""
+    """What a fold trains and how it chooses: the ``evaluate`` section of the params file as it
+    is, the models the fold builds, and the fold's own seed and device."""
 
-    encoder: EncoderConfig
-    encoder_training: TrainEncoderConfig  # iterations = the most a fold may run
-    decoder: DecoderConfig  # context_dim is set per variant
-    decoder_training: TrainDecoderConfig  # epochs = the most a fold may run
+    evaluate: EvaluateConfig
+    encoder: DMEEncoderConfig
+    encoder_training: TrainEncoderConfig  # iterations = evaluate.encoder_iterations, the most a fold may run
+    decoder: TrajectoryDecoderConfig  # context_dim is set per variant
+    decoder_training: TrainDecoderConfig  # epochs = evaluate.max_epochs, the most a fold may run
     loss_weights: tuple[float, float, float]  # alpha, beta, gamma of Equation 3-15
-    models: list[str] = field(default_factory=lambda: ["full"])  # context variants scored
-    patience: int = 10
-    encoder_patience: int = 0  # steps without a better encoder snapshot before it stops (0 = never)
-    bias_grid: list[float] = field(default_factory=lambda: [0.0])
-    n_samples: int = 10
-    k: int = 5
-    chance_draws: int = CHANCE_DRAWS
-    pool_pairs: int = 5  # raw-feature nearest training pairs whose demonstrations form the retrieved pool
-    pool_temperature: float = 0.035  # pair weight exp((cosine - best cosine) / temperature)
-    # (pool_pairs, pool_temperature) candidates; each fold keeps the one its validation pairs score
-    # best with raw_pool_mbr (empty: the two values above, fixed)
-    pool_grid: list[tuple[int, float]] = field(default_factory=list)
-    control_candidates: int = 100  # random training demonstrations random_replay_rmbr selects among
-    decodings: list[Decoding] = field(default_factory=list)  # extra answers of every decoder variant
-    guided: bool = False  # also train the retrieval-conditioned decoder (row rnn_mdn_guided)
-    flow: FlowSettings | None = None  # also train the whole-trajectory flow (rows flow_*); None: not
-    seed: int = 0
-    device: str = "cpu"  # where the fold's models train (a torch device name); they are scored on the CPU
+    seed: int  # each fold's training is its own stochastic draw
+    device: str  # where the fold's models train (a torch device name); they are scored on the CPU
+
+    @property
+    def pool_grid(self) -> list[tuple[int, float]]:
+        """(pool_pairs, pool_temperature) candidates: each fold keeps the one its validation pairs
+        score best with raw_pool_mbr (empty: evaluate.pool_pairs and pool_temperature, fixed)."""
+        e = self.evaluate
+        return [(int(p), float(t)) for p in e.pool_pairs_grid for t in e.pool_temperature_grid]
+
+    @property
+    def decodings(self) -> list[Decoding]:
+        """The extra answers of every decoder variant (evaluate.decodings)."""
+        return [Decoding(d.name, d.start, d.selection, d.n_candidates) for d in self.evaluate.decodings]
+
+    @property
+    def flow(self) -> FlowEvalConfig | None:
+        """evaluate.flow when the fold also trains the whole-trajectory flow (rows flow_*), else None."""
+        return self.evaluate.flow if self.evaluate.flow.enabled else None
+
+    def with_pool(self, pool_pairs: int, pool_temperature: float) -> FoldSettings:
+        """These settings with the retrieved pool's size and temperature replaced (a fold's choice)."""
+        evaluate = dataclasses.replace(self.evaluate, pool_pairs=pool_pairs, pool_temperature=pool_temperature)
+        return dataclasses.replace(self, evaluate=evaluate)
 
 
 @dataclass
@@ -128,7 +136,7 @@ def train_fold_encoder(
 ) -> tuple[DMEEncoder, dict]:
     """The DME trained on the training pairs; of its snapshots (every ``eval_every`` steps) the
     one whose nearest neighbours are closest to the validation pairs' experts is kept (mean
-    DTW-MT at 25 waypoints); training stops once ``s.encoder_patience`` steps have passed
+    DTW-MT at 25 waypoints); training stops once ``s.evaluate.encoder_patience`` steps have passed
     without a better one. Only training and validation demonstrations enter."""
     demo_pair = ds.demos["pair_id"].to_numpy()
     train_demos, val_demos = fold_demos(demo_pair, split)
@@ -178,7 +186,7 @@ def train_fold_encoder(
             log(metrics, step)
 
     def stale(step: int) -> bool:  # no better snapshot for encoder_patience steps: later ones rarely are
-        return s.encoder_patience > 0 and step - best["step"] >= s.encoder_patience
+        return s.evaluate.encoder_patience > 0 and step - best["step"] >= s.evaluate.encoder_patience
 
     train_encoder(
         model,
@@ -242,7 +250,7 @@ def train_fold_decoder(
         beta=beta,
         gamma=gamma,
         seed=s.seed,
-        patience=s.patience,
+        patience=s.evaluate.patience,
         progress=False,
         log_fn=log,
     )
@@ -276,12 +284,12 @@ def retrieve(
     s: FoldSettings,
 ) -> Retrieval:
     demo_pair = ds.demos["pair_id"].to_numpy()
-    near = train_demos[retrieval.neighbours(pair_emb[pairs], train_demo_emb, s.k)]  # (n, k) dataset demo ids
+    near = train_demos[retrieval.neighbours(pair_emb[pairs], train_demo_emb, s.evaluate.k)]  # (n, k) dataset demo ids
     feats = retrieval.raw_features(ds.pc_grid, ds.bow)
     train_pairs = train_pairs[np.isin(train_pairs, demo_pair[train_demos])]  # pairs with demonstrations
     nearest_pair = train_pairs[retrieval.raw_feature_nn(feats[pairs], feats[train_pairs])]
     raw_nn = optimal_among(dtw15, demo_pair, nearest_pair, train_demos)
-    chance = train_demos[chance_baseline(len(pairs), len(train_demos), n_draws=s.chance_draws, seed=s.seed)]
+    chance = train_demos[chance_baseline(len(pairs), len(train_demos), n_draws=s.evaluate.chance_draws, seed=s.seed)]
     pool, pool_w, pool_mbr = retrieved_pools(ds, pairs, train_demos, train_pairs, s)
     rng = np.random.default_rng(s.seed + 7)  # its own stream: the chance draws stay as they were
     return Retrieval(
@@ -292,7 +300,7 @@ def retrieve(
         pool=pool,
         pool_weights=pool_w,
         pool_mbr=pool_mbr,
-        random_demos=train_demos[rng.integers(0, len(train_demos), size=(len(pairs), s.control_candidates))],
+        random_demos=train_demos[rng.integers(0, len(train_demos), size=(len(pairs), s.evaluate.control_candidates))],
         far_direction=ds.traj25[train_demos, 0][:, POSITION].mean(axis=0),
         raw_feats=feats[pairs],
     )
@@ -310,7 +318,9 @@ def retrieved_pools(
     the pool's MBR pick (the member with the smallest weighted expert-weighted DTW-MT to the pool)."""
     demo_pair = ds.demos["pair_id"].to_numpy()
     feats = retrieval.raw_features(ds.pc_grid, ds.bow)
-    rows, pair_w = retrieval.raw_feature_neighbours(feats[pairs], feats[train_pairs], s.pool_pairs, s.pool_temperature)
+    rows, pair_w = retrieval.raw_feature_neighbours(
+        feats[pairs], feats[train_pairs], s.evaluate.pool_pairs, s.evaluate.pool_temperature
+    )
     pool, pool_w = [], []
     for near_pairs, w in zip(train_pairs[rows], pair_w):
         members = train_demos[np.isin(demo_pair[train_demos], near_pairs)]
@@ -338,7 +348,7 @@ def choose_pool(
     train_pairs = train_pairs[np.isin(train_pairs, demo_pair[train_demos])]
     val = {}
     for n_pairs, temperature in s.pool_grid:
-        trial = dataclasses.replace(s, pool_pairs=int(n_pairs), pool_temperature=float(temperature))
+        trial = s.with_pool(int(n_pairs), float(temperature))
         pick = retrieved_pools(ds, val_pairs, train_demos, train_pairs, trial)[2]
         scores = score_method(ds.traj25[pick], ds.traj25[val_experts], val_pairs, "raw_pool_mbr", "fair")
         val[f"{int(n_pairs)}/{float(temperature):g}"] = float(
@@ -346,7 +356,7 @@ def choose_pool(
         )
     best = min(val, key=val.get)  # the first of the grid on ties
     n_pairs, temperature = s.pool_grid[list(val).index(best)]
-    chosen = dataclasses.replace(s, pool_pairs=int(n_pairs), pool_temperature=float(temperature))
+    chosen = s.with_pool(int(n_pairs), float(temperature))
     return chosen, {"pool_pairs": int(n_pairs), "pool_temperature": float(temperature), "val_by_setting": val}
 
 
@@ -435,7 +445,7 @@ def answers(
 def generator_decodings(variant: str, s: FoldSettings) -> list[tuple[str, Decoding]]:
     """``variant``'s rows (without ``rnn_mdn_``) and how each answers: the thesis's ``n_samples``
     samples from the nearest neighbour's start (row ``<variant>``), then every ``s.decodings``."""
-    plain = Decoding("samples", start="nn", selection="none", n_candidates=s.n_samples)
+    plain = Decoding("samples", start="nn", selection="none", n_candidates=s.evaluate.n_samples)
     return [(variant, plain), *((f"{variant}_{d.name}", d) for d in s.decodings)]
 
 
@@ -454,14 +464,14 @@ def choose_biases(
     s: FoldSettings,
 ) -> dict[str, tuple[float, dict]]:
     """For each of ``variant``'s rows (:func:`generator_decodings`), the sampling bias of
-    ``s.bias_grid`` with the lowest mean headline metric on the validation pairs (fair
+    ``s.evaluate.bias_grid`` with the lowest mean headline metric on the validation pairs (fair
     protocol), and the mean at every bias: ``{row: (bias, {bias: mean})}``."""
     decodings = generator_decodings(variant, s)
     starts = {"nn": methods.start_waypoints("fair", ds.traj25[r.nn])}
     starts["pool"] = methods.start_waypoints("fair", ds.traj25[r.pool_mbr])
     pool_trajs = [ds.traj25[p] for p in r.pool]
     val: dict[str, dict[float, float]] = {name: {} for name, _ in decodings}
-    for b in s.bias_grid:
+    for b in s.evaluate.bias_grid:
         answers_at = decode_many(
             gen,
             [(name, d, b) for name, d in decodings],
@@ -588,12 +598,12 @@ def fit_fold(
     }
     val_r = retrieve(ds, dtw15, val_pairs, pair_emb, train_emb, train_demos, split.train_pairs, s)
     trained = {}
-    for v in s.models:
+    for v in s.evaluate.models:
         with phase(f"decoder_{v}"):
             trained[v] = train_fold_decoder(
                 v, ds, pair_emb, train_demos, val_demos, s, log=_prefixed(log, f"rnn_mdn_{v}")
             )
-    if s.guided:  # the full context plus a retrieved trajectory: the pool pick of the demonstration's pair
+    if s.evaluate.guided:  # the full context plus a retrieved trajectory: the pool pick of the demonstration's pair
         val_pick = dict(zip(val_pairs, val_r.pool_mbr))
         guides = np.concatenate(
             [

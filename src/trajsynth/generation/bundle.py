@@ -25,6 +25,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from ..config.schema import GENERATORS
 from ..data.processed import save_npz
 from ..errors import DamagedStageOutputError, TrajsynthError, why
 from ..inference.flow import FlowGenerator, load_flow, save_flow
@@ -51,9 +52,6 @@ class Library:
     demo_emb: np.ndarray
     traj15: np.ndarray
     traj25: np.ndarray
-
-
-GENERATORS = ("flow", "rnn_mdn")
 
 
 @dataclass

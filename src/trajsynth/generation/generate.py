@@ -22,6 +22,7 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 
+from ..config.schema import GENERATORS
 from ..data.preprocess import normalised_offsets
 from ..data.records import GRIPPER, GRIPPER_STATES, POSE
 from ..inference import retrieval
@@ -29,7 +30,7 @@ from ..inference.decoding import Decoding, decode
 from ..inference.selection import mbr_select
 from ..models.decoder import ROT, TRANS, build_context, split_teacher_forcing
 from ..models.mdn import mixture_nll
-from .bundle import GENERATORS, ModelBundle
+from .bundle import ModelBundle
 from .query import InputError, Query
 
 

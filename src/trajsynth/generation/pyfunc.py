@@ -30,6 +30,7 @@ from mlflow.models import ModelSignature
 from mlflow.protos.databricks_pb2 import INVALID_PARAMETER_VALUE
 from mlflow.types.schema import Array, ColSpec, DataType, ParamSchema, ParamSpec, Schema
 
+from ..config.schema import GENERATORS
 from ..inference.decoding import Decoding
 from .bundle import ModelBundle
 from .generate import Generated, generate, gripper_names
@@ -129,7 +130,7 @@ def warm_up(bundle: ModelBundle) -> list[str]:
     bow = np.zeros(bundle.bow_dim, dtype=np.float32)
     bow[0] = 1.0
     d = bundle.decoding
-    order = [d.generator] + [g for g in ("flow", "rnn_mdn") if g != d.generator]  # the default first
+    order = [d.generator] + [g for g in GENERATORS if g != d.generator]  # the default first
     warmed = [g for g in order if g == "rnn_mdn" or bundle.flow is not None]
     decoding = Decoding("warm-up", d.start, d.selection, min(d.n_candidates, 2))
     for g in warmed:

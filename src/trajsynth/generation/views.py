@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..data.records import GRIPPER_STATES
 from .query import Query
 
 EXPORT_EXTENT_M = 0.25  # the export's grid: 100^3 cells of 2.5 mm averaged into 10^3 blocks
@@ -80,7 +81,7 @@ def interactive_figure(trajs: np.ndarray, log_likelihood: np.ndarray, query: Que
         )
     )
     for i, (t, ll) in enumerate(zip(trajs, log_likelihood)):
-        grip = np.array(["open", "close", "hold"])[np.argmax(t[:, :3], axis=1)]
+        grip = np.array(GRIPPER_STATES)[np.argmax(t[:, :3], axis=1)]
         fig.add_trace(
             go.Scatter3d(
                 x=t[:, 3],

@@ -23,11 +23,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..config.schema import SELECTIONS, STARTS
 from ..data.records import GRIPPER, POSE
 from .selection import mbr_select
-
-STARTS = ("nn", "pool")
-SELECTIONS = ("none", "self", "pool")
 
 
 @dataclass(frozen=True)

@@ -49,7 +49,7 @@ import numba
 import numpy as np
 from numba import njit, prange
 
-from ..data.records import GRIPPER, N_FEATURES, POSITION, QUATERNION
+from ..data.records import GRIPPER, GRIPPER_STATES, N_FEATURES, POSITION, QUATERNION
 from ..progress import progress_bar
 
 # Parameters of the original DTW-MT (Sung et al., Robobarista).
@@ -72,7 +72,7 @@ MIN_QUATERNION_NORM = 1e-12
 # A gripper entry within this of 0 or 1 counts as that value.
 ONE_HOT_TOLERANCE = 1e-6
 
-COLUMN_NAMES = ("open", "close", "hold", "tx", "ty", "tz", "qx", "qy", "qz", "qw")
+COLUMN_NAMES = (*GRIPPER_STATES, "tx", "ty", "tz", "qx", "qy", "qz", "qw")
 
 # Pairs per compiled call in dtw_mt_matrix: a progress-bar step of roughly this many DTW cells.
 _CELLS_PER_CHUNK = 20_000_000

@@ -30,7 +30,7 @@ import torch
 import torch.nn as nn
 import torch.nn.functional as F
 
-from ..config.schema import CONTEXT_VARIANTS
+from ..config.schema import CONTEXT_VARIANTS, Config
 from ..data.records import GRIPPER
 from ..data.records import POSITION as TRANS  # offsets keep the waypoint layout: the translation head's columns
 from ..data.records import QUATERNION as ROT  # ... and the rotation head's
@@ -45,7 +45,7 @@ LSTMState = list[tuple[torch.Tensor, torch.Tensor]]  # per layer (h, c), each (1
 
 
 @dataclass
-class DecoderConfig:
+class TrajectoryDecoderConfig:
     # The sizes come from params.yaml (decoder.*, n_mix_*, dropout), their ranges from the config
     # schema; no default here, so the value has one home. The thesis's: 2 x 256 LSTM, 5 + 5 mixtures.
     context_dim: int  # embedding (M_enc = 25) + start pose (7) = 32; 0 = unconditioned ("none")
@@ -72,6 +72,22 @@ class DecoderConfig:
             raise ConfigError("eps", f"must be > 0 (it keeps Sigma positive definite), got {self.eps}")
         if not 0.0 <= self.dropout < 1.0:
             raise ConfigError("dropout", f"must be in [0, 1), got {self.dropout}")
+
+
+def decoder_config(c: Config, context_dim: int) -> TrajectoryDecoderConfig:
+    """The decoder the params file describes (``decoder.*``, ``n_mix_trans``, ``n_mix_rot``,
+    ``dropout``; the last three at the top level, where sweeps set them) for a context of
+    ``context_dim`` numbers (:func:`context_dim_for`)."""
+    d = c.decoder
+    return TrajectoryDecoderConfig(
+        context_dim=context_dim,
+        hidden_size=d.hidden_size,
+        num_layers=d.num_layers,
+        n_mix_trans=c.n_mix_trans,
+        n_mix_rot=c.n_mix_rot,
+        eps=d.eps,
+        dropout=c.dropout,
+    )
 
 
 def context_dim_for(variant: str, embedding_dim: int = 25) -> int:
@@ -130,7 +146,7 @@ class DecoderParams:
 class TrajectoryDecoder(nn.Module):
     """RNN-MDN of thesis Figures 3-1 / 3-2 (see the module docstring)."""
 
-    def __init__(self, config: DecoderConfig):
+    def __init__(self, config: TrajectoryDecoderConfig):
         super().__init__()
         self.config = config
         H = config.hidden_size
@@ -247,6 +263,6 @@ def save_decoder(model: TrajectoryDecoder, path: str | Path) -> None:
 
 def load_decoder(path: str | Path) -> TrajectoryDecoder:
     blob = load_torch(path, keys=("config", "state_dict"), stage="train_decoder")
-    model = TrajectoryDecoder(DecoderConfig(**blob["config"]))
+    model = TrajectoryDecoder(TrajectoryDecoderConfig(**blob["config"]))
     model.load_state_dict(blob["state_dict"])
     return model.eval()

@@ -22,6 +22,7 @@ import numpy as np
 import torch
 import torch.nn as nn
 
+from ..config.schema import EncoderConfig
 from ..data.records import GRIPPER_STATES
 from ..data.records import N_FEATURES as WAYPOINT_FEATURES  # [open, close, hold, tx, ty, tz, qx, qy, qz, qw]
 from ..errors import ConfigError
@@ -40,7 +41,7 @@ ACTIVATION_LAYERS = {
 
 
 @dataclass
-class EncoderConfig:
+class DMEEncoderConfig:
     # Input sizes are properties of the data, not constants: the real export has a
     # 1000-value grid and a 250-slot vocabulary, the thesis 2000 and 230.
     pc_dim: int
@@ -86,7 +87,13 @@ class EncoderConfig:
         return asdict(self)
 
 
-def _hidden(n_in: int, n_out: int, config: EncoderConfig) -> nn.Sequential:
+def encoder_config(sizes: EncoderConfig, *, pc_dim: int, lang_dim: int, traj_dim: int) -> DMEEncoderConfig:
+    """The DME the params file's ``encoder`` section describes, for inputs of these sizes (the
+    data's: a processed dataset's grid, vocabulary and 15-waypoint trajectory widths)."""
+    return DMEEncoderConfig(pc_dim=pc_dim, lang_dim=lang_dim, traj_dim=traj_dim, **asdict(sizes))
+
+
+def _hidden(n_in: int, n_out: int, config: DMEEncoderConfig) -> nn.Sequential:
     """Linear -> activation (-> dropout): one hidden layer of Figure 4-1."""
     layers: list[nn.Module] = [nn.Linear(n_in, n_out), ACTIVATION_LAYERS[config.activation]()]
     if config.dropout > 0:
@@ -97,7 +104,7 @@ def _hidden(n_in: int, n_out: int, config: EncoderConfig) -> nn.Sequential:
 class DMEEncoder(nn.Module):
     """Phi_{P,L} and Phi_tau of Section 4-2; `forward` gives both embeddings."""
 
-    def __init__(self, config: EncoderConfig):
+    def __init__(self, config: DMEEncoderConfig):
         super().__init__()
         self.config = config
         # pair network Phi_{P,L}
@@ -181,6 +188,6 @@ def save_encoder(model: DMEEncoder, path: str | Path) -> None:
 
 def load_encoder(path: str | Path) -> DMEEncoder:
     blob = load_torch(path, keys=("config", "state_dict"), stage="train_encoder")
-    model = DMEEncoder(EncoderConfig(**blob["config"]))
+    model = DMEEncoder(DMEEncoderConfig(**blob["config"]))
     model.load_state_dict(blob["state_dict"])
     return model.eval()

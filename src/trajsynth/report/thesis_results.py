@@ -7,6 +7,8 @@ open / closed / holding.
 
 import pandas as pd
 
+from ..data.records import GRIPPER_STATES
+
 TABLE_5_1 = pd.DataFrame(
     [
         ["open (sampled)", 55.7, 44.1, 0.1, 0.73],
@@ -55,7 +57,7 @@ TABLE_5_5 = pd.DataFrame(
         ["rnn_none", 0.32, 0.55, 0.48],
         ["rnn_full", 0.18, 0.27, 0.16],
     ],
-    columns=["model", "open", "close", "hold"],
+    columns=["model", *GRIPPER_STATES],
 ).set_index("model")
 
 TABLES = {

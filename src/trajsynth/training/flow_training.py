@@ -11,12 +11,12 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 import torch
 from sklearn.decomposition import PCA
 
+from ..config.schema import FlowEvalConfig
 from ..inference.flow import FlowGenerator
 from ..models.flow import FlowConfig, TrajectoryCoding, TrajectoryFlow
 from ..progress import progress_bar
@@ -73,30 +73,14 @@ def train_flow(
     return final
 
 
-@dataclass
-class FlowSettings:
-    iterations: int = 3000  # optimiser steps
-    batch_size: int = 128
-    lr: float = 1e-3
-    hidden: int = 512
-    blocks: int = 3
-    dropout: float = 0.1
-    feature_dim: int = 32  # PCA components of the raw features
-    feature_scale: float = 0.43  # their overall standard deviation as the flow sees them
-    noise_grid: list[float] = field(default_factory=lambda: [0.25, 0.5, 1.0])  # validation picks one per row
-    mbr_candidates: int = 30
-    rmbr_candidates: int = 100  # as many as the control selects among
-    sample_steps: int = 4  # Euler steps of the flow (16 scored no better on two folds' validation pairs)
-
-
 def fit_flow(
     demo_traj: np.ndarray,
     demo_feats: np.ndarray,
     pair_feats: np.ndarray,
-    s: FlowSettings,
+    s: FlowEvalConfig,
     *,
     seed: int,
-    device: str = "cpu",
+    device: str,
     log: Callable | None = None,
 ) -> FlowGenerator:
     """The flow trained on demonstrations ``demo_traj`` (N, T, 10), each with its pair's raw

@@ -19,14 +19,13 @@ from ..errors import MissingStageOutputError
 from ..evaluation.crossval import CHOSEN, FoldSettings, FoldSplit, run_fold
 from ..evaluation.headline import PAIRED_METRICS, headline_table, target_verdict, wide
 from ..evaluation.scoring import HEADLINE_METRIC
-from ..inference.decoding import Decoding
 from ..io import atomic_path, read_csv, read_json, write_json
-from ..models.decoder import DecoderConfig
+from ..models.decoder import decoder_config
+from ..models.encoder import encoder_config
 from ..plots.headline import plot_headline
 from ..runtime import resolve_device
-from ..training.flow_training import FlowSettings
 from .dtw import DTW_FILE, load_dtw_matrix
-from .encoder import encoder_config
+from .encoder import encoder_sizes
 
 if TYPE_CHECKING:
     from ..stage import StageRunContext
@@ -46,50 +45,19 @@ def fold_split(c: Config, ds: ProcessedDataset, fold: int) -> FoldSplit:
 
 
 def fold_settings(c: Config, ds: ProcessedDataset, fold: int) -> FoldSettings:
+    """The fold's settings: the evaluate section as it is, the models the params file describes
+    (each fold training at most evaluate.encoder_iterations / max_epochs), the fold's own seed."""
     e = c.evaluate
-    encoder_training = dataclasses.replace(c.train_encoder, iterations=e.encoder_iterations)
-    decoder_training = dataclasses.replace(c.train_decoder, epochs=e.max_epochs)
-    decoder = DecoderConfig(
-        context_dim=0,
-        hidden_size=c.decoder.hidden_size,  # context_dim: set per variant
-        num_layers=c.decoder.num_layers,
-        n_mix_trans=c.n_mix_trans,
-        n_mix_rot=c.n_mix_rot,
-        eps=c.decoder.eps,
-        dropout=c.dropout,
-    )
-    # seeds differ per fold: each fold's training is its own stochastic draw
     return FoldSettings(
-        encoder=encoder_config(c, ds),
-        encoder_training=encoder_training,
-        decoder=decoder,
-        decoder_training=decoder_training,
+        evaluate=e,
+        encoder=encoder_config(c.encoder, **encoder_sizes(ds)),
+        encoder_training=dataclasses.replace(c.train_encoder, iterations=e.encoder_iterations),
+        decoder=decoder_config(c, context_dim=0),  # context_dim: set per variant
+        decoder_training=dataclasses.replace(c.train_decoder, epochs=e.max_epochs),
         loss_weights=(c.alpha, c.beta, c.gamma),
-        models=list(e.models),
-        patience=e.patience,
-        encoder_patience=e.encoder_patience,
-        bias_grid=list(e.bias_grid),
-        n_samples=e.n_samples,
-        k=e.k,
-        chance_draws=e.chance_draws,
-        pool_pairs=e.pool_pairs,
-        pool_temperature=e.pool_temperature,
-        pool_grid=[(p, t) for p in e.pool_pairs_grid for t in e.pool_temperature_grid],
-        control_candidates=e.control_candidates,
-        decodings=[Decoding(**dataclasses.asdict(d)) for d in e.decodings],
-        guided=e.guided,
-        flow=flow_settings(e.flow),
-        seed=c.seed + fold,
+        seed=c.seed + fold,  # each fold's training is its own stochastic draw
         device=str(resolve_device(c.device)),
     )
-
-
-def flow_settings(f) -> FlowSettings | None:
-    """evaluate.flow as the fold's FlowSettings; None when it is not enabled."""
-    if not f.enabled:
-        return None
-    fields = {k: getattr(f, k) for k in FlowSettings.__dataclass_fields__}
-    return FlowSettings(**{**fields, "noise_grid": [float(x) for x in fields["noise_grid"]]})
 
 
 def run_crossval(c: Config, run: StageRunContext) -> dict:

@@ -17,16 +17,17 @@ from ..config.schema import Config
 from ..data.contexts import Contexts
 from ..data.groups import pair_groups, validation_split
 from ..data.processed import ProcessedDataset
+from ..data.records import GRIPPER_STATES
 from ..evaluation.baselines import chance_baseline
 from ..evaluation.synthesis import hallucination_tables, synthesis_tables
 from ..inference.generator import Generator
 from ..io import atomic_path, write_json
 from ..metrics import ACCURACY_THRESHOLD_TEACHER_FORCED, accuracy, dtw_mt, translation_rmse
 from ..models.decoder import (
-    DecoderConfig,
     TrajectoryDecoder,
     build_context,
     context_dim_for,
+    decoder_config,
     load_decoder,
     save_decoder,
 )
@@ -43,18 +44,6 @@ if TYPE_CHECKING:
     from ..stage import StageRunContext
 
 LogFn = Callable[[dict, int], None]
-
-
-def decoder_config(c: Config, variant: str, embedding_dim: int) -> DecoderConfig:
-    return DecoderConfig(
-        context_dim=context_dim_for(variant, embedding_dim),
-        hidden_size=c.decoder.hidden_size,
-        num_layers=c.decoder.num_layers,
-        n_mix_trans=c.n_mix_trans,
-        n_mix_rot=c.n_mix_rot,
-        eps=c.decoder.eps,
-        dropout=c.dropout,
-    )
 
 
 def demo_contexts(ctx: Contexts, demo_ids: np.ndarray, variant: str) -> torch.Tensor | None:
@@ -145,7 +134,7 @@ def train_variant(
     torch.set_num_threads(threads)
     emb_dim = ctx.pair_embedding.shape[1]
     torch.manual_seed(c.seed)
-    model = TrajectoryDecoder(decoder_config(c, variant, emb_dim)).to(resolve_device(c.device))
+    model = TrajectoryDecoder(decoder_config(c, context_dim_for(variant, emb_dim))).to(resolve_device(c.device))
     t = c.train_decoder
     train, test = ds.split_index("train"), ds.split_index("test")
     early = t.patience > 0
@@ -398,7 +387,7 @@ def _summary(finals: dict, tables: dict, main: str) -> dict:
                 out[f"{name}/{row.model}/accuracy"] = row.accuracy
     if "table_5_5" in tables:
         for row in tables["table_5_5"].itertuples():
-            for s in ("open", "close", "hold"):
+            for s in GRIPPER_STATES:
                 out[f"table_5_5/{row.model}/{s}"] = getattr(row, s)
     # the sweep objective (src/train_decoder.py): the main variant's validation loss at its kept epoch
     out["val/loss"] = float(finals.get(main, {}).get("val/loss", float("nan")))

@@ -14,7 +14,7 @@ from ..data.contexts import POSE_COLUMNS, Contexts
 from ..data.processed import ProcessedDataset
 from ..evaluation.baselines import chance_baseline, expert_demos, nearest_neighbour, retrieval_baselines
 from ..io import write_json
-from ..models.encoder import DMEEncoder, EncoderConfig, load_encoder, save_encoder
+from ..models.encoder import DMEEncoder, encoder_config, load_encoder, save_encoder
 from ..plots.embedding import plot_curves
 from ..runtime import resolve_device
 from ..training.encoder_training import EncoderData, train_encoder
@@ -24,20 +24,9 @@ if TYPE_CHECKING:
     from ..stage import StageRunContext
 
 
-def encoder_config(c: Config, ds: ProcessedDataset) -> EncoderConfig:
-    e = c.encoder
-    return EncoderConfig(
-        pc_dim=ds.pc_grid.shape[1],
-        lang_dim=ds.bow.shape[1],
-        traj_dim=int(np.prod(ds.traj15.shape[1:])),
-        h_pc=e.h_pc,
-        h_lang=e.h_lang,
-        h_pair=e.h_pair,
-        h_traj1=e.h_traj1,
-        h_traj2=e.h_traj2,
-        embed_dim=e.embed_dim,
-        activation=e.activation,
-    )
+def encoder_sizes(ds: ProcessedDataset) -> dict[str, int]:
+    """The DME's input widths a processed dataset has (its grid, vocabulary and 15 x 10 trajectories)."""
+    return {"pc_dim": ds.pc_grid.shape[1], "lang_dim": ds.bow.shape[1], "traj_dim": int(np.prod(ds.traj15.shape[1:]))}
 
 
 @torch.no_grad()
@@ -81,7 +70,7 @@ def run_train_encoder(c: Config, run: StageRunContext) -> dict:
     ds = ProcessedDataset.load(c.paths.processed)
     dtw = load_dtw_matrix(Path(c.paths.dtw) / DTW_FILE, ds.traj15)
     torch.manual_seed(c.seed)
-    model = DMEEncoder(encoder_config(c, ds)).to(resolve_device(c.device))
+    model = DMEEncoder(encoder_config(c.encoder, **encoder_sizes(ds))).to(resolve_device(c.device))
     result = train_encoder(
         model,
         EncoderData.from_processed(ds),

@@ -14,15 +14,14 @@ from ..errors import ConfigError
 from ..inference import retrieval
 from ..inference.flow import FLOW_FILE, FlowGenerator, save_flow
 from ..runtime import resolve_device
-from ..training.flow_training import FlowSettings, fit_flow
-from .crossval import flow_settings
+from ..training.flow_training import fit_flow
 
 if TYPE_CHECKING:
-    from ..config.schema import Config
+    from ..config.schema import Config, FlowEvalConfig
     from ..stage import StageRunContext
 
 
-def train_split_flow(ds: ProcessedDataset, s: FlowSettings, *, seed: int, device: str, log=None) -> FlowGenerator:
+def train_split_flow(ds: ProcessedDataset, s: FlowEvalConfig, *, seed: int, device: str, log=None) -> FlowGenerator:
     """The flow fitted on the training split's demonstrations (as a fold's ``fit_fold_flow`` on
     its training demonstrations): each conditioned on its pair's raw features, the PCA fitted on
     the training pairs that have demonstrations."""
@@ -35,8 +34,8 @@ def train_split_flow(ds: ProcessedDataset, s: FlowSettings, *, seed: int, device
 
 def run_train_flow(c: Config, run: StageRunContext) -> dict:
     """The stage: ``<paths.models>/flow/flow.pt``; returns the last logged training loss."""
-    s = flow_settings(c.evaluate.flow)
-    if s is None:
+    s = c.evaluate.flow
+    if not s.enabled:
         raise ConfigError("evaluate.flow.enabled", "false, but train_flow trains the flow that package deploys")
     ds = ProcessedDataset.load(c.paths.processed)
     losses = {}

@@ -14,6 +14,7 @@ from sklearn.manifold import TSNE
 from ..config.schema import Config
 from ..data.contexts import Contexts
 from ..data.processed import ProcessedDataset
+from ..data.records import GRIPPER_STATES
 from ..io import atomic_path, write_json, write_text
 from ..plots.embedding import plot_tsne
 
@@ -27,7 +28,7 @@ def dominant_gripper(ds: ProcessedDataset) -> np.ndarray:
     status = np.argmax(ds.traj25[..., :3], axis=-1)  # (D, T)
     counts = np.zeros((len(ds.pairs), 3))
     np.add.at(counts, ds.demos["pair_id"].to_numpy(), np.stack([(status == k).sum(1) for k in range(3)], axis=1))
-    names = np.array(["open", "close", "hold"])
+    names = np.array(GRIPPER_STATES)
     return np.where(counts.sum(1) > 0, names[counts.argmax(1)], "")
 
 
