@@ -32,6 +32,7 @@ from trajsynth.inference.flow import flow_answers
 from trajsynth.inference.generator import Generator
 from trajsynth.models.decoder import TrajectoryDecoder, context_dim_for, decoder_config
 from trajsynth.training.flow_training import fit_flow
+from trajsynth.workflows.package import headline_row
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -45,7 +46,7 @@ def main() -> None:
     numba.set_num_threads(1)
     torch.manual_seed(0)
     params = yaml.safe_load((ROOT / "params.yaml").read_text())
-    evaluate, package = params["evaluate"], params["package"]
+    evaluate = params["evaluate"]
     decodings = [Decoding("samples (thesis)", "nn", "none", n_candidates=evaluate["n_samples"])]
     decodings += [Decoding(**d) for d in evaluate["decodings"]]
     emb_dim = 25
@@ -64,29 +65,25 @@ def main() -> None:
         f"{model.num_parameters():,} parameters, 1 thread, {args.pairs} pairs one at a time, "
         f"pool of {args.pool}, load average {load:.2f}"
     )
+    deployed_row = headline_row(load_config("package"))  # what the package answers with by default
     for d in decodings:
         times = []
         for k in range(args.pairs):
             t0 = time.perf_counter()
             out = decode(gen, d, emb, start, list(pool), weights, bias=1.0, seed=k)
             times.append(time.perf_counter() - t0)
-        deployed = package["generator"] == "rnn_mdn" and (d.start, d.selection, d.n_candidates) == (
-            package["start"],
-            package["selection"],
-            package["n_candidates"],
-        )
+        deployed = deployed_row == f"rnn_mdn_full_{d.name}"
         _print(
             f"{d.name} (start {d.start}, selection {d.selection}, {d.n_candidates:>3} samples)", times, out, deployed
         )
-    f = dataclasses.replace(
-        load_config("train_flow").evaluate.flow, iterations=1
-    )  # timing only: weights do not change it
+    # timing only: the weights do not change the time
+    f = dataclasses.replace(load_config("train_flow").evaluate.flow, iterations=1)
     feats = rng.random((8, 1250))  # 8 pairs of raw features (grid + bag of words)
     flow = fit_flow(pool[0], feats[np.arange(args.pool) % 8], feats, f, seed=0, device="cpu")
     for name in FLOW_DECODINGS:
         times = []
         n, selection = (f.mbr_candidates, "self") if name == "flow_mbr" else (f.rmbr_candidates, "pool")
-        deployed = package["generator"] == "flow" and (package["selection"], package["n_candidates"]) == (selection, n)
+        deployed = deployed_row == name
         for k in range(args.pairs):
             t0 = time.perf_counter()
             out = flow_answers(flow, name, feats[:1], list(pool), weights, f, noise_scale=0.5, seed=k)

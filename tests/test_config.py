@@ -105,8 +105,8 @@ def test_top_level_sweep_keys():
         ("evaluate.decodings.3.n_candidates=0", "evaluate.decodings[3].n_candidates"),
         ("evaluate.pool_temperature=0", "evaluate.pool_temperature"),
         ("evaluate.decodings.1.name=mbr", "evaluate.decodings"),  # two decodings named mbr
-        ("package.selection=best", "package.selection"),
-        ("package.n_candidates=0", "package.n_candidates"),
+        ("package.decoding=best", "package.decoding"),  # not an evaluate.decodings name
+        ("package.max_samples=0", "package.max_samples"),
         ("package.generator=gan", "package.generator"),
         ("package.noise_scale=0", "package.noise_scale"),
         ("generate.generator=gan", "generate.generator"),

@@ -8,6 +8,7 @@ import torch
 from scipy.spatial.transform import Rotation
 
 from tests.helpers.params import decoder_config
+from tests.helpers.training import LOSS_WEIGHTS
 from trajsynth.data.offsets import integrate_offsets
 from trajsynth.errors import ConfigError
 from trajsynth.models.decoder import (
@@ -72,7 +73,7 @@ def test_shapes_for_every_context_variant(variant):
         assert (context[:, 25:] == 0).all()
     model = tiny(context_dim=context.shape[1])
     x, y = split_teacher_forcing(random_sequences(B, T))
-    raw, loss = model(x, context, y)
+    raw, loss = model(x, context, y, **LOSS_WEIGHTS)
     params = model.parse(raw)
     assert params.gripper_logits.shape == (B, T - 1, 3)
     assert params.trans.means.shape == (B, T - 1, 3, 3) and params.trans.scale_tril.shape == (B, T - 1, 3, 3, 3)
@@ -126,7 +127,7 @@ def test_config_rejects_bad_values():
 def test_gradients_reach_every_parameter():
     model = tiny(context_dim=32, num_layers=3)
     x, y = split_teacher_forcing(random_sequences(5))
-    _, loss = model(x, torch.randn(5, 32), y)
+    _, loss = model(x, torch.randn(5, 32), y, **LOSS_WEIGHTS)
     loss["loss"].backward()
     for name, p in model.named_parameters():
         assert p.grad is not None and p.grad.abs().sum() > 0, name
@@ -144,8 +145,8 @@ def test_loss_is_weighted_mean_per_predicted_step():
     weighted = 2.0 * loss["nll_trans"] + 0.5 * loss["nll_rot"] + 7.0 * loss["nll_gripper"]
     torch.testing.assert_close(loss["loss"], weighted)
     # Twice the batch (the same sequences) gives the same means.
-    _, doubled = model(torch.cat([x, x]), None, torch.cat([y, y]))
-    _, single = model(x, None, y)
+    _, doubled = model(torch.cat([x, x]), None, torch.cat([y, y]), **LOSS_WEIGHTS)
+    _, single = model(x, None, y, **LOSS_WEIGHTS)
     torch.testing.assert_close(doubled["loss"], single["loss"])
 
 

@@ -324,7 +324,7 @@ def test_checkpoint_round_trip(tmp_path):
     model = tiny()
     opt = torch.optim.Adam(model.parameters(), lr=1e-3)
     sched = torch.optim.lr_scheduler.ExponentialLR(opt, gamma=0.5)
-    model(torch.zeros(1, 3, 10), None, torch.zeros(1, 3, 10))[1]["loss"].backward()
+    model(torch.zeros(1, 3, 10), None, torch.zeros(1, 3, 10), **LOSS_WEIGHTS)[1]["loss"].backward()
     opt.step()
     sched.step()
     save_checkpoint(

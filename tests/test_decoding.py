@@ -8,7 +8,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from tests.helpers.params import decoder_config, fold_settings
+from tests.helpers.params import decoder_config, evaluate_section, fold_settings
+from trajsynth.config import load_config
 from trajsynth.evaluation import methods
 from trajsynth.evaluation.crossval import CHOSEN, chosen_generator, with_chosen
 from trajsynth.evaluation.headline import COLUMNS, metric_checks, target_verdict
@@ -352,6 +353,7 @@ def test_the_report_names_the_folds_choices_and_the_verdict(tmp_path):
     from trajsynth.io import write_json
     from trajsynth.report.build import generator_section
 
+    evaluate = evaluate_section(decodings=load_config("crossval").evaluate.decodings)  # params.yaml's decodings
     table = _verdict_table()
     table.loc[table.method == "rnn_mdn_full", "method"] = "rnn_mdn_full_mbr"
     table = pd.concat(
@@ -364,13 +366,13 @@ def test_the_report_names_the_folds_choices_and_the_verdict(tmp_path):
             ("generator_chosen", "fair", "dtw_mt_expert", 9.5, 8, 10, 5, 40),
         ]
     )
-    assert generator_section(tmp_path) is None  # nothing to report yet
+    assert generator_section(tmp_path, evaluate) is None  # nothing to report yet
     table.to_csv(tmp_path / "headline.csv", index=False)
     val.to_csv(tmp_path / "validation.csv", index=False)
     target = target_verdict(table)
     target["folds"] = {"0": {"generator_chosen": "rnn_mdn_full_mbr"}, "1": {"generator_chosen": "rnn_mdn_none"}}
     write_json(tmp_path / "target.json", target)
-    s = generator_section(tmp_path)
+    s = generator_section(tmp_path, evaluate)
     text = " ".join(s.text)
     assert "(fold 0: rnn_mdn_full_mbr, fold 1: rnn_mdn_none)" in text
     assert (
@@ -383,7 +385,11 @@ def test_the_report_names_the_folds_choices_and_the_verdict(tmp_path):
     assert t.index.tolist() == ["generator_chosen", "rnn_mdn_full_mbr", "raw_pool_mbr", "random_replay_rmbr"]
     assert t.loc["generator_chosen", "how it answers"] == "each fold's validation choice"
     assert t.loc["raw_pool_mbr", "how it answers"] == "competitor"
-    assert t.loc["rnn_mdn_full_mbr", "how it answers"].startswith("DME embedding + start pose: the medoid of 30")
+    mbr = next(d for d in evaluate.decodings if d.name == "mbr")
+    assert t.loc["rnn_mdn_full_mbr", "how it answers"] == (
+        f"DME embedding + start pose: the medoid of {mbr.n_candidates} samples (minimum Bayes risk among them), "
+        "from the DME neighbour's start"
+    )
     assert t.loc["rnn_mdn_full_mbr", "validation dtw_mt_expert"] == "9.50 [8.00, 10.00]"
     assert t.loc["generator_chosen", "test dtw_mt_expert"] == "8.50 [7.50, 9.50]"
     assert t.loc["generator_chosen", "minus raw_pool_mbr"] == "-1.50 [-2.00, -1.00]"
@@ -391,7 +397,7 @@ def test_the_report_names_the_folds_choices_and_the_verdict(tmp_path):
     assert t.loc["raw_pool_mbr", "minus raw_pool_mbr"] == ""
     # an old target.json (before the headline metric) is not read
     write_json(tmp_path / "target.json", {"model": "rnn_mdn_full_mbr", "dtw_mt_paired_diff": {}})
-    assert generator_section(tmp_path) is None
+    assert generator_section(tmp_path, evaluate) is None
 
 
 def _guided_generator(steps=5):

@@ -230,7 +230,7 @@ def _raw_members(prefix: str = "") -> list[tuple]:
 
 
 def _check_raw(dest: Path):
-    ds = read_raw_dataset(dest)
+    ds = read_raw_dataset(dest, strict=False)
     assert [(p.object_id, p.instruction) for p in ds.pairs] == [("obj001", "pull the lever")]
     assert len(ds.demos) == 1 and ds.folds == {"obj001": 1}
 

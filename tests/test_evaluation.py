@@ -143,10 +143,11 @@ def test_export_groups_rule():
     pc[4] = base[2] * 1.0000001  # a duplicate of 2, not adjacent
     bow = np.eye(6)
     bow[5] = bow[3]  # 3 and 5 share the instruction word for word
-    g = export_groups(pc, bow)
+    rule = dict(adjacent_corr=0.9, duplicate_corr=0.999)  # the thresholds this fabricated data is built around
+    g = export_groups(pc, bow, **rule, same_instruction=True)
     assert g[0] == g[1] and g[2] == g[4] and g[3] == g[5]
     assert len({g[0], g[2], g[3]}) == 3
-    g2 = export_groups(pc, bow, same_instruction=False)
+    g2 = export_groups(pc, bow, **rule, same_instruction=False)
     assert g2[3] != g2[5]
 
 

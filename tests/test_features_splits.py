@@ -26,7 +26,7 @@ def test_two_grids_fine_misses_far_points_coarse_keeps_them():
 
 
 def test_empty_cloud_gives_zero_grid():
-    assert occupancy_grids(np.zeros((0, 3))).sum() == 0
+    assert occupancy_grids(np.zeros((0, 3)), cells=10, voxel_sizes=(0.01, 0.025)).sum() == 0
 
 
 def test_bag_of_words_binary_over_vocabulary():

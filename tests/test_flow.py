@@ -67,7 +67,7 @@ def test_the_flow_learns_its_training_distribution():
     cond = rng.choice([-1.0, 1.0], size=(256, 1))
     t[..., 3] += 0.1 * cond  # the context says which side of the part the approach ends on
     coding = TrajectoryCoding.fit(t)
-    model = TrajectoryFlow(FlowConfig(cond_dim=1, hidden=128, blocks=2, dropout=0.0))
+    model = TrajectoryFlow(FlowConfig(steps=25, cond_dim=1, hidden=128, blocks=2, dropout=0.0))
     logged = []
     train_flow(
         model,
@@ -94,14 +94,14 @@ def test_training_is_a_function_of_its_seed():
     params = []
     for _ in range(2):
         torch.manual_seed(0)
-        m = TrajectoryFlow(FlowConfig(hidden=16, blocks=1))
+        m = TrajectoryFlow(FlowConfig(steps=25, cond_dim=0, hidden=16, blocks=1, dropout=0.1))
         train_flow(m, coding.encode(t), None, iterations=5, batch_size=8, lr=1e-3, seed=3)
         params.append(torch.cat([p.detach().flatten() for p in m.parameters()]))
     assert torch.equal(params[0], params[1])
 
 
 def test_training_rejects_bad_arguments():
-    m = TrajectoryFlow(FlowConfig(cond_dim=2, hidden=8, blocks=0))
+    m = TrajectoryFlow(FlowConfig(steps=25, cond_dim=2, hidden=8, blocks=0, dropout=0.1))
     with pytest.raises(ValueError, match="iterations"):
         train_flow(m, np.zeros((4, 250), np.float32), np.zeros((4, 2), np.float32), iterations=0, batch_size=2, lr=1e-3)
     with pytest.raises(ValueError, match="4 demonstrations but 3 contexts"):

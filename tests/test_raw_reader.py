@@ -109,7 +109,7 @@ def test_quaternion_within_tolerance_is_normalised(tmp_path):
 
 
 def test_read_raw_dataset(tmp_path):
-    ds = read_raw_dataset(make_dataset(tmp_path / "raw"))
+    ds = read_raw_dataset(make_dataset(tmp_path / "raw"), strict=False)
     assert ds.folds == {"obj001": 1, "obj002": 2}
     assert ds.skipped == []
     assert [(p.object_id, p.part_id, p.step, p.instruction) for p in ds.pairs] == [
@@ -141,13 +141,13 @@ def test_disagreeing_families_leave_the_pair_family_unknown(tmp_path):
     root = make_dataset(tmp_path / "raw")
     path = root / "obj001" / "user_input" / "u1.yaml"
     path.write_text(path.read_text().replace("uuid: eee, family: pull", "uuid: eee, family: push"))
-    assert read_raw_dataset(root).pairs[0].family is None
+    assert read_raw_dataset(root, strict=False).pairs[0].family is None
 
 
 def test_folds_json_is_optional(tmp_path):
     root = make_dataset(tmp_path / "raw")
     (root / "folds.json").unlink()
-    assert read_raw_dataset(root).folds is None
+    assert read_raw_dataset(root, strict=False).folds is None
 
 
 # --------------------------------------------------------------------------- demonstration refusals
@@ -248,7 +248,7 @@ def test_malformed_demo_is_skipped_or_raised_when_strict(tmp_path, rel, old, new
     root = make_dataset(tmp_path / "raw")
     _break(root, rel, old, new)
     with pytest.warns(SkippedDemoWarning, match=reason):
-        ds = read_raw_dataset(root)
+        ds = read_raw_dataset(root, strict=False)
     assert len(ds.demos) == 4 and len(ds.pairs) == 4
     assert ds.skipped == [{"file": str(root / named), "line": line, "reason": ds.skipped[0]["reason"]}]
     assert reason in ds.skipped[0]["reason"]
@@ -281,7 +281,7 @@ def test_malformed_files_raise_even_when_not_strict(tmp_path, rel, old, new, nam
     root = make_dataset(tmp_path / "raw")
     _break(root, rel, old, new)
     with pytest.raises(DataFormatError) as info:
-        read_raw_dataset(root)
+        read_raw_dataset(root, strict=False)
     assert (info.value.path, info.value.line) == (str(root / named), line)
     assert reason in info.value.reason
 
@@ -290,7 +290,7 @@ def test_manual_step_without_a_cloud_is_fatal(tmp_path):
     root = make_dataset(tmp_path / "raw")
     (root / "obj001" / "pointcloud_obj001_part2").unlink()
     with pytest.raises(DataFormatError) as info:
-        read_raw_dataset(root)
+        read_raw_dataset(root, strict=False)
     assert (info.value.path, info.value.line) == (str(root / "obj001" / "manual_a.yaml"), 3)
     assert "pointcloud_obj001_part2" in info.value.reason
 
@@ -302,10 +302,10 @@ def test_non_utf8_yaml_and_csv_are_data_format_errors(tmp_path):
         good = path.read_bytes()
         path.write_bytes(good + b"\x80\n")
         with pytest.raises(DataFormatError) as info:
-            read_raw_dataset(root)
+            read_raw_dataset(root, strict=False)
         assert info.value.path == str(path) and "UTF-8" in info.value.reason
         path.write_bytes(good)
-    read_raw_dataset(root)  # restored: reads again
+    read_raw_dataset(root, strict=False)  # restored: reads again
 
 
 # --------------------------------------------------------------------------- fuzzing
@@ -416,7 +416,7 @@ def test_fuzz_whole_dataset_with_one_bad_file(tmp_path_factory, text, which):
     try:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", SkippedDemoWarning)
-            read_raw_dataset(root)
+            read_raw_dataset(root, strict=False)
     except DataFormatError as e:
         assert Path(e.path).is_relative_to(root)
     finally:

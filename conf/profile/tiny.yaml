@@ -43,5 +43,3 @@ evaluate:
   guided: true
   flow: {iterations: 20, batch_size: 16, hidden: 32, blocks: 1, feature_dim: 4, noise_grid: [0.5, 1.0], mbr_candidates: 3, rmbr_candidates: 3, sample_steps: 4}
   bootstrap_resamples: 200
-package:
-  n_candidates: 8

@@ -147,9 +147,8 @@ package:                    # the model `package` bundles, logs to MLflow and re
   generator: flow           # who answers: the generator row best on the real export's validation pairs
                             #   (reports/real/validation.csv: flow_rmbr); each request may change it
   variant: full             # the train_decoder model bundled beside it (generator=rnn_mdn)
-  start: pool               # rnn_mdn's start: the retrieved pool's pick (rnn_mdn_full_rstart_rmbr)
-  selection: pool           # the sample the retrieved pool agrees with most (flow_rmbr / *_rstart_rmbr)
-  n_candidates: 100
+  decoding: rstart_rmbr     # how (an evaluate.decodings name): from the retrieved pool's pick, the sample the
+                            #   pool agrees with most (rnn_mdn_full_rstart_rmbr; the flow's flow_rmbr)
   bias: 0.0                 # rnn_mdn's sampling bias
   noise_scale: 0.5          # the flow's: the median of flow_rmbr's choices on the folds' validation pairs (0.5, 1, 0.5, 0.5, 0.5)
   max_samples: 100          # the most trajectories one request may ask for

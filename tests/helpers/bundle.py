@@ -10,8 +10,8 @@ from pathlib import Path
 
 import torch
 
-from tests.helpers.params import decoder_config, encoder_config, flow_section, synthetic_args
-from trajsynth.data.preprocess import PreprocessSettings, preprocess_raw
+from tests.helpers.params import decoder_config, encoder_config, flow_section, preprocess_settings, synthetic_args
+from trajsynth.data.preprocess import preprocess_raw
 from trajsynth.data.raw_writer import write_raw_dataset
 from trajsynth.data.synthetic import generate_synthetic
 from trajsynth.generation.bundle import DefaultDecoding, ModelBundle, build_library
@@ -37,7 +37,7 @@ def tiny_raw(folder: Path):
 def tiny_bundle(raw_folder: Path, variant: str = "full") -> tuple[ModelBundle, object]:
     """(bundle, processed dataset) with the raw files written under ``raw_folder``."""
     raw = tiny_raw(raw_folder)
-    ds = preprocess_raw(raw, PreprocessSettings(test_fraction=0.3), "synthetic")
+    ds = preprocess_raw(raw, preprocess_settings(test_fraction=0.3), "synthetic")
     return _untrained(ds, GRID, variant), ds
 
 
@@ -46,7 +46,7 @@ def export_bundle(export_dir: Path) -> tuple[ModelBundle, object]:
     from trajsynth.data.dme_npy import load_dme_npy
     from trajsynth.data.preprocess import preprocess_dme
 
-    ds = preprocess_dme(load_dme_npy(export_dir), PreprocessSettings())
+    ds = preprocess_dme(load_dme_npy(export_dir), preprocess_settings())
     return _untrained(ds, grid=None), ds
 
 
@@ -74,7 +74,8 @@ def _untrained(ds, grid, variant: str = "full") -> ModelBundle:
         list(ds.meta["vocabulary"]),
         grid,
         pool_pairs=2,
-        decoding=DefaultDecoding("pool", "pool", 6, 0.0),
+        pool_temperature=0.035,
+        decoding=DefaultDecoding("pool", "pool", 6, 0.0, "rnn_mdn", 1.0),
         max_samples=20,
         flow=flow,
     )

@@ -10,6 +10,7 @@ import yaml
 
 from trajsynth.config import load_config
 from trajsynth.config.schema import EvaluateConfig, FlowEvalConfig
+from trajsynth.data.preprocess import PreprocessSettings
 from trajsynth.evaluation.crossval import FoldSettings
 from trajsynth.models.decoder import TrajectoryDecoderConfig, context_dim_for
 from trajsynth.models.encoder import DMEEncoderConfig
@@ -33,6 +34,14 @@ def decoder_config(**changes) -> TrajectoryDecoderConfig:
 def encoder_config(pc_dim: int, lang_dim: int, **changes) -> DMEEncoderConfig:
     """The encoder params.yaml trains (the sizes of thesis Section 4-2), with ``changes``."""
     return DMEEncoderConfig(pc_dim=pc_dim, lang_dim=lang_dim, **{**PARAMS["encoder"], **changes})
+
+
+def preprocess_settings(**changes) -> PreprocessSettings:
+    """params.yaml's preprocess section with its data.test_fraction and seed, with ``changes``."""
+    p = {**PARAMS["preprocess"], "voxel_sizes": tuple(PARAMS["preprocess"]["voxel_sizes"])}
+    return PreprocessSettings(
+        **{**p, "test_fraction": PARAMS["data"]["test_fraction"], "seed": PARAMS["seed"], **changes}
+    )
 
 
 def synthetic_args(**changes) -> dict:

@@ -254,9 +254,10 @@ class PackageConfig:
     # pairs chose (reports/real/validation.csv): flow_rmbr, its noise scale the folds' median.
     generator: str = spec(choices=GENERATORS)  # which one answers by default
     variant: str = spec(choices=CONTEXT_VARIANTS)
-    start: str = spec(choices=STARTS)  # rnn_mdn only: the flow generates its own start
-    selection: str = spec(choices=SELECTIONS)  # flow: none, self = flow_mbr, pool = flow_rmbr
-    n_candidates: int = spec(ge=1)
+    # How it answers: the name of an evaluate.decodings entry, whose start, selection and candidate
+    # count the bundle takes (rnn_mdn's row rnn_mdn_<variant>_<decoding>); the flow takes its
+    # selection with evaluate.flow's candidate count for it (self: flow_mbr, pool: flow_rmbr).
+    decoding: str = MISSING
     bias: float = spec(ge=0.0)  # rnn_mdn's sampling bias
     noise_scale: float = spec(gt=0.0)  # the flow's: its starting noise's scale
     max_samples: int = spec(ge=1)  # the most trajectories one request may ask for
@@ -460,6 +461,10 @@ def validate(cfg: DictConfig | Config) -> Config:
     names = [x.name for x in c.evaluate.decodings]
     if len(set(names)) != len(names):
         raise ConfigError("evaluate.decodings", f"names must be unique, got {names}")
+    if c.package.decoding not in names:
+        raise ConfigError(
+            "package.decoding", f"got {c.package.decoding!r}; allowed: an evaluate.decodings name {names}"
+        )
     if d.source == "robobarista" and not (d.url or d.path):
         raise ConfigError("data.url", "data=robobarista needs data.url (with data.sha256) or data.path, a copy on disk")
     if d.source == "robobarista" and d.url and not d.sha256:

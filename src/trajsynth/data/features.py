@@ -10,7 +10,7 @@ import numpy as np
 _TOKEN = re.compile(r"[a-z0-9]+(?:'[a-z]+)?")
 
 
-def occupancy_grids(points: np.ndarray, cells: int = 10, voxel_sizes: Sequence[float] = (0.01, 0.025)) -> np.ndarray:
+def occupancy_grids(points: np.ndarray, cells: int, voxel_sizes: Sequence[float]) -> np.ndarray:
     """Point-cloud (k, >=3) -> concatenated occupancy grids, (len(voxel_sizes) * cells^3,) float32.
 
     Thesis 4-1-1: two 10x10x10 grids of 1 cm and 2.5 cm voxels centred on the part, colour

@@ -26,9 +26,9 @@ def export_groups(
     pc_grid: np.ndarray,
     bow: np.ndarray,
     *,
-    adjacent_corr: float = 0.9,
-    duplicate_corr: float = 0.999,
-    same_instruction: bool = True,
+    adjacent_corr: float,
+    duplicate_corr: float,
+    same_instruction: bool,
 ) -> np.ndarray:
     """(P,) group label of every pair of the export (labels 0..G-1 in order of first appearance)."""
     pc = np.asarray(pc_grid, dtype=float)

@@ -24,14 +24,16 @@ from .splits import split_groups
 
 @dataclass
 class PreprocessSettings:
-    grid_cells: int = 10
-    voxel_sizes: tuple[float, ...] = (0.01, 0.025)
-    interp_step_m: float = 0.01
-    interp_step_deg: float = 5.0
-    encoder_waypoints: int = 15
-    decoder_waypoints: int = 25
-    test_fraction: float = 0.2
-    seed: int = 0
+    # The preprocess section of the params file, with data.test_fraction and the seed
+    # (trajsynth.data.sources.settings builds it); no default here, so each value has one home.
+    grid_cells: int
+    voxel_sizes: tuple[float, ...]
+    interp_step_m: float
+    interp_step_deg: float
+    encoder_waypoints: int
+    decoder_waypoints: int
+    test_fraction: float
+    seed: int
 
 
 def normalisation_stats(offsets: np.ndarray, train_idx: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -425,7 +425,7 @@ def _read_demo(entry: dict, yaml_file: Path, object_id: str, steps: list) -> Dem
     )
 
 
-def read_raw_dataset(root: str | Path, strict: bool = False) -> RawDataset:
+def read_raw_dataset(root: str | Path, *, strict: bool) -> RawDataset:
     """Read a whole raw dataset folder (layout in the module docstring).
 
     Objects are read in sorted folder order; pairs are the manual steps in order (``step`` =

@@ -19,6 +19,8 @@ from .methods import CONTROLS, SCALES
 from .scoring import HEADLINE_METRIC
 from .statistics import mean_ci, paired_difference_ci
 
+STRETCH_REDUCTION = 0.10  # the target's stretch: a mean this share below the best competitor's
+
 COLUMNS = ["method", "protocol", "metric", "mean", "ci_low", "ci_high", "n_folds", "n_pairs"]
 # The nearest-neighbour baselines: the learned and the unlearned neighbour, the k-NN medoid, and
 # the neighbour replayed from the protocol's start pose (under the fair protocol the neighbour itself).
@@ -129,7 +131,7 @@ def target_verdict(table: pd.DataFrame, protocol: str = "fair") -> dict:
     part by part: a paired 95% interval below 0 against its best competitor (every retrieval
     baseline and ``random_replay_rmbr``) on the headline metric and on the published DTW-MT; an
     interaction translation and rotation error no worse than the best retrieval baseline's;
-    the stretch (10% below that competitor, interaction within ``same_pair``'s)."""
+    the stretch (:data:`STRETCH_REDUCTION` below that competitor, interaction within ``same_pair``'s)."""
     t = table[table.protocol == protocol].set_index(["method", "metric"])
     out: dict = {"model": CHOSEN, "protocol": protocol}
     for metric in (HEADLINE_METRIC, "dtw_mt"):
@@ -144,7 +146,7 @@ def target_verdict(table: pd.DataFrame, protocol: str = "fair") -> dict:
             "paired_diff": float(diff["mean"]),
             "paired_ci": [float(diff["ci_low"]), float(diff["ci_high"])],
             "met": bool(diff["ci_high"] < 0),
-            "stretch_met": bool(diff["ci_high"] < 0 and 1.0 - m / b >= 0.10),
+            "stretch_met": bool(diff["ci_high"] < 0 and 1.0 - m / b >= STRETCH_REDUCTION),
         }
     if (CHOSEN, f"{HEADLINE_METRIC}_vs_control_paired_diff") in t.index:  # not a part of the target: context
         c = t.loc[(CHOSEN, f"{HEADLINE_METRIC}_vs_control_paired_diff")]

@@ -56,14 +56,14 @@ class Library:
 
 @dataclass
 class DefaultDecoding:
-    # How the bundle answers unless a request says otherwise (trajsynth.inference.decoding). A bundle made
-    # before the flow has no generator in its bundle.json: the RNN-MDN answered then.
-    start: str = "pool"  # rnn_mdn only: the flow generates its own start
-    selection: str = "pool"
-    n_candidates: int = 100
-    bias: float = 0.0  # rnn_mdn's sampling bias
-    generator: str = "rnn_mdn"
-    noise_scale: float = 1.0  # the flow's sampling bias: its starting noise's scale
+    # How the bundle answers unless a request says otherwise (trajsynth.inference.decoding): the
+    # package section's decoding (trajsynth.workflows.package.default_decoding).
+    start: str  # rnn_mdn only: the flow generates its own start
+    selection: str
+    n_candidates: int
+    bias: float  # rnn_mdn's sampling bias
+    generator: str
+    noise_scale: float  # the flow's sampling bias: its starting noise's scale
 
 
 @dataclass
@@ -74,10 +74,10 @@ class ModelBundle:
     source: str  # the data source it was trained on: synthetic | robobarista | dme_npy
     vocabulary: list[str]  # [] for the export, whose words were not exported
     grid: dict | None  # {"cells", "voxel_sizes"} of occupancy grids; None: the export's own grid format
-    pool_pairs: int = 5
-    pool_temperature: float = 0.035
-    decoding: DefaultDecoding = field(default_factory=DefaultDecoding)
-    max_samples: int = 100  # the most trajectories one request may ask for
+    pool_pairs: int  # evaluate.pool_pairs: the retrieved pool's size ...
+    pool_temperature: float  # ... and temperature, as the evaluation retrieves
+    decoding: DefaultDecoding
+    max_samples: int  # the most trajectories one request may ask for
     trained_on: dict = field(default_factory=dict)
     config_yaml: str = ""
     flow: FlowGenerator | None = None  # the whole-trajectory flow; None in bundles made before it
@@ -161,7 +161,8 @@ class ModelBundle:
             np.asarray(meta["norm_std"]),
             steps=meta["steps"],
         )
-        decoding = DefaultDecoding(**meta["decoding"])
+        # a bundle made before the flow has neither: its RNN-MDN answered, with no noise to scale
+        decoding = DefaultDecoding(**{"generator": "rnn_mdn", "noise_scale": 1.0, **meta["decoding"]})
         if decoding.generator not in GENERATORS:
             raise ModelLoadError(
                 f"{meta_path}: decoding.generator {decoding.generator!r}, expected one of {GENERATORS}"

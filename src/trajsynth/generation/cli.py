@@ -102,12 +102,10 @@ def run(c) -> dict:
     # lazy: --help and a bad argument are answered before torch and MLflow load
     from hydra.utils import to_absolute_path
 
-    from ..inference.decoding import Decoding
     from ..runtime import resolve_device, set_threads
     from ..tracking.store import resolve_uri
     from .export import write_outputs
-    from .generate import generate
-    from .query import InputError
+    from .generate import generate, request_decoding
 
     set_threads(c.threads, use_torch=True)  # float sums depend on the thread count: fix it, as the stages do
     g = c.generate
@@ -115,11 +113,7 @@ def run(c) -> dict:
     bundle = resolve_model(g.model, c.paths.bundle, resolve_uri(c.tracking.uri, c.paths.root), rebuild)
     bundle.to_device(resolve_device(c.device))
     query = build_query(g, bundle, points)
-    d = bundle.decoding
-    try:
-        decoding = Decoding("cli", g.start or d.start, g.selection or d.selection, g.n_candidates or d.n_candidates)
-    except ValueError as e:
-        raise InputError(f"generate: {e}") from None
+    decoding = request_decoding(bundle, start=g.start, selection=g.selection, n_candidates=g.n_candidates, name="cli")
     out = generate(
         bundle,
         query,

@@ -44,7 +44,7 @@ class Generated:
     decoding: Decoding
     bias: float  # the RNN-MDN's sampling bias (unused by the flow)
     seed: int
-    generator: str = "rnn_mdn"
+    generator: str  # which one answered: flow | rnn_mdn
     noise_scale: float | None = None  # the flow's starting-noise scale (None: the RNN-MDN answered)
 
 
@@ -98,6 +98,24 @@ def check_request(
         raise InputError(f"bias: must be >= 0, got {bias!r}")
 
 
+def request_decoding(
+    bundle: ModelBundle,
+    *,
+    start: str | None = None,
+    selection: str | None = None,
+    n_candidates: int | None = None,
+    name: str = "request",
+) -> Decoding:
+    """The decoding a request asks for: each option it leaves ``None`` is the bundle's. The one
+    place a request meets the bundle's defaults (the CLI, the served model and :func:`generate`)."""
+    d = bundle.decoding
+    pick = lambda given, default: default if given is None else given  # noqa: E731
+    try:
+        return Decoding(name, pick(start, d.start), pick(selection, d.selection), pick(n_candidates, d.n_candidates))
+    except ValueError as e:
+        raise InputError(str(e).replace(f"decoding {name!r}: ", "")) from None
+
+
 def generate(
     bundle: ModelBundle,
     query: Query,
@@ -112,7 +130,7 @@ def generate(
     """``n_samples`` answers to ``query`` (see the module docstring); the same seed gives the same
     trajectories. ``None`` takes the bundle's default."""
     d = bundle.decoding
-    decoding = decoding or Decoding("bundle", d.start, d.selection, d.n_candidates)
+    decoding = decoding or request_decoding(bundle, name="bundle")
     bias = d.bias if bias is None else float(bias)
     generator = generator or d.generator
     noise_scale = d.noise_scale if noise_scale is None else float(noise_scale)

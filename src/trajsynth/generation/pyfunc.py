@@ -33,7 +33,7 @@ from mlflow.types.schema import Array, ColSpec, DataType, ParamSchema, ParamSpec
 from ..config.schema import GENERATORS
 from ..inference.decoding import Decoding
 from .bundle import ModelBundle
-from .generate import Generated, generate, gripper_names
+from .generate import Generated, generate, gripper_names, request_decoding
 from .query import InputError, Query, cloud_grid, export_row, instruction_bow
 
 DEFAULT_PARAMS = {
@@ -93,22 +93,25 @@ def row_query(bundle: ModelBundle, row: dict, i: int) -> Query:
     return Query(pc, bow, cloud, str(row.get("instruction") or ""))
 
 
+def unset_to_none(params: dict) -> dict:
+    """MLflow's typed params have no null: a request that leaves an option at its
+    :data:`DEFAULT_PARAMS` marker ("" for a name, -1 for a number, 0 for a count) means the
+    model's own; that is None here, as everywhere else a request meets the bundle."""
+    markers = {k: v for k, v in DEFAULT_PARAMS.items() if k not in ("n_samples", "seed")}
+    return {k: None if k in markers and v == markers[k] else v for k, v in params.items()}
+
+
 def request_options(bundle: ModelBundle, params: dict | None) -> dict:
-    p = {**DEFAULT_PARAMS, **(params or {})}
-    d = bundle.decoding
-    try:
-        decoding = Decoding(
-            "request", p["start"] or d.start, p["selection"] or d.selection, int(p["n_candidates"]) or d.n_candidates
-        )
-    except ValueError as e:
-        raise InputError(str(e).replace("decoding 'request': ", "")) from None
+    p = unset_to_none({**DEFAULT_PARAMS, **(params or {})})
+    n = p["n_candidates"]
+    decoding = request_decoding(bundle, start=p["start"], selection=p["selection"], n_candidates=n and int(n))
     return {
         "n_samples": int(p["n_samples"]),
         "seed": int(p["seed"]),
         "decoding": decoding,
-        "bias": d.bias if float(p["bias"]) < 0 else float(p["bias"]),
-        "generator": str(p["generator"]) or d.generator,
-        "noise_scale": d.noise_scale if float(p["noise_scale"]) < 0 else float(p["noise_scale"]),
+        "bias": None if p["bias"] is None else float(p["bias"]),
+        "generator": None if p["generator"] is None else str(p["generator"]),
+        "noise_scale": None if p["noise_scale"] is None else float(p["noise_scale"]),
     }
 
 

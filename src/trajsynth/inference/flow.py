@@ -43,7 +43,7 @@ class FlowGenerator:
     coding: TrajectoryCoding
     projection: object  # a fitted PCA (scikit-learn) or a LinearProjection: ``transform(x)``
     scale: float  # multiplies the PCA coordinates: feature_scale standard deviation on the training pairs
-    sample_steps: int = 4
+    sample_steps: int  # Euler steps from noise to a trajectory (evaluate.flow.sample_steps)
 
     def context(self, raw_feats: np.ndarray) -> np.ndarray:
         """(n, F) raw features -> (n, feature_dim) conditioning (float32)."""

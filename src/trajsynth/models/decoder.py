@@ -212,9 +212,9 @@ class TrajectoryDecoder(nn.Module):
         context: torch.Tensor | None = None,
         targets: torch.Tensor | None = None,
         *,
-        alpha: float = 1.0,
-        beta: float = 1.0,
-        gamma: float = 100.0,
+        alpha: float | None = None,
+        beta: float | None = None,
+        gamma: float | None = None,
     ) -> tuple[torch.Tensor, dict[str, torch.Tensor] | None]:
         """Teacher forcing: x = x_0..x_{T-2} (B, T-1, 10), targets = x_1..x_{T-1} (same shape).
 
@@ -228,12 +228,14 @@ class TrajectoryDecoder(nn.Module):
         raw, _ = self.run(x, context)
         if targets is None:
             return raw, None
+        if None in (alpha, beta, gamma):
+            raise ValueError("a loss needs its weights alpha, beta and gamma (the params file's)")
         if targets.shape != x.shape:
             raise ValueError(f"targets must match the inputs' shape {tuple(x.shape)}, got {tuple(targets.shape)}")
         return raw, self.loss(raw, targets, alpha=alpha, beta=beta, gamma=gamma)
 
     def loss(
-        self, raw: torch.Tensor, targets: torch.Tensor, *, alpha: float = 1.0, beta: float = 1.0, gamma: float = 100.0
+        self, raw: torch.Tensor, targets: torch.Tensor, *, alpha: float, beta: float, gamma: float
     ) -> dict[str, torch.Tensor]:
         """Equation 3-15 from the raw head outputs, as a mean per predicted step (see :meth:`forward`).
 

@@ -28,12 +28,13 @@ from ..data.records import GRIPPER, N_FEATURES, QUATERNION
 
 @dataclass
 class FlowConfig:
-    steps: int = 25  # waypoints per trajectory (the decoder's resolution)
-    cond_dim: int = 0  # conditioning features per pair (0: unconditional)
-    hidden: int = 512  # the velocity MLP's width: 250 numbers in, 250 out
-    blocks: int = 3  # residual blocks; deeper overfits ~900 demonstrations
+    # The sizes come from the params file (evaluate.flow) and the data; no default here.
+    steps: int  # waypoints per trajectory (the decoder's resolution)
+    cond_dim: int  # conditioning features per pair (0: unconditional)
+    hidden: int  # the velocity MLP's width: 250 numbers in, 250 out
+    blocks: int  # residual blocks; deeper overfits ~900 demonstrations
+    dropout: float  # in each block: the training set is small
     time_dim: int = 64  # sinusoidal embedding of the flow time t
-    dropout: float = 0.1  # in each block: the training set is small
     cond_dropout: float = 0.0  # chance a training context is zeroed (classifier-free style); 0: off
 
 

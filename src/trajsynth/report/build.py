@@ -13,9 +13,12 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..config.schema import EvaluateConfig
 from ..evaluation.headline import COMPETITORS, best_of, is_generator, wide
+from ..evaluation.methods import CHOSEN, FAR_M
 from ..evaluation.scoring import HEADLINE_METRIC
 from ..io import read_csv, read_json
+from ..metrics import ACCURACY_THRESHOLD_GENERATED
 from ..metrics.success import SUCCESS_DTW_MT, SUCCESS_ROTATION_DEG, SUCCESS_TRANSLATION_CM
 from ..plots.embedding import plot_curves
 from . import thesis_results
@@ -253,14 +256,16 @@ def glance_section(reports: Path) -> Section | None:
     s.text.append(
         "The pipeline's summary (reports/summary.json): the main decoder from the nearest neighbour's start "
         "(Table 5-4) against that neighbour, chance and standing still, on the test pairs of its single split "
-        "(DTW-MT, lower is better; accuracy = share below 10). The cross-validated evaluation with intervals "
-        "is the real pipeline's (its section below, and reports/real/report.md)."
+        f"(DTW-MT, lower is better; accuracy = share below {ACCURACY_THRESHOLD_GENERATED:g}). The cross-validated "
+        "evaluation with intervals is the real pipeline's (reports/real/report.md)."
     )
     s.tables.append(("summary", pd.DataFrame({"number": list(numbers), "value": list(numbers.values())})))
     return s
 
 
-def headline_section(reports: Path, title: str = "Headline: cross-validated evaluation") -> Section | None:
+def headline_section(
+    reports: Path, evaluate: EvaluateConfig, title: str = "Headline: cross-validated evaluation"
+) -> Section | None:
     """The headline table of the crossval/headline stages, both protocols, with intervals."""
     table = _csv(reports / "headline.csv")
     if table is None:
@@ -278,9 +283,10 @@ def headline_section(reports: Path, title: str = "Headline: cross-validated eval
         "pair's point cloud and instruction and the training data; its start waypoint is the retrieved nearest "
         "neighbour's. **Thesis protocol** (Table 5-3 as published): the expert's start pose is given. Floors: "
         "stand_still, chance, nn_replay, knn_medoid, raw_feature_nn, raw_pool_mbr, dme_nn; answers that game a "
-        "metric: hover_far (a constant pose 1 m from the part), stand_still_far (the start pushed out to 1 m), "
-        "raw_pool_mbr_x2 / _x3 (the pool pick scaled away from the part); the control random_replay_rmbr (100 "
-        "random training demonstrations replayed from the pool pick's start, the one the pool agrees with most); "
+        f"metric: hover_far (a constant pose {FAR_M:g} m from the part), stand_still_far (the start pushed out to "
+        f"{FAR_M:g} m), raw_pool_mbr_x2 / _x3 (the pool pick scaled away from the part); the control "
+        f"random_replay_rmbr ({evaluate.control_candidates} random training demonstrations replayed from the pool "
+        "pick's start, the one the pool agrees with most); "
         "ceilings: oracle_retrieval, same_pair (every two distinct demonstrations of a pair) and same_pair_medoid "
         "(the other demonstrations against the expert: a lower bound). generator_chosen is, in each fold, the "
         "generator that fold's own validation pairs chose; the pool size and temperature, the DME snapshot, early "
@@ -332,19 +338,39 @@ def headline_section(reports: Path, title: str = "Headline: cross-validated eval
     return s
 
 
-DECODING_TEXT = {
-    "": "every one of n_samples samples from the DME neighbour's start, scored as a set (the thesis)",
-    "mbr": "the medoid of 30 samples (minimum Bayes risk among them), from the DME neighbour's start",
-    "rstart": "every sample, started from the retrieved pool's pick (raw_pool_mbr) instead of the DME neighbour",
-    "rstart_mbr": "started from the pool's pick; the medoid of 30 samples",
-    "rstart_rmbr": "started from the pool's pick; of 100 samples the one the retrieved pool agrees with most",
-}
+def decoding_text(start: str, selection: str, n: int) -> str:
+    """How a decoding answers, in words, from its own settings (evaluate.decodings)."""
+    pick = {
+        "none": f"every one of {n} samples, scored as a set",
+        "self": f"the medoid of {n} samples (minimum Bayes risk among them)",
+        "pool": f"of {n} samples the one the retrieved pool agrees with most",
+    }[selection]
+    return f"{pick}, " + ("from the DME neighbour's start" if start == "nn" else "from the retrieved pool's pick")
 
 
-FLOW_TEXT = {
-    "flow_mbr": "whole-trajectory flow on raw features; the medoid of 30 samples (no retrieval)",
-    "flow_rmbr": "whole-trajectory flow on raw features; of 100 samples the one the retrieved pool agrees with most",
-}
+def how_it_answers(method: str, evaluate: EvaluateConfig) -> str:
+    """The generator ``method`` (a headline row) in words, with the counts the params file gave it."""
+    f = evaluate.flow
+    flows = {
+        "flow_mbr": f"whole-trajectory flow on raw features; the medoid of {f.mbr_candidates} samples (no retrieval)",
+        "flow_rmbr": f"whole-trajectory flow on raw features; {decoding_text('pool', 'pool', f.rmbr_candidates)}",
+    }
+    if method == CHOSEN:
+        return "each fold's validation choice"
+    if method in flows:
+        return flows[method]
+    if not method.startswith("rnn_mdn_"):
+        return "competitor"
+    variant, _, name = method[len("rnn_mdn_") :].partition("_")
+    decodings = {d.name: d for d in evaluate.decodings}
+    if not name:
+        how = f"{decoding_text('nn', 'none', evaluate.n_samples)} (the thesis)"
+    elif name in decodings:
+        d = decodings[name]
+        how = decoding_text(d.start, d.selection, d.n_candidates)
+    else:
+        how = name
+    return f"{CONTEXT_TEXT.get(variant, variant)}: {how}"
 
 
 CONTEXT_TEXT = {
@@ -365,7 +391,7 @@ def verdict_text(v: dict, metric: str) -> str:
     )
 
 
-def generator_section(reports: Path) -> Section | None:
+def generator_section(reports: Path, evaluate: EvaluateConfig) -> Section | None:
     """Every generator row beside the competitors it must beat, with its validation score
     (where it was chosen), and the verdict on the generator issue's target."""
     table, val = _csv(reports / "headline.csv"), _csv(reports / "validation.csv")
@@ -382,18 +408,7 @@ def generator_section(reports: Path) -> Section | None:
 
     rows = []
     for m in dict.fromkeys(keep):
-        variant_decoding = m[len("rnn_mdn_") :].split("_", 1) if m.startswith("rnn_mdn_") else None
-        how = (
-            "each fold's validation choice"
-            if m == "generator_chosen"
-            else FLOW_TEXT[m]
-            if m in FLOW_TEXT
-            else "competitor"
-            if variant_decoding is None
-            else CONTEXT_TEXT.get(variant_decoding[0], variant_decoding[0])
-            + ": "
-            + DECODING_TEXT.get(variant_decoding[1] if len(variant_decoding) > 1 else "", variant_decoding[-1])
-        )
+        how = how_it_answers(m, evaluate)
         rows.append(
             {
                 "method": m,
@@ -429,13 +444,14 @@ def build_sections(
     reports: Path,
     runs: pd.DataFrame,
     params_text: str,
-    params_name: str = "params.yaml",
+    params_name: str,
+    evaluate: EvaluateConfig,
 ) -> list[Section]:
     sections = [
         s
         for s in [
-            headline_section(reports) or glance_section(reports),
-            generator_section(reports),
+            headline_section(reports, evaluate) or glance_section(reports),
+            generator_section(reports, evaluate),
             data_section(reports),
             *encoder_sections(reports),
             *decoder_sections(reports),

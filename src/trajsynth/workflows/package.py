@@ -69,7 +69,7 @@ def build_bundle(c: Config, ds: ProcessedDataset, *, models: Path, data_hash: st
         grid=grid,
         pool_pairs=e.pool_pairs,
         pool_temperature=e.pool_temperature,
-        decoding=DefaultDecoding(p.start, p.selection, p.n_candidates, p.bias, p.generator, p.noise_scale),
+        decoding=default_decoding(c),
         max_samples=p.max_samples,
         trained_on={
             "train_pairs": int(ds.demos["pair_id"].iloc[train].nunique()),
@@ -130,20 +130,31 @@ def card_scores(reports: Path, row: str, variant: str) -> tuple[pd.DataFrame, st
     )
 
 
+FLOW_ROWS = {"self": "flow_mbr", "pool": "flow_rmbr"}  # the flow's selection -> its headline row
+
+
+def named_decoding(c: Config):
+    """The evaluate.decodings entry package.decoding names (validate checked it is there)."""
+    return next(d for d in c.evaluate.decodings if d.name == c.package.decoding)
+
+
+def default_decoding(c: Config) -> DefaultDecoding:
+    """How the bundle answers by default: the named decoding's start, selection and candidates;
+    for the flow, that selection with the candidate count evaluate.flow scores it with."""
+    p, d, f = c.package, named_decoding(c), c.evaluate.flow
+    n = d.n_candidates
+    if p.generator == "flow" and d.selection in FLOW_ROWS:
+        n = f.mbr_candidates if d.selection == "self" else f.rmbr_candidates
+    return DefaultDecoding(d.start, d.selection, n, p.bias, p.generator, p.noise_scale)
+
+
 def headline_row(c: Config) -> str:
     """The headline row that scores what the package answers with by default: ``flow_mbr`` /
-    ``flow_rmbr`` for the flow (its selection and candidate count as evaluate.flow scores them),
-    ``rnn_mdn_<variant>_<decoding>`` for the RNN-MDN where an evaluate.decodings entry matches,
-    else the thesis decoding's ``rnn_mdn_<variant>``."""
-    p = c.package
+    ``flow_rmbr`` for the flow, ``rnn_mdn_<variant>_<decoding>`` for the RNN-MDN."""
+    p, d = c.package, named_decoding(c)
     if p.generator == "flow":
-        f = c.evaluate.flow
-        scored = {("self", f.mbr_candidates): "flow_mbr", ("pool", f.rmbr_candidates): "flow_rmbr"}
-        return scored.get((p.selection, p.n_candidates), "flow (this decoding is not scored)")
-    for d in c.evaluate.decodings:
-        if (d.start, d.selection, d.n_candidates) == (p.start, p.selection, p.n_candidates):
-            return f"rnn_mdn_{p.variant}_{d.name}"
-    return f"rnn_mdn_{p.variant}"
+        return FLOW_ROWS.get(d.selection, "flow (this decoding is not scored)")
+    return f"rnn_mdn_{p.variant}_{d.name}"
 
 
 def example_query(ds: ProcessedDataset, bundle: ModelBundle, raw: Path) -> Query:
