@@ -19,8 +19,9 @@ import pandas as pd
 from trajsynth.config import load_config
 from trajsynth.data.processed import ProcessedDataset
 from trajsynth.evaluation import methods
-from trajsynth.evaluation.crossval import experts_with_copy, fold_demos, optimal_among, random_replay_rmbr
-from trajsynth.evaluation.crossval import retrieved_pools as pools
+from trajsynth.evaluation.fold_answers import random_replay_rmbr
+from trajsynth.evaluation.fold_retrieval import retrieved_pools as pools
+from trajsynth.evaluation.folds import experts_with_copy, fold_demos, optimal_among
 from trajsynth.evaluation.headline import headline_table
 from trajsynth.evaluation.scoring import score_method
 from trajsynth.inference import retrieval

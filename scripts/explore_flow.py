@@ -29,7 +29,7 @@ sys.path.insert(0, str(ROOT / "src"))
 
 from trajsynth.config import register, validate  # noqa: E402
 from trajsynth.data.processed import ProcessedDataset  # noqa: E402
-from trajsynth.evaluation import crossval, methods  # noqa: E402
+from trajsynth.evaluation import fold_retrieval, folds, methods  # noqa: E402
 from trajsynth.evaluation.scoring import score_method  # noqa: E402
 from trajsynth.inference import retrieval  # noqa: E402
 from trajsynth.inference.flow import DECODINGS, flow_answers  # noqa: E402
@@ -61,13 +61,13 @@ def main() -> None:
     changes = {"hidden": args.hidden, "iterations": args.iterations, "feature_scale": args.feature_scale}
     f = dataclasses.replace(f, **{k: v for k, v in changes.items() if v is not None})
     demo_pair, t25 = ds.demos["pair_id"].to_numpy(), ds.traj25
-    train_demos, val_demos = crossval.fold_demos(demo_pair, split)
+    train_demos, val_demos = folds.fold_demos(demo_pair, split)
     val = split.val_pairs[np.isin(split.val_pairs, demo_pair[val_demos])]
-    expert_demos = crossval.optimal_among(dtw15, demo_pair, val, val_demos)
+    expert_demos = folds.optimal_among(dtw15, demo_pair, val, val_demos)
     experts = t25[expert_demos]
-    s, _ = crossval.choose_pool(ds, val, expert_demos, train_demos, split.train_pairs, s)
+    s, _ = fold_retrieval.choose_pool(ds, val, expert_demos, train_demos, split.train_pairs, s)
     train_pairs = split.train_pairs[np.isin(split.train_pairs, demo_pair[train_demos])]
-    pool, weights, pick = crossval.retrieved_pools(ds, val, train_demos, train_pairs, s)
+    pool, weights, pick = fold_retrieval.retrieved_pools(ds, val, train_demos, train_pairs, s)
     pools = [t25[p] for p in pool]
 
     def show(name, trajs):

@@ -27,7 +27,7 @@ sys.path.insert(0, str(ROOT / "src"))
 from trajsynth.config import register, validate  # noqa: E402
 from trajsynth.data.processed import ProcessedDataset  # noqa: E402
 from trajsynth.data.records import GRIPPER, POSE  # noqa: E402
-from trajsynth.evaluation import crossval, methods  # noqa: E402
+from trajsynth.evaluation import crossval, fold_retrieval, folds, methods  # noqa: E402
 from trajsynth.inference.decoding import Decoding, decode  # noqa: E402
 from trajsynth.inference.selection import mbr_select  # noqa: E402
 from trajsynth.metrics import dtw_mt  # noqa: E402
@@ -52,10 +52,12 @@ def main() -> None:
     gen = fitted.generators["full"]
     demo_pair, t25 = ds.demos["pair_id"].to_numpy(), ds.traj25
     s = fitted.settings  # with the pool the fold chose on its validation pairs
-    _, val_demos = crossval.fold_demos(demo_pair, split)
+    _, val_demos = folds.fold_demos(demo_pair, split)
     val = split.val_pairs[np.isin(split.val_pairs, demo_pair[val_demos])]
-    experts = t25[crossval.optimal_among(dtw15, demo_pair, val, val_demos)]
-    r = crossval.retrieve(ds, dtw15, val, fitted.pair_emb, fitted.train_emb, fitted.train_demos, split.train_pairs, s)
+    experts = t25[folds.optimal_among(dtw15, demo_pair, val, val_demos)]
+    r = fold_retrieval.retrieve(
+        ds, dtw15, val, fitted.pair_emb, fitted.train_emb, fitted.train_demos, split.train_pairs, s
+    )
     pools = [t25[p] for p in r.pool]
     start = methods.start_waypoints("fair", t25[r.pool_mbr])
     bias = fitted.bias["full"]

@@ -18,7 +18,8 @@ import pandas as pd
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "src"))
 
-from trajsynth.evaluation.crossval import CHOSEN, GENERATOR_PREFIXES  # noqa: E402
+from trajsynth.evaluation.fold_scoring import GENERATOR_PREFIXES  # noqa: E402
+from trajsynth.evaluation.methods import CHOSEN  # noqa: E402
 
 REAL = ROOT / "reports" / "real"
 SELECTED = (

@@ -1,6 +1,6 @@
 """Copies across folds on the real export: the same demonstration on both sides of a fold lets
 retrieval look the answer up. The cross-validation leaves every copy of a held-out demonstration
-out of the fold's training data (trajsynth.evaluation.crossval.fold_demos); on the real export
+out of the fold's training data (trajsynth.evaluation.folds.fold_demos); on the real export
 this test shows that no test demonstration, hence no test expert, then has a copy in its fold's
 training demonstrations, and that without the rule many had one."""
 
@@ -13,7 +13,7 @@ import yaml
 from trajsynth.data.copies import copy_labels
 from trajsynth.data.dme_npy import load_dme_npy
 from trajsynth.data.groups import export_groups, grouped_folds, validation_split
-from trajsynth.evaluation.crossval import FoldSplit, experts_with_copy, fold_demos
+from trajsynth.evaluation.folds import FoldSplit, experts_with_copy, fold_demos
 from trajsynth.paths import DME_EXPORT_DIR, ROOT
 
 

@@ -10,9 +10,10 @@ import pytest
 
 from tests.helpers.params import decoder_config, evaluate_section, fold_settings
 from trajsynth.config import load_config
-from trajsynth.evaluation import methods
-from trajsynth.evaluation.crossval import CHOSEN, chosen_generator, with_chosen
+from trajsynth.evaluation import fold_retrieval, methods
+from trajsynth.evaluation.fold_scoring import chosen_generator, with_chosen
 from trajsynth.evaluation.headline import COLUMNS, metric_checks, target_verdict
+from trajsynth.evaluation.methods import CHOSEN
 from trajsynth.inference import retrieval
 from trajsynth.inference.decoding import Decoding, decode
 from trajsynth.inference.selection import mbr_index, mbr_select, risk_matrix
@@ -438,8 +439,6 @@ def test_a_guide_goes_only_to_a_guided_decoder():
 def test_training_guides_never_come_from_the_demonstrations_own_pair():
     from types import SimpleNamespace
 
-    from trajsynth.evaluation import crossval
-
     # pairs 0 and 1 are identical in words and grid; pair 2 is far: each pair's pick is from another pair
     traj = np.stack([still(0), still(10), still(20), still(30), still(40), still(50)])
     demos = pd.DataFrame({"pair_id": [0, 0, 1, 1, 2, 2]})
@@ -451,6 +450,6 @@ def test_training_guides_never_come_from_the_demonstrations_own_pair():
         bow=np.array([[1.0], [1.0], [1.0]]),
     )
     s = fold_settings(pool_pairs=1)
-    picks = crossval.leave_pair_out_picks(ds, np.arange(6), np.array([0, 1, 2]), s)
+    picks = fold_retrieval.leave_pair_out_picks(ds, np.arange(6), np.array([0, 1, 2]), s)
     assert (demos.pair_id.to_numpy()[picks] != demos.pair_id.to_numpy()).all()
     assert picks.tolist() == [2, 2, 0, 0, 0, 0]  # 0 <-> 1 (their twin), 2 -> pair 0 (tie with 1: the lower row)

@@ -11,8 +11,9 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from trajsynth.data.groups import export_groups, grouped_folds, validation_split
-from trajsynth.evaluation import crossval, methods
-from trajsynth.evaluation.crossval import FoldSplit, fair_answers, fit_fold, run_fold
+from trajsynth.evaluation import crossval, folds, methods
+from trajsynth.evaluation.crossval import fair_answers, fit_fold, run_fold
+from trajsynth.evaluation.folds import FoldSplit
 from trajsynth.evaluation.headline import COLUMNS, RETRIEVAL, best_of, headline_table
 from trajsynth.evaluation.scoring import score_method, score_set
 from trajsynth.evaluation.statistics import mean_ci, paired_difference_ci
@@ -219,14 +220,14 @@ def test_fold_demos_leave_out_exactly_the_copies_of_held_out_demonstrations():
     # demos 1 and 3 copy each other, both in training
     labels = np.array([0, 1, 2, 1, 2, 3, 0, 3])
     split = FoldSplit(fold=0, train_pairs=np.array([0, 1]), val_pairs=np.array([2]), test_pairs=np.array([3]))
-    train, val = crossval.fold_demos(demo_pair, split)
+    train, val = folds.fold_demos(demo_pair, split)
     assert train.tolist() == [0, 1, 2, 3] and val.tolist() == [4, 5]  # no copy labels: every demonstration
-    train, val = crossval.fold_demos(demo_pair, dataclasses.replace(split, copy_labels=labels))
+    train, val = folds.fold_demos(demo_pair, dataclasses.replace(split, copy_labels=labels))
     assert val.tolist() == [4]  # demo 5 copies a test demonstration
     assert train.tolist() == [1, 3]  # 0 copies a test one, 2 a validation one; copies within training stay
-    assert crossval.experts_with_copy(labels, np.array([6, 7]), np.array([0, 1, 2, 3])) == 1  # 6 has demo 0
-    assert crossval.experts_with_copy(labels, np.array([6, 7]), train) == 0
-    assert crossval.experts_with_copy(None, np.array([6, 7]), np.arange(4)) == 0
+    assert folds.experts_with_copy(labels, np.array([6, 7]), np.array([0, 1, 2, 3])) == 1  # 6 has demo 0
+    assert folds.experts_with_copy(labels, np.array([6, 7]), train) == 0
+    assert folds.experts_with_copy(None, np.array([6, 7]), np.arange(4)) == 0
 
 
 def test_too_few_groups_is_refused():
@@ -456,7 +457,7 @@ def test_run_fold_scores_every_method_under_both_protocols():
         seeds.append((args[6], kwargs["seed"]))  # (protocol, seed)
         return real_answers(*args, **kwargs)
 
-    crossval.answers = recording_answers
+    crossval.answers = recording_answers  # where fit_fold and run_fold look it up
     try:
         res = run_fold(
             ds,

@@ -26,7 +26,7 @@ HOMES = {
     ("data/features.py", "occupancy_grids"): ("preprocess",),
     ("data/groups.py", "export_groups"): ("evaluate.groups",),
     ("data/raw_reader.py", "read_raw_dataset"): ("data",),
-    ("evaluation/crossval.py", "FoldSettings"): ("evaluate", ""),
+    ("evaluation/folds.py", "FoldSettings"): ("evaluate", ""),
     ("generation/bundle.py", "DefaultDecoding"): ("package",),
     ("generation/bundle.py", "ModelBundle"): ("evaluate", "package"),
     ("inference/flow.py", "FlowGenerator"): ("evaluate.flow",),

@@ -17,7 +17,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from tests.helpers.params import decoder_config, fold_settings
-from trajsynth.evaluation import crossval, methods
+from trajsynth.evaluation import fold_answers, fold_retrieval, fold_scoring, fold_training, folds, methods
 from trajsynth.evaluation.baselines import evaluate_retrieval, retrieval_distances
 from trajsynth.evaluation.headline import COLUMNS, COMPETITORS, RETRIEVAL, best_of, headline_table, wide
 from trajsynth.evaluation.scoring import METRICS, score_method, score_set
@@ -667,9 +667,9 @@ def test_optimal_among_reads_only_the_candidates():
     ds, dtw = _fold_dataset()
     demo_pair = ds.demos.pair_id.to_numpy()
     # pair 0 among all its demos: demo 1 (7.5) is closest on average to 0 and 60
-    assert crossval.optimal_among(dtw, demo_pair, np.array([0, 1]), np.arange(5)).tolist() == [1, 3]
+    assert folds.optimal_among(dtw, demo_pair, np.array([0, 1]), np.arange(5)).tolist() == [1, 3]
     # with demo 1 not a candidate, pair 0's optimal is demo 0; pair 2 has no candidate: -1
-    assert crossval.optimal_among(dtw, demo_pair, np.array([0, 2]), np.array([0, 2, 3, 4])).tolist() == [0, -1]
+    assert folds.optimal_among(dtw, demo_pair, np.array([0, 2]), np.array([0, 2, 3, 4])).tolist() == [0, -1]
 
 
 def test_retrieve_maps_every_answer_to_dataset_demos():
@@ -678,7 +678,7 @@ def test_retrieve_maps_every_answer_to_dataset_demos():
     train_demos = np.arange(5)
     train_emb = np.array([[0.0, 1.0], [0.0, 2.0], [0.0, 0.5], [1.0, 0.0], [3.0, 0.0]])
     pair_emb = np.array([[9.0, 9.0], [9.0, 9.0], [1.0, 0.1]])  # pair 2 looks like demos 4 then 3
-    r = crossval.retrieve(ds, dtw, np.array([2]), pair_emb, train_emb, train_demos, np.array([0, 1]), s)
+    r = fold_retrieval.retrieve(ds, dtw, np.array([2]), pair_emb, train_emb, train_demos, np.array([0, 1]), s)
     assert r.nn.tolist() == [4] and r.knn_medoid.tolist() == [4]  # k=2: medoid of (4, 3) on ties is the first
     # raw features: pair 2's grid is closest to pair 1's, whose optimal demo (of two) is the first, demo 3
     assert r.raw_nn.tolist() == [3]
@@ -703,10 +703,12 @@ def test_pool_pick_is_the_weighted_medoid(temperature, pick):
     # pairs weigh alike; when pair 1 (demos 3, 4) dominates, demos 3 and 4 tie at 2 + w0 * (44 vs 48): demo 3
     ds, dtw = _fold_dataset()
     s = fold_settings(k=2, pool_pairs=2, pool_temperature=temperature)
-    r = crossval.retrieve(ds, dtw, np.array([2]), np.ones((3, 2)), np.ones((5, 2)), np.arange(5), np.array([0, 1]), s)
+    r = fold_retrieval.retrieve(
+        ds, dtw, np.array([2]), np.ones((3, 2)), np.ones((5, 2)), np.arange(5), np.array([0, 1]), s
+    )
     assert r.pool_mbr.tolist() == [pick]
     one = fold_settings(k=2, pool_pairs=1, pool_temperature=temperature)
-    r1 = crossval.retrieve(
+    r1 = fold_retrieval.retrieve(
         ds, dtw, np.array([2]), np.ones((3, 2)), np.ones((5, 2)), np.arange(5), np.array([0, 1]), one
     )
     assert r1.pool[0].tolist() == [3, 4] and r1.pool_weights[0].tolist() == [0.5, 0.5]  # the nearest pair alone
@@ -714,7 +716,7 @@ def test_pool_pick_is_the_weighted_medoid(temperature, pick):
 
 def test_answers_give_each_method_its_own_trajectories():
     ds, _ = _fold_dataset()
-    r = crossval.Retrieval(
+    r = fold_retrieval.Retrieval(
         nn=np.array([3]),
         knn_medoid=np.array([1]),
         raw_nn=np.array([2]),
@@ -734,7 +736,7 @@ def test_answers_give_each_method_its_own_trajectories():
     )
     gens = {"none": FakeGenerator("none"), "full": FakeGenerator("full")}
     bias = {"none": 0.0, "full": 3.0, "none_rmbr": 0.5, "none_mbr": 0.0, "full_rmbr": 2.5, "full_mbr": 3.5}
-    out = crossval.answers(ds, r, np.zeros((1, 2)), gens, bias, s, "fair", seed=7)
+    out = fold_answers.answers(ds, r, np.zeros((1, 2)), gens, bias, s, "fair", seed=7)
     assert list(out) == [
         "stand_still",
         "nn_replay",
@@ -783,7 +785,7 @@ def test_answers_give_each_method_its_own_trajectories():
     np.testing.assert_allclose(out["rnn_mdn_full_rmbr"], still(7.5, steps=T)[None], atol=1e-12)
     # self selection: samples at yaw 37.5, 45, 52.5 (hold): the middle one is their medoid
     np.testing.assert_allclose(out["rnn_mdn_full_mbr"], still(45, steps=T, gripper="hold")[None], atol=1e-12)
-    thesis = crossval.answers(ds, r, np.zeros((1, 2)), gens, bias, s, "thesis", expert_traj=ds.traj25[[5]], seed=0)
+    thesis = fold_answers.answers(ds, r, np.zeros((1, 2)), gens, bias, s, "thesis", expert_traj=ds.traj25[[5]], seed=0)
     # under the thesis protocol the pool decoding starts from the expert's pose with the pick's gripper
     np.testing.assert_allclose(gens["full"].calls[-2]["start_pose"], ds.traj25[[5], 0, 3:10])
     assert gens["full"].calls[-2]["first_gripper"].tolist() == [GRIPPER["open"]]
@@ -802,7 +804,7 @@ def test_answers_far_away_and_scaled_floors_by_hand():
         ]
     )
     ds = SimpleNamespace(traj25=traj, traj15=traj)
-    r = crossval.Retrieval(
+    r = fold_retrieval.Retrieval(
         nn=np.array([1]),
         knn_medoid=np.array([0]),
         raw_nn=np.array([0]),
@@ -814,8 +816,8 @@ def test_answers_far_away_and_scaled_floors_by_hand():
         far_direction=np.array([0.0, 0.0, -2.0]),
     )
     s = fold_settings()
-    fair = crossval.answers(ds, r, np.zeros((1, 2)), {}, {}, s, "fair", seed=0)
-    thesis = crossval.answers(ds, r, np.zeros((1, 2)), {}, {}, s, "thesis", expert_traj=traj[[2]], seed=0)
+    fair = fold_answers.answers(ds, r, np.zeros((1, 2)), {}, {}, s, "fair", seed=0)
+    thesis = fold_answers.answers(ds, r, np.zeros((1, 2)), {}, {}, s, "thesis", expert_traj=traj[[2]], seed=0)
     hover = still(0, steps=T, gripper="close", position=(0, 0, -1.0))[None]
     for out in (fair, thesis):  # neither reads the start pose
         np.testing.assert_allclose(out["hover_far"], hover)
@@ -843,7 +845,7 @@ class BiasedGenerator(FakeGenerator):
 
 def test_choose_bias_takes_the_lowest_validation_score():
     ds, _ = _fold_dataset()
-    r = crossval.Retrieval(
+    r = fold_retrieval.Retrieval(
         nn=np.array([0]),
         knn_medoid=np.array([0]),
         raw_nn=np.array([0]),
@@ -856,7 +858,7 @@ def test_choose_bias_takes_the_lowest_validation_score():
     )
     s = fold_settings(bias_grid=[0.0, 1.0, 2.0, 3.0], n_samples=2, seed=4)
     gen = BiasedGenerator("full")
-    chosen = crossval.choose_biases("full", gen, ds, r, np.zeros((1, 2)), np.array([0]), s)
+    chosen = fold_answers.choose_biases("full", gen, ds, r, np.zeros((1, 2)), np.array([0]), s)
     bias, per = chosen["full"]  # the thesis's samples: no decodings in s
     assert set(chosen) == {"full"} and bias == 2.0
     assert per == pytest.approx({0.0: 4.0, 1.0: 2.0, 2.0: 0.0, 3.0: 2.0})
@@ -868,7 +870,7 @@ def test_choose_bias_takes_the_lowest_validation_score():
         Decoding("e", start="pool", selection="none", n_candidates=5),
     ]
     gen = BiasedGenerator("full")
-    chosen = crossval.choose_biases("full", gen, ds, r, np.zeros((1, 2)), np.array([0]), s)
+    chosen = fold_answers.choose_biases("full", gen, ds, r, np.zeros((1, 2)), np.array([0]), s)
     assert set(chosen) == {"full", "full_d", "full_e"}
     bias, per = chosen["full_d"]
     assert bias == 2.0 and per[0.0] == pytest.approx(8.0)  # yaw 15 off (4) and hold against open (x 2)
@@ -900,7 +902,7 @@ def test_decode_many_draws_once_when_the_starts_agree():
 def test_score_fold_adds_the_three_ceilings():
     ds, _ = _fold_dataset()
     answers = {"fair": {"dme_nn": ds.traj25[[3]]}, "thesis": {"dme_nn": ds.traj25[[3]]}}
-    t = crossval.score_fold(ds, answers, np.array([2]), np.array([5]), oracle_pool=np.arange(5))
+    t = fold_scoring.score_fold(ds, answers, np.array([2]), np.array([5]), oracle_pool=np.arange(5))
     dtw = t[t.metric == "dtw_mt"].set_index(["protocol", "method"])["value"]
     assert sorted(dtw.index) == sorted(
         (p, m) for p in ("fair", "thesis") for m in ("dme_nn", "oracle_retrieval", "same_pair", "same_pair_medoid")
@@ -916,7 +918,7 @@ def test_same_pair_is_every_two_distinct_demonstrations_and_same_pair_medoid_the
     ds, _ = _fold_dataset()
     answers = {"fair": {"dme_nn": ds.traj25[[3, 0]]}}
     pairs, experts = np.array([0, 1]), np.array([1, 3])
-    t = crossval.score_fold(ds, answers, pairs, experts, oracle_pool=np.arange(7))
+    t = fold_scoring.score_fold(ds, answers, pairs, experts, oracle_pool=np.arange(7))
     dtw = t[t.metric == "dtw_mt"].set_index(["method", "pair_id"])["value"]
     # pair 0 (yaws 0, 7.5, 60): medoid 1's others (0 and 60) cost 2 and 14, mean 8; every ordered
     # pair of two: (2 + 2 + 16 + 16 + 14 + 14) / 6 = 32 / 3, more than against the medoid
@@ -926,7 +928,7 @@ def test_same_pair_is_every_two_distinct_demonstrations_and_same_pair_medoid_the
     # demo 1 a copy of demo 0 and demo 4 of demo 3: same_pair compares distinct demonstrations only,
     # pair 1 has one left (NaN), same_pair_medoid is unchanged
     labels = np.array([0, 0, 1, 2, 2, 3, 4])
-    t = crossval.score_fold(ds, answers, pairs, experts, oracle_pool=np.arange(7), copy_labels=labels)
+    t = fold_scoring.score_fold(ds, answers, pairs, experts, oracle_pool=np.arange(7), copy_labels=labels)
     dtw = t[t.metric == "dtw_mt"].set_index(["method", "pair_id"])["value"]
     assert dtw[("same_pair", 0)] == pytest.approx(60 / 3.75)  # 0 vs 60, both ways
     assert np.isnan(dtw[("same_pair", 1)]) and dtw[("same_pair_medoid", 1)] == pytest.approx(2.0)
@@ -1047,13 +1049,13 @@ def test_fold_encoder_keeps_the_snapshot_with_the_best_validation_neighbours():
 
     torch.set_num_threads(1)
     ds = tiny_dataset(2)
-    split = crossval.FoldSplit(
+    split = folds.FoldSplit(
         fold=0, train_pairs=np.arange(0, 10), val_pairs=np.arange(10, 13), test_pairs=np.arange(13, 16)
     )
     s = tiny_settings(ds)
     s.encoder_training = dataclasses.replace(s.encoder_training, iterations=20, eval_every=5)
     logged = []
-    model, choice = crossval.train_fold_encoder(
+    model, choice = fold_training.train_fold_encoder(
         ds,
         dtw_mt_matrix(list(ds.traj15), progress=False),
         split,
@@ -1074,7 +1076,7 @@ def test_fold_encoder_keeps_the_snapshot_with_the_best_validation_neighbours():
         de = model.embed_trajs(torch.as_tensor(ds.traj15[train_demos], dtype=torch.float32))
     nn = train_demos[retrieval.neighbours(pe.numpy(), de.numpy(), 1)[:, 0]]
     dtw15 = dtw_mt_matrix(list(ds.traj15), progress=False)
-    experts = ds.traj25[crossval.optimal_among(dtw15, demo_pair, split.val_pairs, val_demos)]
+    experts = ds.traj25[folds.optimal_among(dtw15, demo_pair, split.val_pairs, val_demos)]
     assert np.mean([dtw_mt(a, b) for a, b in zip(ds.traj25[nn], experts)]) == pytest.approx(by_step[best])
 
 
@@ -1092,13 +1094,15 @@ def test_fold_decoder_normalises_with_the_training_demonstrations_only():
     train, val = np.arange(0, 30), np.arange(30, 36)
     emb = np.random.default_rng(0).normal(size=(len(ds.pairs), 4)).astype(np.float32)
     logged = []
-    gen, final = crossval.train_fold_decoder("full", ds, emb, train, val, s, log=lambda m, step: logged.append(step))
+    gen, final = fold_training.train_fold_decoder(
+        "full", ds, emb, train, val, s, log=lambda m, step: logged.append(step)
+    )
     _, mean, std = decoder_inputs(ds.traj25[train], np.arange(len(train)))
     np.testing.assert_allclose(gen.norm_mean, mean)
     np.testing.assert_allclose(gen.norm_std, std)
     assert gen.steps == 20 and gen.variant == "full" and not gen.model.training
     assert logged and 1 <= final["best_epoch"] <= final["epochs_run"] <= 3
-    again, _ = crossval.train_fold_decoder("full", ds, emb, train, val, s)
+    again, _ = fold_training.train_fold_decoder("full", ds, emb, train, val, s)
     for a, b in zip(gen.model.parameters(), again.model.parameters()):
         assert torch.equal(a, b)  # a function of the fold's seed
 

@@ -90,7 +90,8 @@ def test_the_real_package_deploys_the_generator_row_best_on_validation():
     metric over the folds (reports/real/validation.csv: validation pairs only, never test), and
     the model card names that row."""
     from trajsynth.config import validate
-    from trajsynth.evaluation.crossval import CHOSEN, GENERATOR_PREFIXES
+    from trajsynth.evaluation.fold_scoring import GENERATOR_PREFIXES
+    from trajsynth.evaluation.methods import CHOSEN
     from trajsynth.evaluation.scoring import HEADLINE_METRIC
     from trajsynth.workflows.package import headline_row
 

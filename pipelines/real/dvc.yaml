@@ -412,10 +412,8 @@ stages:
     - src/trajsynth/data
     - src/trajsynth/errors.py
     - src/trajsynth/evaluation
-    - src/trajsynth/inference
     - src/trajsynth/io.py
     - src/trajsynth/metrics
-    - src/trajsynth/models
     - src/trajsynth/paths.py
     - src/trajsynth/plots
     - src/trajsynth/progress.py
@@ -423,7 +421,6 @@ stages:
     - src/trajsynth/runtime.py
     - src/trajsynth/stage.py
     - src/trajsynth/tracking
-    - src/trajsynth/training
     - src/trajsynth/workflows
     params:
     - pipelines/real/params.yaml:

@@ -11,7 +11,7 @@ import yaml
 from trajsynth.config import load_config
 from trajsynth.config.schema import EvaluateConfig, FlowEvalConfig
 from trajsynth.data.preprocess import PreprocessSettings
-from trajsynth.evaluation.crossval import FoldSettings
+from trajsynth.evaluation.folds import FoldSettings
 from trajsynth.models.decoder import TrajectoryDecoderConfig, context_dim_for
 from trajsynth.models.encoder import DMEEncoderConfig
 from trajsynth.paths import ROOT

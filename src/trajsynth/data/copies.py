@@ -3,7 +3,7 @@
 The DME export holds many: 440 of its 1225 demonstrations repeat another's path (every
 waypoint's position equal to 1e-9 m, most of them bit for bit), and 123 sets of copies span
 more than one pair. A copy on both sides of a split lets retrieval look the answer up, so
-:func:`trajsynth.evaluation.crossval.fold_demos` keeps every copy of a held-out demonstration
+:func:`trajsynth.evaluation.folds.fold_demos` keeps every copy of a held-out demonstration
 out of the data a fold learns from, and ``same_pair`` compares only distinct demonstrations.
 
 Two demonstrations are copies when every waypoint's position is within ``tolerance_m`` of the

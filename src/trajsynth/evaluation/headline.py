@@ -14,8 +14,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
-from .crossval import CHOSEN, GENERATOR_PREFIXES
-from .methods import CONTROLS, SCALES
+from .fold_scoring import GENERATOR_PREFIXES
+from .methods import CHOSEN, CONTROLS, SCALES
 from .scoring import HEADLINE_METRIC
 from .statistics import mean_ci, paired_difference_ci
 

@@ -7,7 +7,7 @@ on the query's raw features, as the evaluation's ``flow_*`` rows do: ``selection
 samples), ``none`` returns the samples; ``start`` does not apply and the flow gives no
 likelihood (``log_likelihood`` is NaN). ``generator: rnn_mdn`` is the thesis decoder:
 
-this is the fair protocol of the evaluation (``evaluation.crossval.answers``) for a single new
+this is the fair protocol of the evaluation (``evaluation.fold_answers.answers``) for a single new
 pair: the start waypoint is the DME nearest neighbour's first one (``start: nn``) or the
 retrieved pool's weighted medoid's (``start: pool``); ``selection`` and ``n_candidates`` are
 those of :class:`~trajsynth.inference.decoding.Decoding`. Each of the ``n_samples`` answers

@@ -16,8 +16,10 @@ from ..data.copies import copy_labels
 from ..data.groups import grouped_folds, pair_groups, validation_split
 from ..data.processed import ProcessedDataset
 from ..errors import MissingStageOutputError
-from ..evaluation.crossval import CHOSEN, FoldSettings, FoldSplit, run_fold
+from ..evaluation.crossval import run_fold
+from ..evaluation.folds import FoldSettings, FoldSplit
 from ..evaluation.headline import PAIRED_METRICS, headline_table, target_verdict, wide
+from ..evaluation.methods import CHOSEN
 from ..evaluation.scoring import HEADLINE_METRIC
 from ..io import atomic_path, read_csv, read_json, write_json
 from ..models.decoder import decoder_config
