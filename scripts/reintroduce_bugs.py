@@ -43,7 +43,7 @@ BUGS = [
     (
         "Table 5-5's gripper-share columns permuted",
         "src/trajsynth/evaluation/synthesis.py",
-        [('"close": d[1], "hold": d[2]', '"close": d[2], "hold": d[1]')],
+        [("**dict(zip(GRIPPER_STATES, d))}", "**dict(zip(GRIPPER_STATES, [d[0], d[2], d[1]]))}")],
         ["tests/test_published_numbers.py"],
     ),
     (
@@ -59,7 +59,7 @@ BUGS = [
     ),
     (
         "the logged encoder loss not averaged like hinge_loss",
-        "src/trajsynth/training/encoder_training.py",
+        "src/trajsynth/training/encoder_eval.py",
         [
             (
                 "loss += float(((torch.relu(excess) * mask).sum(1) / n_dissimilar.clamp_min(1)).sum())",
@@ -73,8 +73,8 @@ BUGS = [
         "src/trajsynth/data/offsets.py",
         [
             (
-                "(Rotation.from_quat(q[1:]) * Rotation.from_quat(q[:-1]).inv())",
-                "(Rotation.from_quat(q[:-1]).inv() * Rotation.from_quat(q[1:]))",
+                "(Rotation.from_quat(later) * Rotation.from_quat(earlier).inv())",
+                "(Rotation.from_quat(earlier).inv() * Rotation.from_quat(later))",
             ),
             ("q = Rotation.from_quat(dq) * q", "q = q * Rotation.from_quat(dq)"),
         ],

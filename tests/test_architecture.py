@@ -162,3 +162,17 @@ def test_no_issue_numbers_in_production_code():
         if pattern.search(line)
     ]
     assert not hits, "\n".join(hits)
+
+
+def test_every_bug_the_audit_script_puts_back_still_has_its_place():
+    """scripts/reintroduce_bugs.py edits the code by exact text: a refactor that moves or rewrites
+    that text leaves the script unable to put the bug back, which this says at once."""
+    import runpy
+
+    bugs = runpy.run_path(str(ROOT / "scripts" / "reintroduce_bugs.py"), run_name="audit")["BUGS"]
+    stale = [
+        f"{name}: {path}"
+        for name, path, edits, _ in bugs
+        if not (ROOT / path).exists() or not all(old in (ROOT / path).read_text() for old, _ in edits)
+    ]
+    assert not stale, stale

@@ -17,14 +17,10 @@ from trajsynth.config.schema import ACTIVATIONS
 from trajsynth.errors import ConfigError
 from trajsynth.metrics import optimal_demos
 from trajsynth.models.encoder import ACTIVATION_LAYERS, DMEEncoder, DMEEncoderConfig
-from trajsynth.training.encoder_training import (
-    EncoderData,
-    build_constraints,
-    constraints_satisfied,
-    hinge_loss,
-    most_violating,
-    train_encoder,
-)
+from trajsynth.training.encoder_data import EncoderData
+from trajsynth.training.encoder_eval import constraints_satisfied
+from trajsynth.training.encoder_loss import build_constraints, hinge_loss, most_violating
+from trajsynth.training.encoder_training import train_encoder
 
 # --------------------------------------------------------------------------- a toy dataset
 

@@ -31,7 +31,8 @@ def tiny_data(prepared):
 def test_early_stopping_holds_out_validation_groups_and_keeps_the_best_epoch(tiny_data, tmp_path, one_thread):
     from trajsynth.models.decoder import load_decoder
     from trajsynth.training.decoder_training import evaluate_loss
-    from trajsynth.workflows.decoder import demo_contexts, train_variant, validation_demos
+    from trajsynth.training.teacher_forcing import demo_contexts
+    from trajsynth.workflows.decoder import train_variant, validation_demos
 
     c, ds, ctx = tiny_data("train_decoder.epochs=6", "train_decoder.patience=2", "train_decoder.val_fraction=0.3")
     logged: list[tuple[int, dict]] = []

@@ -1021,7 +1021,7 @@ def test_metrics_name_the_bad_trajectory_and_handle_edges():
 
 
 def test_encoder_data_refuses_a_pair_index_past_the_end():
-    from trajsynth.training.encoder_training import EncoderData
+    from trajsynth.training.encoder_data import EncoderData
 
     ds = SimpleNamespace(
         pairs=pd.DataFrame({"split": ["train", "test"]}),
@@ -1116,7 +1116,8 @@ def test_a_dtw_mt_of_exactly_ten_is_not_accurate():
 
 
 def test_equal_thresholds_are_allowed_and_every_sample_can_be_drawn():
-    from trajsynth.training.encoder_training import _batch_indices, build_constraints
+    from trajsynth.training.encoder_loss import build_constraints
+    from trajsynth.training.encoder_training import _batch_indices
 
     dtw = np.array([[0.0, 9.0], [9.0, 0.0]])
     c = build_constraints(dtw, np.array([0, 1]), np.array([0, 1]), np.array([0, 1]), t_s=9.0, t_d=9.0)

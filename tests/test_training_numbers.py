@@ -27,19 +27,10 @@ from trajsynth.models.decoder import TrajectoryDecoder
 from trajsynth.models.encoder import DMEEncoder
 from trajsynth.training.checkpoint import FORMAT_VERSION, check_resume, load_checkpoint, save_checkpoint
 from trajsynth.training.decoder_training import train_decoder
-from trajsynth.training.encoder_training import (
-    Constraints,
-    EncoderData,
-    _checkpoint_run,
-    _scan_split,
-    _SplitTensors,
-    build_constraints,
-    constraints_satisfied,
-    evaluate_encoder,
-    hinge_loss,
-    most_violating,
-    train_encoder,
-)
+from trajsynth.training.encoder_data import EncoderData
+from trajsynth.training.encoder_eval import SplitTensors, _scan_split, constraints_satisfied, evaluate_encoder
+from trajsynth.training.encoder_loss import Constraints, build_constraints, hinge_loss, most_violating
+from trajsynth.training.encoder_training import _checkpoint_run, train_encoder
 
 SIN10, COS10 = 0.17364817766693033, 0.984807753012208  # sin / cos of 10 degrees
 ROOT_HALF = 0.7071067811865476  # sin 45 = cos 45
@@ -319,7 +310,7 @@ class FixedEmbeddings(torch.nn.Module):
 def test_evaluate_encoder_hand_values():
     pair_emb, traj_emb, dissimilar, delta, _ = scan_case()
     c = hand_constraints()
-    split = _SplitTensors(
+    split = SplitTensors(
         pc=torch.zeros(2, 1),
         bow=torch.zeros(2, 1),
         traj=torch.zeros(4, 15, 10),
@@ -402,7 +393,7 @@ def eval_split_case():
 
 def test_split_tensors_follow_the_constraints():
     data, c = eval_split_case()
-    split = _SplitTensors.build(data, c, torch.device("cpu"))
+    split = SplitTensors.build(data, c, torch.device("cpu"))
     assert c.optimal[2] == 6 and not c.dissimilar[2].any() and c.similar[2].any()
     assert np.stack([split.pos_rows.numpy(), split.pos_cols.numpy()], 1).tolist() == c.positives.tolist()
     # pair 0: similar d0, d1, d2 and d7 (family A; d6 is 9 away), dissimilar d3-d5; pair 1: similar
@@ -421,7 +412,7 @@ def test_split_tensors_follow_the_constraints():
 @pytest.mark.parametrize("chunk_size", [2, 4096])
 def test_evaluated_loss_is_the_mean_hinge_over_every_sample(negatives, margin_scale, chunk_size):
     data, c = eval_split_case()
-    split = _SplitTensors.build(data, c, torch.device("cpu"))
+    split = SplitTensors.build(data, c, torch.device("cpu"))
     model = tiny_encoder(data, dropout=0.5)  # dropout: the evaluation must run in eval mode
     model.fit_traj_normalisation(data.traj15[data.train_demos])
     model.train()

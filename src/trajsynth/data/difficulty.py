@@ -16,10 +16,11 @@ import pandas as pd
 from sklearn.neighbors import NearestNeighbors
 
 from .processed import ProcessedDataset
+from .records import POSITION, QUATERNION
 
 
 def _spread(ds: ProcessedDataset, a: np.ndarray, b: np.ndarray) -> tuple[float, float]:
-    pos, quat = ds.traj25[..., 3:6], ds.traj25[..., 6:10]
+    pos, quat = ds.traj25[..., POSITION], ds.traj25[..., QUATERNION]
     metres = np.linalg.norm(pos[a] - pos[b], axis=-1).mean()
     dot = np.clip(np.abs(np.sum(quat[a] * quat[b], axis=-1)), 0.0, 1.0)
     return float(metres), float(np.degrees(2 * np.arccos(dot)).mean())

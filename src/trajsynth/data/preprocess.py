@@ -17,7 +17,7 @@ from ..progress import progress_bar
 from .features import bag_of_words, build_vocabulary, occupancy_grids
 from .offsets import to_offsets
 from .processed import ProcessedDataset
-from .records import RawDataset
+from .records import GRIPPER, POSE, RawDataset
 from .resample import resample
 from .splits import split_groups
 
@@ -42,7 +42,7 @@ def normalisation_stats(offsets: np.ndarray, train_idx: np.ndarray) -> tuple[np.
     Step 0 (zero translation, identity rotation) is a convention, not data, so it is left
     out. A feature that never varies gets std 1, which keeps it finite instead of dividing by 0.
     """
-    steps = offsets[train_idx, 1:, 3:10].reshape(-1, 7)
+    steps = offsets[train_idx, 1:, POSE].reshape(-1, 7)
     mean, std = steps.mean(axis=0), steps.std(axis=0)
     return mean, np.where(std > 1e-8, std, 1.0)
 
@@ -51,7 +51,7 @@ def normalised_offsets(traj25: np.ndarray, mean: np.ndarray, std: np.ndarray) ->
     """(D, T, 10) absolute trajectories -> the decoder's inputs: offsets, the 7 pose features
     normalised with ``mean`` and ``std`` (float32)."""
     inputs = to_offsets(traj25)  # (D, T, 10)
-    inputs[..., 3:10] = (inputs[..., 3:10] - mean) / std
+    inputs[..., POSE] = (inputs[..., POSE] - mean) / std
     return inputs.astype(np.float32)
 
 
@@ -59,7 +59,7 @@ def decoder_inputs(traj25: np.ndarray, train_idx: np.ndarray) -> tuple[np.ndarra
     offsets = to_offsets(traj25)  # (D, T, 10)
     mean, std = normalisation_stats(offsets, train_idx)
     inputs = offsets.copy()
-    inputs[..., 3:10] = (offsets[..., 3:10] - mean) / std
+    inputs[..., POSE] = (offsets[..., POSE] - mean) / std
     return inputs.astype(np.float32), mean, std
 
 
@@ -187,7 +187,7 @@ def preprocess_dme(export, s: PreprocessSettings) -> ProcessedDataset:
 def data_card(ds: ProcessedDataset) -> dict:
     """Counts per split and family, the raw waypoint-count histogram, the skipped files."""
     d, p = ds.demos, ds.pairs
-    grip = ds.traj25[..., :3].reshape(-1, 3).mean(axis=0)
+    grip = ds.traj25[..., GRIPPER].reshape(-1, 3).mean(axis=0)
     card = {
         "source": ds.meta.get("source"),
         "n_pairs": len(p),

@@ -27,6 +27,7 @@ import numpy as np
 import pandas as pd
 
 from ..io import atomic_path, load_arrays, read_json, read_parquet
+from .records import POSE
 
 ARRAY_KEYS = ("pc_grid", "bow", "traj15", "traj25", "dec_inputs", "norm_mean", "norm_std")
 
@@ -57,7 +58,7 @@ class ProcessedDataset:
     @property
     def start_pose(self) -> np.ndarray:
         """(D, 7) position + quaternion of every demonstration's first waypoint."""
-        return self.traj25[:, 0, 3:10]
+        return self.traj25[:, 0, POSE]
 
     def split_index(self, split: str, of: str = "demos") -> np.ndarray:
         table = self.demos if of == "demos" else self.pairs
@@ -66,7 +67,7 @@ class ProcessedDataset:
     def denormalise(self, offsets: np.ndarray) -> np.ndarray:
         """Undo the z-normalisation of ``dec_inputs``-like arrays (..., 10)."""
         out = np.array(offsets, dtype=float, copy=True)
-        out[..., 3:10] = out[..., 3:10] * self.norm_std + self.norm_mean
+        out[..., POSE] = out[..., POSE] * self.norm_std + self.norm_mean
         return out
 
     def save(self, folder: str | Path) -> None:

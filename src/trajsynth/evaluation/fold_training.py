@@ -21,7 +21,8 @@ from ..metrics import dtw_mt
 from ..models.decoder import TrajectoryDecoder, build_context, context_dim_for
 from ..models.encoder import DMEEncoder
 from ..training.decoder_training import train_decoder
-from ..training.encoder_training import EncoderData, train_encoder
+from ..training.encoder_data import EncoderData
+from ..training.encoder_training import train_encoder
 from ..training.flow_training import fit_flow
 from .fold_retrieval import Retrieval
 from .folds import FoldSettings, FoldSplit, fold_demos, optimal_among, prefixed

@@ -10,10 +10,13 @@ from __future__ import annotations
 
 import numpy as np
 import pandas as pd
+import torch
 
 from ..data.records import GRIPPER, GRIPPER_STATES, POSE
 from ..inference.generator import Generator
-from ..metrics import gripper_share_difference, trajectory_table
+from ..metrics import dtw_mt, gripper_share_difference, trajectory_table
+from ..models.decoder import build_context
+from ..models.sampling import sample_trajectories
 from . import methods
 from .scoring import score_set
 from .statistics import mean_ci
@@ -161,3 +164,56 @@ def synthesis_tables(
         "expert": expert,
         "nn": nn,
     }
+
+
+def synthesis_panels(
+    gen: Generator, ds, ctx, sel, emb, expert, nn, *, n_figures: int, bias: float, seed: int
+) -> list[dict]:
+    """Figures 5-20 to 5-25: ``n_figures`` test pairs (evenly spread over ``sel``), each its expert,
+    a generated trajectory from the expert's start pose and the nearest neighbour, with the
+    mixtures' means and weights (:func:`trajsynth.plots.trajectories.plot_synthesis` draws them)."""
+    k = min(n_figures, len(sel))
+    if k == 0:
+        return []
+    pick = np.linspace(0, len(sel) - 1, k).round().astype(int)
+    exp_traj = ds.traj25[expert[pick]]
+    context = None
+    if gen.variant != "none":
+        context = build_context(
+            torch.as_tensor(emb[pick]),
+            torch.as_tensor(exp_traj[:, 0, POSE], dtype=torch.float32),
+            gen.variant,
+            embedding_dim=emb.shape[1],
+        ).numpy()
+    first = np.argmax(ds.traj25[nn[pick], 0, GRIPPER], axis=1)  # the retrieved status, never the expert's
+    out = sample_trajectories(
+        gen.model,
+        k,
+        gen.steps,
+        context=context,
+        start_pose=exp_traj[:, 0, POSE],
+        first_gripper=first,
+        norm_mean=ds.norm_mean,
+        norm_std=ds.norm_std,
+        bias=bias,
+        seed=seed,
+    )
+    panels = []
+    for i, p in enumerate(pick):
+        pair = ctx.pairs.iloc[sel[p]]
+        g = out["trajectories"][i]
+        title = (
+            f"{pair['instruction'] or 'pair ' + str(sel[p])}\nDTW-MT generated {dtw_mt(g, exp_traj[i]):.2f}, "
+            f"NN {dtw_mt(ds.traj25[nn[p]], exp_traj[i]):.2f}"
+        )
+        panels.append(
+            {
+                "title": title,
+                "expert": exp_traj[i],
+                "generated": g,
+                "nn": ds.traj25[nn[p]],
+                "means": out["means"][i],
+                "weights": out["mean_weights"][i],
+            }
+        )
+    return panels

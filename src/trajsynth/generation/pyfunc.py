@@ -31,6 +31,7 @@ from mlflow.protos.databricks_pb2 import INVALID_PARAMETER_VALUE
 from mlflow.types.schema import Array, ColSpec, DataType, ParamSchema, ParamSpec, Schema
 
 from ..config.schema import GENERATORS
+from ..data.records import POSE
 from ..inference.decoding import Decoding
 from .bundle import ModelBundle
 from .generate import Generated, generate, gripper_names, request_decoding
@@ -56,7 +57,7 @@ def answer_records(g: Generated, request: int = 0) -> list[dict]:
         {
             "request": request,
             "sample": i,
-            "waypoints": t[:, 3:10].round(9).tolist(),
+            "waypoints": t[:, POSE].round(9).tolist(),
             "gripper": names[i],
             "log_likelihood": None if np.isnan(g.log_likelihood[i]) else round(float(g.log_likelihood[i]), 6),
         }

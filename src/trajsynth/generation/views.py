@@ -6,7 +6,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..data.records import GRIPPER_STATES
+from ..data.records import GRIPPER, GRIPPER_STATES, POSITION
 from .query import Query
 
 EXPORT_EXTENT_M = 0.25  # the export's grid: 100^3 cells of 2.5 mm averaged into 10^3 blocks
@@ -48,8 +48,8 @@ def trajectory_figure(trajs: np.ndarray, query: Query, title: str):
     ax = fig.add_subplot(projection="3d")
     ax.scatter(*pts.T, s=2, c="0.6", alpha=0.5, label=label)
     for i, t in enumerate(trajs):
-        ax.plot(*t[:, 3:6].T, lw=1.5, color=trajectory_colour(i), label=f"trajectory {i}")
-        ax.scatter(*t[0, 3:6], s=25, color=trajectory_colour(i))
+        ax.plot(*t[:, POSITION].T, lw=1.5, color=trajectory_colour(i), label=f"trajectory {i}")
+        ax.scatter(*t[0, POSITION], s=25, color=trajectory_colour(i))
     ax.set(xlabel="x (m)", ylabel="y (m)", zlabel="z (m)")
     ax.set_title(title[:80], fontsize=10)
     ax.legend(fontsize=7, loc="upper left")
@@ -81,7 +81,7 @@ def interactive_figure(trajs: np.ndarray, log_likelihood: np.ndarray, query: Que
         )
     )
     for i, (t, ll) in enumerate(zip(trajs, log_likelihood)):
-        grip = np.array(GRIPPER_STATES)[np.argmax(t[:, :3], axis=1)]
+        grip = np.array(GRIPPER_STATES)[np.argmax(t[:, GRIPPER], axis=1)]
         fig.add_trace(
             go.Scatter3d(
                 x=t[:, 3],

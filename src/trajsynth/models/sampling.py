@@ -18,8 +18,8 @@ import torch
 import torch.nn.functional as F
 
 from ..data.offsets import integrate_offsets
-from ..data.records import GRIPPER_STATES
-from .decoder import GRIPPER, ROT, TRANS, TrajectoryDecoder
+from ..data.records import GRIPPER, GRIPPER_STATES, POSE
+from .decoder import ROT, TRANS, TrajectoryDecoder
 from .mdn import mixture_mode, sample_mixture
 
 ZERO_OFFSET = np.array([0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0])  # no translation, identity quaternion (x y z w)
@@ -103,7 +103,7 @@ def sample_trajectories(
 
     x = torch.zeros(n, 1, 10, device=device)  # (n, 1, 10) the current input
     x[:, 0, GRIPPER] = F.one_hot(torch.as_tensor(_first_gripper_index(first_gripper, n), device=device), 3).float()
-    x[:, 0, 3:] = torch.as_tensor((ZERO_OFFSET - mean) / std, dtype=torch.float32, device=device)
+    x[:, 0, POSE] = torch.as_tensor((ZERO_OFFSET - mean) / std, dtype=torch.float32, device=device)
     inputs, comp_means, comp_weights, grip_probs = [x], [], [], []
     state = None
     was_training = model.training
@@ -130,7 +130,7 @@ def sample_trajectories(
 
     offsets = torch.cat(inputs, dim=1).cpu().double().numpy()  # (n, steps, 10) normalised
     real = offsets.copy()
-    real[..., 3:] = real[..., 3:] * std + mean
+    real[..., POSE] = real[..., POSE] * std + mean
     real[..., ROT] /= np.maximum(np.linalg.norm(real[..., ROT], axis=-1, keepdims=True), 1e-12)
     trajectories = integrate_offsets(real, start_pose[:, :3], start_pose[:, 3:])
     M = cfg.n_mix_trans

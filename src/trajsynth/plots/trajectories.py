@@ -8,15 +8,16 @@ from pathlib import Path
 import numpy as np
 from matplotlib import pyplot as plt
 
+from ..data.records import GRIPPER, POSITION
 from ..io import atomic_path
 
 MARKERS = {0: ("+", "open"), 1: ("*", "closed"), 2: ("o", "holding")}
 
 
 def _draw(ax, traj: np.ndarray, color: str, label: str, style: str = "-") -> None:
-    pos = traj[:, 3:6]
+    pos = traj[:, POSITION]
     ax.plot(pos[:, 0], pos[:, 1], pos[:, 2], style, color=color, label=label, linewidth=1.2)
-    status = np.argmax(traj[:, :3], axis=1)
+    status = np.argmax(traj[:, GRIPPER], axis=1)
     for k, (marker, _) in MARKERS.items():
         sel = status == k
         if sel.any():

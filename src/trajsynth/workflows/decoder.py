@@ -11,7 +11,6 @@ import numpy as np
 import pandas as pd
 import torch
 from joblib import Parallel, delayed
-from scipy.spatial.transform import Rotation
 
 from ..config.schema import Config
 from ..data.contexts import Contexts
@@ -19,24 +18,22 @@ from ..data.groups import pair_groups, validation_split
 from ..data.processed import ProcessedDataset
 from ..data.records import GRIPPER_STATES
 from ..evaluation.baselines import chance_baseline
-from ..evaluation.synthesis import hallucination_tables, synthesis_tables
+from ..evaluation.synthesis import hallucination_tables, synthesis_panels, synthesis_tables
 from ..inference.generator import Generator
 from ..io import atomic_path, write_json
-from ..metrics import ACCURACY_THRESHOLD_TEACHER_FORCED, accuracy, dtw_mt, translation_rmse
 from ..models.decoder import (
     TrajectoryDecoder,
-    build_context,
     context_dim_for,
     decoder_config,
     load_decoder,
     save_decoder,
 )
-from ..models.sampling import sample_trajectories
 from ..plots.trajectories import plot_hallucinated, plot_synthesis
 from ..runtime import resolve_device, resolve_threads
 from ..stage import output_dirs
 from ..tracking.history import metric_history
-from ..training.decoder_training import evaluate_loss, teacher_forced_predictions, train_decoder
+from ..training.decoder_training import evaluate_loss, train_decoder
+from ..training.teacher_forcing import demo_contexts, teacher_forced_metrics
 
 log = logging.getLogger(__name__)
 
@@ -44,51 +41,6 @@ if TYPE_CHECKING:
     from ..stage import StageRunContext
 
 LogFn = Callable[[dict, int], None]
-
-
-def demo_contexts(ctx: Contexts, demo_ids: np.ndarray, variant: str) -> torch.Tensor | None:
-    """(n, C) context of each demonstration: its pair's embedding and its own start pose."""
-    if variant == "none":
-        return None
-    emb, pose = ctx.demo_context(demo_ids)
-    return build_context(
-        torch.as_tensor(emb), torch.as_tensor(pose, dtype=torch.float32), variant, embedding_dim=emb.shape[1]
-    )
-
-
-def teacher_forced_trajectories(pred: np.ndarray, true: np.ndarray) -> np.ndarray:
-    """Absolute trajectories of teacher-forced predictions: waypoint t+1 is the true waypoint t
-    moved by the predicted (de-normalised) offset. pred (B, T-1, 10), true (B, T, 10)."""
-    out = true.copy()
-    out[:, 1:, :3] = pred[..., :3]
-    out[:, 1:, 3:6] = true[:, :-1, 3:6] + pred[..., 3:6]
-    dq = pred[..., 6:10].reshape(-1, 4)
-    norm = np.linalg.norm(dq, axis=1, keepdims=True)
-    dq = np.where(norm > 1e-12, dq / np.maximum(norm, 1e-12), [0, 0, 0, 1.0])
-    q = Rotation.from_quat(dq) * Rotation.from_quat(true[:, :-1, 6:10].reshape(-1, 4))
-    out[:, 1:, 6:10] = q.as_quat().reshape(pred.shape[0], -1, 4)
-    return out
-
-
-def teacher_forced_metrics(
-    model, ds: ProcessedDataset, ctx: Contexts, variant: str, split: str, idx: np.ndarray | None = None
-) -> dict:
-    """Translation RMSE (m) and DTW-MT / accuracy (< 2) of teacher-forced predictions on the
-    demonstrations ``idx`` (default: the whole split)."""
-    idx = ds.split_index(split) if idx is None else idx
-    if len(idx) == 0:
-        return {}
-    pred = ds.denormalise(
-        teacher_forced_predictions(model, ds.dec_inputs[idx], demo_contexts(ctx, idx, variant)).cpu().numpy()
-    )
-    true_off = ds.denormalise(ds.dec_inputs[idx])[:, 1:]
-    trajs = teacher_forced_trajectories(pred, ds.traj25[idx])
-    d = np.array([dtw_mt(p, t) for p, t in zip(trajs, ds.traj25[idx])])
-    return {
-        f"{split}/rmse_trans": translation_rmse(pred[..., 3:6], true_off[..., 3:6]),
-        f"{split}/dtw_mt_tf": float(d.mean()),
-        f"{split}/accuracy_tf": accuracy(d, ACCURACY_THRESHOLD_TEACHER_FORCED),
-    }
 
 
 TRAIN_CURVE_DEMOS = 250  # per-epoch train curves on a fixed sample of this many training demos
@@ -282,17 +234,11 @@ def run_train_decoder(c: Config, run: StageRunContext) -> dict:
             generators, c.context, ds.traj25, emb, expert, nn, chance, n_samples=t.n_samples, bias=t.bias, seed=c.seed
         )
         tables.update({k: syn[k] for k in ("table_5_3", "table_5_4", "table_5_5")})
-        figures["synthesis"] = _synthesis_figure(
-            generators[c.context],
-            ds,
-            ctx,
-            sel,
-            emb,
-            expert,
-            nn,
-            t,
-            c.seed,
-            reports / "figures" / "decoder" / "synthesis.png",
+        panels = synthesis_panels(
+            generators[c.context], ds, ctx, sel, emb, expert, nn, n_figures=t.n_figures, bias=t.bias, seed=c.seed
+        )
+        figures["synthesis"] = (
+            plot_synthesis(panels, reports / "figures" / "decoder" / "synthesis.png") if panels else None
         )
     for name, table in tables.items():
         _write_csv(table, reports / "tables" / "decoder" / f"{name}.csv")
@@ -321,55 +267,6 @@ def run_train_decoder(c: Config, run: StageRunContext) -> dict:
     ]:
         run.log_artifact(path)
     return metrics
-
-
-def _synthesis_figure(gen: Generator, ds, ctx, sel, emb, expert, nn, t, seed, path):
-    """Figures 5-20 to 5-25: a few test pairs, expert vs generated vs nearest neighbour."""
-    k = min(t.n_figures, len(sel))
-    if k == 0:
-        return None
-    pick = np.linspace(0, len(sel) - 1, k).round().astype(int)
-    exp_traj = ds.traj25[expert[pick]]
-    context = None
-    if gen.variant != "none":
-        context = build_context(
-            torch.as_tensor(emb[pick]),
-            torch.as_tensor(exp_traj[:, 0, 3:10], dtype=torch.float32),
-            gen.variant,
-            embedding_dim=emb.shape[1],
-        ).numpy()
-    first = np.argmax(ds.traj25[nn[pick], 0, :3], axis=1)  # the retrieved status, never the expert's
-    out = sample_trajectories(
-        gen.model,
-        k,
-        gen.steps,
-        context=context,
-        start_pose=exp_traj[:, 0, 3:10],
-        first_gripper=first,
-        norm_mean=ds.norm_mean,
-        norm_std=ds.norm_std,
-        bias=t.bias,
-        seed=seed,
-    )
-    panels = []
-    for i, p in enumerate(pick):
-        pair = ctx.pairs.iloc[sel[p]]
-        g = out["trajectories"][i]
-        title = (
-            f"{pair['instruction'] or 'pair ' + str(sel[p])}\nDTW-MT generated {dtw_mt(g, exp_traj[i]):.2f}, "
-            f"NN {dtw_mt(ds.traj25[nn[p]], exp_traj[i]):.2f}"
-        )
-        panels.append(
-            {
-                "title": title,
-                "expert": exp_traj[i],
-                "generated": g,
-                "nn": ds.traj25[nn[p]],
-                "means": out["means"][i],
-                "weights": out["mean_weights"][i],
-            }
-        )
-    return plot_synthesis(panels, path)
 
 
 def _write_csv(table: pd.DataFrame, path: Path) -> None:

@@ -17,7 +17,8 @@ from ..io import write_json
 from ..models.encoder import DMEEncoder, encoder_config, load_encoder, save_encoder
 from ..plots.embedding import plot_curves
 from ..runtime import resolve_device
-from ..training.encoder_training import EncoderData, train_encoder
+from ..training.encoder_data import EncoderData
+from ..training.encoder_training import train_encoder
 from .dtw import DTW_FILE, load_dtw_matrix
 
 if TYPE_CHECKING:

@@ -14,7 +14,7 @@ from sklearn.manifold import TSNE
 from ..config.schema import Config
 from ..data.contexts import Contexts
 from ..data.processed import ProcessedDataset
-from ..data.records import GRIPPER_STATES
+from ..data.records import GRIPPER, GRIPPER_STATES
 from ..io import atomic_path, write_json, write_text
 from ..plots.embedding import plot_tsne
 
@@ -25,7 +25,7 @@ if TYPE_CHECKING:
 def dominant_gripper(ds: ProcessedDataset) -> np.ndarray:
     """Per pair, the gripper status its demonstrations hold most ("" for none): the colour of
     the real export's t-SNE, whose words are unknown (hold separates the hold-below family)."""
-    status = np.argmax(ds.traj25[..., :3], axis=-1)  # (D, T)
+    status = np.argmax(ds.traj25[..., GRIPPER], axis=-1)  # (D, T)
     counts = np.zeros((len(ds.pairs), 3))
     np.add.at(counts, ds.demos["pair_id"].to_numpy(), np.stack([(status == k).sum(1) for k in range(3)], axis=1))
     names = np.array(GRIPPER_STATES)
