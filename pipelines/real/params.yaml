@@ -121,7 +121,7 @@ evaluate:                   # the cross-validated evaluation (stages crossval, h
     - {name: rstart_rmbr, start: pool, selection: pool, n_candidates: 100} # the sample the pool agrees with
   guided: true              # also a decoder whose context carries the pool pick's trajectory (rows rnn_mdn_guided*)
   flow:                     # a whole-trajectory generator: conditional flow matching over the 25 waypoints in the
-    enabled: true           # part frame, conditioned on the raw features (rows flow_mbr, flow_rmbr; README)
+    enabled: true           # part frame, conditioned on the raw features (rows flow_mbr, flow_rmbr; docs/results.md)
     iterations: 3000
     batch_size: 128
     lr: 0.001
@@ -143,7 +143,7 @@ evaluate:                   # the cross-validated evaluation (stages crossval, h
     same_instruction: true  # word-for-word the same instruction: one group
     copy_tolerance_m: 0.001 # every waypoint this close: a copy (kept out of the fold that holds the other out)
 
-package:                    # the model `package` bundles, logs to MLflow and registers (README "Use the model")
+package:                    # the model `package` bundles, logs to MLflow and registers (docs/generation.md)
   generator: flow           # who answers: the generator row best on the real export's validation pairs
                             #   (reports/real/validation.csv: flow_rmbr); each request may change it
   variant: full             # the train_decoder model bundled beside it (generator=rnn_mdn)

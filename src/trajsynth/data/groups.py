@@ -1,7 +1,7 @@
 """Groups of pairs that must stay on one side of a split, and grouped cross-validation folds.
 
 With object ids (raw layout, synthetic data) a pair's group is its object. The DME export has
-none, so :func:`export_groups` rebuilds them from what it has (rule and effect in README):
+none, so :func:`export_groups` rebuilds them from what it has (rule and effect in docs/evaluation.md):
 
 - *adjacent parts of one object*: the export is sorted by point-cloud file, so consecutive
   pair rows whose centred grids correlate at ``adjacent_corr`` or more are one object;

@@ -68,7 +68,7 @@ def model_card(
     if extra:
         lines[-1] += (
             " `dtw_mt_expert` is DTW-MT with the expert's weights only and `success` the share that reaches the"
-            " expert's interaction pose (README, Evaluation): the published DTW-MT rewards staying away from the part."
+            " expert's interaction pose (docs/evaluation.md): the published DTW-MT rewards staying away from the part."
         )
         lines.append("")
     lines += [
