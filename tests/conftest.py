@@ -10,6 +10,7 @@ from __future__ import annotations
 import fcntl
 import os
 import shutil
+import subprocess
 from pathlib import Path
 
 # Under xdist each worker is one job of a launcher: its share of the cores, set before torch loads
@@ -20,20 +21,55 @@ if os.environ.get("PYTEST_XDIST_WORKER_COUNT"):
 
 import pytest  # noqa: E402
 
+from .helpers.markers import integration_command  # noqa: E402
 from .helpers.project import clone, compose_config, make_project_copy, run_in, seed_store, tiny_overrides
 
 # The session fixture that runs the tiny project's whole `dvc repro`: built by the one worker that runs its tests
 PIPELINE_FIXTURES = {"tiny_pipeline"}
+# The fixtures of a tiny project copy (`dvc repro` of some or all stages in it): their tests are
+# integration tests (pyproject.toml's marker; `python -m pytest -m "not integration"` leaves them out).
+INTEGRATION_FIXTURES = {"project", "prepared_project", "tiny_pipeline"}
 
 
+@pytest.hookimpl(tryfirst=True)  # before `-m` deselects by the markers
 def pytest_collection_modifyitems(config, items):
     """Under xdist (addopts -n auto --dist loadgroup), every test that needs the tiny project's
     whole pipeline goes to one worker: the fixture's minutes are spent once, and the other worker
     runs the rest meanwhile. (The tests that need only `prepared_project` run on either worker:
-    that fixture is built once for all of them, see there.)"""
+    that fixture is built once for all of them, see there.) Every test of a tiny project's
+    fixtures (also through another fixture) is marked integration."""
     for item in items:
-        if PIPELINE_FIXTURES & set(getattr(item, "fixturenames", ())):
+        fixtures = set(getattr(item, "fixturenames", ()))
+        if PIPELINE_FIXTURES & fixtures:
             item.add_marker(pytest.mark.xdist_group("tiny_project"))
+        if INTEGRATION_FIXTURES & fixtures:
+            item.add_marker(pytest.mark.integration)
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    """A test not marked integration fails, naming what it started, when it (its fixtures
+    included) starts a stage script, dvc, a server, a notebook kernel or Chromium
+    (tests/helpers/markers.py has the rule): so `-m "not integration"` stays the fast unit layer."""
+    if item.get_closest_marker("integration"):
+        return (yield)
+    start = subprocess.Popen.__init__
+
+    def guarded(self, args, *rest, **kwargs):
+        found = integration_command(args, shell=kwargs.get("shell", False))
+        if found:
+            pytest.fail(
+                f"{item.nodeid} starts {found} in a new process: mark it integration "
+                "(@pytest.mark.integration, or pytestmark in its module)",
+                pytrace=False,
+            )
+        start(self, args, *rest, **kwargs)
+
+    subprocess.Popen.__init__ = guarded
+    try:
+        return (yield)
+    finally:
+        subprocess.Popen.__init__ = start
 
 
 @pytest.fixture

@@ -143,6 +143,7 @@ def test_robobarista_needs_a_url_or_a_path():
         validate(compose_config("download", ["data=robobarista"]))
 
 
+@pytest.mark.integration
 @pytest.mark.parametrize(
     "override, expected",
     [
@@ -187,6 +188,7 @@ def test_stage_help_says_what_the_stage_does_reads_and_writes():
     assert "not a pipeline stage" in stage_help("generate")
 
 
+@pytest.mark.integration
 def test_help_flag_opens_with_the_stage_description():
     proc = subprocess.run(
         [sys.executable, "src/package.py", "--help"], cwd=ROOT, capture_output=True, text=True, timeout=120

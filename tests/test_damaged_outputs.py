@@ -180,6 +180,7 @@ def test_in_a_project_the_message_has_the_project_path_and_pipeline(tmp_path):
 # --------------------------------------------------------------------------- a stage script
 
 
+@pytest.mark.integration
 def test_a_stage_given_a_truncated_arrays_npz_ends_with_one_line(tmp_path, store_template):
     seed_store(tmp_path, store_template)
     shutil.copy2(ROOT / "dvc.yaml", tmp_path / "dvc.yaml")  # the project's own stages, as in a clone

@@ -381,6 +381,7 @@ def _real_configuration_settings(ds):
     )
 
 
+@pytest.mark.integration  # fits and scores every method of a fold end to end
 def test_fair_protocol_never_reads_the_test_trajectories():
     """Everything derived from the test pairs' demonstrations (their 15- and 25-waypoint
     trajectories, their decoder inputs, their rows and columns of the DTW-MT matrix) replaced by
@@ -447,6 +448,7 @@ def test_fair_protocol_never_reads_the_test_trajectories():
     assert set(choices[0]["pool"]) == {"pool_pairs", "pool_temperature", "val_by_setting"}
 
 
+@pytest.mark.integration  # fits and scores every method of a fold end to end
 def test_run_fold_scores_every_method_under_both_protocols():
     import torch
 

@@ -199,6 +199,7 @@ def test_pyfunc_predict_matches_generate_and_refuses_bad_rows(made):
 
 @needs_real_data
 @pytest.mark.real_data
+@pytest.mark.integration  # preprocesses the whole real export: tens of seconds
 def test_an_export_model_takes_the_exports_rows_and_refuses_text(tmp_path):
     from trajsynth.generation.query import Query
     from trajsynth.paths import DME_EXPORT_DIR

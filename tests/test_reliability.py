@@ -20,6 +20,8 @@ from trajsynth.data.processed import ProcessedDataset
 
 from .helpers.project import clone, project_env, run_in, seed_store
 
+pytestmark = pytest.mark.integration  # stage scripts, `dvc repro` and killed processes in tiny projects
+
 
 def _runs(root: Path, stage: str):
     client = MlflowClient(f"sqlite:///{root}/mlflow.db")

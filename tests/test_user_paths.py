@@ -24,7 +24,7 @@ from trajsynth.errors import ConfigError
 from trajsynth.paths import CONF_DIR, ROOT
 from trajsynth.tracking.run import StageRun
 
-from .helpers.project import VENV_BIN, compose_config, make_project_copy, project_env, run_in
+from .helpers.project import VENV_BIN, compose_config, make_project_copy, project_env, run_in, seed_store
 
 STAGE_SCRIPTS = sorted(p for p in (ROOT / "src").glob("*.py") if "@hydra.main" in p.read_text())
 
@@ -67,6 +67,7 @@ def test_an_unknown_key_is_refused_by_validate_too():
         validate(compose_config("train_decoder", ["+foo=1"]))
 
 
+@pytest.mark.integration
 def test_a_stage_given_a_mistake_opens_no_run_and_writes_nothing(tmp_path):
     root = make_project_copy(tmp_path / "project")
     proc = subprocess.run(
@@ -132,6 +133,7 @@ def _status(root: Path, pipeline: str) -> dict:
     return json.loads(run_in(root, "dvc", "status", "--json", pipeline).stdout or "{}")
 
 
+@pytest.mark.integration
 def test_the_quick_profile_leaves_the_real_pipeline_unchanged(tmp_path):
     """The profile writer touches params.yaml, the synthetic pipeline's file: the real pipeline
     reads pipelines/real/params.yaml, so its stages stay as they were, while the synthetic
@@ -185,13 +187,14 @@ def test_the_main_lines_version_gets_the_data_sources_alias():
 # --------------------------------------------------------------------------- killed runs
 
 
-def _store(tmp_path: Path) -> tuple[MlflowClient, str]:
+def _store(tmp_path: Path, template: Path) -> tuple[MlflowClient, str]:
+    seed_store(tmp_path, template)  # a copy of the session's empty store: no schema migrations here
     client = MlflowClient(f"sqlite:///{tmp_path}/mlflow.db")
     return client, client.create_experiment("trajsynth")
 
 
-def test_a_run_whose_process_is_gone_is_marked_killed_at_the_next_start(tmp_path):
-    client, exp = _store(tmp_path)
+def test_a_run_whose_process_is_gone_is_marked_killed_at_the_next_start(tmp_path, store_template):
+    client, exp = _store(tmp_path, store_template)
     gone = subprocess.Popen([sys.executable, "-c", "pass"])
     gone.wait()
     dead = client.create_run(exp, tags={"stage": "train_encoder", "host": "h", "pid": str(gone.pid)}).info.run_id
