@@ -176,8 +176,10 @@ def test_a_stage_run_logs_the_params_dvc_tracks_for_it_and_the_overrides():
     params = run_params(validate(compose_config("train_decoder", overrides)), overrides)
     entry = yaml.safe_load((ROOT / "dvc.yaml").read_text())["stages"]["train_decoder"]
     sections = {k for k in tracked_keys(entry)[1] if k != "defaults"} | {"data.source", "ablation"}
-    assert {k if k in sections else k.split(".")[0] for k in params} == sections
+    assert {next((s for s in sections if k == s or k.startswith(s + ".")), k) for k in params} == sections
     assert params["dropout"] == 0.2 and params["train_decoder.epochs"] == 3 and params["decoder.hidden_size"] == 256
-    assert not any(k.startswith(("paths.", "tracking.", "evaluate.", "train_encoder.")) for k in params)
+    # evaluate.groups: the validation groups of the export (data=dme_npy); no other evaluation value
+    assert not any(k.startswith(("paths.", "tracking.", "train_encoder.")) for k in params)
+    assert all(k.startswith("evaluate.groups.") for k in params if k.startswith("evaluate."))
     real = ["experiment=real_data"]  # the real pipeline's entry: its crossval tracks the evaluation
     assert "evaluate.n_folds" in run_params(validate(compose_config("crossval", real)), real)
