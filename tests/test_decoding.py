@@ -352,7 +352,7 @@ def test_the_far_floors_go_straight_up_from_a_start_at_the_part():
 
 def test_the_report_names_the_folds_choices_and_the_verdict(tmp_path):
     from trajsynth.io import write_json
-    from trajsynth.report.build import generator_section
+    from trajsynth.report.build import generator_section, how_it_answers
 
     evaluate = evaluate_section(decodings=load_config("crossval").evaluate.decodings)  # params.yaml's decodings
     table = _verdict_table()
@@ -386,6 +386,11 @@ def test_the_report_names_the_folds_choices_and_the_verdict(tmp_path):
     assert t.index.tolist() == ["generator_chosen", "rnn_mdn_full_mbr", "raw_pool_mbr", "random_replay_rmbr"]
     assert t.loc["generator_chosen", "how it answers"] == "each fold's validation choice"
     assert t.loc["raw_pool_mbr", "how it answers"] == "competitor"
+    f = evaluate.flow  # the flow makes its own start: its rows name no start
+    assert how_it_answers("flow_rmbr", evaluate) == (
+        f"whole-trajectory flow on raw features; of {f.rmbr_candidates} samples "
+        "the one the retrieved pool agrees with most"
+    )
     mbr = next(d for d in evaluate.decodings if d.name == "mbr")
     assert t.loc["rnn_mdn_full_mbr", "how it answers"] == (
         f"DME embedding + start pose: the medoid of {mbr.n_candidates} samples (minimum Bayes risk among them), "

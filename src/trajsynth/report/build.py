@@ -353,7 +353,8 @@ def how_it_answers(method: str, evaluate: EvaluateConfig) -> str:
     f = evaluate.flow
     flows = {
         "flow_mbr": f"whole-trajectory flow on raw features; the medoid of {f.mbr_candidates} samples (no retrieval)",
-        "flow_rmbr": f"whole-trajectory flow on raw features; {decoding_text('pool', 'pool', f.rmbr_candidates)}",
+        "flow_rmbr": f"whole-trajectory flow on raw features; of {f.rmbr_candidates} samples the one the retrieved "
+        "pool agrees with most",
     }
     if method == CHOSEN:
         return "each fold's validation choice"
