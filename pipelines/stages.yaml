@@ -178,6 +178,8 @@ stages:
       - $reports/headline.csv: {cache: false}
       - $reports/validation.csv: {cache: false}
       - $reports/target.json: {cache: false}
+      - $reports/pair_scores.parquet: {cache: false}  # the folds' test scores it aggregates (checked by tests)
+      - $reports/folds.csv: {cache: false}  # every fold's pairs, their groups and roles (checked by tests)
       - $reports/figures/headline.png: {cache: false}
       - $reports/metrics/headline.json: {cache: false}
       - $reports/runs/headline.json: {cache: false}

@@ -38,7 +38,8 @@ def IGNORE(folder: str, names: list[str]) -> set[str]:
     return {n for n in names if n in top or n == "__pycache__" or n.startswith("mlflow.db")}
 
 
-# (name, file, [(old, new), ...], test files that must fail)
+GOLDEN_TWIN = "tests/test_golden.py::test_the_twin_recomputes_its_committed_results"
+# (name, file, [(old, new), ...], test files (or test ids) that must fail)
 BUGS = [
     (
         "Table 5-5's gripper-share columns permuted",
@@ -102,6 +103,26 @@ BUGS = [
         ],
         ["tests/test_published_numbers.py", "tests/test_evaluation.py"],
     ),
+    # Constants upstream of the committed results (issue: the committed results guard themselves):
+    # the golden test's fabricated twin recomputes what needs no model and must notice each.
+    (
+        "a grouping threshold moved (adjacent grids linked from a correlation of 0.88, not 0.9)",
+        "pipelines/real/params.yaml",
+        [("    adjacent_corr: 0.9 ", "    adjacent_corr: 0.88")],
+        [GOLDEN_TWIN],
+    ),
+    (
+        "a resampling detail changed (arc length as the sum of translation and rotation steps)",
+        "src/trajsynth/data/resample.py",
+        [("np.cumsum(np.hypot(dp, da))", "np.cumsum(dp + da)")],
+        [GOLDEN_TWIN],
+    ),
+    (
+        "a retrieval weight changed (the pool's pair weights at twice the temperature)",
+        "src/trajsynth/inference/retrieval.py",
+        [("np.exp((near - near[:, :1]) / temperature)", "np.exp((near - near[:, :1]) / (2 * temperature))")],
+        [GOLDEN_TWIN],
+    ),
 ]
 
 
@@ -118,7 +139,8 @@ def check(name: str, file: str, edits: list[tuple[str, str]], tests: list[str]) 
         path.write_text(text)
         env = {**os.environ, "PYTHONPATH": str(copy / "src"), "OMP_NUM_THREADS": "1"}
         run = subprocess.run(
-            [sys.executable, "-m", "pytest", "-q", "-x", "-p", "no:cacheprovider", *tests],
+            # -n0: in one process, -x ends a failing run with exit 1 (under xdist workers, 2: "interrupted")
+            [sys.executable, "-m", "pytest", "-q", "-x", "-n0", "-p", "no:cacheprovider", *tests],
             cwd=copy,
             env=env,
             capture_output=True,

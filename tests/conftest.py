@@ -18,6 +18,9 @@ from pathlib import Path
 if os.environ.get("PYTEST_XDIST_WORKER_COUNT"):
     _share = max(1, len(os.sched_getaffinity(0)) // int(os.environ["PYTEST_XDIST_WORKER_COUNT"]))
     os.environ.setdefault("OMP_NUM_THREADS", str(_share))
+    # numba's parallel kernels (the DTW-MT matrix) take their own count, all cores by default:
+    # two workers' threads on two cores made a 9 s recomputation take 46 s
+    os.environ.setdefault("NUMBA_NUM_THREADS", str(_share))
 
 import pytest  # noqa: E402
 

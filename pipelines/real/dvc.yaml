@@ -367,6 +367,10 @@ stages:
         cache: false
     - reports/real/target.json:
         cache: false
+    - reports/real/pair_scores.parquet:
+        cache: false
+    - reports/real/folds.csv:
+        cache: false
     - reports/real/figures/headline.png:
         cache: false
     - reports/real/metrics/headline.json:

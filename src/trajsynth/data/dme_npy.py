@@ -153,8 +153,9 @@ def _load_array(path: Path, ndim: tuple[int, ...]) -> np.ndarray:
             loaded.close()
         raise DataFormatError(path, "not a single .npy array")
     dtype = loaded.dtype
-    if dtype.kind not in "fiu" or dtype.fields is not None or dtype.subdtype is not None:
-        raise DataFormatError(path, f"dtype {loaded.dtype} is not real numbers")
+    if dtype.kind != "f" or dtype.itemsize != 8 or dtype.fields is not None or dtype.subdtype is not None:
+        # the export's README: every file float64 (either byte order is float64)
+        raise DataFormatError(path, f"dtype {loaded.dtype} is not float64, the export's dtype")
     if loaded.ndim not in ndim:
         expected = " or ".join(map(str, ndim))
         raise DataFormatError(path, f"shape {loaded.shape} has {loaded.ndim} dimensions, expected {expected}")

@@ -185,7 +185,8 @@ def preprocess_dme(export, s: PreprocessSettings) -> ProcessedDataset:
 
 
 def data_card(ds: ProcessedDataset) -> dict:
-    """Counts per split and family, the raw waypoint-count histogram, the skipped files."""
+    """Counts per split and family, the raw waypoint-count histogram, the skipped files, and the
+    processed data's fingerprint (:meth:`ProcessedDataset.fingerprint`)."""
     d, p = ds.demos, ds.pairs
     grip = ds.traj25[..., GRIPPER].reshape(-1, 3).mean(axis=0)
     card = {
@@ -208,6 +209,7 @@ def data_card(ds: ProcessedDataset) -> dict:
             for s in ("train", "test")
         },
         "pairs_without_demos": int(len(set(range(len(p))) - set(d["pair_id"]))),
+        "fingerprint": ds.fingerprint(),  # what a rerun elsewhere is checked against (docs/testing.md)
     }
     if (d["family"] != "").any():
         card["family"] = {

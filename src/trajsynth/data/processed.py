@@ -18,6 +18,7 @@ Files (written together into one folder, atomically):
 
 from __future__ import annotations
 
+import hashlib
 import json
 import zipfile
 from dataclasses import dataclass, field
@@ -30,6 +31,10 @@ from ..io import atomic_path, load_arrays, read_json, read_parquet
 from .records import POSE
 
 ARRAY_KEYS = ("pc_grid", "bow", "traj15", "traj25", "dec_inputs", "norm_mean", "norm_std")
+# The fingerprint's precision: values rounded to this many decimals before hashing, so a last-bit
+# difference (another CPU's vector kernels) moves no hash unless it crosses a rounding edge, while a
+# changed rule (a resampling step, a grid) changes digits far above it.
+FINGERPRINT_DECIMALS = 9
 
 
 def save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
@@ -40,6 +45,25 @@ def save_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
             info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
             with zf.open(info, "w", force_zip64=True) as fh:
                 np.lib.format.write_array(fh, np.ascontiguousarray(array), allow_pickle=False)
+
+
+def fingerprint(arrays: dict[str, np.ndarray], tables: dict[str, pd.DataFrame]) -> dict[str, str]:
+    """sha256 (first 16 hex digits) of each array's shape and values rounded to
+    :data:`FINGERPRINT_DECIMALS` decimals, and of each table's columns and values: what the
+    data card records, so that processed data recomputed elsewhere can be checked against it."""
+    out = {}
+    for name, a in arrays.items():
+        a = np.asarray(a)
+        values = np.round(a.astype(np.float64), FINGERPRINT_DECIMALS) if a.dtype.kind == "f" else a
+        values = np.where(values == 0, 0.0, values) if values.dtype.kind == "f" else values  # -0.0 is 0.0
+        h = hashlib.sha256(repr(a.shape).encode())
+        h.update(np.ascontiguousarray(values).tobytes())
+        out[name] = h.hexdigest()[:16]
+    for name, df in tables.items():
+        h = hashlib.sha256(repr(list(df.columns)).encode())
+        h.update(pd.util.hash_pandas_object(df, index=True).to_numpy().tobytes())
+        out[name] = h.hexdigest()[:16]
+    return out
 
 
 @dataclass
@@ -59,6 +83,10 @@ class ProcessedDataset:
     def start_pose(self) -> np.ndarray:
         """(D, 7) position + quaternion of every demonstration's first waypoint."""
         return self.traj25[:, 0, POSE]
+
+    def fingerprint(self) -> dict[str, str]:
+        """:func:`fingerprint` of every array and of the pair and demonstration tables."""
+        return fingerprint({k: getattr(self, k) for k in ARRAY_KEYS}, {"pairs": self.pairs, "demos": self.demos})
 
     def split_index(self, split: str, of: str = "demos") -> np.ndarray:
         table = self.demos if of == "demos" else self.pairs

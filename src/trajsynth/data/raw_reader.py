@@ -51,6 +51,11 @@ _NUMBER = re.compile(
     re.ASCII | re.IGNORECASE,
 )
 _QUOTES = ("'", '"')
+# Demonstration and point-cloud files are ASCII: printable characters, tabs and line ends (LF or
+# CRLF). str.strip and str.split alone would also pass a no-break space, an em space, a file
+# separator (0x1c-0x1f), NEL (0x85) or a vertical tab around a number.
+_OUTSIDE_ASCII = re.compile(r"[^\x20-\x7e\t\r\n]|\r(?!\n)")
+_BLANKS = " \t"  # the only characters a number or a token may be padded with
 
 
 class SkippedDemoWarning(UserWarning):
@@ -75,6 +80,18 @@ def _read_text(path: Path) -> str:
         raise DataFormatError(path, f"not UTF-8 text (byte 0x{data[e.start]:02x})", line) from None
 
 
+def _read_ascii(path: Path) -> str:
+    """:func:`_read_text` of a file whose format is ASCII; another character names its line."""
+    text = _read_text(path)
+    bad = _OUTSIDE_ASCII.search(text)
+    if bad is not None:
+        line = text[: bad.start()].count("\n") + 1
+        char = bad.group()
+        what = "a carriage return not followed by a line feed" if char == "\r" else f"character U+{ord(char):04X}"
+        raise DataFormatError(path, f"{what} outside the format (ASCII numbers, tabs, LF or CRLF line ends)", line)
+    return text
+
+
 def _short(text: str, limit: int = 60) -> str:
     return repr(text if len(text) <= limit else text[:limit] + "...")
 
@@ -83,7 +100,7 @@ def _parse_numbers(items: list[str], path: Path, line: int) -> list[float]:
     """Strictly parse number strings; refuse non-numbers and non-finite values."""
     values = []
     for item in items:
-        item = item.strip()
+        item = item.strip(_BLANKS)
         if not _NUMBER.fullmatch(item):
             raise DataFormatError(path, f"not a number: {_short(item)}", line)
         value = float(item)
@@ -104,8 +121,8 @@ def _parse_gripper(text: str, path: Path, line: int) -> str | None:
     for them.
     """
     if len(text) >= 2 and text[0] in _QUOTES and text[-1] == text[0]:
-        text = text[1:-1].strip()
-    tokens = text.split()
+        text = text[1:-1].strip(_BLANKS)
+    tokens = [token for token in re.split(r"[ \t]+", text) if token]
     if not tokens or tokens[0] not in GRIPPER_STATES:
         return None
     _parse_numbers(tokens[1:], path, line)
@@ -141,8 +158,8 @@ def parse_demonstration(path: str | Path) -> np.ndarray:
     path = Path(path)
     rows: list[list[float]] = []
     status: str | None = None
-    for line_no, raw in enumerate(_read_text(path).split("\n"), start=1):
-        text = raw.strip()
+    for line_no, raw in enumerate(_read_ascii(path).split("\n"), start=1):
+        text = raw.strip(_BLANKS + "\r")
         if not text:
             continue
         if text.startswith("["):
@@ -315,7 +332,7 @@ def read_point_cloud(path: str | Path) -> np.ndarray:
     Blank lines are ignored; every line must have the same number of finite numbers.
     """
     path = Path(path)
-    text = _read_text(path)
+    text = _read_ascii(path)
     try:  # fast path: numpy's C parser; any doubt falls back to the line-by-line check below
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")  # "input contained no data"
@@ -326,7 +343,8 @@ def read_point_cloud(path: str | Path) -> np.ndarray:
         pass
     rows: list[list[float]] = []
     for line_no, raw in enumerate(text.split("\n"), start=1):
-        if not raw.strip():
+        raw = raw.removesuffix("\r")  # a CRLF line end
+        if not raw.strip(_BLANKS):
             continue
         values = _parse_numbers(raw.split(","), path, line_no)
         if len(values) < 3:

@@ -81,10 +81,8 @@ def fit_fold(
             torch.as_tensor(ds.pc_grid, dtype=torch.float32), torch.as_tensor(ds.bow, dtype=torch.float32)
         ).numpy()
         train_emb = encoder.embed_trajs(torch.as_tensor(ds.traj15[train_demos], dtype=torch.float32)).numpy()
-    val_pairs = split.val_pairs[np.isin(split.val_pairs, demo_pair[val_demos])]
-    val_experts = optimal_among(dtw15, demo_pair, val_pairs, val_demos)
     with phase("pool"):
-        s, pool_choice = choose_pool(ds, val_pairs, val_experts, train_demos, split.train_pairs, s)
+        val_pairs, val_experts, s, pool_choice = validation_pool(ds, dtw15, split, train_demos, val_demos, s)
     generators, bias, choices = {}, {}, {"dme": encoder_choice, "pool": pool_choice}
     choices["copies"] = {
         "train_demos_left_out": int(len(demos_of(demo_pair, split.train_pairs)) - len(train_demos)),
@@ -146,6 +144,23 @@ def fit_fold(
     )
 
 
+def validation_pool(
+    ds: ProcessedDataset,
+    dtw15: np.ndarray,
+    split: FoldSplit,
+    train_demos: np.ndarray,
+    val_demos: np.ndarray,
+    s: FoldSettings,
+) -> tuple[np.ndarray, np.ndarray, FoldSettings, dict]:
+    """The fold's validation pairs that have demonstrations, their experts (among the validation
+    demonstrations), ``s`` with the pool its validation pairs choose, and that choice."""
+    demo_pair = ds.demos["pair_id"].to_numpy()
+    val_pairs = split.val_pairs[np.isin(split.val_pairs, demo_pair[val_demos])]
+    val_experts = optimal_among(dtw15, demo_pair, val_pairs, val_demos)
+    s, pool_choice = choose_pool(ds, val_pairs, val_experts, train_demos, split.train_pairs, s)
+    return val_pairs, val_experts, s, pool_choice
+
+
 def fair_answers(
     ds: ProcessedDataset, dtw15: np.ndarray, fitted: FittedFold, split: FoldSplit, pairs: np.ndarray
 ) -> tuple[Retrieval, dict[str, np.ndarray]]:
@@ -158,32 +173,42 @@ def fair_answers(
     )
 
 
+def score_test_pairs(
+    ds: ProcessedDataset, dtw15: np.ndarray, fitted: FittedFold, split: FoldSplit
+) -> tuple[pd.DataFrame, np.ndarray]:
+    """Every method's scores on the fold's test pairs (those with demonstrations) under both
+    protocols, and the pairs' experts. The test demonstrations are read only once the fair
+    protocol's answers are made."""
+    demo_pair = ds.demos["pair_id"].to_numpy()
+    test_pairs = split.test_pairs[np.isin(split.test_pairs, demo_pair)]
+    r, fair = fair_answers(ds, dtw15, fitted, split, test_pairs)
+    experts = optimal_demos(dtw15, demo_pair, test_pairs)  # the test demonstrations are read from here on
+    thesis = answers(
+        ds,
+        r,
+        fitted.pair_emb[test_pairs],
+        fitted.generators,
+        fitted.bias,
+        fitted.settings,
+        "thesis",
+        ds.traj25[experts],
+        seed=fitted.settings.seed + 2000,
+    )
+    thesis.update({name: fair[name] for name in fair if name.startswith("flow_")})  # no start pose: alike
+    scores = score_fold(
+        ds, {"fair": fair, "thesis": thesis}, test_pairs, experts, fitted.train_demos, split.copy_labels
+    )
+    return scores, experts
+
+
 def run_fold(
     ds: ProcessedDataset, dtw15: np.ndarray, split: FoldSplit, s: FoldSettings, log: Callable | None = None
 ) -> FoldResult:
     """Train, choose on validation, answer and score the test pairs of one fold."""
-    demo_pair = ds.demos["pair_id"].to_numpy()
     stopwatch = Stopwatch()
     fitted = fit_fold(ds, dtw15, split, s, log, stopwatch)
-    test_pairs = split.test_pairs[np.isin(split.test_pairs, demo_pair)]
     with stopwatch.phase("test_answers"):
-        r, fair = fair_answers(ds, dtw15, fitted, split, test_pairs)
-        experts = optimal_demos(dtw15, demo_pair, test_pairs)  # the test demonstrations are read from here on
-        thesis = answers(
-            ds,
-            r,
-            fitted.pair_emb[test_pairs],
-            fitted.generators,
-            fitted.bias,
-            fitted.settings,
-            "thesis",
-            ds.traj25[experts],
-            seed=fitted.settings.seed + 2000,
-        )
-        thesis.update({name: fair[name] for name in fair if name.startswith("flow_")})  # no start pose: alike
-        scores = score_fold(
-            ds, {"fair": fair, "thesis": thesis}, test_pairs, experts, fitted.train_demos, split.copy_labels
-        )
+        scores, experts = score_test_pairs(ds, dtw15, fitted, split)
     if CHOSEN in fitted.choices:
         scores = with_chosen(scores, fitted.choices[CHOSEN])
     scores.insert(0, "fold", split.fold)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import io
 import json
 from collections import Counter
 from pathlib import Path
@@ -31,6 +32,10 @@ from .encoder import encoder_sizes
 
 if TYPE_CHECKING:
     from ..stage import StageRunContext
+
+
+SCORE_FORMAT = "%.6g"  # the folds' score tables keep 6 significant digits: what the headline pools
+ROLES = ("train", "val", "test")
 
 
 def fold_split(c: Config, ds: ProcessedDataset, fold: int) -> FoldSplit:
@@ -74,10 +79,11 @@ def run_crossval(c: Config, run: StageRunContext) -> dict:
     folder = Path(c.paths.reports) / "crossval" / f"fold_{fold}"
     with atomic_path(folder) as tmp:
         tmp.mkdir()
-        result.scores.to_csv(tmp / "scores.csv", index=False, float_format="%.6g")
-        result.val_scores.to_csv(tmp / "val_scores.csv", index=False, float_format="%.6g")
+        result.scores.to_csv(tmp / "scores.csv", index=False, float_format=SCORE_FORMAT)
+        result.val_scores.to_csv(tmp / "val_scores.csv", index=False, float_format=SCORE_FORMAT)
         (tmp / "choices.json").write_text(json.dumps(result.choices, indent=2, sort_keys=True) + "\n")
         pairs = {k: np.asarray(v).tolist() for k, v in dataclasses.asdict(split).items() if k.endswith("_pairs")}
+        pairs["groups"] = pair_groups(ds, c.evaluate.groups).tolist()  # every pair's group, for folds.csv
         (tmp / "split.json").write_text(json.dumps(pairs) + "\n")
     fair = result.scores.query("protocol == 'fair'").groupby(["method", "metric"])["value"].mean()
     metrics = {f"fair/{m}/{k}": float(v) for (m, k), v in fair.items()}
@@ -87,6 +93,25 @@ def run_crossval(c: Config, run: StageRunContext) -> dict:
     run.log_metrics(metrics)
     run.log_artifact(folder)
     return metrics
+
+
+def as_written(scores: pd.DataFrame) -> pd.DataFrame:
+    """``scores`` as the headline reads them back from a fold's scores.csv (:data:`SCORE_FORMAT`)."""
+    return pd.read_csv(io.StringIO(scores.to_csv(index=False, float_format=SCORE_FORMAT)))
+
+
+def fold_assignment(splits: dict[int, dict], groups) -> pd.DataFrame:
+    """(fold, pair_id, group, role) for every fold and every pair in it: ``splits`` maps each fold
+    to its ``train_pairs``, ``val_pairs`` and ``test_pairs``; ``groups`` (P,) every pair's group."""
+    groups = np.asarray(groups)
+    rows = [
+        (int(k), int(p), int(groups[p]), role)
+        for k, split in sorted(splits.items())
+        for role in ROLES
+        for p in split[f"{role}_pairs"]
+    ]
+    table = pd.DataFrame(rows, columns=["fold", "pair_id", "group", "role"])
+    return table.sort_values(["fold", "pair_id"], kind="stable").reset_index(drop=True)
 
 
 def load_folds(crossval_dir: Path, n_folds: int, name: str = "scores.csv") -> pd.DataFrame:
@@ -108,13 +133,19 @@ def run_headline(c: Config, run: StageRunContext) -> dict:
     reports = Path(c.paths.reports)
     crossval_dir = reports / "crossval"
     n = c.evaluate.n_folds
-    table = headline_table(load_folds(crossval_dir, n), n_resamples=c.evaluate.bootstrap_resamples, seed=c.seed)
+    scores = load_folds(crossval_dir, n)
+    table = headline_table(scores, n_resamples=c.evaluate.bootstrap_resamples, seed=c.seed)
     val = headline_table(
         load_folds(crossval_dir, n, "val_scores.csv"), n_resamples=c.evaluate.bootstrap_resamples, seed=c.seed
     )
     choices = {k: read_json(Path(crossval_dir) / f"fold_{k}" / "choices.json", stage="crossval") for k in range(n)}
-    with atomic_path(reports / "headline.csv") as tmp:
-        table.to_csv(tmp, index=False, float_format="%.4f")
+    splits = {k: read_json(Path(crossval_dir) / f"fold_{k}" / "split.json", stage="crossval") for k in range(n)}
+    with atomic_path(reports / "headline.csv") as tmp:  # every digit: the golden test compares to 1e-9
+        table.to_csv(tmp, index=False)
+    with atomic_path(reports / "pair_scores.parquet") as tmp:  # what the headline aggregates, pair by pair
+        scores.to_parquet(tmp, index=False, compression="zstd")
+    with atomic_path(reports / "folds.csv") as tmp:
+        fold_assignment(splits, splits[0]["groups"]).to_csv(tmp, index=False)
     with atomic_path(reports / "validation.csv") as tmp:
         val.to_csv(tmp, index=False, float_format="%.4f")
     picked = Counter(ch.get(CHOSEN) for ch in choices.values() if ch.get(CHOSEN))
@@ -131,7 +162,13 @@ def run_headline(c: Config, run: StageRunContext) -> dict:
         }
     write_json(reports / "target.json", verdict or {})
     run.log_metrics(metrics)
-    for path in (reports / "headline.csv", reports / "validation.csv", reports / "target.json", figure):
+    for path in (
+        reports / "headline.csv",
+        reports / "validation.csv",
+        reports / "target.json",
+        figure,
+        reports / "folds.csv",
+    ):
         run.log_artifact(path)
     return {
         "table": table,
