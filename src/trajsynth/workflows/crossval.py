@@ -16,13 +16,13 @@ from ..config.schema import Config
 from ..data.copies import copy_labels
 from ..data.groups import grouped_folds, pair_groups, validation_split
 from ..data.processed import ProcessedDataset
-from ..errors import MissingStageOutputError
+from ..errors import DamagedStageOutputError, MissingStageOutputError
 from ..evaluation.crossval import run_fold
 from ..evaluation.folds import FoldSettings, FoldSplit
 from ..evaluation.headline import PAIRED_METRICS, headline_table, target_verdict, wide
 from ..evaluation.methods import CHOSEN
 from ..evaluation.scoring import HEADLINE_METRIC
-from ..io import atomic_path, read_csv, read_json, write_json
+from ..io import atomic_path, describe_output, read_csv, read_json, write_json
 from ..models.decoder import decoder_config
 from ..models.encoder import encoder_config
 from ..plots.headline import plot_headline
@@ -140,6 +140,11 @@ def run_headline(c: Config, run: StageRunContext) -> dict:
     )
     choices = {k: read_json(Path(crossval_dir) / f"fold_{k}" / "choices.json", stage="crossval") for k in range(n)}
     splits = {k: read_json(Path(crossval_dir) / f"fold_{k}" / "split.json", stage="crossval") for k in range(n)}
+    if "groups" not in splits[0]:  # written before split.json held the groups
+        shown, rerun = describe_output(Path(crossval_dir) / "fold_0" / "split.json", "crossval")
+        raise DamagedStageOutputError(
+            f"{shown} has no groups (an older crossval wrote it): run {rerun}", reason="stale"
+        )
     with atomic_path(reports / "headline.csv") as tmp:  # every digit: the golden test compares to 1e-9
         table.to_csv(tmp, index=False)
     with atomic_path(reports / "pair_scores.parquet") as tmp:  # what the headline aggregates, pair by pair

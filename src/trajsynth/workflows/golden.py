@@ -14,7 +14,7 @@ From a fresh read of the raw data (the export, as `download` copies it) it recom
 
 The rows that need a trained model are checked the other way round: ``headline.csv`` is the
 aggregate of ``pair_scores.parquet`` (:func:`aggregate_mismatches`). Exit 1 with one line per
-mismatch, 0 when everything agrees. Takes about 30 s on the real export (2 cores).
+mismatch, 0 when everything agrees. Takes about a minute on the real export (2 cores).
 """
 
 from __future__ import annotations
