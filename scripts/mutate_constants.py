@@ -263,6 +263,7 @@ def run(m: Mutant | None, workdir: Path) -> tuple[Mutant | None, str, float]:
                 if Path(d) == ROOT
                 else {n for n in names if n == "__pycache__"}
             ),
+            symlinks=True,  # conf/params/*.yaml link to the params files a mutant edits
         )
         if m is not None:
             apply(m, copy)

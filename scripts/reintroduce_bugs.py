@@ -129,7 +129,8 @@ BUGS = [
 def check(name: str, file: str, edits: list[tuple[str, str]], tests: list[str]) -> bool:
     with tempfile.TemporaryDirectory() as tmp:
         copy = Path(tmp) / "project"
-        shutil.copytree(ROOT, copy, ignore=IGNORE)
+        # symlinks kept as links: conf/params/*.yaml point at the params files, which a bug may edit
+        shutil.copytree(ROOT, copy, ignore=IGNORE, symlinks=True)
         path = copy / file
         text = path.read_text()
         for old, new in edits:
