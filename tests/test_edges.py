@@ -220,12 +220,17 @@ def test_raw_min_waypoints(tmp_path):
 
 def test_densify_step_count_at_a_whole_number_of_steps():
     """7 cm at 1 cm per step is 7 steps, though 0.07 / 0.01 = 7.000000000000001 in doubles (the
-    1e-9 slack); 7.01 cm is 8. 5 degrees at 5 per step is 1 step; 5.01 degrees is 2."""
+    1e-9 slack); 7.01 cm is 8. 5 degrees at 5 per step is 1 step; 5.01 degrees is 2. The slack's own
+    edge, in both: 5e-9 of a step over a whole number is one step more, 5e-10 is not."""
     start = waypoint()[0]
     for length, steps in ((0.07, 7), (0.0701, 8), (0.03, 3), (0.0301, 4)):
         dense, _ = densify(np.stack([start, waypoint((length, 0, 0))[0]]), 0.01, 5.0)
         assert len(dense) == steps + 1, length
-    for degrees, steps in ((5.0, 1), (5.01, 2), (10.0, 2)):
+    # the slack's own edges: 7 + 5e-9 steps is 8 steps (above the 1e-9 slack), 7 + 5e-10 is 7 (within it)
+    for length, steps in ((0.07 * (1 + 5e-9 / 7), 8), (0.07 * (1 + 5e-10 / 7), 7)):
+        dense, _ = densify(np.stack([start, waypoint((length, 0, 0))[0]]), 0.01, 5.0)
+        assert len(dense) == steps + 1, length
+    for degrees, steps in ((5.0, 1), (5.01, 2), (10.0, 2), (5.0 * (1 + 5e-9), 2), (5.0 * (1 + 5e-10), 1)):
         dense, _ = densify(np.stack([start, waypoint(quat=about_z(degrees))[0]]), 0.01, 5.0)
         assert len(dense) == steps + 1, degrees
 
@@ -256,8 +261,18 @@ def test_zero_rows_have_no_direction_and_no_nan():
     constant grid links no pair by correlation."""
     feats = raw_features(np.array([[0.0, 0.0], [3.0, 4.0]]), np.array([[0.0, 0.0], [1.0, 0.0]]))
     np.testing.assert_array_equal(feats, [[0, 0, 0, 0], [1, 0, 0.6, 0.8]])
+    # the floor's edge: a row of norm 5e-12 is still a direction (unit after scaling), one of 5e-13 is
+    # scaled by 1e-12 only (norm 0.5)
+    tiny = raw_features(np.array([[5e-12, 0.0], [5e-13, 0.0]]), np.array([[1.0, 0.0], [1.0, 0.0]]))
+    np.testing.assert_allclose(tiny[:, 2], [1.0, 0.5], rtol=1e-12)
     groups = export_groups(np.ones((3, 4)), np.eye(3), adjacent_corr=0.9, duplicate_corr=0.999, same_instruction=True)
     assert groups.tolist() == [0, 1, 2]
+    # the grouping's floor at its edge: centred grids of norm 5e-12 are directions (pairs 0 and 1
+    # correlate at 1: one part), of norm 5e-13 only scaled by 1e-12 (correlation 0.25: not linked)
+    kw = {"adjacent_corr": 2.0, "duplicate_corr": 0.999, "same_instruction": False}
+    for delta, expected in ((1.5e-11, [0, 0, 1]), (1.5e-12, [0, 1, 2])):
+        pc = np.array([[1.0, 1.0], [1.0, 1.0], [1.0 + delta, 1.0]])
+        assert export_groups(pc, np.eye(3), **kw).tolist() == expected, delta
 
 
 # ----------------------------------------------------------------------------- floors, target
