@@ -121,3 +121,13 @@ def test_baselines_end_to_end_with_dtw_mt():
     assert chance_score["accuracy"] < 1.0
     # identical trajectories score 0
     assert evaluate_retrieval(experts, experts) == {"dtw_mt_mean": 0.0, "accuracy": 1.0}
+
+
+def test_the_thesis_tables_draw_ten_chance_demonstrations_per_pair():
+    """Tables 5-4/5-5's and the encoder's chance rows draw 10 random training demonstrations per
+    test pair (the default the train_encoder and train_decoder stages use); each index a row of
+    the training set."""
+    draws = chance_baseline(7, 40, seed=3)
+    assert draws.shape == (7, 10)
+    assert draws.min() >= 0 and draws.max() < 40
+    assert chance_baseline(7, 40, seed=3, pair_major=True).shape == (7, 10)
