@@ -15,7 +15,7 @@ import pytest
 import yaml
 from scipy.spatial.transform import Rotation
 
-from tests.helpers.golden_twin import _plant_corr, centred_corr
+from tests.helpers.golden_twin import centred_corr, plant_corr
 from trajsynth.data.copies import copy_labels
 from trajsynth.data.groups import export_groups
 from trajsynth.data.preprocess import normalisation_stats
@@ -336,7 +336,7 @@ def test_grouping_correlation_edges(pipeline):
     planted = [(0, 1, 0.901), (2, 3, 0.899), (4, 6, 0.9995), (5, 7, 0.9985)]
     for _ in range(20):
         for i, j, corr in planted:
-            _plant_corr(pc, i, j, corr, own[j])
+            plant_corr(pc, i, j, corr, own[j])
     corr = centred_corr(pc)
     assert [round(corr[i, j], 6) for i, j, _ in planted] == [0.901, 0.899, 0.9995, 0.9985]
     bow = np.eye(8)

@@ -66,7 +66,7 @@ def test_the_twin_keeps_its_planted_edges(twin, config):
         "preprocess.interp_step_m=0.011",  # a resampling setting
     ],
 )  # scripts/reintroduce_bugs.py changes adjacent_corr, a resampling rule and a retrieval weight
-def test_the_twin_fails_when_a_setting_upstream_of_the_results_moves(tmp_path, twin, override):
+def test_the_twin_fails_when_a_setting_upstream_of_the_results_moves(twin, override):
     folder, _ = twin
     found = mismatches(recompute(load_config("headline", ["experiment=real_data", override]), folder), TWIN_DIR)
     assert found, override

@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -41,7 +42,7 @@ def centred_corr(pc: np.ndarray) -> np.ndarray:
     return z @ z.T
 
 
-def _plant_corr(pc: np.ndarray, i: int, j: int, target: float, own: np.ndarray) -> None:
+def plant_corr(pc: np.ndarray, i: int, j: int, target: float, own: np.ndarray) -> None:
     """Make pair ``j``'s grid pair ``i``'s plus ``t`` times ``own`` (its fabricated grid), with
     ``t`` bisected until the centred correlation of the two is ``target`` (to 1e-7)."""
     lo, hi = 0.0, 10.0
@@ -63,7 +64,7 @@ def twin_export(folder: Path) -> Path:
     own = {j: pc[j].copy() for _, j, _ in PLANTED["adjacent_corr"] + PLANTED["duplicate_corr"]}
     for _ in range(20):  # each planting moves the centring a little: plant again until all hold
         for i, j, corr in PLANTED["adjacent_corr"] + PLANTED["duplicate_corr"]:
-            _plant_corr(pc, i, j, corr, own[j])
+            plant_corr(pc, i, j, corr, own[j])
         planted = centred_corr(pc)
         if all(abs(planted[i, j] - c) < 1e-6 for i, j, c in PLANTED["adjacent_corr"] + PLANTED["duplicate_corr"]):
             break
@@ -95,8 +96,6 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not args.update:
         parser.error("nothing to do without --update")
-    import tempfile
-
     with tempfile.TemporaryDirectory() as tmp:
         write_twin(twin_export(Path(tmp) / "export"))
     print(f"wrote {TWIN_DIR}")
