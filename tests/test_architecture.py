@@ -3,7 +3,8 @@ import inside a function says why it is there, and production code cites no issu
 
 Layers, lowest first (a module may import its own package and any lower layer):
 
-- the base: errors; paths and progress; io and runtime (threads, seeds, device);
+- the base: errors and numerics (the instruction-set pins, which the package's ``__init__`` sets
+  before anything loads numpy); paths and progress; io and runtime (threads, seeds, device);
 - config (the schema, Hydra), then tracking (MLflow store, runs, provenance, sweeps);
 - data, metrics, models: the domain, each above the one before;
 - inference: how a trained model answers (generators, decoding, selection, retrieval), used alike
@@ -25,7 +26,7 @@ from trajsynth.paths import ROOT
 
 SRC = ROOT / "src" / "trajsynth"
 LAYERS = [
-    {"errors"},
+    {"errors", "numerics"},
     {"paths", "progress"},
     {"io", "runtime"},
     {"config"},
@@ -42,6 +43,7 @@ LAYERS = [
     {"workflows"},
 ]
 LAYER_OF = {name: k for k, names in enumerate(LAYERS) for name in names}
+LAYER_OF["trajsynth"] = 1  # the package's own __init__ runs first of all: it may import only the base
 
 
 def modules() -> list[Path]:
@@ -88,7 +90,7 @@ def layer_violations(path: Path) -> list[str]:
 
 def test_every_package_has_a_layer():
     packages = {top_package(module_name(p)) for p in modules() if p.parent != SRC or p.name != "__init__.py"}
-    assert packages == set(LAYER_OF), packages ^ set(LAYER_OF)
+    assert packages == set(LAYER_OF) - {"trajsynth"}, packages ^ (set(LAYER_OF) - {"trajsynth"})
 
 
 def test_each_layer_imports_only_the_layers_below_it():
