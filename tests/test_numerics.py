@@ -10,7 +10,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-from trajsynth.numerics import PINS, numerics_tags
+from trajsynth.numerics import OPENBLAS_PIN, PINS, has_avx2_fma, numerics_tags
 
 ROOT = Path(__file__).resolve().parents[1]
 # what a stage script may import before its first `trajsynth` import: none of these loads numpy or torch
@@ -18,7 +18,7 @@ BEFORE_TRAJSYNTH = {"__future__", "logging", "time", "sys", "os", "pathlib", "js
 
 
 def _run(code: str, **env: str) -> dict:
-    environ = {k: v for k, v in os.environ.items() if k not in PINS}
+    environ = {k: v for k, v in os.environ.items() if k not in (*PINS, OPENBLAS_PIN[0])}
     out = subprocess.run(
         [sys.executable, "-c", code], env={**environ, **env}, capture_output=True, text=True, timeout=120, check=True
     )
@@ -40,30 +40,42 @@ def test_every_stage_script_imports_trajsynth_before_anything_that_loads_numpy()
     assert not late, f"imported before trajsynth (its pins come too late): {late}"
 
 
-def test_the_pins_are_set_before_numpy_and_torch_load_and_a_users_value_wins():
-    code = (
-        "import sys, json, os, hydra, omegaconf\n"
-        "before = sorted(m for m in ('numpy', 'torch') if m in sys.modules)\n"
-        "import trajsynth.stage\n"
-        "import numpy._core._multiarray_umath as m\n"
-        "print(json.dumps({'before': before, 'env': {k: os.environ.get(k) for k in trajsynth.numerics.PINS},"
-        " 'dispatch': m.__cpu_dispatch__, 'v3': m.__cpu_features__.get('X86_V3')}))"
-    )
-    pinned = _run(code)
+# one process with the pins, one with a user's own settings: what each library then uses
+PROBE = """
+import sys, json, os, hydra, omegaconf
+before = sorted(m for m in ("numpy", "torch") if m in sys.modules)
+import trajsynth.stage
+import numpy._core._multiarray_umath as m, threadpoolctl, torch
+blas = sorted({str(i.get("architecture")) for i in threadpoolctl.threadpool_info() if i["internal_api"] == "openblas"})
+print(json.dumps({"before": before, "env": {k: os.environ.get(k) for k in trajsynth.numerics.PINS},
+    "dispatch": m.__cpu_dispatch__, "v3": m.__cpu_features__.get("X86_V3"), "blas": blas,
+    "torch": torch.backends.cpu.get_cpu_capability()}))
+"""
+OWN = {"NPY_DISABLE_CPU_FEATURES": "X86_V3", "MKL_CBWR": "", "ATEN_CPU_CAPABILITY": "default"}
+
+
+def test_the_pins_are_set_before_numpy_and_torch_load_and_each_library_reads_its_own():
+    pinned = _run(PROBE)
     assert pinned["before"] == []  # Hydra, which a stage script imports first, loads neither
     assert pinned["env"] == PINS
     # numpy ignores a name it does not know: every pinned name is one of its dispatch targets
     assert set(PINS["NPY_DISABLE_CPU_FEATURES"].split()) <= set(pinned["dispatch"])
-    # a user's setting is kept, and numpy reads it at import (x86-64-v3 is a level this machine has)
-    own = _run(code, NPY_DISABLE_CPU_FEATURES="X86_V3", MKL_CBWR="")
-    assert own["env"]["NPY_DISABLE_CPU_FEATURES"] == "X86_V3" and own["env"]["MKL_CBWR"] == ""
-    assert own["v3"] is False and pinned["v3"] is not False
+    assert pinned["torch"] in ("AVX2", "DEFAULT") and pinned["v3"] is not False
+    assert pinned["blas"] == (["Haswell"] if has_avx2_fma() else pinned["blas"])
+    # a user's settings are kept, and each library reads its variable when it loads (x86-64-v3, torch's
+    # default kernels and OpenBLAS's Sandybridge ones are levels this machine has)
+    own = _run(PROBE, **OWN, OPENBLAS_CORETYPE="Sandybridge")
+    assert {k: own["env"][k] for k in OWN} == OWN
+    assert own["v3"] is False and own["torch"] == "DEFAULT" and own["blas"] == ["Sandybridge"]
 
 
-def test_torch_reads_its_pin_and_never_dispatches_above_avx2():
-    code = "import json, trajsynth, torch; print(json.dumps(torch.backends.cpu.get_cpu_capability()))"
-    assert _run(code) in ("AVX2", "DEFAULT")
-    assert _run(code, ATEN_CPU_CAPABILITY="default") == "DEFAULT"  # the variable is the one torch reads
+def test_openblas_is_pinned_only_where_the_cpu_has_avx2_and_fma(tmp_path):
+    flags = tmp_path / "cpuinfo"
+    flags.write_text("processor\t: 0\nflags\t\t: fpu sse2 avx2 fma\n")
+    assert has_avx2_fma(str(flags))
+    flags.write_text("processor\t: 0\nflags\t\t: fpu sse2 avx\n")
+    assert not has_avx2_fma(str(flags))
+    assert not has_avx2_fma(str(tmp_path / "none"))
 
 
 def test_the_tags_say_what_was_in_effect():

@@ -4,7 +4,7 @@ numpy, torch, MKL and oneDNN each pick their kernels at run time by what the CPU
 machine with AVX-512 numpy's float64 ``arccos``, ``arctan2``, ``power`` (and a dozen more) run
 SVML kernels instead of the C library's, torch's vectorised kernels (``tanh``, ``exp``,
 ``sigmoid``; with ``ATEN_CPU_CAPABILITY=default`` even this project's machine gets other bits for
-a matmul and an LSTM) and MKL's GEMM take other code paths: their last bits differ from
+a matmul and an LSTM), MKL's and OpenBLAS's GEMM take other code paths: their last bits differ from
 an AVX2 machine's, and training amplifies those bits (``arccos`` sits in the resampling's
 arc length, so even the processed data's bytes differ). Pinning every library to the AVX2 level
 (x86-64-v3) makes a machine with AVX-512 compute as one without.
@@ -12,8 +12,8 @@ arc length, so even the processed data's bytes differ). Pinning every library to
 The settings are environment variables the libraries read when they load, so they are set when
 ``trajsynth`` is imported, before any stage imports numpy or torch (a stage script imports only
 Hydra first). ``setdefault``: a variable the user set, even to an empty string, is left alone
-(``NPY_DISABLE_CPU_FEATURES= ATEN_CPU_CAPABILITY= MKL_CBWR= ONEDNN_MAX_CPU_ISA= dvc repro``
-runs each library's own choice). On a CPU without AVX2 each library falls back to what it has.
+(``NPY_DISABLE_CPU_FEATURES= ATEN_CPU_CAPABILITY= MKL_CBWR= ONEDNN_MAX_CPU_ISA= OPENBLAS_CORETYPE=
+dvc repro`` runs each library's own choice). On a CPU without AVX2 each library falls back to what it has.
 :func:`numerics_tags` says what was in effect; every stage's MLflow run carries it.
 """
 
@@ -33,6 +33,20 @@ PINS = {
     # oneDNN (torch's mkldnn kernels) no higher than AVX2
     "ONEDNN_MAX_CPU_ISA": "AVX2",
 }
+# OpenBLAS (numpy's and scipy's BLAS) would take its SkylakeX kernels on AVX-512: its Haswell ones
+# instead. Unlike the others this is not a ceiling but a choice, which a CPU without AVX2 and FMA
+# cannot run, so it is set only where the CPU has both.
+OPENBLAS_PIN = ("OPENBLAS_CORETYPE", "Haswell")
+
+
+def has_avx2_fma(cpuinfo: str = "/proc/cpuinfo") -> bool:
+    """Whether the CPU lists the avx2 and fma flags (Linux; elsewhere: False, nothing is set)."""
+    try:
+        with open(cpuinfo) as f:
+            flags = next((line.split(":", 1)[1].split() for line in f if line.startswith("flags")), [])
+    except OSError:
+        return False
+    return "avx2" in flags and "fma" in flags
 
 
 def pin_instruction_set() -> list[str]:
@@ -40,6 +54,8 @@ def pin_instruction_set() -> list[str]:
     loaded, for which it came too late in this process."""
     for key, value in PINS.items():
         os.environ.setdefault(key, value)
+    if has_avx2_fma():
+        os.environ.setdefault(*OPENBLAS_PIN)
     return [name for name in ("numpy", "torch") if name in sys.modules]
 
 
@@ -51,7 +67,7 @@ def numerics_tags() -> dict[str, str]:
 
     arccos = opt_func_info(func_name="^arccos$", signature="float64").get("arccos", {}).get("dd", {})
     return {
-        **{f"numerics.{k}": os.environ.get(k, "") for k in PINS},
+        **{f"numerics.{k}": os.environ.get(k, "") for k in (*PINS, OPENBLAS_PIN[0])},
         "numerics.numpy_arccos": str(arccos.get("current", "unknown")),
         "numerics.numpy": np.__version__,
         "numerics.torch_cpu_capability": (
