@@ -77,6 +77,7 @@ stages:
     - src/trajsynth/data
     - src/trajsynth/errors.py
     - src/trajsynth/io.py
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/progress.py
     - src/trajsynth/runtime.py
@@ -108,6 +109,7 @@ stages:
     - src/trajsynth/data
     - src/trajsynth/errors.py
     - src/trajsynth/io.py
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/progress.py
     - src/trajsynth/runtime.py
@@ -144,6 +146,7 @@ stages:
     - src/trajsynth/errors.py
     - src/trajsynth/io.py
     - src/trajsynth/metrics
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/progress.py
     - src/trajsynth/runtime.py
@@ -181,6 +184,7 @@ stages:
     - src/trajsynth/io.py
     - src/trajsynth/metrics
     - src/trajsynth/models
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/plots
     - src/trajsynth/progress.py
@@ -229,6 +233,7 @@ stages:
     - src/trajsynth/io.py
     - src/trajsynth/metrics
     - src/trajsynth/models
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/plots
     - src/trajsynth/progress.py
@@ -263,6 +268,7 @@ stages:
     - src/trajsynth/data
     - src/trajsynth/errors.py
     - src/trajsynth/io.py
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/plots
     - src/trajsynth/runtime.py
@@ -301,6 +307,7 @@ stages:
     - src/trajsynth/io.py
     - src/trajsynth/metrics
     - src/trajsynth/models
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/plots
     - src/trajsynth/progress.py
@@ -361,6 +368,7 @@ stages:
     - src/trajsynth/io.py
     - src/trajsynth/metrics
     - src/trajsynth/models
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/plots
     - src/trajsynth/progress.py
@@ -427,6 +435,7 @@ stages:
     - src/trajsynth/evaluation
     - src/trajsynth/io.py
     - src/trajsynth/metrics
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/plots
     - src/trajsynth/progress.py
@@ -470,6 +479,7 @@ stages:
     - src/trajsynth/io.py
     - src/trajsynth/metrics
     - src/trajsynth/models
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/progress.py
     - src/trajsynth/runtime.py
@@ -513,6 +523,7 @@ stages:
     - src/trajsynth/io.py
     - src/trajsynth/metrics
     - src/trajsynth/models
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/plots
     - src/trajsynth/progress.py

@@ -138,6 +138,7 @@ evaluate:                   # the cross-validated evaluation (stages crossval, h
                             #   the run): best flow_rmbr 8.35 / 10.5 at 4 steps, 8.66 / 10.5 at 16; flow_mbr 10.9 /
                             #   13.3 against 11.6 / 12.9; a quarter of the network evaluations
   bootstrap_resamples: 2000
+  training_draw: 0          # which draw of the folds' training seeds: 0 is the headline; the seed spread adds 1 and 2
   groups:                   # the export has no object ids: how its pairs are grouped
     adjacent_corr: 0.9      # consecutive rows (sorted by point-cloud file) this alike: one object
     duplicate_corr: 0.999   # any two grids this alike: one part

@@ -27,6 +27,7 @@ stages:
     - src/trajsynth/data
     - src/trajsynth/errors.py
     - src/trajsynth/io.py
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/progress.py
     - src/trajsynth/runtime.py
@@ -61,6 +62,7 @@ stages:
     - src/trajsynth/data
     - src/trajsynth/errors.py
     - src/trajsynth/io.py
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/progress.py
     - src/trajsynth/runtime.py
@@ -100,6 +102,7 @@ stages:
     - src/trajsynth/errors.py
     - src/trajsynth/io.py
     - src/trajsynth/metrics
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/progress.py
     - src/trajsynth/runtime.py
@@ -140,6 +143,7 @@ stages:
     - src/trajsynth/io.py
     - src/trajsynth/metrics
     - src/trajsynth/models
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/plots
     - src/trajsynth/progress.py
@@ -191,6 +195,7 @@ stages:
     - src/trajsynth/io.py
     - src/trajsynth/metrics
     - src/trajsynth/models
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/plots
     - src/trajsynth/progress.py
@@ -232,6 +237,7 @@ stages:
     - src/trajsynth/io.py
     - src/trajsynth/metrics
     - src/trajsynth/models
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/plots
     - src/trajsynth/progress.py
@@ -293,6 +299,7 @@ stages:
     - src/trajsynth/io.py
     - src/trajsynth/metrics
     - src/trajsynth/models
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/plots
     - src/trajsynth/progress.py
@@ -345,6 +352,7 @@ stages:
     - src/trajsynth/io.py
     - src/trajsynth/metrics
     - src/trajsynth/models
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/plots
     - src/trajsynth/progress.py
@@ -418,6 +426,7 @@ stages:
     - src/trajsynth/evaluation
     - src/trajsynth/io.py
     - src/trajsynth/metrics
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/plots
     - src/trajsynth/progress.py
@@ -464,6 +473,7 @@ stages:
     - src/trajsynth/io.py
     - src/trajsynth/metrics
     - src/trajsynth/models
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/progress.py
     - src/trajsynth/runtime.py
@@ -510,6 +520,7 @@ stages:
     - src/trajsynth/io.py
     - src/trajsynth/metrics
     - src/trajsynth/models
+    - src/trajsynth/numerics.py
     - src/trajsynth/paths.py
     - src/trajsynth/plots
     - src/trajsynth/progress.py

@@ -242,6 +242,10 @@ class EvaluateConfig:
     decodings: list[DecodingConfig] = MISSING
     guided: bool = MISSING  # also train the retrieval-conditioned decoder (context + the pool pick's trajectory)
     bootstrap_resamples: int = spec(ge=100)  # of the 95% intervals
+    # Which draw of the folds' training randomness (the folds themselves never change): fold k trains
+    # with seed + k + TRAINING_DRAW_STRIDE * training_draw. 0 is the committed headline; the seed
+    # spread (reports/real/seed_spread.csv) reruns the folds with 1 and 2.
+    training_draw: int = spec(ge=0)
     groups: GroupsConfig = field(default_factory=GroupsConfig)
     flow: FlowEvalConfig = field(default_factory=FlowEvalConfig)
 

@@ -34,6 +34,8 @@ if TYPE_CHECKING:
     from ..stage import StageRunContext
 
 
+# fold k of training draw d trains with seed + k + stride * d: draws never share a fold's seed
+TRAINING_DRAW_STRIDE = 1000
 SCORE_FORMAT = "%.6g"  # the folds' score tables keep 6 significant digits: what the headline pools
 ROLES = ("train", "val", "test")
 
@@ -53,7 +55,8 @@ def fold_split(c: Config, ds: ProcessedDataset, fold: int) -> FoldSplit:
 
 def fold_settings(c: Config, ds: ProcessedDataset, fold: int) -> FoldSettings:
     """The fold's settings: the evaluate section as it is, the models the params file describes
-    (each fold training at most evaluate.encoder_iterations / max_epochs), the fold's own seed."""
+    (each fold training at most evaluate.encoder_iterations / max_epochs), the fold's own seed (of
+    the training draw ``evaluate.training_draw``)."""
     e = c.evaluate
     return FoldSettings(
         evaluate=e,
@@ -62,7 +65,7 @@ def fold_settings(c: Config, ds: ProcessedDataset, fold: int) -> FoldSettings:
         decoder=decoder_config(c, context_dim=0),  # context_dim: set per variant
         decoder_training=dataclasses.replace(c.train_decoder, epochs=e.max_epochs),
         loss_weights=(c.alpha, c.beta, c.gamma),
-        seed=c.seed + fold,  # each fold's training is its own stochastic draw
+        seed=c.seed + fold + TRAINING_DRAW_STRIDE * e.training_draw,  # each fold's training: its own draw
         device=str(resolve_device(c.device)),
     )
 
