@@ -42,35 +42,39 @@ def _single_split(reports: Path) -> dict[str, float]:
     return pick
 
 
-def _crossval(reports: Path) -> dict[str, float]:
-    table, target = read_csv(reports / "headline.csv"), _json(reports / "target.json")
-    fair = table[table.protocol == "fair"].set_index(["method", "metric"])
-    if not target:
-        return {}
-
-    def row(method: str, metric: str):
-        return fair.loc[(method, metric)] if (method, metric) in fair.index else None
-
+def headline_sources(target: dict) -> dict[str, tuple[str, str, str]]:
+    """Summary key -> (method, metric, column of headline.csv's fair rows) it is read from, for the
+    target's chosen generator and competitor (target.json)."""
     if HEADLINE_METRIC not in target:
         return {}
-    model, head = target["model"], target[HEADLINE_METRIC]
-    pick = {}
+    model, competitor = target["model"], target[HEADLINE_METRIC]["competitor"]
+    out = {}
     for name, method, metric, with_interval in (
         (f"generator/{HEADLINE_METRIC}", model, HEADLINE_METRIC, True),
         ("generator/success", model, "success", False),
         ("generator/dtw_mt", model, "dtw_mt", False),
-        (f"competitor/{HEADLINE_METRIC}", head["competitor"], HEADLINE_METRIC, False),
-        ("competitor/success", head["competitor"], "success", False),
+        (f"competitor/{HEADLINE_METRIC}", competitor, HEADLINE_METRIC, False),
+        ("competitor/success", competitor, "success", False),
         (f"random_replay_rmbr/{HEADLINE_METRIC}", "random_replay_rmbr", HEADLINE_METRIC, False),
         (f"hover_far/{HEADLINE_METRIC}", "hover_far", HEADLINE_METRIC, False),
         (f"generator_minus_competitor/{HEADLINE_METRIC}", model, f"{HEADLINE_METRIC}_paired_diff", True),
     ):
-        r = row(method, metric)
-        if r is None:
-            continue
-        pick[name] = r["mean"]
+        out[name] = (method, metric, "mean")
         if with_interval:
-            pick[f"{name}_ci_low"], pick[f"{name}_ci_high"] = r["ci_low"], r["ci_high"]
+            out[f"{name}_ci_low"], out[f"{name}_ci_high"] = (method, metric, "ci_low"), (method, metric, "ci_high")
+    return out
+
+
+def _crossval(reports: Path) -> dict[str, float]:
+    table, target = read_csv(reports / "headline.csv"), _json(reports / "target.json")
+    fair = table[table.protocol == "fair"].set_index(["method", "metric"])
+    if not target or HEADLINE_METRIC not in target:
+        return {}
+    pick = {
+        name: fair.loc[(method, metric), column]
+        for name, (method, metric, column) in headline_sources(target).items()
+        if (method, metric) in fair.index
+    }
     pick["target_met"] = int(bool(target["met"]))
     return pick
 
