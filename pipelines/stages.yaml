@@ -96,7 +96,7 @@ stages:
   preprocess:
     desc: Grids, bags of words, resampled trajectories and the split, in $data/processed.
     deps: [$data/raw]
-    params: [defaults, seed, data.strict, data.test_fraction, preprocess]
+    params: [defaults, seed, data.strict, data.test_fraction, data.max_file_bytes, preprocess]
     outs:
       - $data/processed
       - $reports/metrics/data_card.json: {cache: false}

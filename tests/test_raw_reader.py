@@ -4,6 +4,8 @@ line, the eval hole closed, and fuzzing that only ever gives a parse or a DataFo
 from __future__ import annotations
 
 import json
+import os
+import threading
 import warnings
 from pathlib import Path
 
@@ -13,6 +15,7 @@ import yaml
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from trajsynth.data import raw_reader
 from trajsynth.data.raw_reader import (
     SkippedDemoWarning,
     parse_demonstration,
@@ -306,6 +309,82 @@ def test_non_utf8_yaml_and_csv_are_data_format_errors(tmp_path):
         assert info.value.path == str(path) and "UTF-8" in info.value.reason
         path.write_bytes(good)
     read_raw_dataset(root, strict=False)  # restored: reads again
+
+
+# --------------------------------------------------------------------------- size limits, special files
+
+
+@pytest.mark.parametrize(
+    "rel, read",
+    [
+        ("obj002/pointcloud_obj002_knob", read_point_cloud),
+        ("obj001/manual_a.yaml", read_manual),
+        ("obj001/user_input/u1.yaml", read_user_input),
+        ("obj001/user_input/aaa", parse_demonstration),
+    ],
+    ids=["cloud", "manual", "user_input", "demonstration"],
+)
+def test_a_file_over_the_limit_is_refused_by_its_size(tmp_path, rel, read):
+    path = make_dataset(tmp_path / "raw") / rel
+    size = path.stat().st_size
+    read(path, size)  # at the limit: read
+    with pytest.raises(DataFormatError) as info:
+        read(path, size - 1)
+    assert info.value.path == str(path) and info.value.line is None
+    assert f"{size} bytes" in info.value.reason and str(size - 1) in info.value.reason
+    assert "data.max_file_bytes" in info.value.reason and "\n" not in str(info.value)
+
+
+def test_the_dataset_limit_reaches_every_file(tmp_path):
+    root = make_dataset(tmp_path / "raw")
+    cloud = write(root / "obj001" / "pointcloud_obj001_part2", "1,2,3,255,0,0\n" * 100)
+    limit = cloud.stat().st_size - 1  # now the largest file: every other is under the limit
+    assert all(p.stat().st_size <= limit for p in root.rglob("*") if p.is_file() and p != cloud)
+    with pytest.raises(DataFormatError) as info:
+        read_raw_dataset(root, strict=False, max_file_bytes=limit)
+    assert info.value.path == str(cloud) and "data.max_file_bytes" in info.value.reason
+    assert len(read_raw_dataset(root, strict=False, max_file_bytes=limit + 1).demos) == 5
+
+
+def test_a_fifo_given_as_a_cloud_is_refused_without_blocking(tmp_path):
+    fifo = tmp_path / "pointcloud_fifo"
+    os.mkfifo(fifo)
+    outcome: list = []
+
+    def read() -> None:
+        try:
+            read_point_cloud(fifo)
+        except DataFormatError as e:
+            outcome.append(e)
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    reader.join(timeout=5)
+    if reader.is_alive():  # unblock the reader so the test run can end
+        with open(fifo, "wb"):
+            pass
+        pytest.fail("reading a fifo blocked")
+    assert len(outcome) == 1 and "not a regular file" in outcome[0].reason
+
+
+CLOUD = "0.1,0.2,0.3\r\n\r\n1,2,3\n  \t\n4,5,6\r\n"
+
+
+@pytest.mark.parametrize("chunk", [1, 2, 3, 5, 7])
+def test_the_streamed_cloud_check_agrees_across_chunk_edges(tmp_path, monkeypatch, chunk):
+    monkeypatch.setattr(raw_reader, "READ_CHUNK_BYTES", chunk)
+    monkeypatch.setattr(raw_reader, "CLOUD_CHUNK_ROWS", 2)  # the strict parser packs several blocks
+    good = write(tmp_path / "good", "\ufeff" + CLOUD)  # blank-with-tab line: the strict parser reads it
+    np.testing.assert_array_equal(read_point_cloud(good), [[0.1, 0.2, 0.3], [1, 2, 3], [4, 5, 6]])
+    for text, line, reason in [
+        (CLOUD.replace("\r\n1", "\r1"), 2, "carriage return"),  # a lone CR right at a chunk edge
+        (CLOUD + "7,8,9\r", 6, "carriage return"),
+        (CLOUD.replace("4,5", "4,\u00a05"), 5, "U+00A0"),
+        (CLOUD.encode() + b"\xff\n", 6, "not UTF-8"),
+    ]:
+        with pytest.raises(DataFormatError) as info:
+            read_point_cloud(write(tmp_path / "bad", text))
+        assert info.value.line == line and reason in info.value.reason
 
 
 # --------------------------------------------------------------------------- fuzzing

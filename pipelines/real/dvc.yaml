@@ -74,6 +74,7 @@ stages:
       - seed
       - data.strict
       - data.test_fraction
+      - data.max_file_bytes
       - preprocess
     outs:
     - data/real/processed

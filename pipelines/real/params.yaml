@@ -15,6 +15,7 @@ device: auto               # auto | cpu | cuda: where torch trains and generates
 data:
   strict: false            # true: a malformed demonstration stops preprocess
   test_fraction: 0.2       # held-out share of objects (pairs for dme_npy) without folds.json
+  max_file_bytes: 67108864 # 64 MiB: a larger raw file is refused unread (the synthetic set's largest is 16 kB)
   synthetic:               # the synthetic generator (data=synthetic)
     n_objects: 116
     n_parts: 249

@@ -83,6 +83,7 @@ class DataConfig:
     source: str = spec(choices=DATA_SOURCES)  # one of DATA_SOURCES; set by choosing data=<source>
     strict: bool = MISSING  # true: a malformed demonstration is an error, not a skipped file
     test_fraction: float = spec(gt=0.0, lt=1.0)  # share of objects (or pairs) held out when no folds.json
+    max_file_bytes: int = spec(ge=1)  # preprocess: a larger raw file (demonstration, cloud, yaml) is refused unread
     synthetic: SyntheticConfig = field(default_factory=SyntheticConfig)
     url: str | None = None  # robobarista: archive to download
     sha256: str | None = None  # robobarista: the archive's checksum (required with url)

@@ -30,7 +30,9 @@ import codecs
 import io
 import json
 import math
+import os
 import re
+import stat
 import warnings
 from pathlib import Path
 from typing import Any
@@ -43,6 +45,9 @@ from .records import GRIPPER_STATES, N_FEATURES, Demonstration, Pair, PartCloud,
 
 QUAT_NORM_TOLERANCE = 1e-2  # quaternions within this of unit norm are normalised, others refused
 MIN_WAYPOINTS = 2
+MAX_FILE_BYTES_KEY = "data.max_file_bytes"  # the params key of read_raw_dataset's max_file_bytes
+READ_CHUNK_BYTES = 1 << 20  # a point cloud is checked and parsed this much at a time
+CLOUD_CHUNK_ROWS = 1 << 16  # rows the strict point-cloud parser collects before packing them
 
 # ASCII digits only: float() alone would also take "1_0", " 1" or Arabic-Indic digits.
 # nan/inf are matched so that they can be refused as non-finite with a clear reason.
@@ -55,6 +60,7 @@ _QUOTES = ("'", '"')
 # CRLF). str.strip and str.split alone would also pass a no-break space, an em space, a file
 # separator (0x1c-0x1f), NEL (0x85) or a vertical tab around a number.
 _OUTSIDE_ASCII = re.compile(r"[^\x20-\x7e\t\r\n]|\r(?!\n)")
+_OUTSIDE_ASCII_BYTES = re.compile(rb"[^\x20-\x7e\t\r\n]|\r(?!\n)")  # the same, on undecoded bytes
 _BLANKS = " \t"  # the only characters a number or a token may be padded with
 
 
@@ -65,12 +71,43 @@ class SkippedDemoWarning(UserWarning):
 # --------------------------------------------------------------------------- text and numbers
 
 
-def _read_text(path: Path) -> str:
-    """The file decoded as UTF-8 (a leading BOM dropped); undecodable bytes name their line."""
+def _open_regular(path: Path, max_bytes: int | None):
+    """``path`` opened for binary reading once it is a regular file of at most ``max_bytes``.
+
+    Opened without blocking and checked on the open file: a fifo would block ``open`` forever and
+    a device (``/dev/zero``) never ends, and a name swapped after a check would slip past it.
+    """
     try:
-        data = path.read_bytes()
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_NONBLOCK", 0))
     except OSError as e:
         raise DataFormatError(path, f"cannot read: {e.strerror or e}") from None
+    info = os.fstat(fd)
+    if not stat.S_ISREG(info.st_mode):
+        os.close(fd)
+        raise DataFormatError(path, "not a regular file (a fifo, device or socket)")
+    if max_bytes is not None and info.st_size > max_bytes:
+        os.close(fd)
+        raise DataFormatError(path, _too_large(info.st_size, max_bytes))
+    return os.fdopen(fd, "rb")
+
+
+def _too_large(size: int, max_bytes: int) -> str:
+    return f"{size} bytes, over the limit of {max_bytes} bytes for one raw file ({MAX_FILE_BYTES_KEY})"
+
+
+def _read_text(path: Path, max_bytes: int | None = None) -> str:
+    """The file decoded as UTF-8 (a leading BOM dropped); undecodable bytes name their line.
+
+    ``max_bytes``: a larger file is refused before it is read (None: no limit).
+    """
+    try:
+        with _open_regular(path, max_bytes) as f:
+            # at most one byte past the limit: a file that grew after the size check is refused too
+            data = f.read() if max_bytes is None else f.read(max_bytes + 1)
+    except OSError as e:
+        raise DataFormatError(path, f"cannot read: {e.strerror or e}") from None
+    if max_bytes is not None and len(data) > max_bytes:
+        raise DataFormatError(path, _too_large(len(data), max_bytes))
     if data.startswith(codecs.BOM_UTF8):
         data = data[len(codecs.BOM_UTF8) :]
     try:
@@ -80,9 +117,9 @@ def _read_text(path: Path) -> str:
         raise DataFormatError(path, f"not UTF-8 text (byte 0x{data[e.start]:02x})", line) from None
 
 
-def _read_ascii(path: Path) -> str:
+def _read_ascii(path: Path, max_bytes: int | None = None) -> str:
     """:func:`_read_text` of a file whose format is ASCII; another character names its line."""
-    text = _read_text(path)
+    text = _read_text(path, max_bytes)
     bad = _OUTSIDE_ASCII.search(text)
     if bad is not None:
         line = text[: bad.start()].count("\n") + 1
@@ -90,6 +127,33 @@ def _read_ascii(path: Path) -> str:
         what = "a carriage return not followed by a line feed" if char == "\r" else f"character U+{ord(char):04X}"
         raise DataFormatError(path, f"{what} outside the format (ASCII numbers, tabs, LF or CRLF line ends)", line)
     return text
+
+
+def _check_ascii_file(path: Path, max_bytes: int | None) -> None:
+    """:func:`_read_ascii`'s check, streamed: a large file is never held whole in memory.
+
+    A file that fails it is read again by :func:`_read_ascii` (at most ``max_bytes``) for the
+    very same message and line as every other reader gives.
+    """
+    try:
+        with _open_regular(path, max_bytes) as f:
+            carry = f.read(len(codecs.BOM_UTF8)).removeprefix(codecs.BOM_UTF8)
+            total = len(carry)
+            while True:
+                chunk = f.read(READ_CHUNK_BYTES)
+                total += len(chunk)
+                if max_bytes is not None and total > max_bytes:  # grew after the size check
+                    raise DataFormatError(path, _too_large(total, max_bytes))
+                buffer, carry = carry + chunk, b""
+                if chunk and buffer.endswith(b"\r"):  # its line feed may open the next chunk
+                    buffer, carry = buffer[:-1], b"\r"
+                if _OUTSIDE_ASCII_BYTES.search(buffer):
+                    _read_ascii(path, max_bytes)
+                    raise DataFormatError(path, "not ASCII text")  # _read_ascii raises first
+                if not chunk:
+                    return
+    except OSError as e:
+        raise DataFormatError(path, f"cannot read: {e.strerror or e}") from None
 
 
 def _short(text: str, limit: int = 60) -> str:
@@ -145,7 +209,7 @@ def _parse_waypoint(text: str, path: Path, line: int) -> list[float]:
     return values[:3] + [q / norm for q in quat]
 
 
-def parse_demonstration(path: str | Path) -> np.ndarray:
+def parse_demonstration(path: str | Path, max_bytes: int | None = None) -> np.ndarray:
     """Parse one demonstration file into an (n, 10) float64 trajectory.
 
     Rows are ``[open, close, hold, tx, ty, tz, qx, qy, qz, qw]``: each waypoint takes the
@@ -153,12 +217,12 @@ def parse_demonstration(path: str | Path) -> np.ndarray:
     ignored. Raises ``DataFormatError(path, reason, line)`` for an unknown line, a wrong
     number count, a non-finite number, a waypoint before any gripper action, a quaternion
     further than 1e-2 from unit norm, or fewer than 2 waypoints (``line`` None: the file as a
-    whole).
+    whole), and a file over ``max_bytes`` (None: no limit) before reading it.
     """
     path = Path(path)
     rows: list[list[float]] = []
     status: str | None = None
-    for line_no, raw in enumerate(_read_ascii(path).split("\n"), start=1):
+    for line_no, raw in enumerate(_read_ascii(path, max_bytes).split("\n"), start=1):
         text = raw.strip(_BLANKS + "\r")
         if not text:
             continue
@@ -207,9 +271,9 @@ _LineLoader.add_constructor("tag:yaml.org,2002:map", _with_line(yaml.SafeLoader.
 _LineLoader.add_constructor("tag:yaml.org,2002:seq", _with_line(yaml.SafeLoader.construct_yaml_seq))
 
 
-def _load_yaml(path: Path) -> tuple[Any, dict[int, int]]:
+def _load_yaml(path: Path, max_bytes: int | None) -> tuple[Any, dict[int, int]]:
     """``yaml.safe_load`` of a file -> (data, line of each container); errors name the line."""
-    text = _read_text(path)
+    text = _read_text(path, max_bytes)
     loader = None
     try:
         loader = _LineLoader(text)  # the reader already refuses non-printable characters here
@@ -242,10 +306,10 @@ def _identifier(value: Any) -> str | None:
     return None
 
 
-def read_folds(path: str | Path) -> dict[str, int]:
-    """``folds.json``: {object_id: fold (int)}."""
+def read_folds(path: str | Path, max_bytes: int | None = None) -> dict[str, int]:
+    """``folds.json``: {object_id: fold (int)}; a file over ``max_bytes`` is refused unread."""
     path = Path(path)
-    text = _read_text(path)
+    text = _read_text(path, max_bytes)
     try:
         data = json.loads(text)
     except json.JSONDecodeError as e:
@@ -260,10 +324,10 @@ def read_folds(path: str | Path) -> dict[str, int]:
     return dict(data)
 
 
-def read_manual(path: str | Path) -> list[tuple[str, str, int | None]]:
-    """A ``manual_*.yaml``: its steps as (part_id, instruction, line)."""
+def read_manual(path: str | Path, max_bytes: int | None = None) -> list[tuple[str, str, int | None]]:
+    """A ``manual_*.yaml``: its steps as (part_id, instruction, line); over ``max_bytes``: refused unread."""
     path = Path(path)
-    data, lines = _load_yaml(path)
+    data, lines = _load_yaml(path, max_bytes)
     if not isinstance(data, dict) or not isinstance(data.get("steps"), list):
         raise DataFormatError(path, "expected a mapping with a 'steps' list", lines.get(id(data)))
     steps = []
@@ -280,14 +344,14 @@ def read_manual(path: str | Path) -> list[tuple[str, str, int | None]]:
     return steps
 
 
-def read_user_input(path: str | Path) -> list[dict]:
+def read_user_input(path: str | Path, max_bytes: int | None = None) -> list[dict]:
     """A user_input yaml: its entries as dicts with part, uuid, step, user, family, line.
 
     The structure is checked (fatal); whether the part, step and file exist is the caller's
-    business (a skipped demonstration).
+    business (a skipped demonstration). A file over ``max_bytes`` is refused unread.
     """
     path = Path(path)
-    data, lines = _load_yaml(path)
+    data, lines = _load_yaml(path, max_bytes)
     if not isinstance(data, dict) or not isinstance(data.get("entries"), dict):
         raise DataFormatError(path, "expected a mapping with an 'entries' mapping", lines.get(id(data)))
     entries = []
@@ -326,35 +390,58 @@ def read_user_input(path: str | Path) -> list[dict]:
 # --------------------------------------------------------------------------- point clouds
 
 
-def read_point_cloud(path: str | Path) -> np.ndarray:
+def read_point_cloud(path: str | Path, max_bytes: int | None = None) -> np.ndarray:
     """A point-cloud CSV -> (k, c) float64 array, c >= 3 (x, y, z, then colour columns).
 
-    Blank lines are ignored; every line must have the same number of finite numbers.
+    Blank lines are ignored; every line must have the same number of finite numbers. A file
+    over ``max_bytes`` (None: no limit) is refused before it is read. The file is streamed, never
+    held whole as text: memory is about the array's own size (a few times the file's bytes at most).
     """
     path = Path(path)
-    text = _read_ascii(path)
+    _check_ascii_file(path, max_bytes)
     try:  # fast path: numpy's C parser; any doubt falls back to the line-by-line check below
-        with warnings.catch_warnings():
+        with _open_cloud(path, max_bytes) as f, warnings.catch_warnings():
             warnings.simplefilter("ignore")  # "input contained no data"
-            points = np.loadtxt(io.StringIO(text), delimiter=",", comments=None, ndmin=2, dtype=np.float64)
+            points = np.loadtxt(f, delimiter=",", comments=None, ndmin=2, dtype=np.float64)
         if points.shape[0] > 0 and points.shape[1] >= 3 and np.isfinite(points).all():
             return points
+        del points
     except Exception:  # noqa: BLE001, S110 - the strict parser below names the file and line
         pass
+    return _parse_cloud_lines(path, max_bytes)
+
+
+def _open_cloud(path: Path, max_bytes: int | None) -> io.TextIOWrapper:
+    """The checked ASCII file as text, a leading BOM dropped, line ends left as they are."""
+    return io.TextIOWrapper(_open_regular(path, max_bytes), encoding="utf-8-sig", newline="")
+
+
+def _parse_cloud_lines(path: Path, max_bytes: int | None) -> np.ndarray:
+    """The strict parser: line by line, rows packed into float64 blocks as they come (a list of
+    Python floats costs several times the array)."""
+    blocks: list[np.ndarray] = []
     rows: list[list[float]] = []
-    for line_no, raw in enumerate(text.split("\n"), start=1):
-        raw = raw.removesuffix("\r")  # a CRLF line end
-        if not raw.strip(_BLANKS):
-            continue
-        values = _parse_numbers(raw.split(","), path, line_no)
-        if len(values) < 3:
-            raise DataFormatError(path, f"{len(values)} column(s), need at least x,y,z", line_no)
-        if rows and len(values) != len(rows[0]):
-            raise DataFormatError(path, f"{len(values)} columns, earlier lines have {len(rows[0])}", line_no)
-        rows.append(values)
-    if not rows:
+    width = None
+    with _open_cloud(path, max_bytes) as f:
+        for line_no, raw in enumerate(f, start=1):
+            raw = raw.removesuffix("\n").removesuffix("\r")  # an LF or CRLF line end
+            if not raw.strip(_BLANKS):
+                continue
+            values = _parse_numbers(raw.split(","), path, line_no)
+            if len(values) < 3:
+                raise DataFormatError(path, f"{len(values)} column(s), need at least x,y,z", line_no)
+            if width is not None and len(values) != width:
+                raise DataFormatError(path, f"{len(values)} columns, earlier lines have {width}", line_no)
+            width = len(values)
+            rows.append(values)
+            if len(rows) == CLOUD_CHUNK_ROWS:
+                blocks.append(np.asarray(rows, dtype=np.float64))
+                rows = []
+    if rows:
+        blocks.append(np.asarray(rows, dtype=np.float64))
+    if not blocks:
         raise DataFormatError(path, "no points")
-    return np.asarray(rows, dtype=np.float64)
+    return np.concatenate(blocks) if len(blocks) > 1 else blocks[0]
 
 
 # --------------------------------------------------------------------------- the dataset
@@ -378,7 +465,7 @@ def _sorted_files(folder: Path, prefix: str = "", suffix: str = "") -> list[Path
     )
 
 
-def _read_object(obj_dir: Path, strict: bool, skipped: list[dict]):
+def _read_object(obj_dir: Path, strict: bool, skipped: list[dict], max_bytes: int | None):
     """One objNNN/ folder -> (clouds, pairs, demos)."""
     object_id = obj_dir.name
 
@@ -387,11 +474,11 @@ def _read_object(obj_dir: Path, strict: bool, skipped: list[dict]):
         raise DataFormatError(obj_dir, "no manual_*.yaml")
     steps = []  # (part_id, instruction, file, line); several manuals continue the step count
     for manual in manuals:
-        steps += [(part, text, manual, line) for part, text, line in read_manual(manual)]
+        steps += [(part, text, manual, line) for part, text, line in read_manual(manual, max_bytes)]
 
     prefix = f"pointcloud_{object_id}_"
     clouds = [
-        PartCloud(object_id, p.name[len(prefix) :], read_point_cloud(p))
+        PartCloud(object_id, p.name[len(prefix) :], read_point_cloud(p, max_bytes))
         for p in _sorted_files(obj_dir, prefix)
         if len(p.name) > len(prefix)
     ]
@@ -405,9 +492,9 @@ def _read_object(obj_dir: Path, strict: bool, skipped: list[dict]):
     demos = []
     user_dir = obj_dir / "user_input"
     for yaml_file in _sorted_files(user_dir, suffix=".yaml") if user_dir.is_dir() else []:
-        for entry in read_user_input(yaml_file):
+        for entry in read_user_input(yaml_file, max_bytes):
             try:
-                demos.append(_read_demo(entry, yaml_file, object_id, steps))
+                demos.append(_read_demo(entry, yaml_file, object_id, steps, max_bytes))
             except DataFormatError as e:
                 if strict:
                     raise
@@ -416,7 +503,7 @@ def _read_object(obj_dir: Path, strict: bool, skipped: list[dict]):
     return clouds, pairs, demos
 
 
-def _read_demo(entry: dict, yaml_file: Path, object_id: str, steps: list) -> Demonstration:
+def _read_demo(entry: dict, yaml_file: Path, object_id: str, steps: list, max_bytes: int | None) -> Demonstration:
     """One user_input entry -> Demonstration, matched to its manual step."""
     part, step, line = entry["part"], entry["step"], entry["line"]
     if step is None:
@@ -436,14 +523,14 @@ def _read_demo(entry: dict, yaml_file: Path, object_id: str, steps: list) -> Dem
         object_id=object_id,
         part_id=part,
         step=step,
-        waypoints=parse_demonstration(demo_file),
+        waypoints=parse_demonstration(demo_file, max_bytes),
         user=entry["user"],
         family=entry["family"],
         source_file=str(demo_file),
     )
 
 
-def read_raw_dataset(root: str | Path, *, strict: bool) -> RawDataset:
+def read_raw_dataset(root: str | Path, *, strict: bool, max_file_bytes: int | None = None) -> RawDataset:
     """Read a whole raw dataset folder (layout in the module docstring).
 
     Objects are read in sorted folder order; pairs are the manual steps in order (``step`` =
@@ -452,16 +539,18 @@ def read_raw_dataset(root: str | Path, *, strict: bool) -> RawDataset:
     with its part. ``Pair.family`` is its demonstrations' ``family`` where they name exactly
     one, else None. Malformed demonstrations are skipped and listed in ``skipped`` (or, with
     ``strict``, the first raises); everything else malformed raises ``DataFormatError``.
+    ``max_file_bytes`` (``data.max_file_bytes``; None: no limit): a larger file is refused,
+    by its size, before it is read (a demonstration's is skipped like any malformed one).
     """
     root = Path(root)
     if not root.is_dir():
         raise DataFormatError(root, "not a folder")
-    folds = read_folds(root / "folds.json") if _is_file(root / "folds.json") else None
+    folds = read_folds(root / "folds.json", max_file_bytes) if _is_file(root / "folds.json") else None
 
     clouds, pairs, demos, skipped = [], [], [], []
     object_dirs = sorted(p for p in root.iterdir() if p.name.startswith("obj") and p.is_dir())
     for obj_dir in object_dirs:
-        c, p, d = _read_object(obj_dir, strict, skipped)
+        c, p, d = _read_object(obj_dir, strict, skipped, max_file_bytes)
         clouds += c
         pairs += p
         demos += d

@@ -142,4 +142,5 @@ def process(data: DataConfig, raw_dir: str | Path, s: PreprocessSettings) -> Pro
     # lazy: each source loads only its own readers (see TYPE_CHECKING above)
     from .raw_reader import read_raw_dataset
 
-    return preprocess_raw(read_raw_dataset(raw_dir, strict=data.strict), s, data.source)
+    raw = read_raw_dataset(raw_dir, strict=data.strict, max_file_bytes=data.max_file_bytes)
+    return preprocess_raw(raw, s, data.source)
