@@ -5,6 +5,8 @@ written like it (tests/helpers/dme_export.py), and fuzzing of the .npy bytes."""
 from __future__ import annotations
 
 import io
+import os
+import threading
 
 import numpy as np
 import pytest
@@ -150,6 +152,33 @@ def test_import_refuses_files_that_do_not_load(tmp_path):
     src, _ = write_export(tmp_path / "src", pair_pc=np.zeros((5, G)))
     with pytest.raises(DataFormatError, match="5 rows"):
         import_dme_npy(src, tmp_path / "dest", sha256=None)
+    assert not (tmp_path / "dest").exists()
+
+
+@pytest.mark.parametrize("kind", ["link outside", "fifo", "link to /dev/zero"])
+def test_import_reads_nothing_outside_the_folder_and_no_special_file(tmp_path, kind):
+    src, _ = write_export(tmp_path / "src")
+    elsewhere, _ = write_export(tmp_path / "elsewhere")  # a loadable file: only the link gives it away
+    path = src / "pc_data_248.npy"
+    path.unlink()
+    if kind == "fifo":
+        os.mkfifo(path)
+    else:
+        path.symlink_to(elsewhere / path.name if kind == "link outside" else "/dev/zero")
+    outcome: list = []
+
+    def run() -> None:
+        try:
+            import_dme_npy(src, tmp_path / "dest", sha256=None)
+        except DownloadError as e:
+            outcome.append(str(e))
+
+    worker = threading.Thread(target=run, daemon=True)
+    worker.start()
+    worker.join(timeout=10)
+    assert not worker.is_alive(), "the import blocked on a fifo or a device"
+    assert len(outcome) == 1 and outcome[0].startswith(f"{path}: refused")
+    assert ("fifo, device or socket" if kind == "fifo" else "outside") in outcome[0]
     assert not (tmp_path / "dest").exists()
 
 

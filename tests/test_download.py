@@ -5,16 +5,22 @@ from __future__ import annotations
 import hashlib
 import io
 import os
+import shutil
 import stat
 import tarfile
+import threading
 import zipfile
 from pathlib import Path
 
 import pytest
 
+from tests.helpers.project import compose_config
+from trajsynth.config import validate
+from trajsynth.data import download
 from trajsynth.data.download import fetch, prepare_robobarista, safe_extract, sha256_file
 from trajsynth.data.raw_reader import read_raw_dataset
-from trajsynth.errors import ConfigError, DownloadError
+from trajsynth.data.sources import acquire, process, settings
+from trajsynth.errors import ConfigError, DataFormatError, DownloadError
 
 # --------------------------------------------------------------------------- fetch
 
@@ -287,3 +293,220 @@ def test_prepare_argument_errors(tmp_path):
         prepare_robobarista(url="file:///x", path=tmp_path, dest_dir=tmp_path / "raw")
     with pytest.raises(ConfigError, match="sha256"):
         prepare_robobarista(url="file:///x", dest_dir=tmp_path / "raw")
+
+
+# --------------------------------------------------------------------------- hostile folders
+
+SECRET = b"-----BEGIN OPENSSH PRIVATE KEY-----\nnot a real key\n"
+
+
+def _raw_folder(root: Path) -> Path:
+    for name, text in RAW_FILES.items():
+        (root / name).parent.mkdir(parents=True, exist_ok=True)
+        (root / name).write_text(text)
+    return root
+
+
+def _no_secret_copied(tmp_path: Path, secret: Path) -> None:
+    """No file under ``tmp_path`` but ``secret`` itself holds its bytes (a link is not a copy)."""
+    copies = [p for p in tmp_path.rglob("*") if p != secret and not p.is_symlink() and p.is_file()]
+    assert not [p for p in copies if SECRET in p.read_bytes()]
+
+
+def _prepare_in_thread(src: Path, dest: Path) -> BaseException | None:
+    """prepare_robobarista on ``src`` in a thread: a blocked read fails the test instead of hanging it."""
+    outcome: list = []
+
+    def run() -> None:
+        try:
+            prepare_robobarista(path=src, dest_dir=dest)
+            outcome.append(None)
+        except DownloadError as e:
+            outcome.append(e)
+
+    worker = threading.Thread(target=run, daemon=True)
+    worker.start()
+    worker.join(timeout=10)
+    assert not worker.is_alive(), "preparing the folder blocked (read a fifo or a device)"
+    return outcome[0]
+
+
+@pytest.mark.parametrize("target", ["absolute", "relative", "folder"])
+def test_a_folder_link_that_leaves_it_is_refused_and_nothing_copied(tmp_path, target):
+    secret = tmp_path / "home" / "id_rsa"
+    secret.parent.mkdir()
+    secret.write_bytes(SECRET)
+    src = _raw_folder(tmp_path / "copy")
+    link = src / "obj001" / "user_input" / "demo2"
+    link.symlink_to({"absolute": secret, "relative": Path("../../../home/id_rsa"), "folder": secret.parent}[target])
+    with pytest.raises(DownloadError) as info:
+        prepare_robobarista(path=src, dest_dir=tmp_path / "raw")
+    assert str(link) in str(info.value) and "outside" in str(info.value) and "\n" not in str(info.value)
+    assert {p.name for p in tmp_path.iterdir()} == {"home", "copy"}  # no raw/, no temporary beside it
+    _no_secret_copied(tmp_path, secret)
+
+
+@pytest.mark.parametrize("where", ["inside", "linked from outside"])
+def test_a_fifo_in_a_folder_is_refused_without_blocking(tmp_path, where):
+    src = _raw_folder(tmp_path / "copy")
+    fifo = src / "obj001" / "pipe" if where == "inside" else tmp_path / "pipe"
+    os.mkfifo(fifo)
+    named = fifo
+    if where != "inside":
+        named = src / "obj001" / "user_input" / "demo2"
+        named.symlink_to(fifo)
+    error = _prepare_in_thread(src, tmp_path / "raw")
+    assert isinstance(error, DownloadError) and str(named) in str(error)
+    assert {p.name for p in tmp_path.iterdir()} == {"copy", "pipe"} - {"pipe" if where == "inside" else ""}
+
+
+def test_a_link_to_a_fifo_inside_is_refused_as_a_fifo(tmp_path):
+    os.mkfifo(tmp_path / "pipe")
+    (tmp_path / "link").symlink_to("pipe")
+    with pytest.raises(DownloadError, match="fifo, device or socket"):
+        download.check_plain_file(tmp_path / "link", tmp_path)
+
+
+def test_a_link_to_dev_zero_is_refused(tmp_path):
+    src = _raw_folder(tmp_path / "copy")
+    (src / "obj001" / "pointcloud_obj001_part2").symlink_to("/dev/zero")
+    error = _prepare_in_thread(src, tmp_path / "raw")
+    assert isinstance(error, DownloadError) and "/dev/zero" in str(error)
+    assert {p.name for p in tmp_path.iterdir()} == {"copy"}
+
+
+def test_links_inside_a_folder_are_kept_inside(tmp_path):
+    src = _raw_folder(tmp_path / "copy")
+    (src / "obj001" / "user_input" / "demo1_again").symlink_to(src / "obj001" / "user_input" / "demo1")  # absolute
+    (src / "obj002").symlink_to("obj001")  # a folder: a relative link, to the copy's own obj001
+    dest = prepare_robobarista(path=src, dest_dir=tmp_path / "raw")
+    again = dest / "obj001" / "user_input" / "demo1_again"
+    assert not again.is_symlink() and again.read_text() == RAW_FILES["obj001/user_input/demo1"]  # a copy
+    assert (dest / "obj002").is_symlink() and os.path.realpath(dest / "obj002") == str((dest / "obj001").resolve())
+    shutil.rmtree(src)  # nothing in the copy points back at the source
+    assert (dest / "obj002" / "manual_1.yaml").read_text() == RAW_FILES["obj001/manual_1.yaml"]
+
+
+def test_a_folder_over_its_limits_is_refused_before_copying(tmp_path):
+    src = _raw_folder(tmp_path / "copy")
+    n_entries = sum(1 for _ in src.rglob("*"))  # 5 files and 2 folders
+    n_bytes = sum(len(text) for text in RAW_FILES.values())
+    prepare_robobarista(path=src, dest_dir=tmp_path / "raw", max_bytes=n_bytes, max_members=n_entries)  # at both
+    for limits, key in [
+        ({"max_members": n_entries - 1}, "data.max_members"),
+        ({"max_bytes": n_bytes - 1}, "data.max_extract_bytes"),
+    ]:
+        with pytest.raises(DownloadError) as info:
+            prepare_robobarista(path=src, dest_dir=tmp_path / "raw2", **limits)
+        assert str(src) in str(info.value) and key in str(info.value) and str(*limits.values()) in str(info.value)
+        assert not (tmp_path / "raw2").exists()
+
+
+# --------------------------------------------------------------------------- bombs
+
+BOMB_BYTES = 20 << 20  # zeros: compressed to about 20 kB
+LIMIT = 1 << 20
+
+
+def _zip_bomb(path: Path) -> Path:
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("dataset/obj001/manual_1.yaml", RAW_FILES["obj001/manual_1.yaml"])
+        zf.writestr("dataset/obj001/pointcloud_obj001_part1", bytes(BOMB_BYTES))
+    return path
+
+
+@pytest.mark.parametrize("kind", ["zip", "tar.gz"])
+def test_an_archive_bomb_is_refused_from_its_headers(tmp_path, kind):
+    if kind == "zip":
+        archive = _zip_bomb(tmp_path / "bomb.zip")
+    else:
+        members = [("dataset/obj001/pointcloud_obj001_part1", "file", bytes(BOMB_BYTES))]
+        archive = _tar(tmp_path / "bomb.tar.gz", _raw_members("dataset/") + members)
+    assert archive.stat().st_size < LIMIT // 10  # small on disk, 20 MiB inside
+    with pytest.raises(DownloadError) as info:
+        prepare_robobarista(path=archive, dest_dir=tmp_path / "raw", max_bytes=LIMIT)
+    message = str(info.value)
+    assert str(archive) in message and "data.max_extract_bytes" in message and str(LIMIT) in message
+    if kind == "zip":
+        with zipfile.ZipFile(archive) as zf:
+            claimed = sum(i.file_size for i in zf.infolist())
+    else:
+        with tarfile.open(archive) as tf:
+            claimed = sum(m.size for m in tf.getmembers())
+    assert f"{claimed} bytes of files" in message  # what its headers claim, the bomb last
+    assert {p.name for p in tmp_path.iterdir()} == {archive.name}
+
+
+def _lie_about_size(archive: Path, member: str, claimed: int) -> None:
+    """Rewrite the central directory's uncompressed size of ``member`` to ``claimed``."""
+    data = bytearray(archive.read_bytes())
+    with zipfile.ZipFile(archive) as zf:
+        info = zf.getinfo(member)
+    entry = data.index(b"PK\x01\x02")  # the first central directory entry
+    while True:  # the central directory entry whose name is ``member``
+        name_len = int.from_bytes(data[entry + 28 : entry + 30], "little")
+        if bytes(data[entry + 46 : entry + 46 + name_len]) == member.encode():
+            break
+        entry = data.index(b"PK\x01\x02", entry + 4)
+    assert int.from_bytes(data[entry + 24 : entry + 28], "little") == info.file_size
+    data[entry + 24 : entry + 28] = claimed.to_bytes(4, "little")
+    archive.write_bytes(bytes(data))
+
+
+def test_a_zip_whose_header_understates_a_size_is_refused(tmp_path):
+    archive = _zip_bomb(tmp_path / "liar.zip")
+    _lie_about_size(archive, "dataset/obj001/pointcloud_obj001_part1", 100)
+    with zipfile.ZipFile(archive) as zf:
+        assert sum(i.file_size for i in zf.infolist()) < LIMIT  # the headers pass the limit
+    with pytest.raises(DownloadError) as info:
+        prepare_robobarista(path=archive, dest_dir=tmp_path / "raw", max_bytes=LIMIT)
+    assert str(archive) in str(info.value)
+    assert {p.name for p in tmp_path.iterdir()} == {archive.name}
+
+
+def test_bytes_written_past_the_limit_are_refused_whatever_the_header_said():
+    budget = download._Budget("a.zip", max_bytes=1000, max_members=None)
+    budget.add("big", 100)  # what the header claims
+    out = io.BytesIO()
+    with pytest.raises(DownloadError) as info:
+        download._copy_counted(io.BytesIO(bytes(5000)), out, "big", budget)
+    assert "data.max_extract_bytes" in str(info.value) and "claimed 100" in str(info.value)
+    assert len(out.getvalue()) <= 1000  # refused before the chunk past the limit is written
+
+
+@pytest.mark.parametrize("kind", ["zip", "tar.gz"])
+def test_an_archive_of_too_many_members_is_refused(tmp_path, kind):
+    members = _raw_members() + [(f"obj001/user_input/extra{i}", "file", b"x") for i in range(30)]
+    archive = (_zip if kind == "zip" else _tar)(tmp_path / f"many.{kind}", members)
+    prepare_robobarista(path=archive, dest_dir=tmp_path / "raw", max_members=len(members))  # at the limit
+    with pytest.raises(DownloadError) as info:
+        prepare_robobarista(path=archive, dest_dir=tmp_path / "raw2", max_members=10)
+    assert str(archive) in str(info.value) and "more than 10 entries (data.max_members)" in str(info.value)
+    assert not (tmp_path / "raw2").exists()
+
+
+def test_what_a_killed_run_left_beside_the_destination_is_removed(tmp_path):
+    stale = [".raw.staging.abc123", ".raw.extract.x_9", ".raw.download.q", ".raw.k2j3.tmp"]
+    kept = [".raw2.staging.abc", "raw.staging.notadot", ".other.extract.z", ".raw.old"]
+    for name in stale + kept:
+        (tmp_path / name / "raw").mkdir(parents=True)
+        (tmp_path / name / "raw" / "big").write_bytes(b"left by a killed run")
+    (tmp_path / ".raw.file.tmp").write_bytes(b"a temporary file")
+    archive = _tar(tmp_path / "robobarista.tar.gz", _raw_members())
+    _check_raw(prepare_robobarista(path=archive, dest_dir=tmp_path / "raw"))
+    assert {p.name for p in tmp_path.iterdir()} == {"raw", archive.name, *kept}
+
+
+def test_the_limits_come_from_the_config(tmp_path):
+    """The stage's config keys reach the library: download's folder copy and preprocess's reader."""
+    src = _raw_folder(tmp_path / "copy")
+    overrides = [f"paths.root={tmp_path}", "data=robobarista", f"data.path={src}"]
+    data = validate(compose_config("download", [*overrides, "data.max_members=3"])).data
+    with pytest.raises(DownloadError, match=r"more than 3 entries \(data.max_members\)"):
+        acquire(data, 0, tmp_path / "raw", progress=False)
+    data = validate(compose_config("download", [*overrides, "data.max_extract_bytes=10"])).data
+    with pytest.raises(DownloadError, match=r"over the limit of 10 \(data.max_extract_bytes\)"):
+        acquire(data, 0, tmp_path / "raw", progress=False)
+    c = validate(compose_config("preprocess", [*overrides, "data.max_file_bytes=10"]))
+    with pytest.raises(DataFormatError, match=r"over the limit of 10 bytes .*\(data.max_file_bytes\)"):
+        process(c.data, src, settings(c.preprocess, c.data, c.seed))

@@ -84,6 +84,10 @@ class DataConfig:
     strict: bool = MISSING  # true: a malformed demonstration is an error, not a skipped file
     test_fraction: float = spec(gt=0.0, lt=1.0)  # share of objects (or pairs) held out when no folds.json
     max_file_bytes: int = spec(ge=1)  # preprocess: a larger raw file (demonstration, cloud, yaml) is refused unread
+    # download: most bytes of files and entries (files, folders, links) an archive or a data.path
+    # folder may hold; checked from the headers before anything is written, again on the bytes written
+    max_extract_bytes: int = spec(ge=1)
+    max_members: int = spec(ge=1)
     synthetic: SyntheticConfig = field(default_factory=SyntheticConfig)
     url: str | None = None  # robobarista: archive to download
     sha256: str | None = None  # robobarista: the archive's checksum (required with url)

@@ -13,7 +13,9 @@ repository they come from, at a pinned commit (conf/data/dme_npy.yaml), each sha
 from __future__ import annotations
 
 import logging
+import os
 import shutil
+import stat
 import tempfile
 import urllib.parse
 from dataclasses import dataclass
@@ -23,7 +25,7 @@ import numpy as np
 
 from ..errors import DataFormatError, DownloadError
 from ..io import atomic_path
-from .download import fetch, sha256_file
+from .download import check_plain_file, fetch, sha256_file
 from .records import GRIPPER, N_FEATURES, QUATERNION
 
 log = logging.getLogger(__name__)
@@ -70,14 +72,18 @@ def import_dme_npy(src_dir: str | Path, dest_dir: str | Path, sha256: dict[str, 
     """Copy the four export files from ``src_dir`` into ``dest_dir`` after checking them.
 
     Each file's sha256 must equal ``sha256[file name]`` (``None``: no checksum check) and the
-    files must load (``load_dme_npy``); ``DownloadError`` names a missing or mismatching file.
+    files must load (``load_dme_npy``); ``DownloadError`` names a missing or mismatching file,
+    a link that leaves ``src_dir`` and a fifo, device or socket (or a link to one).
     ``dest_dir`` is written as a whole, atomically.
     """
     src_dir, dest_dir = Path(src_dir), Path(dest_dir)
     for name in DME_FILES.values():
         path = src_dir / name
-        if not path.is_file():
+        if not os.path.lexists(path):
             raise DownloadError(f"{path}: missing file of the DME export")
+        # nothing from outside the folder, and no fifo or device, is read (or copied into data/)
+        if not stat.S_ISREG(check_plain_file(path, src_dir).st_mode):
+            raise DownloadError(f"{path}: a folder, not a file of the DME export")
         if sha256 is not None:
             if name not in sha256:
                 raise DownloadError(f"{path}: no expected sha256 given for {name}")

@@ -87,7 +87,14 @@ def acquire(data: DataConfig, seed: int, dest: str | Path, progress: bool = True
         # lazy: each source loads only its own readers (see TYPE_CHECKING above)
         from .download import prepare_robobarista
 
-        prepare_robobarista(url=data.url, sha256=data.sha256, path=data.path, dest_dir=dest)
+        prepare_robobarista(
+            url=data.url,
+            sha256=data.sha256,
+            path=data.path,
+            dest_dir=dest,
+            max_bytes=data.max_extract_bytes,
+            max_members=data.max_members,
+        )
         summary = {}
     elif dme_downloads(data):
         # lazy: each source loads only its own readers (see TYPE_CHECKING above)
