@@ -9,13 +9,21 @@ algorithms where torch has them, the cuBLAS workspace setting they need), so a r
 same GPU repeats itself. The models are trained on the device and moved back to the CPU before
 they are saved or evaluated: scoring, DTW-MT and the saved weights never depend on where
 training ran.
+
+SIGTERM (``kill``, ``timeout``, a scheduler's time limit) is routed to :class:`Terminated`, a
+KeyboardInterrupt, wherever an MLflow run is open, so the run ends KILLED as on Ctrl-C; the few
+steps that must not be split by it (a run created and remembered, a run closed) hold it back.
 """
 
 from __future__ import annotations
 
 import os
 import random
+import signal
 import sys
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -101,3 +109,54 @@ def seed_everything(seed: int, use_torch: bool) -> None:
         import torch  # lazy, as in set_threads
 
         torch.manual_seed(seed)
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM (``kill``, a scheduler's time limit, ``timeout``): the run ends KILLED, as on Ctrl-C."""
+
+
+_signalled = threading.Event()  # a SIGTERM reached this process (read by the sweep's exit hook)
+
+
+def _terminate(signum, frame):
+    _signalled.set()
+    raise Terminated()
+
+
+def terminated() -> bool:
+    """Whether this process has been sent SIGTERM since it started."""
+    return _signalled.is_set()
+
+
+def _main_thread() -> bool:
+    return threading.current_thread() is threading.main_thread()  # only it may set a handler
+
+
+def on_sigterm():
+    """Route SIGTERM to :class:`Terminated`; returns the handler it replaces (None off the main thread)."""
+    return signal.signal(signal.SIGTERM, _terminate) if _main_thread() else None
+
+
+def restore_sigterm(previous) -> None:
+    if previous is not None:
+        signal.signal(signal.SIGTERM, previous)
+
+
+@contextmanager
+def sigterm_held(*, replay: bool = True) -> Iterator[None]:
+    """Hold SIGTERM back for the block: a run created and not yet remembered, or half closed, would be
+    left RUNNING by a Terminated raised inside it. A SIGTERM that came meanwhile is raised again when
+    the block ends (``replay``), or dropped where the block itself ends the run (``replay=False``).
+    A Python-level handler, not a signal mask: a mask holds only the calling thread, and the kernel
+    hands a process's signal to any thread that does not block it (torch's, loky's)."""
+    if not _main_thread():
+        yield
+        return
+    came: list[int] = []
+    previous = signal.signal(signal.SIGTERM, lambda signum, frame: came.append(signum))
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL if previous is None else previous)
+        if came and replay:
+            signal.raise_signal(signal.SIGTERM)  # to the handler the block found: Terminated, or the default

@@ -22,7 +22,6 @@ import shutil
 import signal
 import socket
 import sys
-import threading
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from datetime import datetime
@@ -34,7 +33,7 @@ from .config import Config, register, validate
 from .config.hydra_job import hydra_job
 from .config.pipeline import OUTPUT_KEYS, run_folder_paths, run_params, stage_entry
 from .errors import TrajsynthError
-from .runtime import seed_everything, set_threads
+from .runtime import Terminated, on_sigterm, restore_sigterm, seed_everything, set_threads, sigterm_held
 from .tracking.provenance import config_hash, git_commit, hash_inputs, mlflow_system_tags, record_run
 from .tracking.store import check_server, default_uri, open_store, resolve_uri
 
@@ -143,26 +142,6 @@ def redirect_outputs(cfg: DictConfig, overrides: Sequence[str] = ()) -> Path | N
     return folder
 
 
-class Terminated(KeyboardInterrupt):
-    """SIGTERM (``kill``, a scheduler's time limit, ``timeout``): the run ends KILLED, as on Ctrl-C."""
-
-
-def _terminate(signum, frame):
-    raise Terminated()
-
-
-def _on_sigterm():
-    """Route SIGTERM to :class:`Terminated` (only the main thread may set a handler); returns the old one."""
-    if threading.current_thread() is not threading.main_thread():
-        return None
-    return signal.signal(signal.SIGTERM, _terminate)
-
-
-def _restore_sigterm(previous) -> None:
-    if previous is not None:
-        signal.signal(signal.SIGTERM, previous)
-
-
 @contextmanager
 def run_stage(
     cfg: DictConfig,
@@ -198,7 +177,7 @@ def run_stage(
     seed_everything(c.seed, use_torch)
     ctx = StageRunContext(c, cfg, uri, inputs, resumable, objective)
     ctx.folder = folder
-    previous = _on_sigterm()
+    previous = on_sigterm()
     try:
         ctx.open()
         yield c, ctx
@@ -217,7 +196,7 @@ def run_stage(
     else:
         ctx.close("FINISHED")
     finally:
-        _restore_sigterm(previous)
+        restore_sigterm(previous)
 
 
 class StageRunContext:
@@ -230,6 +209,7 @@ class StageRunContext:
         self.objective_key = objective
         self.folder: Path | None = None  # an ad-hoc run's own folder (run_folder)
         self.children: dict[str, str] = {}  # child runs not finished yet: name -> run id
+        self.logged: dict[str, dict[str, int]] = {}  # resumed children: run id -> last step of each metric
         self.raw_cfg = raw_cfg
         self.uri = uri
         self.inputs = [Path(p) for p in inputs]
@@ -270,7 +250,8 @@ class StageRunContext:
             tags["mlflow.parentRunId"] = parent
         if sweep:
             tags["sweep"] = sweep
-        self.run = StageRun.start(client, exp_id, name=run_name(self.c.stage), tags=tags, resume_run_id=resume)
+        with sigterm_held():  # created and remembered at once: close() ends only a run it knows
+            self.run = StageRun.start(client, exp_id, name=run_name(self.c.stage), tags=tags, resume_run_id=resume)
         if self.resumable:
             self.checkpoints.mkdir(parents=True, exist_ok=True)
             run_id_file.write_text(self.run.run_id + "\n")
@@ -310,18 +291,26 @@ class StageRunContext:
         """A picklable ``log(metrics, step)`` into this run (or its child ``run_id``), for worker processes."""
         from .tracking.run import MetricLogger  # lazy: see open()
 
-        return MetricLogger(self.uri, run_id or self.run.run_id)
+        run_id = run_id or self.run.run_id
+        logged = self.run.logged if run_id == self.run.run_id else self.logged.get(run_id)
+        return MetricLogger(self.uri, run_id, logged)
 
     def child_run(self, name: str, tags: dict[str, str] | None = None) -> str:
         """A child of this stage's run (one per decoder variant, nested under it in the MLflow UI);
-        returns its id. A resumed stage carries on in the children it had. It ends with the stage's
-        run unless :meth:`finish_child` ends it first."""
+        returns its id. A resumed stage carries on in the children it had, logging no step they
+        have already. It ends with the stage's run unless :meth:`finish_child` ends it first."""
+        from .tracking.run import logged_steps  # lazy: see open()
+
         marker = self.checkpoints / f"child_run_{name}"
         run_id = marker.read_text().strip() if self.resumable and marker.exists() else None
         client = self.run.client
         if run_id is not None:
             try:
-                client.update_run(run_id, status="RUNNING")
+                logged = logged_steps(client, run_id)
+                with sigterm_held():  # RUNNING again and known to close() at once
+                    client.update_run(run_id, status="RUNNING")
+                    self.children[name] = run_id
+                self.logged[run_id] = logged
             except Exception:  # the store was reset: a new child
                 run_id = None
         if run_id is None:
@@ -333,23 +322,27 @@ class StageRunContext:
                 **mlflow_system_tags(self.c.paths.root, self.commit),  # the UI's user, source and version
                 **(tags or {}),
             }
-            run_id = client.create_run(self.run.experiment_id, run_name=name, tags=own).info.run_id
+            with sigterm_held():  # created and known to close() at once
+                run_id = client.create_run(self.run.experiment_id, run_name=name, tags=own).info.run_id
+                self.children[name] = run_id
             if self.resumable:
                 self.checkpoints.mkdir(parents=True, exist_ok=True)
                 marker.write_text(run_id + "\n")
         else:
             client.set_tag(run_id, "pid", str(os.getpid()))
-        self.children[name] = run_id
         return run_id
 
     def finish_child(self, name: str, metrics: dict, params: dict) -> None:
         """Log a child's final ``metrics`` and ``params`` and end it FINISHED."""
         from .tracking.run import StageRun  # lazy: see open()
 
-        child = StageRun(self.run.client, self.children.pop(name), self.run.experiment_id)
+        run_id = self.children[name]
+        child = StageRun(self.run.client, run_id, self.run.experiment_id, self.logged.get(run_id))
         child.log_params(params)
         child.log_metrics(metrics)
-        child.finish("FINISHED")
+        with sigterm_held():  # ended and forgotten at once: close() never ends it a second time
+            child.finish("FINISHED")
+            self.children.pop(name)
 
     def objective(self, metrics: dict) -> float | None:
         """The stage's return value: its objective's value in ``metrics`` (NaN when it is missing),
@@ -363,6 +356,12 @@ class StageRunContext:
         return self.run.run_id
 
     def close(self, status: str) -> None:
+        """End the children left open and the run with ``status``; a SIGTERM meanwhile is dropped
+        (the run is ending anyway), so it never leaves them half closed."""
+        with sigterm_held(replay=False):
+            self._close(status)
+
+    def _close(self, status: str) -> None:
         if self.run is None:
             return
         try:

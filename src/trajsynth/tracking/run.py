@@ -14,13 +14,26 @@ from mlflow.tracking import MlflowClient
 METRIC_BATCH = 900  # MLflow accepts at most 1000 metrics per log_batch call
 
 
-class StageRun:
-    """An open MLflow run: metrics with steps, params, tags, artifacts."""
+def logged_steps(client, run_id: str) -> dict[str, int]:
+    """The last step logged of each metric of ``run_id``, read once when a killed run is resumed:
+    the resumed process repeats the steps between its last checkpoint and the kill (their values
+    to the bit), and must not log them a second time."""
+    keys = client.get_run(run_id).data.metrics
+    return {k: max(m.step for m in client.get_metric_history(run_id, k)) for k in keys}
 
-    def __init__(self, client, run_id: str, experiment_id: str):
+
+class StageRun:
+    """An open MLflow run: metrics with steps, params, tags, artifacts.
+
+    ``logged``: the last step of each metric an earlier process logged into this run (a resumed
+    run, :func:`logged_steps`); a point at or before it is not logged again, so a resumed run's
+    history holds each step once."""
+
+    def __init__(self, client, run_id: str, experiment_id: str, logged: Mapping[str, int] | None = None):
         self.client = client
         self.run_id = run_id
         self.experiment_id = experiment_id
+        self.logged = dict(logged or {})
 
     @classmethod
     def start(
@@ -30,9 +43,10 @@ class StageRun:
         if resume_run_id is not None:
             try:
                 run = client.get_run(resume_run_id)
+                logged = logged_steps(client, resume_run_id)
                 client.update_run(resume_run_id, status="RUNNING")
                 client.set_tag(resume_run_id, "pid", tags.get("pid", ""))  # its new process
-                return cls(client, run.info.run_id, run.info.experiment_id)
+                return cls(client, run.info.run_id, run.info.experiment_id, logged)
             except Exception:  # the store was reset: start afresh
                 pass
         run = client.create_run(experiment_id, run_name=name, tags=dict(tags))
@@ -66,8 +80,8 @@ class StageRun:
 
     def log_metrics(self, metrics: Mapping[str, float], step: int | None = None) -> None:
 
-        now = int(time.time() * 1000)
-        items = [Metric(k, float(v), now, int(step or 0)) for k, v in metrics.items()]
+        now, step = int(time.time() * 1000), int(step or 0)
+        items = [Metric(k, float(v), now, step) for k, v in metrics.items() if step > self.logged.get(k, -1)]
         for i in range(0, len(items), METRIC_BATCH):
             self.client.log_batch(self.run_id, metrics=items[i : i + METRIC_BATCH])
 
@@ -104,15 +118,16 @@ def _param_value(v: Any) -> str:
 class MetricLogger:
     """A picklable ``log(metrics, step)`` for one run: worker processes open their own client."""
 
-    def __init__(self, uri: str, run_id: str):
+    def __init__(self, uri: str, run_id: str, logged: Mapping[str, int] | None = None):
         self.uri = uri
         self.run_id = run_id
+        self.logged = dict(logged or {})  # as StageRun's: steps a killed process logged already
         self._run: StageRun | None = None
 
     def __getstate__(self):
-        return {"uri": self.uri, "run_id": self.run_id, "_run": None}
+        return {"uri": self.uri, "run_id": self.run_id, "logged": self.logged, "_run": None}
 
     def __call__(self, metrics: Mapping[str, float], step: int | None = None) -> None:
         if self._run is None:
-            self._run = StageRun(MlflowClient(self.uri), self.run_id, "")
+            self._run = StageRun(MlflowClient(self.uri), self.run_id, "", self.logged)
         self._run.log_metrics(metrics, step)

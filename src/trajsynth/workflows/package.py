@@ -227,6 +227,28 @@ def version_description(card: str) -> str:
     return "\n\n".join([*summary, table]).strip()
 
 
+def register_version(client, name: str, model, *, run_id: str, tags: dict, description: str) -> str:
+    """A new version of ``name`` for the logged ``model`` (log_model's ModelInfo), as
+    ``mlflow.register_model`` makes it, with its tags (data source, commit, profile, DVC experiment:
+    one name holds both pipelines' models) and description written in the same call, one
+    transaction of the store: a kill after it never leaves a READY version that does not say what
+    it is. Returns the version."""
+    try:
+        client.create_registered_model(name)
+    except mlflow.MlflowException as e:
+        if e.error_code not in ("RESOURCE_ALREADY_EXISTS", "ALREADY_EXISTS"):
+            raise
+    created = client.create_model_version(
+        name,
+        model.model_uri,
+        run_id=run_id,
+        tags={k: str(v) for k, v in tags.items()},
+        description=description,
+        model_id=model.model_id,
+    )
+    return str(created.version)
+
+
 def log_and_register(
     bundle_dir: Path,
     example: pd.DataFrame,
@@ -254,16 +276,12 @@ def log_and_register(
             signature=signature(),
             input_example=example,
             pip_requirements=_requirements(),
-            registered_model_name=name,
         )
         mlflow.log_artifact(str(bundle_dir / "MODEL_CARD.md"))  # also on the run's page in the UI
     client = mlflow.MlflowClient(uri, uri)
-    version = str(info.registered_model_version)
+    version = register_version(client, name, info, run_id=run_id, tags=tags, description=description)
     client.set_registered_model_tag(name, "project", "trajsynth")
     client.update_registered_model(name, description=REGISTRY_DESCRIPTION)
-    for k, v in tags.items():  # data source, commit, profile, DVC experiment: one name holds both pipelines' models
-        client.set_model_version_tag(name, version, k, str(v))
-    client.update_model_version(name, version, description=description)
     if alias:  # the pipeline's main line only: a profile's or a `dvc exp run`'s version gets none
         client.set_registered_model_alias(name, alias, version)
     return {
