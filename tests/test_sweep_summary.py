@@ -11,14 +11,20 @@ from __future__ import annotations
 
 import json
 import os
+import re
+import signal
+from datetime import datetime
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+import yaml
 from mlflow.tracking import MlflowClient
 from omegaconf import OmegaConf
 
+from trajsynth.paths import CONF_DIR
+from trajsynth.runtime import Terminated
 from trajsynth.tracking import sweep
 from trajsynth.tracking.sweep import SweepCallback, publish, summarise
 
@@ -294,7 +300,24 @@ def mlflow_globals():
 
 
 @pytest.fixture
-def sweep_cfg(tmp_path, store_template, mlflow_globals):
+def at_exit(monkeypatch):
+    """What SweepCallback hands to atexit (the hook that ends a sweep interrupted before its end
+    callback), kept here instead: a test calls it as the interpreter's exit would, and pytest's
+    own exit never runs it on a store already deleted. The SIGTERM handler a sweep installs is put
+    back, and so is the flag a SIGTERM sets."""
+    from trajsynth import runtime
+
+    hooks: list = []
+    monkeypatch.setattr(sweep.atexit, "register", hooks.append)
+    monkeypatch.setattr(sweep.atexit, "unregister", lambda f: hooks.remove(f) if f in hooks else None)
+    previous = signal.getsignal(signal.SIGTERM)
+    yield hooks
+    signal.signal(signal.SIGTERM, previous)
+    runtime._signalled.clear()
+
+
+@pytest.fixture
+def sweep_cfg(tmp_path, store_template, mlflow_globals, at_exit):
     """cfg(**extra) -> a DictConfig with the keys SweepCallback reads, on a copy of the empty
     SQLite store in tmp_path/root (copied, because creating a store's schema takes seconds)."""
     root = tmp_path / "root"
@@ -495,6 +518,7 @@ def test_only_a_stages_own_finished_sweep_records_its_parent_as_the_run_behind_t
     record = reports / "runs" / "train_decoder.json"
     for hparams_search in (None, "ablations"):
         cfg = sweep_cfg(**extra)
+        cfg.hydra.sweep.dir = str(tmp_path / "multirun" / str(hparams_search))  # one folder a sweep
         cfg.hydra.runtime = {"choices": {"hparams_search": hparams_search}}
         client, exp_id, parent = start_sweep(cfg)
         add_job(client, exp_id, parent, "0.0", 1.0, "FINISHED")
@@ -504,3 +528,79 @@ def test_only_a_stages_own_finished_sweep_records_its_parent_as_the_run_behind_t
     written = json.loads(record.read_text())
     assert written["run_id"] == parent and written["stage"] == "train_decoder"
     assert written["experiment"] == "trajsynth" and written["data_source"] == "synthetic"
+
+
+# --------------------------------------------------------------------------- sweeps side by side, sweeps cut short
+
+
+def sweep_folder_name(at: datetime) -> str:
+    """The folder name conf/hydra/default.yaml gives a sweep started at ``at`` (its ``now`` pattern)."""
+    sweep_dir = yaml.safe_load((CONF_DIR / "hydra" / "default.yaml").read_text())["sweep"]["dir"]
+    return at.strftime(re.search(r"\$\{now:([^}]+)\}", sweep_dir).group(1))
+
+
+def test_two_sweeps_started_in_the_same_second_keep_their_own_folders_parents_and_summaries(sweep_cfg, tmp_path):
+    """Two sweeps of one stage started 1 ms apart within one second: each its own folder and parent,
+    each summary only its own jobs, neither parent left RUNNING."""
+    names = [sweep_folder_name(datetime(2026, 3, 1, 12, 0, 0, us)) for us in (1000, 2000)]
+    assert names[0] != names[1]
+    cfgs = [sweep_cfg() for _ in names]
+    for cfg, name in zip(cfgs, names):
+        cfg.hydra.sweep.dir = str(tmp_path / "multirun" / "train_decoder" / name)
+    started = [start_sweep(cfg) for cfg in cfgs]  # both open before either ends
+    jobs = [
+        {add_job(client, exp_id, parent, dropout, 1.0, "FINISHED") for dropout in ("0.0", "0.2")}
+        for client, exp_id, parent in started
+    ]
+    for cfg in cfgs:
+        SweepCallback().on_multirun_end(cfg)
+    client = started[0][0]
+    assert started[0][2] != started[1][2]
+    for cfg, (_, _, parent), own in zip(cfgs, started, jobs):
+        assert (Path(cfg.hydra.sweep.dir) / "parent_run_id").read_text() == parent + "\n"
+        assert set(pd.read_csv(Path(cfg.hydra.sweep.dir) / "summary.csv")["run_id"]) == own
+        assert client.get_run(parent).info.status == "FINISHED"
+
+
+def test_a_sweep_in_a_folder_another_sweep_holds_is_refused_in_one_line(sweep_cfg, capsys):
+    """Should two sweeps still meet in one folder, the second is refused before it opens a run:
+    the first keeps its parent_run_id and stays the folder's only parent."""
+    cfg = sweep_cfg()
+    client, exp_id, parent = start_sweep(cfg)
+    with pytest.raises(SystemExit) as exit_:
+        SweepCallback().on_multirun_start(cfg)
+    assert exit_.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("error: ") and "parent_run_id" in err and "another sweep" in err and "\n" not in err
+    assert (Path(cfg.hydra.sweep.dir) / "parent_run_id").read_text() == parent + "\n"
+    assert [r.info.run_id for r in client.search_runs([exp_id], "tags.sweep_parent = 'true'")] == [parent]
+
+
+def test_sigterm_to_a_sweep_ends_its_parent_and_running_jobs_killed(sweep_cfg, at_exit):
+    """SIGTERM between jobs (or while a launcher waits on its workers) raises Terminated in the
+    sweep's process; as it exits, the parent and the job still RUNNING end KILLED, the finished
+    job stays FINISHED. The parent carries host and pid, so a SIGKILL'd sweep's parent is marked
+    KILLED at the next start."""
+    cfg = sweep_cfg()
+    client, exp_id, parent = start_sweep(cfg)
+    assert client.get_run(parent).data.tags["pid"] == str(os.getpid())
+    done = add_job(client, exp_id, parent, "0.0", 1.0, "FINISHED")
+    running = client.create_run(exp_id, tags={"mlflow.parentRunId": parent}).info.run_id  # a worker's job
+    with pytest.raises(Terminated):
+        os.kill(os.getpid(), signal.SIGTERM)
+    assert len(at_exit) == 1
+    at_exit[0]()  # the interpreter's exit
+    status = {r: client.get_run(r).info.status for r in (parent, done, running)}
+    assert status == {parent: "KILLED", done: "FINISHED", running: "KILLED"}
+
+
+def test_a_sweep_that_reaches_its_end_leaves_no_exit_hook_and_puts_sigterm_back(sweep_cfg, at_exit):
+    """Hydra calls one callback instance at the start and at the end: the end takes back the exit
+    hook and the SIGTERM handler the start installed."""
+    before = signal.getsignal(signal.SIGTERM)
+    cfg = sweep_cfg()
+    callback = SweepCallback()
+    callback.on_multirun_start(cfg)
+    assert len(at_exit) == 1 and signal.getsignal(signal.SIGTERM) != before
+    callback.on_multirun_end(cfg)
+    assert at_exit == [] and signal.getsignal(signal.SIGTERM) == before

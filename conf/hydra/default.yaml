@@ -8,7 +8,7 @@ output_subdir: null
 run:
   dir: .
 sweep:
-  dir: ${paths.logs}/multirun/${hydra.job.name}/${now:%Y-%m-%d_%H-%M-%S}
+  dir: ${paths.logs}/multirun/${hydra.job.name}/${now:%Y-%m-%d_%H-%M-%S_%f}  # to the microsecond: sweeps started in one second get folders of their own
   subdir: ${hydra.job.num}
 job:
   chdir: false

@@ -7,12 +7,23 @@ with ``mlflow.search_runs`` into ``summary.csv`` (one row per job: the swept val
 metrics, the run id), logs it to the parent and closes the parent; for a stage's own sweep
 (``hparams_search``), it records the parent as the run behind the stage's outputs
 (trajsynth.tracking.provenance).
+
+No sweep takes over another's folder: the folder is named to the microsecond
+(conf/hydra/default.yaml) and ``parent_run_id`` is created exclusively, so a second sweep in the
+same folder is refused. No sweep leaves its runs RUNNING: SIGTERM is routed to Terminated for
+the whole sweep (trajsynth.runtime), the parent is tagged with its host and pid (a SIGKILL'd
+sweep's parent is marked KILLED at the next start, as a stage's run), and a sweep that ends
+without reaching on_multirun_end (SIGTERM, Ctrl-C, a job's exit) ends its parent and the
+children still RUNNING at exit (KILLED, FAILED after an error).
 """
 
 from __future__ import annotations
 
+import atexit
 import logging
 import os
+import socket
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +32,7 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
 from ..io import atomic_path, write_json
+from ..runtime import on_sigterm, restore_sigterm, sigterm_held, terminated
 from .provenance import git_commit, mlflow_system_tags, record_run
 from .store import open_store, resolve_uri
 
@@ -100,22 +112,75 @@ def publish(table: pd.DataFrame, csv_path: Path, metrics_path: Path) -> None:
     write_json(metrics_path, metrics)
 
 
+def refuse(message: str) -> None:
+    """One line and exit status 2, as trajsynth.stage.fail (a layer above this one) reports."""
+    print(f"error: {message}", file=sys.stderr, flush=True)
+    raise SystemExit(2)
+
+
+def claim(sweep_dir: Path):
+    """``parent_run_id`` in ``sweep_dir``, created exclusively and open for writing: a folder
+    another sweep holds is refused, never shared (its summary would mix both sweeps' jobs)."""
+    marker = sweep_dir / "parent_run_id"
+    try:
+        return open(marker, "x")
+    except FileExistsError:
+        refuse(f"{marker}: another sweep holds this folder (hydra.sweep.dir); give this one its own")
+
+
+def end_open_runs(client, exp_id: str, parent: str, status: str) -> list[str]:
+    """End ``parent`` and its children still RUNNING with ``status``; returns the ids ended. A
+    parent already ended keeps its status."""
+    running = f"tags.mlflow.parentRunId = '{parent}' and attributes.status = 'RUNNING'"
+    ended = [r.info.run_id for r in client.search_runs([exp_id], running, max_results=1000)]
+    if client.get_run(parent).info.status == "RUNNING":
+        ended.append(parent)
+    for run_id in ended:
+        client.set_terminated(run_id, status=status)
+    return ended
+
+
 class SweepCallback(Callback):
+    def __init__(self) -> None:
+        self._open: tuple | None = None  # (client, experiment id, parent id) while the sweep runs
+        self._sigterm = None  # the SIGTERM handler before the sweep's
+
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         sweep_dir = Path(config.hydra.sweep.dir)
         sweep_dir.mkdir(parents=True, exist_ok=True)
-
-        _, client, exp_id = _store(config)
+        marker = claim(sweep_dir)
         root = config.paths.root
         tags = {
             "stage": str(config.stage),
             "sweep": sweep_dir.name,
             "sweep_parent": "true",
+            "host": socket.gethostname(),  # with pid: a sweep SIGKILL'd is marked KILLED at the next start
+            "pid": str(os.getpid()),
             **mlflow_system_tags(root, git_commit(root)),
         }
-        run = client.create_run(exp_id, run_name=f"{config.stage}-sweep", tags=tags)
-        (sweep_dir / "parent_run_id").write_text(run.info.run_id + "\n")
+        self._sigterm = on_sigterm()  # from here on: between jobs, and while the launcher waits on them
+        with marker:
+            try:
+                _, client, exp_id = _store(config)
+                with sigterm_held():  # created, written down and ended at exit, whatever comes
+                    run = client.create_run(exp_id, run_name=f"{config.stage}-sweep", tags=tags)
+                    self._open = (client, exp_id, run.info.run_id)
+                    atexit.register(self.end_interrupted)
+                marker.write(run.info.run_id + "\n")
+            except BaseException:
+                Path(marker.name).unlink(missing_ok=True)  # the folder is not held by a parent that never was
+                raise
         log.info(f"[sweep] parent MLflow run {run.info.run_id}; jobs in {sweep_dir}")
+
+    def end_interrupted(self) -> None:
+        """At exit, when the sweep never reached on_multirun_end: its parent and the children still
+        RUNNING end KILLED after SIGTERM or Ctrl-C, FAILED after anything else (a job's exit)."""
+        if self._open is None:
+            return
+        client, exp_id, parent = self._open
+        self._open = None
+        interrupted = terminated() or isinstance(getattr(sys, "last_value", None), KeyboardInterrupt)
+        end_open_runs(client, exp_id, parent, "KILLED" if interrupted else "FAILED")
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         sweep_dir = Path(config.hydra.sweep.dir)
@@ -166,3 +231,6 @@ class SweepCallback(Callback):
             log.info(f"[sweep] {len(table)} jobs ({failed} not finished); summary: {summary}")
         finally:  # never leave the parent RUNNING
             client.set_terminated(parent, status=status)
+            atexit.unregister(self.end_interrupted)
+            self._open = None
+            restore_sigterm(self._sigterm)
