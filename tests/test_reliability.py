@@ -105,6 +105,25 @@ def _checkpoint_epoch(root: Path, stage: str, name: str) -> int:
     return 0
 
 
+def _logged_past_checkpoint(root: Path, stage: str, checkpoint: str, metric: str, at: int, before: set) -> bool:
+    """The stage's new run has logged ``metric`` at a step after its last checkpoint (at ``at`` or
+    later), the checkpoint unchanged meanwhile: killed now, the resumed run repeats those steps."""
+    epoch = _checkpoint_epoch(root, stage, checkpoint)
+    if epoch < at:
+        return False
+    try:
+        client, runs = _runs(root, stage)
+        steps = [
+            m.step
+            for r in runs
+            if r.info.run_id not in before
+            for m in client.get_metric_history(r.info.run_id, metric)
+        ]
+    except Exception:  # the store is being written to: ask again
+        return False
+    return max(steps, default=-1) > epoch == _checkpoint_epoch(root, stage, checkpoint)
+
+
 @pytest.mark.parametrize(
     "stage, args, checkpoint, at, metric",
     [
@@ -113,8 +132,10 @@ def _checkpoint_epoch(root: Path, stage: str, name: str) -> int:
             [
                 "outputs=pipeline",
                 "train_encoder.iterations=600",
-                "train_encoder.checkpoint_every=40",
-                "train_encoder.eval_every=40",
+                # evaluations between checkpoints, as the defaults (500, 1000): the ones after the last
+                # checkpoint are repeated on resume and must not be logged twice
+                "train_encoder.checkpoint_every=100",
+                "train_encoder.eval_every=30",
             ],
             "encoder.pt",
             200,
@@ -143,7 +164,10 @@ def test_sigkill_midway_then_resume_matches_an_uninterrupted_run(
     run_in(roots["straight"], "python", f"src/{stage}.py", *args)
     killed = roots["killed"]
     proc = _start(killed, f"src/{stage}.py", *args)
-    _kill_when(proc, lambda: _checkpoint_epoch(killed, stage, checkpoint) >= at)
+    if stage == "train_encoder":  # the decoder logs into a child run, and checkpoints right after it
+        _kill_when(proc, lambda: _logged_past_checkpoint(killed, stage, checkpoint, metric, at, before))
+    else:
+        _kill_when(proc, lambda: _checkpoint_epoch(killed, stage, checkpoint) >= at)
     runs = new_runs(killed)
     assert len(runs) == 1 and runs[0].info.status == "RUNNING"  # killed: never closed
     first_id = runs[0].info.run_id
@@ -162,14 +186,18 @@ def test_sigkill_midway_then_resume_matches_an_uninterrupted_run(
         assert child.data.tags["variant"] == "full" and child.info.status == "FINISHED"
         return child.info.run_id
 
-    history = {
-        k: sorted(clients[k].get_metric_history(series_run(k, r), metric), key=lambda m: m.step)
+    history = {  # every point as logged, in step order (a step logged twice shows twice)
+        k: [
+            (m.step, m.value)
+            for m in sorted(
+                clients[k].get_metric_history(series_run(k, r), metric), key=lambda m: (m.step, m.timestamp)
+            )
+        ]
         for k, r in (("straight", straight), ("killed", runs[0]))
     }
-    steps = {k: sorted({m.step for m in h}) for k, h in history.items()}
-    assert steps["killed"] == steps["straight"]  # same step count
-    final = {k: [m.value for m in h if m.step == steps[k][-1]][-1] for k, h in history.items()}
-    assert final["killed"] == final["straight"]  # bit-identical final metric
+    assert len(history["straight"]) == len({s for s, _ in history["straight"]}) > 2
+    assert history["killed"] == history["straight"]  # point for point: no step twice, every value to the bit
+    final = {k: h[-1][1] for k, h in history.items()}
     report = {"encoder": "encoder.json", "decoder": "decoder.json"}[stage.split("_")[1]]
     a = json.loads((roots["straight"] / "reports" / "metrics" / report).read_text())
     b = json.loads((killed / "reports" / "metrics" / report).read_text())
