@@ -70,6 +70,9 @@ def test_every_stage_has_a_finished_mlflow_run(tiny_pipeline):
         stage = t.get("stage") or t["parent_stage"]
         assert t["mlflow.user"] and t["mlflow.source.type"] == "LOCAL", t
         assert t["mlflow.source.name"] == f"src/{stage}.py" and len(t["mlflow.source.git.commit"]) == 40, t
+        if "stage" in t and "sweep_parent" not in t:  # what it computed with (numerics.py): pins, numpy, torch
+            assert t["numerics.ATEN_CPU_CAPABILITY"] == "avx2" and "X86_V4" not in t["numerics.numpy_arccos"], t
+            assert t["numerics.torch_cpu_capability"] in ("AVX2", "DEFAULT", "not loaded"), t
 
 
 def _recorded_run(root, stage: str) -> str:

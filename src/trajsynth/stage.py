@@ -33,6 +33,7 @@ from .config import Config, register, validate
 from .config.hydra_job import hydra_job
 from .config.pipeline import OUTPUT_KEYS, run_folder_paths, run_params, stage_entry
 from .errors import TrajsynthError
+from .numerics import numerics_tags
 from .runtime import Terminated, on_sigterm, restore_sigterm, seed_everything, set_threads, sigterm_held
 from .tracking.provenance import config_hash, git_commit, hash_inputs, mlflow_system_tags, record_run
 from .tracking.store import check_server, default_uri, open_store, resolve_uri
@@ -367,6 +368,8 @@ class StageRunContext:
         try:
             for run_id in self.children.values():  # children the stage did not finish end as it does
                 self.run.client.set_terminated(run_id, status=status)
+            # what the run computed with, read now that the stage has loaded what it uses
+            self.run.set_tags(numerics_tags())
             self.run.finish(status)
             if status == "FINISHED":
                 # beside the outputs this run wrote: the report cites this run for them
