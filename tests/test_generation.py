@@ -8,6 +8,7 @@ from __future__ import annotations
 import json
 import shutil
 import sys
+import time
 from pathlib import Path
 
 import matplotlib.image
@@ -234,6 +235,17 @@ def test_the_served_model_answers_and_refuses_with_4xx(tiny_pipeline, generated,
             assert "Traceback" not in r.text and r.json()["message"], name
         r = requests.post(f"{url}/invocations", data="{not json", headers={"Content-Type": "application/json"})
         assert r.status_code == 400
+        began = time.monotonic()  # 100 x 1000 draws and picks would run past the server's timeout
+        r = requests.post(
+            f"{url}/invocations",
+            json={
+                "dataframe_records": [{"point_cloud": points, "instruction": instruction}],
+                "params": {"n_samples": 100, "n_candidates": 1000},
+            },
+            timeout=60,
+        )
+        assert r.status_code == 400 and "over the limit of 5000 per request" in r.json()["message"], r.text[:300]
+        assert time.monotonic() - began < 10  # refused before any work is done
     assert "Application startup complete" in log.read_text()  # the server's own log, in the folder served() made
 
 

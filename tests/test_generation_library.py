@@ -363,3 +363,108 @@ def test_the_server_warms_up_every_generator_when_it_loads(made, monkeypatch, tm
     expected = [bundle.decoding.generator] + [g for g in ("flow", "rnn_mdn") if g != bundle.decoding.generator]
     assert [c["generator"] for c in calls] == [g for g in expected if g == "rnn_mdn" or bundle.flow is not None]
     assert all(c["n_samples"] == 1 for c in calls)
+
+
+def _model(bundle) -> TrajsynthModel:
+    model = TrajsynthModel()
+    model.bundle = bundle
+    return model
+
+
+OVER_LIMIT = {
+    "draws": "n_samples x n_candidates: 3 rows x 20 x 200 = 12000 samples to draw, over the limit of 5000",
+    "self": "selection self compares 2 x 1000^2 = 2000000 pairs of samples, over the limit of 1000000",
+    "points": "request row 1: point_cloud: 50001 points, over the limit of 50000 points per point cloud",
+    "rows": "request: 101 rows, over the limit of 100 rows per request",
+}
+
+
+@pytest.mark.parametrize("case", sorted(OVER_LIMIT))
+def test_a_request_over_the_size_limits_is_refused_before_any_work(made, monkeypatch, case):
+    """Rows, points per cloud and samples x candidates (all rows together) are each capped; a
+    request over a cap is a 400 naming it, before any row is read or anything generated."""
+    import dataclasses
+
+    from mlflow.exceptions import MlflowException
+
+    from trajsynth.generation import generate as generate_module
+    from trajsynth.generation import pyfunc
+
+    bundle, *_ = made
+    if case == "self":  # the tiny model's own caps (20 samples, 200 candidates) keep self selection under it
+        bundle = dataclasses.replace(bundle, max_samples=100)
+    row = input_example(bundle, _query(made)).iloc[0].to_dict()
+    work = []
+    monkeypatch.setattr(pyfunc, "generate", lambda *a, **k: work.append("generate"))
+    monkeypatch.setattr(pyfunc, "cloud_grid", lambda *a, **k: work.append("cloud_grid"))
+    monkeypatch.setattr(generate_module, "retrieve", lambda *a, **k: work.append("retrieve"))
+    big = {"n_samples": 20, "n_candidates": 200, "selection": "pool"}  # 4000 draws a row: the tiny model's most
+    rows, params = {
+        "draws": ([row] * 3, big),
+        "self": ([row], {"n_samples": 2, "n_candidates": 1000, "selection": "self"}),
+        "points": ([row, {**row, "point_cloud": [[0.1, 0.2, 0.3]] * 50_001}], {"n_samples": 1}),
+        "rows": ([row] * 101, {"n_samples": 1}),
+    }[case]
+    with pytest.raises(MlflowException) as e:
+        _model(bundle).predict(None, pd.DataFrame(rows), params)
+    assert OVER_LIMIT[case] in e.value.message and e.value.get_http_status_code() == 400
+    assert work == []
+
+
+def test_generate_and_the_cli_share_the_served_limits(made):
+    """The CLI calls generate and cloud_grid, which apply the served model's caps on samples x
+    candidates and on a cloud's points."""
+    import dataclasses
+
+    from trajsynth.generation.query import cloud_grid
+
+    bundle, *_ = made
+    roomy = dataclasses.replace(bundle, max_samples=100)  # n_candidates up to 1000
+    with pytest.raises(InputError, match="100 x 51 = 5100 samples to draw, over the limit of 5000"):
+        generate(roomy, _query(made), n_samples=100, decoding=Decoding("t", "pool", "pool", 51))
+    with pytest.raises(InputError, match="cloud.csv: 50001 points, over the limit of 50000"):
+        cloud_grid(np.zeros((50_001, 3)), bundle.grid, "cloud.csv")
+
+
+@pytest.mark.parametrize("generator", ["flow", "rnn_mdn"])
+def test_a_request_past_its_time_is_stopped_between_answers(made, monkeypatch, generator):
+    """Each answer's pick takes 0.25 s (on a clock the test moves: a busy machine's speed does
+    not matter) under a deadline of 2 s: the request of 20 answers is stopped at the first pick
+    past the deadline, not run to its end, and the error says where."""
+    from trajsynth.generation.generate import Deadline, RequestTimeoutError
+    from trajsynth.inference import selection
+
+    bundle, *_ = made
+    now = [0.0]
+    picks = []
+    real_risks = selection.risk_matrix
+
+    def slow_risks(*a, **k):  # one call per pick (the retrieved pool's medoid is one too)
+        picks.append(now[0])
+        now[0] += 0.25
+        return real_risks(*a, **k)
+
+    monkeypatch.setattr(selection, "risk_matrix", slow_risks)
+    params = {"n_samples": 20, "selection": "pool", "n_candidates": 4, "generator": generator}
+    stopped = r"request row 0: the request ran past its time limit of 2 s \(stopped at the selection of answer \d+ of"
+    with pytest.raises(RequestTimeoutError, match=stopped):
+        predict(bundle, input_example(bundle, _query(made)), params, Deadline(2.0, clock=lambda: now[0]))
+    assert now[0] <= 2.0 + 0.25  # the deadline, and at most the one pick that crossed it
+    assert len(picks) < 20
+
+
+def test_the_served_deadline_is_the_servers_timeout_less_a_margin_and_a_504(made, monkeypatch):
+    from mlflow.exceptions import MlflowException
+
+    from trajsynth.generation import pyfunc
+    from trajsynth.generation.generate import Deadline
+
+    monkeypatch.delenv("MLFLOW_SCORING_SERVER_REQUEST_TIMEOUT", raising=False)
+    assert pyfunc.request_deadline().seconds == 50  # MLflow's default request timeout: 60 s
+    monkeypatch.setenv("MLFLOW_SCORING_SERVER_REQUEST_TIMEOUT", "4")
+    assert pyfunc.request_deadline().seconds == 2  # a short timeout: half of it
+    bundle, *_ = made
+    monkeypatch.setattr(pyfunc, "request_deadline", lambda: Deadline(1.0, clock=lambda: 5.0, start=0.0))  # passed
+    with pytest.raises(MlflowException, match="ran past its time limit of 1 s") as e:
+        _model(bundle).predict(None, input_example(bundle, _query(made)), {"n_samples": 1})
+    assert e.value.get_http_status_code() == 504

@@ -17,6 +17,9 @@ pick among its own ``n_candidates`` samples.
 
 from __future__ import annotations
 
+import math
+import time
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -25,13 +28,49 @@ import torch
 from ..config.schema import GENERATORS
 from ..data.preprocess import normalised_offsets
 from ..data.records import GRIPPER, GRIPPER_STATES, POSE
+from ..errors import TrajsynthError
 from ..inference import retrieval
 from ..inference.decoding import Decoding, decode
-from ..inference.selection import mbr_select
+from ..inference.selection import mbr_index
 from ..models.decoder import ROT, TRANS, build_context, split_teacher_forcing
 from ..models.mdn import mixture_nll
 from .bundle import ModelBundle
 from .query import InputError, Query
+
+# What one request may cost, shared by the CLI and the served model and checked before any of it
+# is done. Module constants, not params: they bound the work of one request on the serving
+# machine (under the scoring server's request timeout), not anything the model learned. The
+# generator's draws (and the pool selection's DTW-MT, a fixed pool per draw) grow as rows x
+# n_samples x n_candidates; self selection's as rows x n_samples x n_candidates**2.
+MAX_DRAWS = 5_000  # the RNN-MDN's sampling, one step at a time, is the slower generator's
+MAX_SELF_RISKS = 1_000_000  # DTW-MT distances of self selection: one answer of 1000 candidates
+
+
+class RequestTimeoutError(TrajsynthError):
+    """A request that ran past its time: its work was stopped between two units of it."""
+
+
+@dataclass
+class Deadline:
+    """When a request's work must stop: :meth:`check`, called between units of work (retrieval,
+    the draws, each answer's selection), raises :class:`RequestTimeoutError` once ``seconds``
+    have passed on ``clock`` since ``start`` (default: when it is made). A thread cannot be
+    stopped from outside, so this is what ends the work of a request whose client has gone."""
+
+    seconds: float = math.inf
+    clock: Callable[[], float] = time.monotonic
+    start: float | None = None
+
+    def __post_init__(self) -> None:
+        if self.start is None:
+            self.start = self.clock()
+
+    def check(self, where: str) -> None:
+        if self.clock() - self.start > self.seconds:
+            raise RequestTimeoutError(
+                f"the request ran past its time limit of {self.seconds:g} s (stopped {where});"
+                " ask for fewer rows, n_samples or n_candidates"
+            )
 
 
 @dataclass
@@ -81,9 +120,48 @@ def retrieve(bundle: ModelBundle, query: Query) -> Retrieved:
     return Retrieved(emb, nn, members, weight, int(members[local]))
 
 
+def check_work(n_samples: int, decoding: Decoding, rows: int = 1) -> None:
+    """Refuse a request whose work is over :data:`MAX_DRAWS` or :data:`MAX_SELF_RISKS`, naming
+    the params and the limit, before any of the work is done."""
+    per_answer = 1 if decoding.selection == "none" else decoding.n_candidates
+    shape = f"{rows} rows x " if rows > 1 else ""
+    draws = rows * n_samples * per_answer
+    if draws > MAX_DRAWS:
+        raise InputError(
+            f"n_samples x n_candidates: {shape}{n_samples} x {per_answer} = {draws} samples to draw,"
+            f" over the limit of {MAX_DRAWS} per request"
+        )
+    risks = rows * n_samples * per_answer**2
+    if decoding.selection == "self" and risks > MAX_SELF_RISKS:
+        raise InputError(
+            f"n_samples x n_candidates^2: selection self compares {shape}{n_samples} x {per_answer}^2 = {risks}"
+            f" pairs of samples, over the limit of {MAX_SELF_RISKS} per request"
+        )
+
+
+def resolve_options(
+    bundle: ModelBundle, decoding: Decoding | None, bias: float | None, generator: str | None, noise_scale: float | None
+) -> tuple[Decoding, float, str, float]:
+    """A request's options with each ``None`` the bundle's: (decoding, bias, generator, noise_scale)."""
+    d = bundle.decoding
+    return (
+        decoding or request_decoding(bundle, name="bundle"),
+        d.bias if bias is None else float(bias),
+        generator or d.generator,
+        d.noise_scale if noise_scale is None else float(noise_scale),
+    )
+
+
 def check_request(
-    bundle: ModelBundle, n_samples: int, decoding: Decoding, bias: float, generator: str, noise_scale: float
+    bundle: ModelBundle,
+    n_samples: int,
+    decoding: Decoding,
+    bias: float,
+    generator: str,
+    noise_scale: float,
+    rows: int = 1,
 ) -> None:
+    """Refuse a request (``rows`` queries with these resolved options) the model must not answer."""
     if generator not in GENERATORS:
         raise InputError(f"generator: {generator!r} is not one of {GENERATORS}")
     if generator == "flow" and bundle.flow is None:
@@ -96,6 +174,7 @@ def check_request(
         raise InputError(f"n_candidates: {decoding.n_candidates} is outside 1..{10 * bundle.max_samples}")
     if not bias >= 0:
         raise InputError(f"bias: must be >= 0, got {bias!r}")
+    check_work(n_samples, decoding, rows)
 
 
 def request_decoding(
@@ -126,19 +205,20 @@ def generate(
     seed: int = 0,
     generator: str | None = None,
     noise_scale: float | None = None,
+    deadline: Deadline | None = None,
 ) -> Generated:
     """``n_samples`` answers to ``query`` (see the module docstring); the same seed gives the same
-    trajectories. ``None`` takes the bundle's default."""
-    d = bundle.decoding
-    decoding = decoding or request_decoding(bundle, name="bundle")
-    bias = d.bias if bias is None else float(bias)
-    generator = generator or d.generator
-    noise_scale = d.noise_scale if noise_scale is None else float(noise_scale)
+    trajectories. ``None`` takes the bundle's default. ``deadline`` is checked between units of
+    work (none: no limit)."""
+    decoding, bias, generator, noise_scale = resolve_options(bundle, decoding, bias, generator, noise_scale)
     check_request(bundle, n_samples, decoding, bias, generator, noise_scale)
+    deadline = deadline or Deadline()
+    deadline.check("before retrieval")
     r = retrieve(bundle, query)
     lib = bundle.library
+    deadline.check("before sampling")
     if generator == "flow":
-        trajs = flow_decode(bundle, query, r, n_samples, decoding, noise_scale, seed)
+        trajs = flow_decode(bundle, query, r, n_samples, decoding, noise_scale, seed, deadline)
         nan = np.full(len(trajs), np.nan)
         return Generated(trajs, nan, -1, r.pool, r.pool_weights, decoding, bias, seed, "flow", noise_scale)
     start_demo = r.nn if decoding.start == "nn" else r.pool_mbr
@@ -151,22 +231,45 @@ def generate(
         )[0]  # (n, T, 10)
     else:
         n = n_samples  # n copies of the query, one answer each, all sampled in one batch
-        trajs = decode(
+        samples = decode(
             bundle.generator,
-            decoding,
+            Decoding(decoding.name, decoding.start, "none", decoding.n_candidates),
             np.repeat(r.embedding, n, 0),
             np.repeat(start[None], n, 0),
             [pool_trajs] * n,
             [r.pool_weights] * n,
             bias=bias,
             seed=seed,
-        )
+        )  # (n, C, T, 10): decode's own draws; the selection below is decode's, with the deadline's checks
+        trajs = select_each(samples, decoding.selection, pool_trajs, r.pool_weights, deadline)
+    deadline.check("before scoring the answers")
     ll = log_likelihood(bundle, trajs, r.embedding)
     return Generated(trajs, ll, start_demo, r.pool, r.pool_weights, decoding, bias, seed, "rnn_mdn")
 
 
+def select_each(
+    samples: np.ndarray, selection: str, pool: np.ndarray, pool_weights: np.ndarray, deadline: Deadline
+) -> np.ndarray:
+    """(n, C, T, 10) candidates -> (n, T, 10): each answer the MBR pick among its own candidates,
+    against them (``self``) or the pool (``pool``), as ``mbr_select`` picks; the deadline is
+    checked before each answer (selection is the part of the work that grows fastest)."""
+    picks = []
+    for i, candidates in enumerate(samples):
+        deadline.check(f"at the selection of answer {i + 1} of {len(samples)}")
+        refs, weights = (None, None) if selection == "self" else (pool, pool_weights)
+        picks.append(candidates[mbr_index(candidates, refs, weights)])
+    return np.stack(picks)
+
+
 def flow_decode(
-    bundle: ModelBundle, query: Query, r: Retrieved, n: int, decoding: Decoding, noise_scale: float, seed: int
+    bundle: ModelBundle,
+    query: Query,
+    r: Retrieved,
+    n: int,
+    decoding: Decoding,
+    noise_scale: float,
+    seed: int,
+    deadline: Deadline | None = None,
 ) -> np.ndarray:
     """(n, T, 10) answers of the flow: its samples (``selection: none``), or for each answer the
     MBR pick among its own ``n_candidates`` samples, against them (``self``, ``flow_mbr``) or
@@ -177,10 +280,8 @@ def flow_decode(
     samples = bundle.flow.generate(
         np.repeat(feats, n, 0), n_samples=decoding.n_candidates, noise_scale=noise_scale, seed=seed
     )  # (n, C, T, 10)
-    if decoding.selection == "self":
-        return mbr_select(list(samples))
     pool = bundle.library.traj25[r.pool]
-    return mbr_select(list(samples), [pool] * n, [r.pool_weights] * n)
+    return select_each(samples, decoding.selection, pool, r.pool_weights, deadline or Deadline())
 
 
 @torch.no_grad()

@@ -8,7 +8,10 @@ rnn_mdn), ``noise_scale`` (the flow's), ``bias``, ``start`` (the RNN-MDN's), ``s
 ``n_candidates``; a value left at its default (-1 / "" / 0) takes the bundle's.
 The answer has one row per trajectory (:func:`answer_records`). A request the model cannot
 answer raises an ``MlflowException`` with INVALID_PARAMETER_VALUE, which the scoring server
-returns as a 400 with the message.
+returns as a 400 with the message: that includes a request over the limits of its size (rows,
+points, samples x candidates), refused before any work is done. A request that runs past its
+time limit (:func:`request_deadline`) is stopped between two units of work with
+DEADLINE_EXCEEDED, a 504 with the message.
 """
 
 from __future__ import annotations
@@ -25,17 +28,33 @@ try:
 except ImportError:  # pragma: no cover - mlflow is a dependency; this keeps the module importable alone
     PythonModel = object
 
+from mlflow.environment_variables import MLFLOW_SCORING_SERVER_REQUEST_TIMEOUT
 from mlflow.exceptions import MlflowException
 from mlflow.models import ModelSignature
-from mlflow.protos.databricks_pb2 import INVALID_PARAMETER_VALUE
+from mlflow.protos.databricks_pb2 import DEADLINE_EXCEEDED, INVALID_PARAMETER_VALUE
 from mlflow.types.schema import Array, ColSpec, DataType, ParamSchema, ParamSpec, Schema
 
 from ..config.schema import GENERATORS
 from ..data.records import POSE
 from ..inference.decoding import Decoding
 from .bundle import ModelBundle
-from .generate import Generated, generate, gripper_names, request_decoding
-from .query import InputError, Query, cloud_grid, export_row, instruction_bow
+from .generate import (
+    Deadline,
+    Generated,
+    RequestTimeoutError,
+    check_request,
+    generate,
+    gripper_names,
+    request_decoding,
+    resolve_options,
+)
+from .query import InputError, Query, check_points, cloud_grid, export_row, instruction_bow
+
+MAX_ROWS = 100  # queries in one request (each is retrieved and answered on its own)
+# The scoring server answers 504 at MLFLOW_SCORING_SERVER_REQUEST_TIMEOUT but cannot stop the
+# thread that runs predict (nor tell it that the client has gone): predict stops itself this
+# long before, so that the client gets its message and the server its thread back.
+DEADLINE_MARGIN_S = 10.0
 
 DEFAULT_PARAMS = {
     "n_samples": 5,
@@ -116,13 +135,47 @@ def request_options(bundle: ModelBundle, params: dict | None) -> dict:
     }
 
 
-def predict(bundle: ModelBundle, model_input: pd.DataFrame, params: dict | None = None) -> pd.DataFrame:
+def check_size(bundle: ModelBundle, rows: list[dict], options: dict) -> None:
+    """Refuse a request of more than :data:`MAX_ROWS` rows, a point cloud of more than the
+    points' limit in any row, or options (all its rows together) over generate's limits,
+    before any row is read."""
+    if len(rows) > MAX_ROWS:
+        raise InputError(f"request: {len(rows)} rows, over the limit of {MAX_ROWS} rows per request")
+    for i, row in enumerate(rows):
+        cloud = row.get("point_cloud")
+        check_points(len(cloud) if hasattr(cloud, "__len__") else 0, f"request row {i}: point_cloud")
+    keys = ("decoding", "bias", "generator", "noise_scale")
+    resolved = resolve_options(bundle, *(options[k] for k in keys))
+    check_request(bundle, options["n_samples"], *resolved, rows=len(rows))
+
+
+def request_deadline() -> Deadline:
+    """The time a request may run: the scoring server's request timeout (its environment
+    variable, which ``mlflow models serve`` sets for its workers; 60 s by default) less
+    :data:`DEADLINE_MARGIN_S`, and at least half of it. It runs from predict's start: the
+    server's reading and parsing of the body come before, unseen here."""
+    timeout = float(MLFLOW_SCORING_SERVER_REQUEST_TIMEOUT.get())
+    return Deadline(max(timeout - DEADLINE_MARGIN_S, timeout / 2))
+
+
+def predict(
+    bundle: ModelBundle, model_input: pd.DataFrame, params: dict | None = None, deadline: Deadline | None = None
+) -> pd.DataFrame:
+    """The answers to every row of a request; the request's size and every row are checked
+    before the first row is answered, and ``deadline`` (none: no limit) between units of work."""
     options = request_options(bundle, params)
+    rows = model_input.to_dict(orient="records")
+    check_size(bundle, rows, options)
+    deadline = deadline or Deadline()
     records = []
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # unknown words: the CLI warns; a server answers with the known ones
-        for i, row in enumerate(model_input.to_dict(orient="records")):
-            records += answer_records(generate(bundle, row_query(bundle, row, i), **options), request=i)
+        queries = [row_query(bundle, row, i) for i, row in enumerate(rows)]
+        for i, query in enumerate(queries):
+            try:
+                records += answer_records(generate(bundle, query, **options, deadline=deadline), request=i)
+            except RequestTimeoutError as e:
+                raise RequestTimeoutError(f"request row {i}: {e}") from None
     return pd.DataFrame.from_records(records)
 
 
@@ -152,9 +205,11 @@ class TrajsynthModel(PythonModel):
     def predict(self, context, model_input: pd.DataFrame, params: dict | None = None) -> pd.DataFrame:
 
         try:
-            return predict(self.bundle, model_input, params)
+            return predict(self.bundle, model_input, params, request_deadline())
         except InputError as e:
             raise MlflowException(str(e), error_code=INVALID_PARAMETER_VALUE) from None
+        except RequestTimeoutError as e:
+            raise MlflowException(str(e), error_code=DEADLINE_EXCEEDED) from None
 
 
 def input_example(bundle: ModelBundle, query: Query) -> pd.DataFrame:

@@ -20,6 +20,13 @@ from ..data.features import bag_of_words, occupancy_grids, tokenize
 from ..data.raw_reader import read_point_cloud
 from ..errors import DataFormatError, TrajsynthError
 
+# The most points one point cloud may have, for the CLI and the served model alike: a segmented
+# object part has thousands (the synthetic data 400). Turning a cloud into grids is cheap, but
+# the scoring server parses a request and checks it against the signature before predict runs,
+# building a pandas Series per point, and that time (which no deadline of predict's sees) grows
+# with the points: the cap keeps an accepted cloud's parsing a small part of the server's timeout.
+MAX_POINTS = 50_000
+
 
 class InputError(TrajsynthError, ValueError):
     """A request the model cannot answer: names the file, field or word that is wrong."""
@@ -59,6 +66,12 @@ def instruction_bow(text: str, vocabulary: list[str]) -> np.ndarray:
     return bag_of_words([text], vocabulary)[0]
 
 
+def check_points(count: int, where: str = "point_cloud") -> None:
+    """Refuse a point cloud of more than :data:`MAX_POINTS` points, naming the limit."""
+    if count > MAX_POINTS:
+        raise InputError(f"{where}: {count} points, over the limit of {MAX_POINTS} points per point cloud")
+
+
 def cloud_grid(points: np.ndarray, grid: dict | None, where: str = "point_cloud") -> np.ndarray:
     """(k, >=3) points -> the model's occupancy grids; checks what the raw reader cannot know."""
     if grid is None:
@@ -69,6 +82,7 @@ def cloud_grid(points: np.ndarray, grid: dict | None, where: str = "point_cloud"
     points = np.asarray(points, dtype=np.float64)
     if points.ndim != 2 or points.shape[0] == 0 or points.shape[1] < 3:
         raise InputError(f"{where}: need at least one point of x, y, z, got shape {points.shape}")
+    check_points(len(points), where)
     if not np.isfinite(points[:, :3]).all():
         raise InputError(f"{where}: coordinates must be finite numbers (found NaN or inf)")
     return occupancy_grids(points, grid["cells"], grid["voxel_sizes"])
