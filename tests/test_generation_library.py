@@ -373,7 +373,7 @@ def _model(bundle) -> TrajsynthModel:
 
 OVER_LIMIT = {
     "draws": "n_samples x n_candidates: 3 rows x 20 x 200 = 12000 samples to draw, over the limit of 5000",
-    "self": "selection self compares 2 x 1000^2 = 2000000 pairs of samples, over the limit of 1000000",
+    "self": "selection self compares 2 x 1000^2 = 2000000 pairs of samples, over the limit of 500000",
     "points": "request row 1: point_cloud: 50001 points, over the limit of 50000 points per point cloud",
     "rows": "request: 101 rows, over the limit of 100 rows per request",
 }

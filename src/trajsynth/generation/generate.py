@@ -43,7 +43,7 @@ from .query import InputError, Query
 # generator's draws (and the pool selection's DTW-MT, a fixed pool per draw) grow as rows x
 # n_samples x n_candidates; self selection's as rows x n_samples x n_candidates**2.
 MAX_DRAWS = 5_000  # the RNN-MDN's sampling, one step at a time, is the slower generator's
-MAX_SELF_RISKS = 1_000_000  # DTW-MT distances of self selection: one answer of 1000 candidates
+MAX_SELF_RISKS = 500_000  # DTW-MT distances of self selection: one answer of 707 candidates
 
 
 class RequestTimeoutError(TrajsynthError):
