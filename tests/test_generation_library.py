@@ -426,6 +426,23 @@ def test_generate_and_the_cli_share_the_served_limits(made):
         cloud_grid(np.zeros((50_001, 3)), bundle.grid, "cloud.csv")
 
 
+def test_the_most_answers_a_request_may_ask_for_is_what_the_limits_let_through():
+    """max_answers (what the model card states) is the edge of check_work: that many pass, one more
+    is refused."""
+    from trajsynth.generation.generate import check_work, max_answers
+
+    for decoding, most in (
+        (Decoding("t", "pool", "pool", 100), 50),  # 50 x 100 = 5000 draws
+        (Decoding("t", "nn", "self", 300), 5),  # 5 x 300^2 = 450000 comparisons
+        (Decoding("t", "pool", "none", 100), 100),  # one draw per answer: package.max_samples binds
+    ):
+        assert max_answers(decoding, 100) == most
+        check_work(most, decoding)
+        if most < 100:
+            with pytest.raises(InputError, match="over the limit"):
+                check_work(most + 1, decoding)
+
+
 @pytest.mark.parametrize("generator", ["flow", "rnn_mdn"])
 def test_a_request_past_its_time_is_stopped_between_answers(made, monkeypatch, generator):
     """Each answer's pick takes 0.25 s (on a clock the test moves: a busy machine's speed does

@@ -6,6 +6,7 @@ from __future__ import annotations
 import pandas as pd
 
 from .bundle import ModelBundle
+from .generate import MAX_DRAWS, max_answers
 
 
 def model_card(
@@ -15,6 +16,13 @@ def model_card(
     method, the packaged recipe's row named ``row``); ``scores_from`` says which evaluation;
     ``profile``: the profile (conf/profile) the pipeline ran with, "none" for the full sizes."""
     t, d = bundle.trained_on, bundle.decoding
+    most = max_answers(d, bundle.max_samples)  # the work cap binds before package.max_samples with many candidates
+    bound = (
+        ""
+        if most == bundle.max_samples
+        else f" with these defaults ({MAX_DRAWS} samples drawn per request at most; package.max_samples is"
+        f" {bundle.max_samples})"
+    )
     flow = d.generator == "flow"
     what = (
         "a flow-matching model that generates all 25 waypoints at once in the part's frame, conditioned on"
@@ -53,10 +61,10 @@ def model_card(
         "## Decoding (defaults; each request may change them)",
         (
             f"- flow: selection `{d.selection}`, {d.n_candidates} candidates per answer, noise scale {d.noise_scale:g}"
-            f"; RNN-MDN: start `{d.start}`, bias {d.bias:g}; at most {bundle.max_samples} trajectories per request."
+            f"; RNN-MDN: start `{d.start}`, bias {d.bias:g}; at most {most} trajectories per request{bound}."
             if flow
             else f"- start `{d.start}`, selection `{d.selection}`, {d.n_candidates} candidates per answer,"
-            f" bias {d.bias:g}; at most {bundle.max_samples} trajectories per request."
+            f" bias {d.bias:g}; at most {most} trajectories per request{bound}."
         ),
         "",
         "## How well it does",

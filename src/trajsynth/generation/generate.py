@@ -120,6 +120,16 @@ def retrieve(bundle: ModelBundle, query: Query) -> Retrieved:
     return Retrieved(emb, nn, members, weight, int(members[local]))
 
 
+def max_answers(decoding: Decoding, max_samples: int) -> int:
+    """The most trajectories one request may ask for with ``decoding``: ``max_samples``, or fewer
+    where :func:`check_work`'s limits on the work bind first."""
+    per_answer = 1 if decoding.selection == "none" else decoding.n_candidates
+    most = min(max_samples, MAX_DRAWS // per_answer)
+    if decoding.selection == "self":
+        most = min(most, MAX_SELF_RISKS // per_answer**2)
+    return most
+
+
 def check_work(n_samples: int, decoding: Decoding, rows: int = 1) -> None:
     """Refuse a request whose work is over :data:`MAX_DRAWS` or :data:`MAX_SELF_RISKS`, naming
     the params and the limit, before any of the work is done."""
