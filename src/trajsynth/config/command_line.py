@@ -12,15 +12,17 @@ from __future__ import annotations
 
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 
+import yaml
 from hydra import compose, initialize_config_dir
 from hydra.core.global_hydra import GlobalHydra
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException, MissingConfigException
 from omegaconf.errors import OmegaConfBaseException
 
-from ..errors import TrajsynthError
-from ..paths import CONF_DIR
+from ..errors import TrajsynthError, why
+from ..paths import CONF_DIR, ROOT
 from . import register, validate
 from .schema import suggest_key
 
@@ -81,6 +83,19 @@ def explain(err: Exception, overrides: Sequence[str], culprit: str | None = None
     return where + "; ".join(x for x in (first, detail) if x)
 
 
+def yaml_syntax(err: yaml.YAMLError) -> str:
+    """A config file that is not YAML (params.yaml, a conf/ file) in one line:
+    ``file:line:column: not valid YAML (what the parser expected)``, the file relative to the
+    repository. Hydra lets PyYAML's error through with a traceback of dozens of lines."""
+    mark = getattr(err, "problem_mark", None) or getattr(err, "context_mark", None)
+    if mark is None:
+        return f"a config file is not valid YAML ({why(err)})"
+    path = Path(mark.name)
+    shown = path.relative_to(ROOT) if path.is_absolute() and path.is_relative_to(ROOT) else path
+    context, problem = getattr(err, "context", None), getattr(err, "problem", None) or type(err).__name__
+    return f"{shown}:{mark.line + 1}:{mark.column + 1}: not valid YAML ({'; '.join(filter(None, (context, problem)))})"
+
+
 def _culprit(config_name: str, overrides: Sequence[str]) -> str | None:
     """The first override that fails on its own (for a message that does not name one)."""
     for text in overrides:
@@ -113,6 +128,8 @@ def check_command_line(config_name: str, argv: Sequence[str] | None = None) -> N
         validate(cfg)
     except TrajsynthError as err:
         _fail(str(err))
+    except yaml.YAMLError as err:
+        _fail(yaml_syntax(err))
     except (HydraException, OmegaConfBaseException, AssertionError, ValueError) as err:
         # AssertionError: Hydra's answer to +key.sub=1 under a null section
         GlobalHydra.instance().clear()

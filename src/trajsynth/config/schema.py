@@ -26,6 +26,31 @@ STARTS = ("nn", "pool")  # where a decoder starts: the DME neighbour's first way
 SELECTIONS = ("none", "self", "pool")  # which samples it returns: all, MBR against them, against the pool
 
 
+# Upper bounds of the keys that set how much work a stage does (steps, epochs, sizes, counts):
+# at least 10x the largest value in params.yaml, pipelines/real/params.yaml and conf/, so no real
+# setting comes near them, while a slip (an extra digit or six: epochs=100000000) is refused at
+# start-up instead of running for ever or exhausting memory.
+MAX_STEPS = 1_000_000  # optimiser steps (train_encoder.iterations: 20000)
+MAX_EPOCHS = 10_000  # decoder epochs (train_decoder.epochs: 100)
+MAX_WIDTH = 10_000  # layer widths, embedding and feature sizes, batch sizes (largest: 512)
+MAX_LAYERS = 100  # stacked layers or blocks (largest: 3)
+MAX_MIXTURES = 1_000  # mixture components (largest: 10)
+MAX_SAMPLES = 1_000  # trajectories generated per pair in an evaluation (largest: 10)
+MAX_COUNT = 10_000  # candidates, draws, pairs, users, objects (largest: 250)
+MAX_DEMOS = 100_000  # synthetic demonstrations (1225)
+MAX_WAYPOINTS = 1_000  # waypoints or integration steps of one trajectory (largest: 25)
+MAX_POINTS = 100_000  # synthetic points per part (400)
+MAX_GRID_CELLS = 100  # cells per side of the occupancy grid, cubed (10)
+MAX_FIGURES = 1_000  # test pairs drawn (6)
+MAX_FOLDS = 100  # cross-validation folds (5)
+MAX_RESAMPLES = 100_000  # bootstrap resamples (2000)
+MAX_THREADS = 1_024
+# The interpolation steps set the work from below: a trajectory gets length / step waypoints. 100x
+# finer than params.yaml's 1 cm and 5 degrees.
+MIN_STEP_M = 1e-4
+MIN_STEP_DEG = 0.05
+
+
 def spec(**meta: Any) -> Any:
     """A field whose value comes from the YAML (no default here), with its allowed range
     (ge/gt/le/lt) or choices, checked by validate()."""
@@ -54,15 +79,15 @@ class PathsConfig:
 class SyntheticConfig:
     # Sizes of the real Robobarista dataset (Sung et al.): 116 objects, 249 parts,
     # 250 instructions, 1225 demonstrations by 71 users.
-    n_objects: int = spec(ge=1)
-    n_parts: int = spec(ge=1)
-    n_instructions: int = spec(ge=1)
-    n_demos: int = spec(ge=1)
-    n_users: int = spec(ge=1)
-    min_waypoints: int = spec(ge=3)  # crowd-sourced demos have 3 to 20 raw waypoints
-    max_waypoints: int = spec(ge=3)
+    n_objects: int = spec(ge=1, le=MAX_COUNT)
+    n_parts: int = spec(ge=1, le=MAX_COUNT)
+    n_instructions: int = spec(ge=1, le=2 * MAX_COUNT)
+    n_demos: int = spec(ge=1, le=MAX_DEMOS)
+    n_users: int = spec(ge=1, le=MAX_COUNT)
+    min_waypoints: int = spec(ge=3, le=MAX_WAYPOINTS)  # crowd-sourced demos have 3 to 20 raw waypoints
+    max_waypoints: int = spec(ge=3, le=MAX_WAYPOINTS)
     sloppy_fraction: float = spec(ge=0.0, le=1.0)  # share of noisy / wrong demonstrations
-    points_per_part: int = spec(ge=1)
+    points_per_part: int = spec(ge=1, le=MAX_POINTS)
     # Difficulty: without it the six families separate cleanly and retrieval on synthetic data
     # is near perfect, so synthetic results would predict nothing about real ones. The
     # defaults bring the DME's nearest-neighbour accuracy close to the real export's.
@@ -105,29 +130,29 @@ class DataConfig:
 
 @dataclass
 class PreprocessConfig:
-    grid_cells: int = spec(ge=1)  # each occupancy grid is grid_cells^3 voxels (thesis 4-1-1)
+    grid_cells: int = spec(ge=1, le=MAX_GRID_CELLS)  # each occupancy grid is grid_cells^3 voxels (thesis 4-1-1)
     voxel_sizes: list[float] = spec(gt=0.0)  # metres
-    interp_step_m: float = spec(gt=0.0)  # interpolate every 1 cm ...
-    interp_step_deg: float = spec(gt=0.0)  # ... or 5 degrees (Robobarista / DME preprocessing)
-    encoder_waypoints: int = spec(ge=2)  # the DME's trajectory input (thesis 4-1-3)
-    decoder_waypoints: int = spec(ge=2)  # the RNN's sequence length (thesis 5-2)
+    interp_step_m: float = spec(ge=MIN_STEP_M)  # interpolate every 1 cm ...
+    interp_step_deg: float = spec(ge=MIN_STEP_DEG)  # ... or 5 degrees (Robobarista / DME preprocessing)
+    encoder_waypoints: int = spec(ge=2, le=MAX_WAYPOINTS)  # the DME's trajectory input (thesis 4-1-3)
+    decoder_waypoints: int = spec(ge=2, le=MAX_WAYPOINTS)  # the RNN's sequence length (thesis 5-2)
 
 
 @dataclass
 class EncoderConfig:
-    embed_dim: int = spec(ge=1)  # M, the shared embedding size (thesis 4-2)
-    h_pc: int = spec(ge=1)
-    h_lang: int = spec(ge=1)
-    h_pair: int = spec(ge=1)
-    h_traj1: int = spec(ge=1)
-    h_traj2: int = spec(ge=1)
+    embed_dim: int = spec(ge=1, le=MAX_WIDTH)  # M, the shared embedding size (thesis 4-2)
+    h_pc: int = spec(ge=1, le=MAX_WIDTH)
+    h_lang: int = spec(ge=1, le=MAX_WIDTH)
+    h_pair: int = spec(ge=1, le=MAX_WIDTH)
+    h_traj1: int = spec(ge=1, le=MAX_WIDTH)
+    h_traj2: int = spec(ge=1, le=MAX_WIDTH)
     activation: str = spec(choices=ACTIVATIONS)
 
 
 @dataclass
 class TrainEncoderConfig:
-    iterations: int = spec(ge=1)
-    batch_size: int = spec(ge=1)
+    iterations: int = spec(ge=1, le=MAX_STEPS)
+    batch_size: int = spec(ge=1, le=MAX_WIDTH)
     lr: float = spec(gt=0.0)
     lr_decay: float = spec(gt=0.0, le=1.0)  # multiplied every decay_every steps ("a small decay", 4-4)
     decay_every: int = spec(ge=1)
@@ -141,24 +166,24 @@ class TrainEncoderConfig:
 
 @dataclass
 class DecoderConfig:
-    hidden_size: int = spec(ge=1)
-    num_layers: int = spec(ge=1)
+    hidden_size: int = spec(ge=1, le=MAX_WIDTH)
+    num_layers: int = spec(ge=1, le=MAX_LAYERS)
     eps: float = spec(gt=0.0)  # Sigma = L L^T + eps I (Equation 3-12)
 
 
 @dataclass
 class TrainDecoderConfig:
-    epochs: int = spec(ge=1)
-    batch_size: int = spec(ge=1)
+    epochs: int = spec(ge=1, le=MAX_EPOCHS)
+    batch_size: int = spec(ge=1, le=MAX_WIDTH)
     lr: float = spec(gt=0.0)
     lr_decay: float = spec(gt=0.0, le=1.0)  # per epoch
     clip: float = spec(gt=0.0)  # gradients clipped to [-clip, clip]
-    n_hallucinated: int = spec(ge=1)  # per initial gripper status (Table 5-1)
+    n_hallucinated: int = spec(ge=1, le=MAX_COUNT)  # per initial gripper status (Table 5-1)
     bias: float = spec(ge=0.0)  # sampling bias b for the synthesis tables
-    n_samples: int = spec(ge=1)  # generated trajectories per test pair (the tables average them)
+    n_samples: int = spec(ge=1, le=MAX_SAMPLES)  # generated trajectories per test pair (the tables average them)
     # context variants trained for Table 5-3 (the main model, `context`, is always trained)
     variants: list[str] = spec(choices_each=CONTEXT_VARIANTS)
-    n_figures: int = spec(ge=0)  # test pairs drawn in the synthesis figure
+    n_figures: int = spec(ge=0, le=MAX_FIGURES)  # test pairs drawn in the synthesis figure
     # Early stopping: validation groups carved out of the training pairs, training stops once
     # their loss has not improved for `patience` epochs and keeps the best epoch's weights
     # (0: every epoch on all training pairs, the thesis's protocol). The test split is never read.
@@ -170,8 +195,8 @@ class TrainDecoderConfig:
 class AblationsConfig:
     # Each job trains one decoder for fewer epochs than the main run (stated in the table), so
     # the default sweep of 10 jobs costs a fraction of it (docs/benchmarks.md has the times).
-    epochs: int = spec(ge=1)
-    n_samples: int = spec(ge=1)  # generated trajectories per test pair
+    epochs: int = spec(ge=1, le=MAX_EPOCHS)
+    n_samples: int = spec(ge=1, le=MAX_SAMPLES)  # generated trajectories per test pair
 
 
 @dataclass
@@ -192,18 +217,18 @@ class FlowEvalConfig:
     # trajsynth.training.flow_training): rows flow_mbr and flow_rmbr of the headline table, each
     # with its noise scale chosen on validation.
     enabled: bool = MISSING
-    iterations: int = spec(ge=1)  # optimiser steps per fold
-    batch_size: int = spec(ge=1)
+    iterations: int = spec(ge=1, le=MAX_STEPS)  # optimiser steps per fold
+    batch_size: int = spec(ge=1, le=MAX_WIDTH)
     lr: float = spec(gt=0.0)
-    hidden: int = spec(ge=1)  # the velocity MLP's width
-    blocks: int = spec(ge=0)  # its residual blocks
+    hidden: int = spec(ge=1, le=MAX_WIDTH)  # the velocity MLP's width
+    blocks: int = spec(ge=0, le=MAX_LAYERS)  # its residual blocks
     dropout: float = spec(ge=0.0, lt=1.0)
-    feature_dim: int = spec(ge=1)  # PCA components of the raw features it is conditioned on
+    feature_dim: int = spec(ge=1, le=MAX_WIDTH)  # PCA components of the raw features it is conditioned on
     feature_scale: float = spec(gt=0.0)  # their overall standard deviation as the flow sees them
     noise_grid: list[float] = spec(ge=0.0)  # starting-noise scales tried (its sampling bias); validation picks one
-    mbr_candidates: int = spec(ge=1)  # samples flow_mbr selects among
-    rmbr_candidates: int = spec(ge=1)  # samples flow_rmbr selects among (as the control)
-    sample_steps: int = spec(ge=1)  # Euler steps from noise to a trajectory
+    mbr_candidates: int = spec(ge=1, le=MAX_COUNT)  # samples flow_mbr selects among
+    rmbr_candidates: int = spec(ge=1, le=MAX_COUNT)  # samples flow_rmbr selects among (as the control)
+    sample_steps: int = spec(ge=1, le=MAX_WAYPOINTS)  # Euler steps from noise to a trajectory
 
 
 @dataclass
@@ -213,44 +238,44 @@ class DecodingConfig:
     name: str = "???"
     start: str = spec(choices=STARTS)  # the DME neighbour's first waypoint, or the pool pick's
     selection: str = spec(choices=SELECTIONS)  # all samples, or MBR against them / the pool
-    n_candidates: int = spec(ge=1)  # samples drawn per pair
+    n_candidates: int = spec(ge=1, le=MAX_COUNT)  # samples drawn per pair
 
 
 @dataclass
 class EvaluateConfig:
     # The cross-validated evaluation (stages crossval and headline): grouped folds, a
     # validation split carved out of each fold's training pairs, every choice made on it.
-    n_folds: int = spec(ge=2)
+    n_folds: int = spec(ge=2, le=MAX_FOLDS)
     fold: int = spec(ge=0)  # the fold one job scores (the sweep sets it: conf/hparams_search/crossval.yaml)
     val_fraction: float = spec(gt=0.0, lt=1.0)  # share of a fold's training groups held for validation
     models: list[str] = spec(choices_each=CONTEXT_VARIANTS)  # decoder variants scored
     # DME steps per fold, at most: the snapshot (every train_encoder.eval_every steps) whose nearest
     # neighbours are closest to the validation experts is kept. On fold 0 of the real export the
     # validation NN DTW-MT was 16.0 / 16.5 / 15.9 / 17.4 after 2k / 4k / 8k / 20k steps.
-    encoder_iterations: int = spec(ge=1)
+    encoder_iterations: int = spec(ge=1, le=MAX_STEPS)
     # stop a fold's encoder once its validation retrieval has not improved for this many steps (0 = never)
     encoder_patience: int = spec(ge=0)
-    max_epochs: int = spec(ge=1)  # decoder epochs at most; early stopping on validation loss ends sooner
+    max_epochs: int = spec(ge=1, le=MAX_EPOCHS)  # decoder epochs at most; early stopping on validation loss ends sooner
     patience: int = spec(ge=1)  # epochs without a better validation loss before stopping
     bias_grid: list[float] = spec(ge=0.0)  # sampling biases tried; validation picks one
-    n_samples: int = spec(ge=1)  # generated trajectories per pair (scores average them)
-    k: int = spec(ge=2)  # neighbours of the k-NN medoid baseline
-    chance_draws: int = spec(ge=1)
+    n_samples: int = spec(ge=1, le=MAX_SAMPLES)  # generated trajectories per pair (scores average them)
+    k: int = spec(ge=2, le=MAX_COUNT)  # neighbours of the k-NN medoid baseline
+    chance_draws: int = spec(ge=1, le=MAX_COUNT)
     # The retrieved pool (baseline raw_pool_mbr and the pool decodings): the demonstrations of the
     # pool_pairs raw-feature nearest training pairs, each weighted exp((cos - best cos) / temperature).
-    pool_pairs: int = spec(ge=1)
+    pool_pairs: int = spec(ge=1, le=MAX_COUNT)
     pool_temperature: float = spec(gt=0.0)
     # Each fold chooses its pool among these (every pairs x temperature) on its own validation pairs
-    pool_pairs_grid: list[int] = spec(ge=1)
+    pool_pairs_grid: list[int] = spec(ge=1, le=MAX_COUNT)
     pool_temperature_grid: list[float] = spec(gt=0.0)
-    control_candidates: int = spec(ge=1)  # random demonstrations the generator-free control selects among
+    control_candidates: int = spec(ge=1, le=MAX_COUNT)  # random demonstrations the generator-free control selects among
     decodings: list[DecodingConfig] = MISSING
     guided: bool = MISSING  # also train the retrieval-conditioned decoder (context + the pool pick's trajectory)
-    bootstrap_resamples: int = spec(ge=100)  # of the 95% intervals
+    bootstrap_resamples: int = spec(ge=100, le=MAX_RESAMPLES)  # of the 95% intervals
     # Which draw of the folds' training randomness (the folds themselves never change): fold k trains
     # with seed + k + TRAINING_DRAW_STRIDE * training_draw. 0 is the committed headline; the seed
     # spread (reports/real/seed_spread.csv) reruns the folds with 1 and 2.
-    training_draw: int = spec(ge=0)
+    training_draw: int = spec(ge=0, le=MAX_COUNT)
     groups: GroupsConfig = field(default_factory=GroupsConfig)
     flow: FlowEvalConfig = field(default_factory=FlowEvalConfig)
 
@@ -269,7 +294,7 @@ class PackageConfig:
     decoding: str = MISSING
     bias: float = spec(ge=0.0)  # rnn_mdn's sampling bias
     noise_scale: float = spec(gt=0.0)  # the flow's: its starting noise's scale
-    max_samples: int = spec(ge=1)  # the most trajectories one request may ask for
+    max_samples: int = spec(ge=1, le=MAX_COUNT)  # the most trajectories one request may ask for
     registered_name: str = MISSING  # the name in the MLflow model registry
 
 
@@ -283,7 +308,7 @@ class GenerateConfig:
     grid_row: int = spec(ge=0)
     bow: str | None = None  # export models: a .npy/.csv of bag-of-words rows (l_data_248.npy)
     bow_row: int = spec(ge=0)
-    n_samples: int = spec(ge=1)  # trajectories written (at most the model's max_samples)
+    n_samples: int = spec(ge=1, le=MAX_COUNT)  # trajectories written (at most the model's max_samples)
     generator: str | None = None  # null: the model's; flow | rnn_mdn
     start: str | None = None  # null: the model's; nn | pool
     selection: str | None = None  # null: the model's; none | self | pool
@@ -309,7 +334,9 @@ class Config:
     # The profile (conf/profile) these values come from: "none" for the full sizes. A profile sets
     # it with its values, so a report, model card or registered model of a quick look says so.
     profile_name: str = "none"
-    threads: int = spec(ge=0)  # torch/numba threads per process; 0 = auto (trajsynth.runtime.resolve_threads)
+    threads: int = spec(
+        ge=0, le=MAX_THREADS
+    )  # torch/numba threads per process; 0 = auto (trajsynth.runtime.resolve_threads)
     device: str = spec(choices=DEVICES)  # where torch trains and generates; auto = CUDA if seen
     paths: PathsConfig = field(default_factory=PathsConfig)
     data: DataConfig = field(default_factory=DataConfig)
@@ -334,8 +361,8 @@ class Config:
     beta: float = spec(ge=0.0)  # weight of NLL_rot
     gamma: float = spec(ge=0.0)  # weight of NLL_gripper (thesis 5-4-1)
     dropout: float = spec(ge=0.0, lt=1.0)  # on the LSTM outputs; 0.2 = the thesis's keep 0.8
-    n_mix_trans: int = spec(ge=1)  # M translation components
-    n_mix_rot: int = spec(ge=1)  # N rotation components
+    n_mix_trans: int = spec(ge=1, le=MAX_MIXTURES)  # M translation components
+    n_mix_rot: int = spec(ge=1, le=MAX_MIXTURES)  # N rotation components
     context: str = spec(choices=CONTEXT_VARIANTS)  # none | start_pose | embedding | full (Table 5-3)
 
 
@@ -387,7 +414,7 @@ def _check_generate(g: GenerateConfig) -> None:
         ("generator", g.generator in (None, *GENERATORS), " | ".join(GENERATORS)),
         ("start", g.start in (None, *STARTS), " | ".join(STARTS)),
         ("selection", g.selection in (None, *SELECTIONS), " | ".join(SELECTIONS)),
-        ("n_candidates", g.n_candidates is None or g.n_candidates >= 1, "x >= 1"),
+        ("n_candidates", g.n_candidates is None or 1 <= g.n_candidates <= MAX_COUNT, f"x >= 1 and x <= {MAX_COUNT}"),
         ("bias", g.bias is None or g.bias >= 0, "x >= 0.0"),
         ("noise_scale", g.noise_scale is None or g.noise_scale > 0, "x > 0.0"),
     ):

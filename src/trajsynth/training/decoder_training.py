@@ -23,6 +23,7 @@ import numpy as np
 import torch
 
 from ..config.schema import TrainDecoderConfig
+from ..errors import TrajsynthError
 from ..models.decoder import GRIPPER, ROT, TRANS, TrajectoryDecoder, split_teacher_forcing
 from ..models.mdn import mixture_mode
 from ..progress import progress_bar
@@ -33,23 +34,34 @@ LogFn = Callable[..., None]  # log_fn(metrics: dict[str, float], step=epoch)
 EvalFn = Callable[[TrajectoryDecoder, int], dict[str, float] | None]
 
 
-class TrainingDivergedError(RuntimeError):
-    """A loss term became NaN or infinite; names the epoch, the batch and the terms."""
+class TrainingDivergedError(TrajsynthError, RuntimeError):
+    """A loss term became NaN or infinite; names the epoch, the batch, the terms and what to change.
 
-    def __init__(self, epoch: int, batch: int, terms: dict[str, float]):
-        self.epoch, self.batch, self.terms = epoch, batch, terms
+    A project error: a stage ends with its one line, exit status 2 and its run FAILED, not a
+    traceback. Its inputs passed their readers' finiteness checks, so the likely cause is a
+    learning rate too high for them; ``lr_key`` is the config key that sets it."""
+
+    def __init__(self, epoch: int, batch: int, terms: dict[str, float], lr: float | None = None, lr_key: str = ""):
+        self.epoch, self.batch, self.terms, self.lr, self.lr_key = epoch, batch, terms, lr, lr_key
         listed = ", ".join(f"{k}={v}" for k, v in terms.items())
+        rate = f" ({lr_key}={lr:g})" if lr is not None and lr_key else ""
         super().__init__(
-            f"training diverged at epoch {epoch}, batch {batch}: non-finite {listed} "
-            "(check the inputs for NaN/inf, or lower the learning rate)"
+            f"training diverged at epoch {epoch}, batch {batch}: non-finite {listed}; "
+            f"lower the learning rate{rate}, or check the inputs for NaN/inf"
         )
 
+    def __reduce__(self):  # raised in a worker process (a fold's job), it is pickled back to the stage
+        return type(self), (self.epoch, self.batch, self.terms, self.lr, self.lr_key)
 
-def check_finite(values: dict[str, float], epoch: int, batch: int) -> None:
-    """Raise :class:`TrainingDivergedError` naming every non-finite entry of ``values``."""
+
+def check_finite(
+    values: dict[str, float], epoch: int, batch: int, lr: float | None = None, lr_key: str = "train_decoder.lr"
+) -> None:
+    """Raise :class:`TrainingDivergedError` naming every non-finite entry of ``values`` (and the
+    learning rate ``lr`` of the config key ``lr_key``, the thing to lower)."""
     bad = {k: v for k, v in values.items() if not math.isfinite(v)}
     if bad:
-        raise TrainingDivergedError(epoch, batch, bad)
+        raise TrainingDivergedError(epoch, batch, bad, lr, lr_key)
 
 
 def epoch_generator(seed: int, epoch: int) -> torch.Generator:
@@ -263,7 +275,7 @@ def _train_epoch(
         ctx = None if c_train is None else c_train[idx]
         _, terms = model(x, ctx, y, alpha=run["alpha"], beta=run["beta"], gamma=run["gamma"])
         values = dict(zip(TERMS, torch.stack([terms[k] for k in TERMS]).tolist()))  # one device sync
-        check_finite(values, epoch, batch)
+        check_finite(values, epoch, batch, lr=optimizer.param_groups[0]["lr"])
         optimizer.zero_grad(set_to_none=True)
         terms["loss"].backward()
         torch.nn.utils.clip_grad_value_(model.parameters(), run["clip"])

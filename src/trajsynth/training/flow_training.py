@@ -58,7 +58,7 @@ def train_flow(
         idx = torch.randint(0, len(x), (batch_size,), generator=draw).to(device)
         _, loss = model(x[idx], None if c is None else c[idx])
         value = float(loss.detach())
-        check_finite({"loss": value}, epoch=1, batch=step)
+        check_finite({"loss": value}, epoch=1, batch=step, lr=lr, lr_key="evaluate.flow.lr")
         opt.zero_grad(set_to_none=True)
         loss.backward()
         opt.step()
