@@ -2,7 +2,6 @@
 file and the stage to rerun, from every loader of another stage's output; a stage script given
 one ends with that line on stderr and exit status 2, without a traceback."""
 
-import json
 import os
 import shutil
 import subprocess
@@ -14,7 +13,7 @@ import pandas as pd
 import pytest
 import torch
 
-from trajsynth.data.contexts import Contexts
+from trajsynth.data.contexts import POSE_COLUMNS, Contexts
 from trajsynth.data.processed import ARRAY_KEYS, ProcessedDataset, save_npz
 from trajsynth.errors import CheckpointError, DamagedStageOutputError, MissingStageOutputError, TrajsynthError
 from trajsynth.io import read_csv, read_json, writer_of
@@ -87,10 +86,21 @@ def test_a_missing_processed_dataset_names_preprocess(tmp_path):
     assert message == f"{path} is missing: run the preprocess stage (dvc repro preprocess)"
 
 
+def tiny_contexts() -> Contexts:
+    """Contexts as export_contexts writes them: 2 pairs with 2-dimensional embeddings, 3 demos."""
+    pairs = pd.DataFrame(
+        {"pair_id": [0, 1], "split": ["train", "test"], "expert_demo_id": [0, 2], "nn_demo_id": [1, 0]}
+    )
+    pairs[["e0", "e1"]] = [[0.1, 0.2], [0.3, 0.4]]
+    demos = pd.DataFrame({"pair_id": [0, 0, 1], "split": ["train", "train", "test"]})
+    demos[POSE_COLUMNS] = np.arange(21.0).reshape(3, 7)
+    return Contexts(pairs, demos)
+
+
 @pytest.mark.parametrize("name", ["pairs.parquet", "demos.parquet"])
 def test_truncated_contexts_name_export_contexts(tmp_path, name):
-    table = pd.DataFrame({"pair_id": [0, 1], "e0": [0.1, 0.2]})
-    Contexts(table, table).save(tmp_path / "contexts")
+    tiny_contexts().save(tmp_path / "contexts")
+    assert Contexts.load(tmp_path / "contexts").pair_embedding.shape == (2, 2)  # intact, it loads
     truncate(tmp_path / "contexts" / name, 0.5)
     one_line_error(lambda: Contexts.load(tmp_path / "contexts"), tmp_path / "contexts" / name, "export_contexts")
 
@@ -114,7 +124,7 @@ def test_a_truncated_or_foreign_model_names_its_stage(tmp_path, load, stage):
     path = tmp_path / "model.pt"
     torch.save({"config": {"hidden_size": 4}, "state_dict": {"w": torch.zeros(64)}}, path)
     truncate(path, 0.5)
-    assert "PytorchStreamReader" in one_line_error(lambda: load(path), path, stage)
+    assert "BadZipFile" in one_line_error(lambda: load(path), path, stage)  # its zip directory is gone
     torch.save({"weights": torch.zeros(2)}, path)  # a file of some other program
     assert "no entry config, state_dict" in one_line_error(lambda: load(path), path, stage)
 
@@ -202,4 +212,4 @@ def test_a_stage_given_a_truncated_arrays_npz_ends_with_one_line(tmp_path, store
         "error: data/processed/arrays.npz is damaged (BadZipFile: File is not a zip file): "
         "rerun the preprocess stage (dvc repro preprocess)"
     ), proc.stderr[-3000:]
-    assert json.loads((tmp_path / "data" / "processed" / "meta.json").read_text()) == {"source": "test"}
+    assert read_json(tmp_path / "data" / "processed" / "meta.json", seal=True) == {"source": "test"}

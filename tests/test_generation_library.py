@@ -276,7 +276,7 @@ def test_a_flow_bundle_round_trips_and_an_old_bundle_loads_as_the_rnn_mdn(made, 
     np.testing.assert_array_equal(a, b)
     # a bundle made before the flow: no generator in bundle.json, no flow.pt
     meta = json.loads((tmp_path / "b" / "bundle.json").read_text())
-    del meta["decoding"]["generator"], meta["decoding"]["noise_scale"]
+    del meta["decoding"]["generator"], meta["decoding"]["noise_scale"], meta["sha256"]  # nor a seal
     (tmp_path / "b" / "bundle.json").write_text(json.dumps(meta))
     (tmp_path / "b" / "flow.pt").unlink()
     old = ModelBundle.load(tmp_path / "b")

@@ -10,9 +10,11 @@ into a :class:`DamagedStageOutputError`: one line naming the file and the stage 
 from __future__ import annotations
 
 import glob
+import hashlib
 import json
 import os
 import pickle
+import re
 import shutil
 import struct
 import tempfile
@@ -82,6 +84,40 @@ def write_json(target: str | Path, obj: Any) -> None:
         tmp.write_text(json.dumps(obj, indent=2, sort_keys=True, default=_json_default) + "\n")
 
 
+# The key of a JSON object's own checksum (:func:`sealed`): a digit changed in a file that a later
+# stage reads its numbers from (normalisation statistics, a vocabulary) is refused, not used.
+SEAL_KEY = "sha256"
+
+
+def json_digest(obj: Any) -> str:
+    """sha256 of ``obj`` as canonical JSON (sorted keys, no spaces): the same before writing and
+    after reading back, whatever the file's indentation."""
+    text = json.dumps(obj, sort_keys=True, separators=(",", ":"), default=_json_default)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
+def sealed(obj: dict) -> dict:
+    """``obj`` with its :func:`json_digest` under :data:`SEAL_KEY`, to write as JSON."""
+    return {**obj, SEAL_KEY: json_digest(obj)}
+
+
+def unsealed(obj: Any) -> dict:
+    """``obj`` (read from a JSON file :func:`sealed` wrote) without its seal; ValueError where the
+    rest no longer has that digest. A file without a seal (written before it) is taken as it is,
+    unless a digest sits under another key: the seal's own name damaged."""
+    if not isinstance(obj, dict):
+        raise ValueError(f"a {type(obj).__name__}, not an object")
+    body = {k: v for k, v in obj.items() if k != SEAL_KEY}
+    if SEAL_KEY not in obj:
+        renamed = [k for k, v in obj.items() if isinstance(v, str) and re.fullmatch("[0-9a-f]{64}", v)]
+        if renamed:
+            raise ValueError(f"a digest under key {renamed[0]!r}, none under {SEAL_KEY!r}")
+        return body
+    if obj[SEAL_KEY] != json_digest(body):
+        raise ValueError(f"content does not match its {SEAL_KEY} (changed since it was written)")
+    return body
+
+
 def write_text(target: str | Path, text: str) -> None:
     with atomic_path(target) as tmp:
         tmp.write_text(text)
@@ -102,6 +138,16 @@ def _json_default(o: Any) -> Any:
 # What a damaged file raises while it is decoded: numpy's npz reader (BadZipFile, EOFError,
 # ValueError), pickle, json and pandas/pyarrow (ValueError subclasses), a missing entry (KeyError).
 DECODE_ERRORS = (zipfile.BadZipFile, EOFError, ValueError, KeyError, pickle.UnpicklingError)
+# zipfile's own, on a damaged directory or header: a short read of a field (struct.error), an offset
+# or size past the file (OSError, OverflowError), a method it does not know (NotImplementedError).
+ZIP_ERRORS = (struct.error, OSError, OverflowError, NotImplementedError)
+# The column list a parquet file was written with (:func:`write_parquet`), kept in the frame's
+# ``attrs``: pandas stores those in the file and a hand-made copy (read, drop a column, write)
+# carries them over, so a column dropped or added since no longer matches them.
+COLUMNS_ATTR = "trajsynth_columns"
+# What building a model from a loaded file raises when the file holds another model's config
+# (TypeError: an unknown or missing field) or weights (RuntimeError: load_state_dict's mismatch).
+MODEL_MISMATCH = (TypeError, RuntimeError, AttributeError)
 
 
 @contextmanager
@@ -123,9 +169,17 @@ def reading(path: str | Path, stage: str | None, also: tuple[type[Exception], ..
         raise DamagedStageOutputError(f"{shown} is damaged ({reason}): rerun {rerun}", reason) from e
 
 
-def read_json(path: str | Path, stage: str | None = None) -> Any:
+def read_json(path: str | Path, stage: str | None = None, keys: Sequence[str] = (), seal: bool = False) -> Any:
+    """The JSON value of ``path``; with ``keys``, an object holding each of them (a missing one is
+    damage); with ``seal``, an object :func:`sealed` wrote, its seal checked and removed."""
     with reading(path, stage) as p:
-        return json.loads(p.read_text())
+        value = json.loads(p.read_text())
+        if seal:
+            value = unsealed(value)
+        missing = [k for k in keys if not isinstance(value, dict) or k not in value]
+        if missing:
+            raise ValueError(f"no key {', '.join(missing)}")
+        return value
 
 
 def read_csv(path: str | Path, stage: str | None = None, **kw):
@@ -135,34 +189,110 @@ def read_csv(path: str | Path, stage: str | None = None, **kw):
         return pd.read_csv(p, **kw)
 
 
-def read_parquet(path: str | Path, stage: str | None = None):
-    import pandas as pd  # lazy, as torch in load_torch
+def write_parquet(table, path: str | Path, **kw) -> None:
+    """``table`` (a DataFrame) as parquet at ``path`` (a temporary of :func:`atomic_path`), with a
+    CRC-32 of every page, which :func:`read_parquet` verifies (parquet's own is off by default),
+    and its column list in :data:`COLUMNS_ATTR`; ``kw`` go to ``DataFrame.to_parquet``."""
+    table = table.copy(deep=False)
+    table.attrs = {**table.attrs, COLUMNS_ATTR: [str(c) for c in table.columns]}
+    table.to_parquet(path, index=False, write_page_checksum=True, **kw)
 
-    with reading(path, stage) as p:
-        return pd.read_parquet(p)
+
+def read_parquet(path: str | Path, stage: str | None = None, columns: Sequence[str] = ()):
+    """The table of ``path``, its page checksums verified (where it has them) and its columns those
+    it was written with (:data:`COLUMNS_ATTR`, where it has them) and at least ``columns``."""
+    import pandas as pd  # lazy, as torch in load_torch
+    import pyarrow as pa  # lazy: with pandas
+
+    # pyarrow's errors are not all ValueErrors: ArrowIOError is an OSError, others only ArrowException
+    with reading(path, stage, also=(pa.ArrowException, OSError)) as p:
+        table = pd.read_parquet(p, page_checksum_verification=True)
+        written = table.attrs.pop(COLUMNS_ATTR, None)
+        if written is not None and list(written) != [str(c) for c in table.columns]:
+            gone, added = sorted(set(written) - set(table.columns)), sorted(set(table.columns) - set(written))
+            raise ValueError(f"columns differ from those written (missing {gone or 'none'}, added {added or 'none'})")
+        missing = [c for c in columns if c not in table.columns]
+        if missing:
+            raise ValueError(f"no column {', '.join(missing)}")
+        return table
 
 
 def load_arrays(path: str | Path, keys: Sequence[str], stage: str | None = None) -> dict:
-    """The arrays ``keys`` of an npz file, read in full; a missing one is damage too."""
-    with reading(path, stage) as p, np.load(p, allow_pickle=False) as z:
+    """The arrays ``keys`` of an npz file, read in full; a missing one is damage too, and so is a
+    NaN or infinity in a float array (no stage writes one: they stand for damage or a diverged
+    model). numpy checks each entry's CRC-32 as it reads it to its end."""
+    with reading(path, stage, also=ZIP_ERRORS) as p, np.load(p, allow_pickle=False) as z:
         missing = [k for k in keys if k not in z.files]
         if missing:
             raise ValueError(f"no array {', '.join(missing)}")
-        return {k: z[k] for k in keys}
+        arrays = {k: z[k] for k in keys}
+        check_finite_arrays(arrays)
+        return arrays
+
+
+def check_finite_arrays(arrays: dict[str, np.ndarray]) -> None:
+    """ValueError naming the first float array of ``arrays`` that holds a NaN or an infinity."""
+    for k, a in arrays.items():
+        if a.dtype.kind in "fc" and not np.isfinite(a).all():
+            raise ValueError(f"array {k} holds NaN or inf")
+
+
+def check_zip(path: Path) -> None:
+    """Read every entry of the zip ``torch.save`` writes to its end, which makes zipfile verify its
+    CRC-32: torch's reader skips that check, so flipped bytes inside a tensor would load as other
+    weights. torch stores its entries uncompressed; a compressed one, or entries larger than the
+    file, is not its file (and would make this read decompress more than the file holds)."""
+    with zipfile.ZipFile(path) as zf:
+        entries = zf.infolist()
+        packed = [i.filename for i in entries if i.compress_type != zipfile.ZIP_STORED]
+        if packed:
+            raise ValueError(f"entry {packed[0]} is compressed, which torch.save never does")
+        if sum(i.file_size for i in entries) > path.stat().st_size:
+            raise ValueError("its entries are larger than the file")
+        bad = zf.testzip()
+    if bad is not None:
+        raise zipfile.BadZipFile(f"bad CRC-32 of entry {bad}")
 
 
 def load_torch(path: str | Path, keys: Sequence[str] = (), stage: str | None = None) -> Any:
-    """``torch.load(path, weights_only=True)``; with ``keys``, a dict holding each of them."""
+    """``torch.load(path, weights_only=True)`` after :func:`check_zip`; with ``keys``, a dict
+    holding each of them."""
     import torch  # lazy: every stage imports this module at start-up, before its config is checked
 
-    # torch's zip reader reports a truncated file as a RuntimeError, its legacy reader a
-    # file of a few bytes as a struct.error
-    with reading(path, stage, also=(RuntimeError, struct.error)) as p:
+    # torch's zip reader reports a damaged file as a RuntimeError, its legacy reader a file of a
+    # few bytes as a struct.error
+    with reading(path, stage, also=(RuntimeError, *ZIP_ERRORS)) as p:
+        check_zip(p)
         blob = torch.load(p, weights_only=True)
         missing = [k for k in keys if not isinstance(blob, dict) or k not in blob]
         if missing:
             raise ValueError(f"no entry {', '.join(missing)}")
+        bad = next((name for name, t in _tensors(blob) if t.is_floating_point() and not _finite(t)), None)
+        if bad is not None:  # no stage saves one: a diverged model is refused before it is written
+            raise ValueError(f"tensor {bad} holds NaN or inf")
         return blob
+
+
+def _finite(t) -> bool:
+    """Whether a float tensor holds no NaN or inf. numpy's check, where the dtype allows: torch's
+    starts its thread pool for each tensor, many times slower on a busy machine."""
+    try:
+        values = t.detach().cpu().numpy()
+    except TypeError:  # a dtype numpy lacks (bfloat16)
+        return bool(t.isfinite().all())
+    return bool(np.isfinite(values).all())
+
+
+def _tensors(blob: Any, prefix: str = "") -> Iterator[tuple[str, Any]]:
+    """(dotted name, tensor) of every tensor in a loaded torch file's nested dicts and lists."""
+    if isinstance(blob, dict):
+        for k, v in blob.items():
+            yield from _tensors(v, f"{prefix}{k}.")
+    elif isinstance(blob, (list, tuple)):
+        for i, v in enumerate(blob):
+            yield from _tensors(v, f"{prefix}{i}.")
+    elif hasattr(blob, "is_floating_point"):
+        yield prefix.rstrip("."), blob
 
 
 def writer_of(path: str | Path) -> tuple[Path, str, str] | None:

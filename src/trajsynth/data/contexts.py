@@ -20,9 +20,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..io import atomic_path, read_parquet
+from ..io import atomic_path, check_finite_arrays, read_parquet, reading, write_parquet
 
 POSE_COLUMNS = ["px", "py", "pz", "qx", "qy", "qz", "qw"]
+PAIR_COLUMNS = ["pair_id", "split", "expert_demo_id", "nn_demo_id"]  # what the later stages read
+DEMO_COLUMNS = ["pair_id", "split", *POSE_COLUMNS]
 
 
 @dataclass
@@ -55,14 +57,25 @@ class Contexts:
     def save(self, folder: str | Path) -> None:
         with atomic_path(folder) as tmp:
             tmp.mkdir()
-            self.pairs.to_parquet(tmp / "pairs.parquet", index=False)
-            self.demos.to_parquet(tmp / "demos.parquet", index=False)
+            write_parquet(self.pairs, tmp / "pairs.parquet")
+            write_parquet(self.demos, tmp / "demos.parquet")
 
     @classmethod
     def load(cls, folder: str | Path) -> Contexts:
-        """A missing or damaged file is one line naming it and the export_contexts stage (trajsynth.io)."""
+        """A missing or damaged file is one line naming it and the export_contexts stage
+        (trajsynth.io); so is one without the columns the later stages read, with embedding
+        columns other than ``e0`` to ``e{M-1}`` or with a NaN among its embeddings or poses."""
         folder = Path(folder)
-        return cls(
-            read_parquet(folder / "pairs.parquet", stage="export_contexts"),
-            read_parquet(folder / "demos.parquet", stage="export_contexts"),
+        pairs_path, demos_path = folder / "pairs.parquet", folder / "demos.parquet"
+        out = cls(
+            read_parquet(pairs_path, stage="export_contexts", columns=PAIR_COLUMNS),
+            read_parquet(demos_path, stage="export_contexts", columns=DEMO_COLUMNS),
         )
+        with reading(pairs_path, "export_contexts"):
+            m = len(out.embedding_columns)
+            if m == 0 or out.embedding_columns != [f"e{i}" for i in range(m)]:
+                raise ValueError(f"{m} embedding columns {out.embedding_columns[:3]}, expected e0 to e{max(m - 1, 0)}")
+            check_finite_arrays({"embedding": out.pair_embedding})
+        with reading(demos_path, "export_contexts"):
+            check_finite_arrays({"start pose": out.start_pose})
+        return out

@@ -27,10 +27,12 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from ..io import atomic_path, load_arrays, read_json, read_parquet
-from .records import POSE
+from ..io import atomic_path, load_arrays, read_json, read_parquet, reading, sealed, write_parquet
+from .records import N_FEATURES, POSE
 
 ARRAY_KEYS = ("pc_grid", "bow", "traj15", "traj25", "dec_inputs", "norm_mean", "norm_std")
+PAIR_COLUMNS = ("object_id", "instruction", "split")  # what the later stages read
+DEMO_COLUMNS = ("pair_id", "split")
 # The fingerprint's precision: values rounded to this many decimals before hashing, so a last-bit
 # difference (another CPU's vector kernels) moves no hash unless it crosses a rounding edge, while a
 # changed rule (a resampling step, a grid) changes digits far above it.
@@ -101,19 +103,45 @@ class ProcessedDataset:
     def save(self, folder: str | Path) -> None:
         with atomic_path(folder) as tmp:
             tmp.mkdir()
-            self.pairs.to_parquet(tmp / "pairs.parquet", index=False)
-            self.demos.to_parquet(tmp / "demos.parquet", index=False)
+            write_parquet(self.pairs, tmp / "pairs.parquet")
+            write_parquet(self.demos, tmp / "demos.parquet")
             save_npz(tmp / "arrays.npz", {k: getattr(self, k) for k in ARRAY_KEYS})
-            (tmp / "meta.json").write_text(json.dumps(self.meta, indent=2, sort_keys=True) + "\n")
+            (tmp / "meta.json").write_text(json.dumps(sealed(self.meta), indent=2, sort_keys=True) + "\n")
 
     @classmethod
     def load(cls, folder: str | Path) -> ProcessedDataset:
         """A missing or damaged file is one line naming it and the preprocess stage (trajsynth.io)."""
         folder = Path(folder)
         arrays = load_arrays(folder / "arrays.npz", ARRAY_KEYS, stage="preprocess")
-        return cls(
-            pairs=read_parquet(folder / "pairs.parquet", stage="preprocess"),
-            demos=read_parquet(folder / "demos.parquet", stage="preprocess"),
-            meta=read_json(folder / "meta.json", stage="preprocess"),
+        ds = cls(
+            pairs=read_parquet(folder / "pairs.parquet", stage="preprocess", columns=PAIR_COLUMNS),
+            demos=read_parquet(folder / "demos.parquet", stage="preprocess", columns=DEMO_COLUMNS),
+            meta=read_json(folder / "meta.json", stage="preprocess", keys=("source",), seal=True),
             **arrays,
         )
+        with reading(folder / "arrays.npz", "preprocess"):
+            ds.check_shapes()
+        return ds
+
+    def check_shapes(self) -> None:
+        """ValueError unless the arrays have the shapes of the module docstring, one row per pair
+        of ``pairs`` or demonstration of ``demos``, and every demonstration a pair that is there."""
+        n_pairs, n_demos = len(self.pairs), len(self.demos)
+        n_pose = len(range(N_FEATURES)[POSE])  # position 3 + quaternion 4
+        expected = {
+            "pc_grid": (n_pairs, None),
+            "bow": (n_pairs, None),
+            "traj15": (n_demos, None, N_FEATURES),
+            "traj25": (n_demos, None, N_FEATURES),
+            "dec_inputs": self.traj25.shape,
+            "norm_mean": (n_pose,),
+            "norm_std": (n_pose,),
+        }
+        for key, shape in expected.items():
+            got = getattr(self, key).shape
+            if len(got) != len(shape) or any(e is not None and g != e for g, e in zip(got, shape, strict=True)):
+                wanted = tuple("*" if e is None else e for e in shape)
+                raise ValueError(f"array {key} has shape {got}, expected {wanted} ({n_pairs} pairs, {n_demos} demos)")
+        pair_id = self.demos["pair_id"].to_numpy()
+        if n_demos and (pair_id.min() < 0 or pair_id.max() >= n_pairs):
+            raise ValueError(f"demos.parquet's pair_id outside 0 to {n_pairs - 1}")

@@ -19,7 +19,7 @@ MODEL_CARD.md   what it was trained on, how well it does, what it is for and not
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -27,16 +27,23 @@ import torch
 
 from ..config.schema import GENERATORS
 from ..data.processed import save_npz
+from ..data.records import N_FEATURES
 from ..errors import DamagedStageOutputError, TrajsynthError, why
 from ..inference.flow import FlowGenerator, load_flow, save_flow
 from ..inference.generator import Generator
 from ..inference.retrieval import raw_features
-from ..io import atomic_path
-from ..models.decoder import load_decoder, save_decoder
+from ..io import atomic_path, load_arrays, sealed, unsealed
+from ..models.decoder import context_dim_for, load_decoder, save_decoder
 from ..models.encoder import load_encoder, save_encoder
 
 FORMAT = "trajsynth-bundle/1"
 LIBRARY_KEYS = ("pair_features", "demo_pair", "demo_emb", "traj15", "traj25")
+# What bundle.json must hold (``trained_on`` and the flow's entries came later, so are optional);
+# any other key is refused: one a damaged byte renamed (its seal's too) would otherwise go unseen.
+META_KEYS = ("format", "source", "variant", "steps", "vocabulary", "grid", "norm_mean", "norm_std")
+META_KEYS += ("pool_pairs", "pool_temperature", "decoding", "max_samples")
+OPTIONAL_META_KEYS = ("trained_on",)
+DECODING_KEYS = ("start", "selection", "n_candidates", "bias")
 
 
 class ModelLoadError(TrajsynthError):
@@ -116,7 +123,7 @@ class ModelBundle:
         }
         with atomic_path(folder) as tmp:
             tmp.mkdir()
-            (tmp / "bundle.json").write_text(json.dumps(meta, indent=2) + "\n")
+            (tmp / "bundle.json").write_text(json.dumps(sealed(meta), indent=2) + "\n")
             save_encoder(self.encoder, tmp / "encoder.pt")
             save_decoder(g.model, tmp / "decoder.pt")
             if self.flow is not None:
@@ -136,8 +143,14 @@ class ModelBundle:
             meta = json.loads(meta_path.read_text())
         except (OSError, ValueError) as e:
             raise ModelLoadError(f"{meta_path}: not a trajsynth model bundle ({why(e)})") from None
-        if meta.get("format") != FORMAT:
-            raise ModelLoadError(f"{meta_path}: format {meta.get('format')!r}, expected {FORMAT!r}")
+        try:  # bundles made before the seal have none: their keys are checked below
+            meta = unsealed(meta)
+        except ValueError as e:
+            raise ModelLoadError(f"{meta_path}: damaged ({e})") from None
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+            found = meta.get("format") if isinstance(meta, dict) else type(meta).__name__
+            raise ModelLoadError(f"{meta_path}: format {found!r}, expected {FORMAT!r}")
+        check_meta(meta, meta_path)
         loaded = {}
         files = [("encoder.pt", load_encoder), ("decoder.pt", load_decoder)]
         if (folder / "flow.pt").exists() or meta["decoding"].get("generator") == "flow":
@@ -150,10 +163,10 @@ class ModelBundle:
             except Exception as e:  # a foreign file: torch raises many kinds
                 raise ModelLoadError(f"{folder / name}: does not load ({why(e)})") from None
         try:
-            with np.load(folder / "library.npz", allow_pickle=False) as z:
-                library = Library(**{k: z[k] for k in LIBRARY_KEYS})
-        except Exception as e:
-            raise ModelLoadError(f"{folder / 'library.npz'}: does not load ({why(e)})") from None
+            library = Library(**load_arrays(folder / "library.npz", LIBRARY_KEYS))
+        except DamagedStageOutputError as e:
+            raise ModelLoadError(f"{folder / 'library.npz'}: does not load ({e.reason})") from None
+        check_consistent(folder, meta, loaded["encoder.pt"], loaded["decoder.pt"], library)
         generator = Generator(
             loaded["decoder.pt"],
             meta["variant"],
@@ -183,6 +196,65 @@ class ModelBundle:
             trained_on=meta.get("trained_on", {}),
             config_yaml=config.read_text() if config.exists() else "",
         )
+
+
+def check_meta(meta: dict, path: Path) -> None:
+    """:class:`ModelLoadError` naming the first key of :data:`META_KEYS` (or of its ``decoding``)
+    that ``meta``, a bundle.json, lacks, or normalisation statistics that are not 7 finite numbers."""
+    missing = [k for k in META_KEYS if k not in meta]
+    unknown = sorted(set(meta) - {*META_KEYS, *OPTIONAL_META_KEYS})
+    if unknown:
+        raise ModelLoadError(f"{path}: unknown key {', '.join(unknown)}; not a bundle the package stage wrote")
+    decoding = meta.get("decoding")
+    if not missing and isinstance(decoding, dict):
+        missing = [f"decoding.{k}" for k in DECODING_KEYS if k not in decoding]
+        unknown = sorted(set(decoding) - {f.name for f in fields(DefaultDecoding)})
+        if unknown:
+            raise ModelLoadError(f"{path}: decoding has unknown key {', '.join(unknown)}")
+    elif not missing:
+        missing = ["decoding (an object)"]
+    if missing:
+        raise ModelLoadError(f"{path}: no key {', '.join(missing)}; not a bundle the package stage wrote")
+    for key in ("norm_mean", "norm_std"):
+        values = np.asarray(meta[key], dtype=float) if isinstance(meta[key], list) else np.array([])
+        if values.shape != (7,) or not np.isfinite(values).all():
+            raise ModelLoadError(f"{path}: {key} must be 7 finite numbers, got {meta[key]!r}")
+
+
+def decoder_misfit(decoder, encoder, variant: str) -> str | None:
+    """Why ``decoder`` cannot read the contexts ``encoder`` makes for ``variant`` (its embedding, then
+    the start pose), or None where it can: a decoder trained on contexts of another width."""
+    emb, width = encoder.config.embed_dim, decoder.config.context_dim
+    if width != context_dim_for(variant, emb):
+        return (
+            f"context of {width} numbers, but variant {variant!r} of the encoder's "
+            f"{emb}-dimensional embedding needs {context_dim_for(variant, emb)}"
+        )
+    return None
+
+
+def check_consistent(folder: Path, meta: dict, encoder, decoder, library: Library) -> None:
+    """:class:`ModelLoadError` naming the file that does not fit the others: a decoder that does not
+    read the encoder's contexts (:func:`decoder_misfit`), a library not of the encoder's sizes or of
+    bundle.json's trajectory length."""
+    misfit = decoder_misfit(decoder, encoder, meta["variant"])
+    if misfit:
+        raise ModelLoadError(f"{folder / 'decoder.pt'}: {misfit}")
+    emb = encoder.config.embed_dim
+    n_demos, n_pairs = len(library.demo_pair), len(library.pair_features)
+    expected = {
+        "pair_features": (n_pairs, encoder.config.pc_dim + encoder.config.lang_dim),
+        "demo_emb": (n_demos, emb),
+        "traj15": (n_demos, None, N_FEATURES),  # the encoder's length: any
+        "traj25": (n_demos, meta["steps"], N_FEATURES),
+    }
+    for key, shape in expected.items():
+        got = getattr(library, key).shape
+        if len(got) != len(shape) or any(e is not None and g != e for g, e in zip(got, shape, strict=True)):
+            wanted = tuple("*" if e is None else e for e in shape)
+            raise ModelLoadError(f"{folder / 'library.npz'}: {key} has shape {got}, expected {wanted}")
+    if n_demos and (library.demo_pair.min() < 0 or library.demo_pair.max() >= n_pairs):
+        raise ModelLoadError(f"{folder / 'library.npz'}: demo_pair outside 0 to {n_pairs - 1}")
 
 
 def build_library(ds, encoder) -> Library:

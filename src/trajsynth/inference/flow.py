@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..io import atomic_path, load_torch
+from ..io import MODEL_MISMATCH, atomic_path, load_torch, reading
 from ..models.flow import FlowConfig, TrajectoryCoding, TrajectoryFlow
 from .selection import mbr_select
 
@@ -96,15 +96,16 @@ def save_flow(gen: FlowGenerator, path: str | Path) -> None:
 
 def load_flow(path: str | Path) -> FlowGenerator:
     blob = load_torch(path, keys=KEYS, stage="train_flow")
-    model = TrajectoryFlow(FlowConfig(**blob["config"]))
-    model.load_state_dict(blob["state_dict"])
-    return FlowGenerator(
-        model.eval(),
-        TrajectoryCoding(blob["coding_mean"].numpy(), blob["coding_std"].numpy()),
-        LinearProjection(blob["pca_mean"].numpy(), blob["pca_components"].numpy()),
-        float(blob["scale"]),
-        int(blob["sample_steps"]),
-    )
+    with reading(path, "train_flow", also=MODEL_MISMATCH):  # a config or weights of another model
+        model = TrajectoryFlow(FlowConfig(**blob["config"]))
+        model.load_state_dict(blob["state_dict"])
+        return FlowGenerator(
+            model.eval(),
+            TrajectoryCoding(blob["coding_mean"].numpy(), blob["coding_std"].numpy()),
+            LinearProjection(blob["pca_mean"].numpy(), blob["pca_components"].numpy()),
+            float(blob["scale"]),
+            int(blob["sample_steps"]),
+        )
 
 
 def flow_answers(

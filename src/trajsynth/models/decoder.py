@@ -35,7 +35,7 @@ from ..data.records import GRIPPER
 from ..data.records import POSITION as TRANS  # offsets keep the waypoint layout: the translation head's columns
 from ..data.records import QUATERNION as ROT  # ... and the rotation head's
 from ..errors import ConfigError
-from ..io import atomic_path, load_torch
+from ..io import MODEL_MISMATCH, atomic_path, load_torch, reading
 from .mdn import MixtureParams, mixture_nll, mixture_output_size, parse_mixture
 from .mdn_loss import fused_mixture_nll
 
@@ -265,6 +265,7 @@ def save_decoder(model: TrajectoryDecoder, path: str | Path) -> None:
 
 def load_decoder(path: str | Path) -> TrajectoryDecoder:
     blob = load_torch(path, keys=("config", "state_dict"), stage="train_decoder")
-    model = TrajectoryDecoder(TrajectoryDecoderConfig(**blob["config"]))
-    model.load_state_dict(blob["state_dict"])
+    with reading(path, "train_decoder", also=MODEL_MISMATCH):  # a config or weights of another model
+        model = TrajectoryDecoder(TrajectoryDecoderConfig(**blob["config"]))
+        model.load_state_dict(blob["state_dict"])
     return model.eval()

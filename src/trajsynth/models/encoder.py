@@ -26,7 +26,7 @@ from ..config.schema import EncoderConfig
 from ..data.records import GRIPPER_STATES
 from ..data.records import N_FEATURES as WAYPOINT_FEATURES  # [open, close, hold, tx, ty, tz, qx, qy, qz, qw]
 from ..errors import ConfigError
-from ..io import atomic_path, load_torch
+from ..io import MODEL_MISMATCH, atomic_path, load_torch, reading
 
 GRIPPER_FEATURES = len(GRIPPER_STATES)  # the one-hot gripper status comes first in every waypoint
 
@@ -188,6 +188,7 @@ def save_encoder(model: DMEEncoder, path: str | Path) -> None:
 
 def load_encoder(path: str | Path) -> DMEEncoder:
     blob = load_torch(path, keys=("config", "state_dict"), stage="train_encoder")
-    model = DMEEncoder(DMEEncoderConfig(**blob["config"]))
-    model.load_state_dict(blob["state_dict"])
+    with reading(path, "train_encoder", also=MODEL_MISMATCH):  # a config or weights of another model
+        model = DMEEncoder(DMEEncoderConfig(**blob["config"]))
+        model.load_state_dict(blob["state_dict"])
     return model.eval()

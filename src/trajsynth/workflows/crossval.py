@@ -22,7 +22,7 @@ from ..evaluation.folds import FoldSettings, FoldSplit
 from ..evaluation.headline import PAIRED_METRICS, headline_table, target_verdict, wide
 from ..evaluation.methods import CHOSEN
 from ..evaluation.scoring import HEADLINE_METRIC
-from ..io import atomic_path, describe_output, read_csv, read_json, write_json
+from ..io import atomic_path, describe_output, read_csv, read_json, write_json, write_parquet
 from ..models.decoder import decoder_config
 from ..models.encoder import encoder_config
 from ..plots.headline import plot_headline
@@ -151,7 +151,7 @@ def run_headline(c: Config, run: StageRunContext) -> dict:
     with atomic_path(reports / "headline.csv") as tmp:  # every digit: the golden test compares to 1e-9
         table.to_csv(tmp, index=False)
     with atomic_path(reports / "pair_scores.parquet") as tmp:  # what the headline aggregates, pair by pair
-        scores.to_parquet(tmp, index=False, compression="zstd")
+        write_parquet(scores, tmp, compression="zstd")
     with atomic_path(reports / "folds.csv") as tmp:
         fold_assignment(splits, splits[0]["groups"]).to_csv(tmp, index=False)
     with atomic_path(reports / "validation.csv") as tmp:

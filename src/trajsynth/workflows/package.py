@@ -17,14 +17,15 @@ from omegaconf import OmegaConf
 
 from ..config.schema import Config
 from ..data.processed import ProcessedDataset
-from ..generation.bundle import DefaultDecoding, ModelBundle, build_library
+from ..errors import DamagedStageOutputError
+from ..generation.bundle import DefaultDecoding, ModelBundle, build_library, decoder_misfit
 from ..generation.card import model_card
 from ..generation.generate import generate, retrieve
 from ..generation.pyfunc import input_example, signature
 from ..generation.query import Query, point_cloud_query
 from ..inference.flow import FLOW_FILE, load_flow
 from ..inference.generator import Generator
-from ..io import read_csv, write_json, write_text
+from ..io import describe_output, read_csv, write_json, write_text
 from ..metrics import dtw_mt_matrix, optimal_demos
 from ..metrics.interaction import interaction_error
 from ..models.decoder import load_decoder
@@ -52,7 +53,8 @@ CARD_BASELINES = (
 
 def build_bundle(c: Config, ds: ProcessedDataset, *, models: Path, data_hash: str, config_yaml: str) -> ModelBundle:
     encoder = load_encoder(models / "encoder" / "encoder.pt")
-    decoder = load_decoder(models / "decoder" / f"{c.package.variant}.pt")
+    decoder_path = models / "decoder" / f"{c.package.variant}.pt"
+    decoder = load_decoder(decoder_path)
     p, e = c.package, c.evaluate
     grid = (
         None
@@ -60,10 +62,15 @@ def build_bundle(c: Config, ds: ProcessedDataset, *, models: Path, data_hash: st
         else {"cells": c.preprocess.grid_cells, "voxel_sizes": list(c.preprocess.voxel_sizes)}
     )
     train = ds.split_index("train")
+    library = build_library(ds, encoder)
+    misfit = decoder_misfit(decoder, encoder, p.variant)
+    if misfit:  # as ModelBundle.load refuses it: a decoder trained on other contexts is never registered
+        shown, rerun = describe_output(decoder_path, "train_decoder")
+        raise DamagedStageOutputError(f"{shown} does not fit the encoder ({misfit}): rerun {rerun}", misfit)
     return ModelBundle(
         encoder=encoder,
         generator=Generator(decoder, p.variant, ds.norm_mean, ds.norm_std, steps=ds.traj25.shape[1]),
-        library=build_library(ds, encoder),
+        library=library,
         source=str(ds.meta.get("source")),
         vocabulary=list(ds.meta["vocabulary"]),
         grid=grid,
