@@ -17,8 +17,8 @@ data:
   strict: false            # true: a malformed demonstration stops preprocess
   test_fraction: 0.2       # held-out share of objects (pairs for dme_npy) without folds.json
   max_file_bytes: 67108864 # 64 MiB: a larger raw file is refused unread (the synthetic set's largest is 16 kB)
-  max_extract_bytes: 1073741824 # 1 GiB: most an archive or a data.path folder may hold (the raw dataset: a few hundred MB)
-  max_members: 50000       # most files, folders and links in it (the raw dataset: a few thousand)
+  max_extract_bytes: 1073741824 # 1 GiB: most an archive or a data.path folder may hold (synthetic raw set: 14 MB; DME export: 6.2 MB)
+  max_members: 50000       # most files, folders and links in it (synthetic raw set: 2,564 files)
   synthetic:               # the synthetic generator (data=synthetic)
     n_objects: 116
     n_parts: 249

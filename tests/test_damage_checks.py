@@ -203,3 +203,26 @@ def test_meta_json_is_sealed_and_one_from_before_the_seal_still_loads(tmp_path):
         ProcessedDataset.load(tmp_path / "p")
     path.write_text(json.dumps(meta))  # as preprocess wrote it before the seal
     assert ProcessedDataset.load(tmp_path / "p").meta == {"source": "test"}
+
+
+def test_a_folder_manifest_refuses_a_file_changed_added_or_removed_and_a_folder_without_one_is_read(tmp_path):
+    from trajsynth.io import MANIFEST, check_manifest, write_manifest
+
+    folder = tmp_path / "raw"
+    (folder / "obj001").mkdir(parents=True)
+    (folder / "obj001" / "a.txt").write_text("1.0 2.0\n")
+    (folder / "folds.json").write_text("{}\n")
+    check_manifest(folder, "download")  # no manifest yet: taken as it is
+    write_manifest(folder)
+    assert set(json.loads((folder / MANIFEST).read_text())["files"]) == {"obj001/a.txt", "folds.json"}
+    check_manifest(folder, "download")
+    for damage, what in (
+        (lambda: (folder / "obj001" / "a.txt").write_text("1.0 2.5\n"), "changed since its stage wrote it"),
+        (lambda: (folder / "obj001" / "b.txt").write_text("x\n"), "not written by its stage"),
+        (lambda: (folder / "folds.json").unlink(), "missing"),
+    ):
+        write_manifest(folder)
+        damage()
+        with pytest.raises(DamagedStageOutputError, match=what) as e:
+            check_manifest(folder, "download")
+        assert "\n" not in str(e.value) and "the download stage" in str(e.value)

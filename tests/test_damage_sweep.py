@@ -20,12 +20,14 @@ import torch
 from tests.helpers.bundle import tiny_bundle
 from trajsynth.data.contexts import POSE_COLUMNS, Contexts
 from trajsynth.data.processed import ProcessedDataset, save_npz
+from trajsynth.data.sources import read_raw
 from trajsynth.errors import TrajsynthError
 from trajsynth.generation.bundle import ModelBundle
 from trajsynth.inference.flow import load_flow
-from trajsynth.io import read_csv, read_json, write_json
+from trajsynth.io import read_csv, read_json, write_json, write_manifest
 from trajsynth.models.decoder import load_decoder
 from trajsynth.models.encoder import load_encoder
+from trajsynth.workflows.crossval import SCORE_FORMAT, load_folds
 from trajsynth.workflows.dtw import DTW_FILE, demonstrations_key, load_dtw_matrix
 
 N_CUTS = 20  # evenly spaced truncation points, besides the first and the last byte
@@ -124,6 +126,17 @@ def made(tmp_path_factory) -> dict[str, tuple[Path, Callable[[], object]]]:
     pd.DataFrame({"method": ["nn", "flow"], "metric": ["dtw_mt", "dtw_mt"], "mean": [15.25, 14.5]}).to_csv(
         root / "headline.csv", index=False
     )
+    write_manifest(root / "raw")  # as the download stage does
+    demo = next((root / "raw").glob("obj*/user_input/*"))
+    cloud = next((root / "raw").glob("obj*/pointcloud_*"))
+    raw = lambda: read_raw(root / "raw", strict=False, max_file_bytes=None)  # noqa: E731
+    fold = root / "crossval" / "fold_0"
+    fold.mkdir(parents=True)
+    scores = pd.DataFrame(
+        {"fold": 0, "pair_id": [3, 4], "method": "flow", "protocol": "fair", "metric": "dtw_mt", "value": [14.5, 9.25]}
+    )
+    scores.to_csv(fold / "scores.csv", index=False, float_format=SCORE_FORMAT)
+    write_manifest(fold)  # as the crossval stage does
     processed = lambda: ProcessedDataset.load(root / "processed")  # noqa: E731
     whole_bundle = lambda: ModelBundle.load(root / "bundle")  # noqa: E731
     return {
@@ -139,6 +152,9 @@ def made(tmp_path_factory) -> dict[str, tuple[Path, Callable[[], object]]]:
         "flow.pt": (root / "bundle" / "flow.pt", lambda: _flow(root / "bundle" / "flow.pt")),
         "bundle library.npz": (root / "bundle" / "library.npz", whole_bundle),
         "bundle bundle.json": (root / "bundle" / "bundle.json", whole_bundle),
+        "raw demonstration": (demo, raw),
+        "raw point cloud": (cloud, raw),
+        "fold scores.csv": (fold / "scores.csv", lambda: load_folds(root / "crossval", 1)),
         "metrics json": (root / "metrics.json", lambda: read_json(root / "metrics.json", "train_encoder")),
         "csv table": (root / "headline.csv", lambda: read_csv(root / "headline.csv", "headline")),
     }
@@ -151,7 +167,8 @@ def _flow(path: Path):
 
 
 # Self-checking: a CRC-32 of every zip entry (npz, .pt) or parquet page, a seal of the JSON's content
-# (meta.json, bundle.json), and shape, column and finiteness checks at their readers.
+# (meta.json, bundle.json), shape, column and finiteness checks at their readers, and a folder's
+# manifest of sha256s (the raw data, a fold's scores).
 KINDS = [
     "processed arrays.npz",
     "processed pairs.parquet",
@@ -165,9 +182,14 @@ KINDS = [
     "flow.pt",
     "bundle library.npz",
     "bundle bundle.json",
+    # text with no checksum of its own, in a folder its stage writes with a manifest of sha256s
+    "raw demonstration",
+    "raw point cloud",
+    "fold scores.csv",
 ]
-# Plain text with no checksum (metrics JSON, CSV tables): a changed digit, or a CSV cut after a
-# line, is another valid file; what these promise is one line, never a traceback.
+# Plain text with no checksum and no manifest (a stage's metrics JSON and tables, which the report
+# reads): a changed digit, or a CSV cut after a line, is another valid file; what these promise is
+# one line, never a traceback.
 TEXT_KINDS = ["metrics json", "csv table"]
 
 

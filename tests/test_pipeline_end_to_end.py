@@ -14,7 +14,7 @@ from trajsynth.paths import ROOT
 from .helpers.project import clone, run_in
 
 STAGE_OUTPUTS = {
-    "download": ["data/raw/folds.json"],
+    "download": ["data/raw/folds.json", "data/raw/manifest.json"],
     "preprocess": ["data/processed/arrays.npz", "reports/metrics/data_card.json"],
     "dtw_matrix": ["data/dtw/dtw_mt.npz"],
     "train_encoder": [

@@ -118,6 +118,55 @@ def unsealed(obj: Any) -> dict:
     return body
 
 
+# A folder output's own checksums (:func:`write_manifest`): the sha256 of every file in it, written
+# last by the stage that writes the folder. Text files and .npy arrays carry no checksum of their
+# own, so a digit changed in a demonstration file or a fold's scores.csv still reads as a number.
+MANIFEST = "manifest.json"
+
+
+def file_digests(folder: str | Path) -> dict[str, str]:
+    """``relative/path`` -> sha256 of every file under ``folder`` but its manifest (links not followed)."""
+    folder = Path(folder)
+    out = {}
+    for dirpath, dirnames, filenames in os.walk(folder):
+        dirnames.sort()
+        for name in sorted(filenames):
+            path = Path(dirpath) / name
+            rel = path.relative_to(folder).as_posix()
+            if rel != MANIFEST:
+                out[rel] = hashlib.sha256(path.read_bytes()).hexdigest() if not path.is_symlink() else "link"
+    return out
+
+
+def write_manifest(folder: str | Path) -> None:
+    """Record :func:`file_digests` of ``folder`` in its :data:`MANIFEST` (sealed), atomically."""
+    write_json(Path(folder) / MANIFEST, sealed({"files": file_digests(folder)}))
+
+
+def check_manifest(folder: str | Path, stage: str | None) -> None:
+    """Refuse, in one line naming the file and the stage to rerun, a file of ``folder`` that is
+    not what its writer recorded in the manifest: changed, added or removed since. A folder with
+    no manifest (written before there was one, or a user's own) is taken as it is."""
+    folder = Path(folder)
+    if not (folder / MANIFEST).exists():
+        return
+    recorded = read_json(folder / MANIFEST, stage, keys=("files",), seal=True)["files"]
+    found = file_digests(folder)
+    for rel in sorted(set(recorded) | set(found)):
+        if recorded.get(rel) == found.get(rel):
+            continue
+        what = (
+            "missing"
+            if rel not in found
+            else "not written by its stage"
+            if rel not in recorded
+            else "changed since its stage wrote it"
+        )
+        (shown, rerun) = describe_output(folder / rel, stage)
+        reason = f"{what}: its sha256 is not the one {MANIFEST} records"
+        raise DamagedStageOutputError(f"{shown} is damaged ({reason}): rerun {rerun}", reason)
+
+
 def write_text(target: str | Path, text: str) -> None:
     with atomic_path(target) as tmp:
         tmp.write_text(text)

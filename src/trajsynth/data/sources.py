@@ -19,10 +19,12 @@ from typing import TYPE_CHECKING
 
 from ..config.schema import DataConfig, PreprocessConfig
 from ..errors import ConfigError, DownloadError
+from ..io import MANIFEST, check_manifest, write_manifest
 
 if TYPE_CHECKING:  # heavy imports stay out of a stage's start-up, so config errors come fast
     from .preprocess import PreprocessSettings
     from .processed import ProcessedDataset
+    from .records import RawDataset
 
 log = logging.getLogger(__name__)
 DME_REPO = re.compile(r"[A-Za-z0-9_.-]+/[A-Za-z0-9_.-]+")
@@ -116,6 +118,10 @@ def acquire(data: DataConfig, seed: int, dest: str | Path, progress: bool = True
         checksums = {"sha256": dict(data.file_sha256)} if data.file_sha256 else {}
         import_dme_npy(data.path, dest, **checksums)
         summary = {"downloaded": 0}
+    if data.path is not None and Path(data.path).resolve() == dest.resolve():
+        (dest / MANIFEST).unlink(missing_ok=True)  # the user's own folder: nothing this stage can vouch for
+    else:
+        write_manifest(dest)  # preprocess refuses a raw file changed since (text and .npy have no checksum)
     summary["seconds"] = time.perf_counter() - start
     return summary
 
@@ -137,7 +143,7 @@ def settings(p: PreprocessConfig, data: DataConfig, seed: int) -> PreprocessSett
 
 
 def process(data: DataConfig, raw_dir: str | Path, s: PreprocessSettings) -> ProcessedDataset:
-    """Read what :func:`acquire` wrote and build the processed dataset."""
+    """Read what :func:`acquire` wrote (checked against its manifest) and build the processed dataset."""
     # lazy: each source loads only its own readers (see TYPE_CHECKING above)
     from .preprocess import preprocess_dme, preprocess_raw
 
@@ -145,9 +151,16 @@ def process(data: DataConfig, raw_dir: str | Path, s: PreprocessSettings) -> Pro
         # lazy: each source loads only its own readers (see TYPE_CHECKING above)
         from .dme_npy import load_dme_npy
 
+        check_manifest(raw_dir, "download")  # .npy arrays have no checksum of their own
         return preprocess_dme(load_dme_npy(raw_dir), s)
+    return preprocess_raw(read_raw(raw_dir, strict=data.strict, max_file_bytes=data.max_file_bytes), s, data.source)
+
+
+def read_raw(raw_dir: str | Path, *, strict: bool, max_file_bytes: int | None) -> RawDataset:
+    """The raw dataset in ``raw_dir`` (the Robobarista layout), its files checked against the
+    manifest the download stage wrote."""
     # lazy: each source loads only its own readers (see TYPE_CHECKING above)
     from .raw_reader import read_raw_dataset
 
-    raw = read_raw_dataset(raw_dir, strict=data.strict, max_file_bytes=data.max_file_bytes)
-    return preprocess_raw(raw, s, data.source)
+    check_manifest(raw_dir, "download")
+    return read_raw_dataset(raw_dir, strict=strict, max_file_bytes=max_file_bytes)

@@ -22,7 +22,16 @@ from ..evaluation.folds import FoldSettings, FoldSplit
 from ..evaluation.headline import PAIRED_METRICS, headline_table, target_verdict, wide
 from ..evaluation.methods import CHOSEN
 from ..evaluation.scoring import HEADLINE_METRIC
-from ..io import atomic_path, describe_output, read_csv, read_json, write_json, write_parquet
+from ..io import (
+    atomic_path,
+    check_manifest,
+    describe_output,
+    read_csv,
+    read_json,
+    write_json,
+    write_manifest,
+    write_parquet,
+)
 from ..models.decoder import decoder_config
 from ..models.encoder import encoder_config
 from ..plots.headline import plot_headline
@@ -88,6 +97,7 @@ def run_crossval(c: Config, run: StageRunContext) -> dict:
         pairs = {k: np.asarray(v).tolist() for k, v in dataclasses.asdict(split).items() if k.endswith("_pairs")}
         pairs["groups"] = pair_groups(ds, c.evaluate.groups).tolist()  # every pair's group, for folds.csv
         (tmp / "split.json").write_text(json.dumps(pairs) + "\n")
+        write_manifest(tmp)  # the headline refuses a score changed by hand or by damage (text has no checksum)
     fair = result.scores.query("protocol == 'fair'").groupby(["method", "metric"])["value"].mean()
     metrics = {f"fair/{m}/{k}": float(v) for (m, k), v in fair.items()}
     # the fold's validation pairs, what every choice of the fold was made on (the sweep objective)
@@ -124,6 +134,8 @@ def load_folds(crossval_dir: Path, n_folds: int, name: str = "scores.csv") -> pd
             f"{crossval_dir}: no {name} for folds {missing} of evaluate.n_folds={n_folds} "
             "(run the crossval stage: python src/crossval.py)"
         )
+    for k in range(n_folds):
+        check_manifest(Path(crossval_dir) / f"fold_{k}", "crossval")
     return pd.concat(
         [read_csv(Path(crossval_dir) / f"fold_{k}" / name, stage="crossval") for k in range(n_folds)], ignore_index=True
     )
