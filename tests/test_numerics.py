@@ -51,7 +51,7 @@ print(json.dumps({"before": before, "env": {k: os.environ.get(k) for k in trajsy
     "dispatch": m.__cpu_dispatch__, "v3": m.__cpu_features__.get("X86_V3"), "blas": blas,
     "torch": torch.backends.cpu.get_cpu_capability()}))
 """
-OWN = {"NPY_DISABLE_CPU_FEATURES": "X86_V3", "MKL_CBWR": "", "ATEN_CPU_CAPABILITY": "default"}
+OWN = {"NPY_DISABLE_CPU_FEATURES": "X86_V3", "ONEDNN_MAX_CPU_ISA": "", "ATEN_CPU_CAPABILITY": "default"}
 
 
 def test_the_pins_are_set_before_numpy_and_torch_load_and_each_library_reads_its_own():

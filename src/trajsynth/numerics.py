@@ -7,13 +7,17 @@ SVML kernels instead of the C library's, torch's vectorised kernels (``tanh``, `
 a matmul and an LSTM), MKL's and OpenBLAS's GEMM take other code paths: their last bits differ from
 an AVX2 machine's, and training amplifies those bits (``arccos`` sits in the resampling's
 arc length, so even the processed data's bytes differ). Pinning every library to the AVX2 level
-(x86-64-v3) makes a machine with AVX-512 compute as one without.
+(x86-64-v3) makes a machine with AVX-512 compute as one without, but for MKL (below).
 
 The settings are environment variables the libraries read when they load, so they are set when
 ``trajsynth`` is imported, before any stage imports numpy or torch (a stage script imports only
 Hydra first). ``setdefault``: a variable the user set, even to an empty string, is left alone
-(``NPY_DISABLE_CPU_FEATURES= ATEN_CPU_CAPABILITY= MKL_CBWR= ONEDNN_MAX_CPU_ISA= OPENBLAS_CORETYPE=
-dvc repro`` runs each library's own choice). On a CPU without AVX2 each library falls back to what it has.
+(``NPY_DISABLE_CPU_FEATURES= ATEN_CPU_CAPABILITY= ONEDNN_MAX_CPU_ISA= OPENBLAS_CORETYPE= dvc repro``
+runs each library's own choice). On a CPU without AVX2 each library falls back to what it has.
+
+Not pinned: MKL, torch's BLAS. Its switch, ``MKL_CBWR=AVX2``, changes this machine's own bits (the
+bundled RNN-MDN's answers differ with it), so pinning it would move every learned number: whether to
+is a choice for when the seed spread says how much such a move matters.
 :func:`numerics_tags` says what was in effect; every stage's MLflow run carries it.
 """
 
@@ -28,8 +32,6 @@ PINS = {
     "NPY_DISABLE_CPU_FEATURES": "X86_V4 AVX512_ICL AVX512_SPR",
     # torch's ATen vectorised kernels at the AVX2 level
     "ATEN_CPU_CAPABILITY": "avx2",
-    # MKL (torch's BLAS) in conditional-numerical-reproducibility mode on its AVX2 code path
-    "MKL_CBWR": "AVX2",
     # oneDNN (torch's mkldnn kernels) no higher than AVX2
     "ONEDNN_MAX_CPU_ISA": "AVX2",
 }
