@@ -64,6 +64,8 @@ EDGES = {
     "evaluate.groups.duplicate_corr": "test_grouping_correlation_edges",
     "evaluate.groups.same_instruction": "test_grouping_same_instruction",
     "evaluate.groups.copy_tolerance_m": "test_copy_tolerance_edges",
+    "config.schema.MIN_STEP_M": "test_interpolation_step_floors",
+    "config.schema.MIN_STEP_DEG": "test_interpolation_step_floors",
     "workflows.golden.TOLERANCE": "test_a_mismatch_is_named_file_by_file_and_the_tolerance_is_1e_9 (test_golden.py)",
 }
 
@@ -372,6 +374,17 @@ def test_copy_tolerance_edges(pipeline):
 # ----------------------------------------------------------------------------- the list is complete
 
 DECIDING = ("TOLERANCE", "THRESHOLD", "SLACK", "SUCCESS_", "MIN_", "ALPHA_", "FAR_M", "STRETCH_", "DECIMALS")
+
+
+@pytest.mark.parametrize("key, inside, outside", [("interp_step_m", 1e-4, 0.99e-4), ("interp_step_deg", 0.05, 0.0499)])
+def test_interpolation_step_floors(tiny_cfg, key, inside, outside):
+    """A step at the floor is taken; just under it (a trajectory of 100x the waypoints and more) is refused."""
+    from trajsynth.config import validate
+    from trajsynth.errors import ConfigError
+
+    assert getattr(validate(tiny_cfg("preprocess", f"preprocess.{key}={inside}")).preprocess, key) == inside
+    with pytest.raises(ConfigError, match=f"preprocess.{key}"):
+        validate(tiny_cfg("preprocess", f"preprocess.{key}={outside}"))
 
 
 def test_every_deciding_constant_has_an_edge_test():

@@ -567,6 +567,7 @@ def test_a_sweep_in_a_folder_another_sweep_holds_is_refused_in_one_line(sweep_cf
     the first keeps its parent_run_id and stays the folder's only parent."""
     cfg = sweep_cfg()
     client, exp_id, parent = start_sweep(cfg)
+    capsys.readouterr()  # the first sweep's own log line (on a worker whose logging an earlier test left, an error)
     with pytest.raises(SystemExit) as exit_:
         SweepCallback().on_multirun_start(cfg)
     assert exit_.value.code == 2

@@ -45,6 +45,8 @@ MAX_FIGURES = 1_000  # test pairs drawn (6)
 MAX_FOLDS = 100  # cross-validation folds (5)
 MAX_RESAMPLES = 100_000  # bootstrap resamples (2000)
 MAX_THREADS = 1_024
+MAX_LIMIT_BYTES = 1 << 40  # the data limits' own ceiling, 1 TiB (data.max_extract_bytes: 1 GiB)
+MAX_LIMIT_MEMBERS = 100_000_000  # (data.max_members: 50000)
 # The interpolation steps set the work from below: a trajectory gets length / step waypoints. 100x
 # finer than params.yaml's 1 cm and 5 degrees.
 MIN_STEP_M = 1e-4
@@ -108,11 +110,13 @@ class DataConfig:
     source: str = spec(choices=DATA_SOURCES)  # one of DATA_SOURCES; set by choosing data=<source>
     strict: bool = MISSING  # true: a malformed demonstration is an error, not a skipped file
     test_fraction: float = spec(gt=0.0, lt=1.0)  # share of objects (or pairs) held out when no folds.json
-    max_file_bytes: int = spec(ge=1)  # preprocess: a larger raw file (demonstration, cloud, yaml) is refused unread
+    max_file_bytes: int = spec(
+        ge=1, le=MAX_LIMIT_BYTES
+    )  # preprocess: a larger raw file (demonstration, cloud, yaml) is refused unread
     # download: most bytes of files and entries (files, folders, links) an archive or a data.path
     # folder may hold; checked from the headers before anything is written, again on the bytes written
-    max_extract_bytes: int = spec(ge=1)
-    max_members: int = spec(ge=1)
+    max_extract_bytes: int = spec(ge=1, le=MAX_LIMIT_BYTES)
+    max_members: int = spec(ge=1, le=MAX_LIMIT_MEMBERS)
     synthetic: SyntheticConfig = field(default_factory=SyntheticConfig)
     url: str | None = None  # robobarista: archive to download
     sha256: str | None = None  # robobarista: the archive's checksum (required with url)
