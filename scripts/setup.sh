@@ -19,4 +19,12 @@ if ! command -v chromium >/dev/null || ! command -v chromedriver >/dev/null; the
     || { $SUDO env DEBIAN_FRONTEND=noninteractive apt-get update -q >/dev/null && $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium chromium-driver >/dev/null; } \
     || echo "warning: could not install chromium and chromium-driver; the page tests will fail" >&2
 fi
+# The cluster tests submit sweeps to a one-node SLURM on this machine (scripts/slurm_local.sh):
+# Debian's slurm-wlm and munge.
+if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
+  if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi
+  $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q slurm-wlm munge >/dev/null \
+    || { $SUDO env DEBIAN_FRONTEND=noninteractive apt-get update -q >/dev/null && $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q slurm-wlm munge >/dev/null; } \
+    || echo "warning: could not install slurm-wlm and munge; the cluster tests will fail" >&2
+fi
 .venv/bin/python -c "import torch, hydra, mlflow, dvc, numba; print('trajsynth environment ready: torch', torch.__version__)"

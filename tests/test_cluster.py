@@ -1,0 +1,109 @@
+"""Sweeps on a real cluster engine: a one-node SLURM on this machine (scripts/slurm_local.sh), the
+jobs submitted with sbatch by Hydra's submitit launcher (hydra/launcher=slurm), each an MLflow
+child of the sweep's parent run; and submitit's local executor (hydra/launcher=submitit_local)."""
+
+from __future__ import annotations
+
+import re
+import shutil
+import subprocess
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+from mlflow.tracking import MlflowClient
+
+from trajsynth.paths import ROOT
+
+from .helpers.project import run_in
+
+pytestmark = pytest.mark.integration
+SCRIPT = ROOT / "scripts" / "slurm_local.sh"
+
+
+@pytest.fixture(scope="module")
+def slurm(tmp_path_factory) -> Path:
+    """A running one-node cluster (munged, slurmctld, slurmd); its slurm.conf. Stopped after the module."""
+    missing = [exe for exe in ("munged", "slurmctld", "slurmd", "sbatch") if shutil.which(exe) is None]
+    assert not missing, f"{missing} not installed: scripts/setup.sh installs slurm-wlm and munge"
+    folder = tmp_path_factory.mktemp("slurm")
+    subprocess.run(["bash", str(SCRIPT), "start", str(folder)], check=True, capture_output=True, text=True, timeout=60)
+    yield folder / "slurm.conf"
+    subprocess.run(["bash", str(SCRIPT), "stop", str(folder)], capture_output=True, timeout=60)
+
+
+def completion(slurm: Path, pattern: str, timeout_s: float = 20) -> str:
+    """The line of the controller's job completion log matching ``pattern`` (it is written a moment
+    after the job's result, which is what the launcher waits for)."""
+    log = slurm.parent / "log" / "jobcomp.log"
+    deadline = time.monotonic() + timeout_s
+    while True:
+        lines = [line for line in (log.read_text() if log.exists() else "").splitlines() if re.search(pattern, line)]
+        if lines or time.monotonic() > deadline:
+            assert lines, f"no {pattern!r} in {log}"
+            return lines[-1]
+        time.sleep(0.5)
+
+
+def sweep_runs(root: Path):
+    client = MlflowClient(f"sqlite:///{root}/mlflow.db")
+    runs = client.search_runs([client.get_experiment_by_name("trajsynth").experiment_id])
+    parents = [r for r in runs if r.data.tags.get("sweep_parent") == "true"]
+    children = [r for r in runs if "mlflow.parentRunId" in r.data.tags]
+    return parents, children
+
+
+def test_a_decoder_sweep_runs_its_jobs_through_sbatch_under_one_parent(prepared, slurm, monkeypatch):
+    monkeypatch.setenv("SLURM_CONF", str(slurm))
+    run_in(
+        prepared,
+        *("python", "src/train_decoder.py", "-m", "dropout=0,0.2", "train_decoder.variants=[full]"),
+        "hydra/launcher=slurm",
+        timeout=900,
+    )
+    # the jobs ran under SLURM: submitit names each job's folder by its SLURM job id (array_task), its
+    # log says the job started there, and the controller's completion log has the jobs COMPLETED
+    (sweep,) = (prepared / "logs" / "multirun" / "train_decoder").iterdir()
+    job_ids = sorted(p.name for p in (sweep / ".submitit").iterdir() if re.fullmatch(r"\d+_\d+", p.name))
+    assert len(job_ids) == 2, job_ids
+    for job in job_ids:
+        log = (sweep / ".submitit" / job / f"{job}_0_log.out").read_text()
+        assert f"JobEnvironment(job_id={job}," in log, log[:500]
+    for job in job_ids:
+        array, task = job.split("_")
+        line = completion(slurm, rf"ArrayJobId={array} ArrayTaskId={task} ")
+        assert "Name=train_decoder JobState=COMPLETED" in line and f"WorkDir={prepared} " in line, line
+    print(f"SLURM job ids: {job_ids}")
+    parents, runs = sweep_runs(prepared)
+    children = [r for r in runs if r.data.tags.get("stage") == "train_decoder"]  # the jobs (each has a variant's child)
+    assert len(parents) == 1 and len(children) == 2
+    assert {r.data.tags["mlflow.parentRunId"] for r in children} == {parents[0].info.run_id}
+    assert all(r.info.status == "FINISHED" for r in [*parents, *children])
+    assert sorted(float(r.data.params["dropout"]) for r in children) == [0.0, 0.2]
+    assert all("val/loss" in r.data.metrics for r in children)
+    table = pd.read_csv(sweep / "summary.csv")
+    assert sorted(table["dropout"]) == [0.0, 0.2]
+    best = min(children, key=lambda r: r.data.metrics["val/loss"])
+    assert parents[0].data.tags["best_child_run_id"] == best.info.run_id
+
+
+def test_submitits_local_executor_runs_each_job_in_a_process_of_its_own(prepared):
+    """hydra/launcher=submitit_local (the plugin's own config): the cluster's code path (pickled
+    jobs, a log folder per job) without a cluster."""
+    run_in(
+        prepared,
+        *("python", "src/train_decoder.py", "-m", "dropout=0,0.2", "train_decoder.variants=[full]"),
+        "hydra/launcher=submitit_local",
+        timeout=900,
+    )
+    (sweep,) = (prepared / "logs" / "multirun" / "train_decoder").iterdir()
+    logs = sorted((sweep / ".submitit").rglob("*_log.out"))
+    assert len(logs) == 2, logs
+    pids = {re.search(r"JobEnvironment\(job_id=(\d+)", p.read_text()).group(1) for p in logs}
+    assert len(pids) == 2  # two processes
+    parents, runs = sweep_runs(prepared)
+    children = [r for r in runs if r.data.tags.get("stage") == "train_decoder"]
+    assert len(parents) == 1 and sorted(float(r.data.params["dropout"]) for r in children) == [0.0, 0.2]
+    assert all(r.info.status == "FINISHED" for r in [*parents, *children])
+    assert len(pd.read_csv(sweep / "summary.csv")) == 2
