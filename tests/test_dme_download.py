@@ -18,6 +18,7 @@ from trajsynth.data.dme_npy import DME_FILES, DME_SHA256, dme_urls, download_dme
 from trajsynth.data.download import sha256_file
 from trajsynth.data.sources import acquire, check_source, dme_downloads
 from trajsynth.errors import ConfigError, DownloadError
+from trajsynth.io import MANIFEST
 from trajsynth.paths import DME_EXPORT_DIR
 
 from .helpers.project import compose_config
@@ -88,6 +89,10 @@ def _data(base, checksums, path=None):
     )
 
 
+# what the download stage writes: the four arrays and the manifest of their sha256s preprocess checks
+WRITTEN = sorted([*DME_FILES.values(), MANIFEST])
+
+
 def _listing(folder: Path) -> list[str]:
     return sorted(p.name for p in folder.iterdir())
 
@@ -102,7 +107,7 @@ def test_download_gives_the_same_folder_as_the_local_import(tmp_path, published)
     local = tmp_path / "local" / "raw"
     assert acquire(_data(base, checksums, path=str(src)), 0, local, progress=False)["downloaded"] == 0
     assert len(requests) == 4  # the local copy made no request
-    assert _listing(downloaded) == _listing(local) == sorted(DME_FILES.values())
+    assert _listing(downloaded) == _listing(local) == WRITTEN
     for name in DME_FILES.values():
         assert (downloaded / name).read_bytes() == (local / name).read_bytes()
     np.testing.assert_array_equal(load_dme_npy(downloaded).demo_pair, EXPECTED_PAIR)
@@ -115,7 +120,7 @@ def test_a_configured_folder_that_is_missing_is_downloaded(tmp_path, published):
     assert dme_downloads(data)
     check_source(data)  # not an error: it means download
     acquire(data, 0, tmp_path / "out" / "raw", progress=False)
-    assert len(requests) == 4 and _listing(tmp_path / "out" / "raw") == sorted(DME_FILES.values())
+    assert len(requests) == 4 and _listing(tmp_path / "out" / "raw") == WRITTEN
 
 
 def test_checksum_mismatch_names_the_file_and_leaves_nothing(tmp_path, published):
@@ -175,7 +180,7 @@ def test_an_existing_local_copy_makes_no_network_call(tmp_path, published, monke
     data = _data("http://192.0.2.1", checksums, path=str(src))  # unroutable (TEST-NET-1), never asked
     assert not dme_downloads(data)
     acquire(data, 0, tmp_path / "raw", progress=False)
-    assert requests == [] and _listing(tmp_path / "raw") == sorted(DME_FILES.values())
+    assert requests == [] and _listing(tmp_path / "raw") == WRITTEN
 
 
 def test_the_project_config_pins_the_public_repository():
