@@ -358,6 +358,7 @@ stages:
     - conf/data/synthetic.yaml
     - conf/hparams_search/ablations.yaml
     - conf/hydra/default.yaml
+    - conf/hydra/launcher/cores.yaml
     - conf/paths/default.yaml
     - conf/tracking/default.yaml
     - src/trajsynth/__init__.py

@@ -3,15 +3,9 @@
 #   python src/ablations.py                 (on SLURM: hydra/launcher=slurm, see that file)
 defaults:
   - config
-  - override hydra/launcher: joblib
+  - override hydra/launcher: cores  # joblib, one job per core (hydra/launcher=slurm on a cluster)
   - override hparams_search: ablations
   - _self_
 
 stage: ablations
 sweep_summary: ${paths.reports}/ablations.csv   # the sweep's table, also under logs/multirun/
-
-hydra:
-  launcher:
-    n_jobs: -1      # one job per core
-    backend: loky
-    prefer: processes

@@ -2,14 +2,8 @@
 # run in parallel by the joblib launcher (one job per core; on SLURM: hydra/launcher=slurm).
 defaults:
   - config
-  - override hydra/launcher: joblib
+  - override hydra/launcher: cores  # joblib, one job per core (hydra/launcher=slurm on a cluster)
   - override hparams_search: crossval
   - _self_
 
 stage: crossval
-
-hydra:
-  launcher:
-    n_jobs: -1      # one job per core
-    backend: loky
-    prefer: processes

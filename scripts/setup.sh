@@ -12,19 +12,20 @@ PY=${PYTHON:-$(command -v python3.11 || command -v python3)}
 .venv/bin/python -m compileall -q -j 0 .venv/lib >/dev/null 2>&1 || true
 # ruff and nbstripout at every commit (.pre-commit-config.yaml: local hooks, nothing downloaded)
 if [ -d .git ]; then .venv/bin/pre-commit install >/dev/null; fi
+# Debian packages the tests need, installed where a command is missing (root, else sudo); the
+# package lists are refreshed only when the first try fails. apt_install WHAT COMMANDS PACKAGES
+apt_install() {
+  local what=$1 commands=$2 packages=$3 sudo="" missing=""
+  for c in $commands; do command -v "$c" >/dev/null || missing=1; done
+  [ -n "$missing" ] || return 0
+  [ "$(id -u)" = 0 ] || sudo="sudo"
+  $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -q $packages >/dev/null \
+    || { $sudo env DEBIAN_FRONTEND=noninteractive apt-get update -q >/dev/null && $sudo env DEBIAN_FRONTEND=noninteractive apt-get install -y -q $packages >/dev/null; } \
+    || echo "warning: could not install $packages; the $what tests will fail" >&2
+}
 # The page tests open HTML in a real headless browser: Debian's Chromium and its driver.
-if ! command -v chromium >/dev/null || ! command -v chromedriver >/dev/null; then
-  if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi
-  $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium chromium-driver >/dev/null \
-    || { $SUDO env DEBIAN_FRONTEND=noninteractive apt-get update -q >/dev/null && $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q chromium chromium-driver >/dev/null; } \
-    || echo "warning: could not install chromium and chromium-driver; the page tests will fail" >&2
-fi
+apt_install page "chromium chromedriver" "chromium chromium-driver"
 # The cluster tests submit sweeps to a one-node SLURM on this machine (scripts/slurm_local.sh):
 # Debian's slurm-wlm and munge.
-if ! command -v slurmctld >/dev/null || ! command -v munged >/dev/null; then
-  if [ "$(id -u)" = 0 ]; then SUDO=""; else SUDO="sudo"; fi
-  $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q slurm-wlm munge >/dev/null \
-    || { $SUDO env DEBIAN_FRONTEND=noninteractive apt-get update -q >/dev/null && $SUDO env DEBIAN_FRONTEND=noninteractive apt-get install -y -q slurm-wlm munge >/dev/null; } \
-    || echo "warning: could not install slurm-wlm and munge; the cluster tests will fail" >&2
-fi
+apt_install cluster "slurmctld munged" "slurm-wlm munge"
 .venv/bin/python -c "import torch, hydra, mlflow, dvc, numba; print('trajsynth environment ready: torch', torch.__version__)"

@@ -4,6 +4,7 @@ child of the sweep's parent run; and submitit's local executor (hydra/launcher=s
 
 from __future__ import annotations
 
+import json
 import re
 import shutil
 import subprocess
@@ -16,6 +17,7 @@ from mlflow.tracking import MlflowClient
 
 from trajsynth.paths import ROOT
 
+from .helpers.mlflow_server import mlflow_server
 from .helpers.project import run_in
 
 pytestmark = pytest.mark.integration
@@ -46,46 +48,92 @@ def completion(slurm: Path, pattern: str, timeout_s: float = 20) -> str:
         time.sleep(0.5)
 
 
-def sweep_runs(root: Path):
-    client = MlflowClient(f"sqlite:///{root}/mlflow.db")
+def sweep_runs(uri: str):
+    client = MlflowClient(uri)
     runs = client.search_runs([client.get_experiment_by_name("trajsynth").experiment_id])
     parents = [r for r in runs if r.data.tags.get("sweep_parent") == "true"]
     children = [r for r in runs if "mlflow.parentRunId" in r.data.tags]
     return parents, children
 
 
-def test_a_decoder_sweep_runs_its_jobs_through_sbatch_under_one_parent(prepared, slurm, monkeypatch):
+def test_a_decoder_sweep_runs_through_sbatch_and_logs_through_an_mlflow_server(prepared, slurm, monkeypatch, tmp_path):
+    """The jobs are submitted with sbatch and log to an MLflow server (its own SQLite store, the
+    artifact store it serves): runs, params, metrics and artifacts arrive through it, none on the
+    project's own store or artifact folder."""
     monkeypatch.setenv("SLURM_CONF", str(slurm))
-    run_in(
-        prepared,
-        *("python", "src/train_decoder.py", "-m", "dropout=0,0.2", "train_decoder.variants=[full]"),
-        "hydra/launcher=slurm",
-        timeout=900,
-    )
-    # the jobs ran under SLURM: submitit names each job's folder by its SLURM job id (array_task), its
-    # log says the job started there, and the controller's completion log has the jobs COMPLETED
-    (sweep,) = (prepared / "logs" / "multirun" / "train_decoder").iterdir()
+    artifacts = tmp_path / "server_artifacts"
+    with mlflow_server(f"sqlite:///{tmp_path}/server.db", artifacts, log=tmp_path / "server.log") as uri:
+        run_in(
+            prepared,
+            *("python", "src/train_decoder.py", "-m", "dropout=0,0.2", "train_decoder.variants=[full]"),
+            *("hydra/launcher=slurm", f"tracking.uri={uri}"),
+            timeout=900,
+        )
+        # the jobs ran under SLURM: submitit names each job's folder by its SLURM job id (array_task), its
+        # log says the job started there, and the controller's completion log has the jobs COMPLETED
+        (sweep,) = (prepared / "logs" / "multirun" / "train_decoder").iterdir()
+        job_ids = sorted(p.name for p in (sweep / ".submitit").iterdir() if re.fullmatch(r"\d+_\d+", p.name))
+        assert len(job_ids) == 2, job_ids
+        for job in job_ids:
+            log = (sweep / ".submitit" / job / f"{job}_0_log.out").read_text()
+            assert f"JobEnvironment(job_id={job}," in log, log[:500]
+        for job in job_ids:
+            array, task = job.split("_")
+            line = completion(slurm, rf"ArrayJobId={array} ArrayTaskId={task} ")
+            assert "Name=train_decoder JobState=COMPLETED" in line and f"WorkDir={prepared} " in line, line
+        print(f"SLURM job ids: {job_ids}")
+        parents, runs = sweep_runs(uri)
+        children = [
+            r for r in runs if r.data.tags.get("stage") == "train_decoder"
+        ]  # the jobs (each has a variant's child)
+        assert len(parents) == 1 and len(children) == 2
+        assert {r.data.tags["mlflow.parentRunId"] for r in children} == {parents[0].info.run_id}
+        assert all(r.info.status == "FINISHED" for r in [*parents, *children])
+        assert sorted(r.data.tags["slurm_job_id"] for r in children) == job_ids  # each run names its job
+        assert sorted(float(r.data.params["dropout"]) for r in children) == [0.0, 0.2]
+        assert all("val/loss" in r.data.metrics for r in children)
+        table = pd.read_csv(sweep / "summary.csv")
+        assert sorted(table["dropout"]) == [0.0, 0.2]
+        best = min(children, key=lambda r: r.data.metrics["val/loss"])
+        assert parents[0].data.tags["best_child_run_id"] == best.info.run_id
+        # artifacts went through the server into the store it serves, none into the project
+        client = MlflowClient(uri)
+        for r in [*parents, *children]:
+            assert r.info.artifact_uri.startswith("mlflow-artifacts:"), r.info.artifact_uri
+            assert client.list_artifacts(r.info.run_id), r.info.run_id
+        stored = {p.relative_to(artifacts).parts[1] for p in artifacts.rglob("*") if p.is_file()}
+        assert {r.info.run_id for r in [*parents, *children]} <= stored
+        assert not (prepared / "mlartifacts").exists() or not any(
+            r.info.run_id in str(p) for p in (prepared / "mlartifacts").rglob("*") for r in children
+        )
+    client = MlflowClient(f"sqlite:///{prepared}/mlflow.db")
+    local = client.get_experiment_by_name("trajsynth")
+    assert not client.search_runs(
+        [local.experiment_id], "tags.stage = 'train_decoder'"
+    )  # nothing in the project's store
+
+
+def test_the_crossval_folds_run_as_sbatch_jobs_and_write_the_stage_s_folds(prepared, slurm, monkeypatch):
+    """The stage's own sweep (one job per fold, joblib by default) on the cluster instead:
+    hydra/launcher=slurm replaces the launcher whole, and each fold's job writes its fold."""
+    monkeypatch.setenv("SLURM_CONF", str(slurm))
+    run_in(prepared, "python", "src/crossval.py", "outputs=pipeline", "hydra/launcher=slurm", timeout=900)
+    (sweep,) = (prepared / "logs" / "multirun" / "crossval").iterdir()
     job_ids = sorted(p.name for p in (sweep / ".submitit").iterdir() if re.fullmatch(r"\d+_\d+", p.name))
-    assert len(job_ids) == 2, job_ids
-    for job in job_ids:
-        log = (sweep / ".submitit" / job / f"{job}_0_log.out").read_text()
-        assert f"JobEnvironment(job_id={job}," in log, log[:500]
+    assert len(job_ids) == 2, job_ids  # the tiny profile's two folds
     for job in job_ids:
         array, task = job.split("_")
-        line = completion(slurm, rf"ArrayJobId={array} ArrayTaskId={task} ")
-        assert "Name=train_decoder JobState=COMPLETED" in line and f"WorkDir={prepared} " in line, line
+        assert "Name=crossval JobState=COMPLETED" in completion(slurm, rf"ArrayJobId={array} ArrayTaskId={task} ")
     print(f"SLURM job ids: {job_ids}")
-    parents, runs = sweep_runs(prepared)
-    children = [r for r in runs if r.data.tags.get("stage") == "train_decoder"]  # the jobs (each has a variant's child)
-    assert len(parents) == 1 and len(children) == 2
-    assert {r.data.tags["mlflow.parentRunId"] for r in children} == {parents[0].info.run_id}
-    assert all(r.info.status == "FINISHED" for r in [*parents, *children])
-    assert sorted(float(r.data.params["dropout"]) for r in children) == [0.0, 0.2]
-    assert all("val/loss" in r.data.metrics for r in children)
-    table = pd.read_csv(sweep / "summary.csv")
-    assert sorted(table["dropout"]) == [0.0, 0.2]
-    best = min(children, key=lambda r: r.data.metrics["val/loss"])
-    assert parents[0].data.tags["best_child_run_id"] == best.info.run_id
+    parents, children = sweep_runs(f"sqlite:///{prepared}/mlflow.db")
+    folds = [r for r in children if r.data.tags.get("stage") == "crossval"]
+    assert len(parents) == 1 and sorted(r.data.params["evaluate.fold"] for r in folds) == ["0", "1"]
+    assert sorted(r.data.tags["slurm_job_id"] for r in folds) == job_ids
+    assert all(r.info.status == "FINISHED" for r in [*parents, *folds])
+    for k in (0, 1):
+        assert (prepared / "reports" / "crossval" / f"fold_{k}" / "manifest.json").exists()
+    record = json.loads((prepared / "reports" / "runs" / "crossval.json").read_text())
+    assert record["run_id"] == parents[0].info.run_id  # its parent stands for the folds, as under joblib
 
 
 def test_submitits_local_executor_runs_each_job_in_a_process_of_its_own(prepared):
@@ -102,7 +150,7 @@ def test_submitits_local_executor_runs_each_job_in_a_process_of_its_own(prepared
     assert len(logs) == 2, logs
     pids = {re.search(r"JobEnvironment\(job_id=(\d+)", p.read_text()).group(1) for p in logs}
     assert len(pids) == 2  # two processes
-    parents, runs = sweep_runs(prepared)
+    parents, runs = sweep_runs(f"sqlite:///{prepared}/mlflow.db")
     children = [r for r in runs if r.data.tags.get("stage") == "train_decoder"]
     assert len(parents) == 1 and sorted(float(r.data.params["dropout"]) for r in children) == [0.0, 0.2]
     assert all(r.info.status == "FINISHED" for r in [*parents, *children])

@@ -226,3 +226,38 @@ def test_a_folder_manifest_refuses_a_file_changed_added_or_removed_and_a_folder_
         with pytest.raises(DamagedStageOutputError, match=what) as e:
             check_manifest(folder, "download")
         assert "\n" not in str(e.value) and "the download stage" in str(e.value)
+
+
+def test_a_run_record_lists_what_its_run_wrote_and_a_file_changed_since_is_refused(tmp_path):
+    from trajsynth.io import WRITTEN, atomic_path, read_csv, read_json, write_json
+    from trajsynth.tracking.provenance import forget_run, record_path, record_run, recorded_runs
+
+    reports = tmp_path / "reports"
+    write_json(reports / "metrics" / "data_card.json", {"n": 1})  # another stage's, before this run
+    since = len(WRITTEN)
+    write_json(reports / "metrics" / "encoder.json", {"test/accuracy": 0.5})
+    with atomic_path(reports / "tables" / "t") as tmp:  # a folder put in place: each file in it
+        tmp.mkdir()
+        pd.DataFrame({"a": [1.5, 2.5]}).to_csv(tmp / "t.csv", index=False)
+    write_json(tmp_path / "elsewhere.json", {})  # outside the reports folder: not listed
+    fields = dict(run_id="0" * 32, experiment="trajsynth", git_commit="f" * 40, data_source="synthetic")
+    record_run(reports, stage="train_encoder", **fields, written_since=since)
+    listed = read_json(record_path(reports, "train_encoder"), seal=True)["outputs"]
+    assert set(listed) == {"metrics/encoder.json", "tables/t/t.csv"}
+    assert read_json(reports / "metrics" / "encoder.json") == {"test/accuracy": 0.5}
+
+    (reports / "tables" / "t" / "t.csv").write_text("a\n1.5\n2.6\n")  # one digit
+    with pytest.raises(DamagedStageOutputError, match="changed since its stage wrote it") as e:
+        read_csv(reports / "tables" / "t" / "t.csv")
+    assert "\n" not in str(e.value) and "train_encoder" in str(e.value) and "t.csv" in str(e.value)
+    (reports / "metrics" / "data_card.json").write_text('{"n": 2}\n')  # listed by no record: read as it is
+    assert read_json(reports / "metrics" / "data_card.json") == {"n": 2}
+
+    record = record_path(reports, "train_encoder")
+    record.write_text(record.read_text().replace("synthetic", "synthetiC"))  # the record itself, changed
+    with pytest.raises(DamagedStageOutputError, match="does not match its sha256"):
+        recorded_runs([reports], ("train_encoder",))
+    with pytest.raises(DamagedStageOutputError, match="train_encoder.json"):
+        read_json(reports / "metrics" / "encoder.json")  # its files cannot be vouched for either
+    forget_run(reports, "train_encoder")  # as a new run of the stage starts
+    assert not record.exists() and read_csv(reports / "tables" / "t" / "t.csv")["a"].tolist() == [1.5, 2.6]

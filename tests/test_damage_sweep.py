@@ -24,9 +24,11 @@ from trajsynth.data.sources import read_raw
 from trajsynth.errors import TrajsynthError
 from trajsynth.generation.bundle import ModelBundle
 from trajsynth.inference.flow import load_flow
-from trajsynth.io import read_csv, read_json, write_json, write_manifest
+from trajsynth.io import WRITTEN, atomic_path, read_bytes, read_csv, read_json, write_json, write_manifest
 from trajsynth.models.decoder import load_decoder
 from trajsynth.models.encoder import load_encoder
+from trajsynth.plots.trajectories import save_figure
+from trajsynth.tracking.provenance import record_path, record_run, recorded_runs
 from trajsynth.workflows.crossval import SCORE_FORMAT, load_folds
 from trajsynth.workflows.dtw import DTW_FILE, demonstrations_key, load_dtw_matrix
 
@@ -122,10 +124,16 @@ def made(tmp_path_factory) -> dict[str, tuple[Path, Callable[[], object]]]:
         dtw,
         {"dtw": np.random.default_rng(1).random((len(ds.demos),) * 2), "key": np.array(demonstrations_key(ds.traj15))},
     )
-    write_json(root / "metrics.json", {"nn/dtw_mt": 15.25, "test/accuracy": 0.5})
-    pd.DataFrame({"method": ["nn", "flow"], "metric": ["dtw_mt", "dtw_mt"], "mean": [15.25, 14.5]}).to_csv(
-        root / "headline.csv", index=False
-    )
+    # a stage's text outputs under its reports folder, listed in its run record, as Stage.close writes it
+    reports, since = root / "reports", len(WRITTEN)
+    write_json(reports / "metrics" / "encoder.json", {"nn/dtw_mt": 15.25, "test/accuracy": 0.5})
+    with atomic_path(reports / "headline.csv") as tmp:
+        pd.DataFrame({"method": ["nn", "flow"], "metric": ["dtw_mt", "dtw_mt"], "mean": [15.25, 14.5]}).to_csv(
+            tmp, index=False
+        )
+    save_figure(_figure(), reports / "figures" / "curves.png")
+    record = dict(run_id="0" * 32, experiment="trajsynth", git_commit="f" * 40, data_source="synthetic")
+    record_run(reports, stage="train_encoder", **record, written_since=since)
     write_manifest(root / "raw")  # as the download stage does
     demo = next((root / "raw").glob("obj*/user_input/*"))
     cloud = next((root / "raw").glob("obj*/pointcloud_*"))
@@ -155,9 +163,19 @@ def made(tmp_path_factory) -> dict[str, tuple[Path, Callable[[], object]]]:
         "raw demonstration": (demo, raw),
         "raw point cloud": (cloud, raw),
         "fold scores.csv": (fold / "scores.csv", lambda: load_folds(root / "crossval", 1)),
-        "metrics json": (root / "metrics.json", lambda: read_json(root / "metrics.json", "train_encoder")),
-        "csv table": (root / "headline.csv", lambda: read_csv(root / "headline.csv", "headline")),
+        "metrics json": (reports / "metrics" / "encoder.json", lambda: read_json(reports / "metrics" / "encoder.json")),
+        "csv table": (reports / "headline.csv", lambda: read_csv(reports / "headline.csv")),
+        "figure png": (reports / "figures" / "curves.png", lambda: read_bytes(reports / "figures" / "curves.png")),
+        "run record": (record_path(reports, "train_encoder"), lambda: recorded_runs([reports], ("train_encoder",))),
     }
+
+
+def _figure():
+    import matplotlib.pyplot as plt  # lazy: only this fixture draws
+
+    fig, ax = plt.subplots(figsize=(2, 1.5))
+    ax.plot([0, 1, 2], [3, 1, 2])
+    return fig
 
 
 def _flow(path: Path):
@@ -186,11 +204,12 @@ KINDS = [
     "raw demonstration",
     "raw point cloud",
     "fold scores.csv",
+    # a stage's text and figures under its reports folder, checked against its (sealed) run record
+    "metrics json",
+    "csv table",
+    "figure png",
+    "run record",
 ]
-# Plain text with no checksum and no manifest (a stage's metrics JSON and tables, which the report
-# reads): a changed digit, or a CSV cut after a line, is another valid file; what these promise is
-# one line, never a traceback.
-TEXT_KINDS = ["metrics json", "csv table"]
 
 
 @pytest.mark.parametrize("kind", KINDS)
@@ -199,12 +218,3 @@ def test_a_damaged_file_is_refused_in_one_line_or_reads_as_intact(made, kind):
     counts, bad = sweep(path, load, seed=KINDS.index(kind))
     print(f"{kind} ({path.stat().st_size} bytes): {dict(counts)}")
     assert not bad, f"{len(bad)} of {sum(counts.values())} damaged copies of {kind}:\n" + "\n".join(bad)
-
-
-@pytest.mark.parametrize("kind", TEXT_KINDS)
-def test_a_damaged_text_file_is_refused_in_one_line_or_read(made, kind):
-    path, load = made[kind]
-    counts, bad = sweep(path, load, seed=len(KINDS) + TEXT_KINDS.index(kind))
-    print(f"{kind} ({path.stat().st_size} bytes): {dict(counts)}")
-    tracebacks = [case for case in bad if not case.endswith("a different result")]
-    assert counts["refused"] > 0 and not tracebacks, "\n".join(tracebacks)

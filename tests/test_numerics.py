@@ -4,11 +4,15 @@ installed libraries read."""
 from __future__ import annotations
 
 import ast
+import hashlib
 import json
 import os
 import subprocess
 import sys
 from pathlib import Path
+
+import pytest
+import yaml
 
 from trajsynth.numerics import OPENBLAS_PIN, PINS, has_avx2_fma, numerics_tags
 
@@ -85,3 +89,38 @@ def test_the_tags_say_what_was_in_effect():
     assert {f"numerics.{k}" for k in PINS} <= set(tags)
     assert tags["numerics.torch_cpu_capability"] in ("AVX2", "DEFAULT")
     assert "X86_V4" not in tags["numerics.numpy_arccos"]  # the resampling's arccos: never an SVML kernel
+
+
+def dvc_md5(path: Path) -> str:
+    """The md5 DVC records for ``path`` in a dvc.lock: of the file's bytes; of a folder, of the JSON
+    list of its files' md5s and relative paths, with ``.dir`` appended."""
+    if path.is_file():
+        return hashlib.md5(path.read_bytes()).hexdigest()
+    entries = [
+        {"md5": hashlib.md5(p.read_bytes()).hexdigest(), "relpath": p.relative_to(path).as_posix()}
+        for p in sorted(path.rglob("*"))
+        if p.is_file()
+    ]
+    return hashlib.md5(json.dumps(entries, sort_keys=True).encode()).hexdigest() + ".dir"
+
+
+@pytest.mark.parametrize("pipeline", ["dvc.yaml", "pipelines/real/dvc.yaml"])
+def test_the_raw_and_processed_data_are_the_bytes_the_committed_lock_records(pipeline, tmp_path):
+    """The download and preprocess stages' data, made again here as the stages make it, are byte
+    for byte what the committed dvc.lock records: what another machine of this kind gets too
+    (the pins above), or the first place a rerun departs from the committed results."""
+    from trajsynth.config import load_config
+    from trajsynth.data.sources import acquire, process, settings
+    from trajsynth.paths import DME_EXPORT_DIR
+
+    real = pipeline != "dvc.yaml"
+    if real and not DME_EXPORT_DIR.exists():
+        pytest.skip(f"the real export is not here ({DME_EXPORT_DIR})")
+    c = load_config("preprocess", ["experiment=real_data"] if real else [])
+    lock = yaml.safe_load((ROOT / pipeline).with_name("dvc.lock").read_text())["stages"]
+    recorded = {o["path"]: o["md5"] for stage in ("download", "preprocess") for o in lock[stage]["outs"]}
+    prefix = "data/real" if real else "data"
+    acquire(c.data, c.seed, tmp_path / "raw", progress=False)
+    assert dvc_md5(tmp_path / "raw") == recorded[f"{prefix}/raw"]
+    process(c.data, tmp_path / "raw", settings(c.preprocess, c.data, c.seed)).save(tmp_path / "processed")
+    assert dvc_md5(tmp_path / "processed") == recorded[f"{prefix}/processed"]

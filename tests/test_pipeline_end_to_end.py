@@ -159,6 +159,26 @@ def test_report_cites_the_runs_behind_the_outputs_not_newer_ad_hoc_runs(tiny_pip
     assert before in md and not any(r in md for r in newer)
 
 
+def test_a_digit_changed_in_a_stage_s_metrics_stops_the_report_in_one_line(tiny_pipeline, tmp_path):
+    """Each run record lists the sha256 of what its stage wrote under reports/; the report, reading
+    a metrics file whose number was changed by hand since, stops with one line naming it and the
+    stage to rerun, and writes nothing."""
+    root = clone(tiny_pipeline, tmp_path / "project")
+    listed = json.loads((root / "reports" / "runs" / "train_encoder.json").read_text())["outputs"]
+    assert {"metrics/encoder.json", "plots/encoder_curves.json", "figures/encoder/curves.png"} <= set(listed)
+    metrics = root / "reports" / "metrics" / "encoder.json"
+    text = metrics.read_text()
+    at = next(i for i, ch in enumerate(text) if ch.isdigit())
+    metrics.write_text(text[:at] + str((int(text[at]) + 1) % 10) + text[at + 1 :])
+    report = (root / "reports" / "report.md").read_bytes()
+    proc = run_in(root, "python", "src/report.py", check=False)
+    assert proc.returncode != 0
+    (line,) = [ln for ln in proc.stderr.splitlines() if ln.startswith("error:")]
+    assert "reports/metrics/encoder.json is damaged" in line and "dvc repro train_encoder" in line, line
+    assert "Traceback" not in proc.stderr
+    assert (root / "reports" / "report.md").read_bytes() == report
+
+
 def test_the_one_dvc_metrics_file_is_the_summary_of_the_stages_numbers(tiny_pipeline):
     (workspace,) = json.loads(run_in(tiny_pipeline, "dvc", "metrics", "show", "--json").stdout).values()
     files = workspace["data"]

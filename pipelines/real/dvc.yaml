@@ -289,6 +289,7 @@ stages:
     - conf/experiment/real_data.yaml
     - conf/hparams_search/crossval.yaml
     - conf/hydra/default.yaml
+    - conf/hydra/launcher/cores.yaml
     - conf/paths/default.yaml
     - conf/tracking/default.yaml
     - src/trajsynth/__init__.py

@@ -5,6 +5,10 @@ never leaves a half-written output under the final name. Reads of another stage'
 (:func:`reading` and the readers built on it) turn a missing file into a
 :class:`MissingStageOutputError` and one that does not decode (truncated, overwritten by hand)
 into a :class:`DamagedStageOutputError`: one line naming the file and the stage that writes it.
+
+What a stage writes under its reports folder (metrics, tables, figures) is checked against the
+sha256 its run record lists (:func:`recorded_digests`, :func:`check_recorded`): text carries no
+checksum of its own, so a digit changed in ``headline.csv`` would otherwise read as a number.
 """
 
 from __future__ import annotations
@@ -30,6 +34,10 @@ import yaml
 from .errors import DamagedStageOutputError, MissingStageOutputError, why
 from .paths import PIPELINES
 
+# Every target :func:`atomic_path` put in place in this process, in order: a stage's run record
+# lists the sha256 of those it wrote under its reports folder (:func:`recorded_digests`).
+WRITTEN: list[Path] = []
+
 
 @contextmanager
 def atomic_path(target: str | Path) -> Iterator[Path]:
@@ -40,7 +48,7 @@ def atomic_path(target: str | Path) -> Iterator[Path]:
     """
     target = Path(target)
     target.parent.mkdir(parents=True, exist_ok=True)
-    _remove_stale_temporaries(target)
+    remove_stale_temporaries(target)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=target.parent)
     os.close(fd)
     tmp = Path(tmp_name)
@@ -56,6 +64,7 @@ def atomic_path(target: str | Path) -> Iterator[Path]:
             shutil.rmtree(old, ignore_errors=True)
         else:
             os.replace(tmp, target)
+        WRITTEN.append(target.absolute())
     except BaseException:
         if tmp.is_dir():
             shutil.rmtree(tmp, ignore_errors=True)
@@ -64,10 +73,13 @@ def atomic_path(target: str | Path) -> Iterator[Path]:
         raise
 
 
-def _remove_stale_temporaries(target: Path) -> None:
-    """Remove what a killed writer of ``target`` left (its temporaries are dot-names beside it).
-    One stage writes a given target at a time, so none of these is still being written."""
-    for stale in target.parent.glob(f".{glob_escape(target.name)}.*.tmp"):
+def remove_stale_temporaries(target: Path, scratch: Sequence[str] = ()) -> None:
+    """Remove what a killed writer of ``target`` left (its temporaries are dot-names beside it:
+    ``.<name>.*.tmp``, and ``.<name>.<kind>.*`` for each kind in ``scratch``). One stage writes a
+    given target at a time, so none of these is still being written."""
+    name = glob_escape(target.name)
+    patterns = [f".{name}.*.tmp", *(f".{name}.{kind}.*" for kind in scratch)]
+    for stale in {p for pattern in patterns for p in target.parent.glob(pattern)}:
         if stale.is_dir() and not stale.is_symlink():
             shutil.rmtree(stale, ignore_errors=True)
         else:
@@ -134,7 +146,7 @@ def file_digests(folder: str | Path) -> dict[str, str]:
             path = Path(dirpath) / name
             rel = path.relative_to(folder).as_posix()
             if rel != MANIFEST:
-                out[rel] = hashlib.sha256(path.read_bytes()).hexdigest() if not path.is_symlink() else "link"
+                out[rel] = sha256_file(path) if not path.is_symlink() else "link"
     return out
 
 
@@ -165,6 +177,56 @@ def check_manifest(folder: str | Path, stage: str | None) -> None:
         (shown, rerun) = describe_output(folder / rel, stage)
         reason = f"{what}: its sha256 is not the one {MANIFEST} records"
         raise DamagedStageOutputError(f"{shown} is damaged ({reason}): rerun {rerun}", reason)
+
+
+# A stage's run record (``<reports>/runs/<stage>.json``, tracking/provenance.py) lists, under
+# RECORD_OUTPUTS, the sha256 of every file the run put in place under its reports folder.
+RUNS_FOLDER = "runs"
+RECORD_OUTPUTS = "outputs"
+
+
+def sha256_file(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+def recorded_digests(reports: str | Path, since: int = 0) -> dict[str, str]:
+    """``relative/path`` -> sha256 of every file under ``reports`` that :func:`atomic_path` put in
+    place (a folder: each file in it) since :data:`WRITTEN` held ``since`` entries; run records
+    (sealed themselves) and files that are gone again are left out."""
+    reports = Path(reports).absolute()
+    out = {}
+    for target in WRITTEN[since:]:
+        if not target.is_relative_to(reports) or not target.exists():
+            continue
+        files = [target] if target.is_file() else sorted(p for p in target.rglob("*") if p.is_file())
+        for f in files:
+            rel = f.relative_to(reports).as_posix()
+            if not rel.startswith(f"{RUNS_FOLDER}/") and not f.is_symlink():
+                out[rel] = sha256_file(f)
+    return out
+
+
+def check_recorded(path: str | Path) -> None:
+    """Refuse, in one line naming the file and the stage to rerun, a file that a run record in the
+    nearest ``runs`` folder above it lists with another sha256 (changed since its stage wrote it).
+    A file no record lists (a user's own, or written before records listed files) is taken as it is."""
+    path = Path(path).absolute()
+    base = next((b for b in path.parents if (b / RUNS_FOLDER).is_dir()), None)
+    if base is None or path.parent == base / RUNS_FOLDER or not path.is_file():
+        return
+    rel = path.relative_to(base).as_posix()
+    for record in sorted((base / RUNS_FOLDER).glob("*.json")):
+        outputs = read_json(record, record.stem, seal=True).get(RECORD_OUTPUTS)
+        if isinstance(outputs, dict) and rel in outputs:
+            if outputs[rel] != sha256_file(path):
+                shown, rerun = describe_output(path, record.stem)
+                reason = f"changed since its stage wrote it: its sha256 is not the one {record.name} records"
+                raise DamagedStageOutputError(f"{shown} is damaged ({reason}): rerun {rerun}", reason)
+            return
 
 
 def write_text(target: str | Path, text: str) -> None:
@@ -209,6 +271,7 @@ def reading(path: str | Path, stage: str | None, also: tuple[type[Exception], ..
     if not path.exists():
         shown, rerun = describe_output(path, stage)
         raise MissingStageOutputError(f"{shown} is missing: run {rerun}")
+    check_recorded(path)
     try:
         yield path
     except DamagedStageOutputError:  # a ValueError too, from a reader nested in the block: it named its file
@@ -229,6 +292,12 @@ def read_json(path: str | Path, stage: str | None = None, keys: Sequence[str] = 
         if missing:
             raise ValueError(f"no key {', '.join(missing)}")
         return value
+
+
+def read_bytes(path: str | Path, stage: str | None = None) -> bytes:
+    """The bytes of ``path`` (a figure, a text), checked against its run record (:func:`check_recorded`)."""
+    with reading(path, stage) as p:
+        return p.read_bytes()
 
 
 def read_csv(path: str | Path, stage: str | None = None, **kw):

@@ -33,9 +33,18 @@ from .config import Config, register, validate
 from .config.hydra_job import hydra_job
 from .config.pipeline import OUTPUT_KEYS, run_folder_paths, run_params, stage_entry
 from .errors import TrajsynthError
+from .io import WRITTEN
 from .numerics import numerics_tags
 from .runtime import Terminated, on_sigterm, restore_sigterm, seed_everything, set_threads, sigterm_held
-from .tracking.provenance import config_hash, git_commit, hash_inputs, mlflow_system_tags, record_run
+from .tracking.provenance import (
+    cluster_tags,
+    config_hash,
+    forget_run,
+    git_commit,
+    hash_inputs,
+    mlflow_system_tags,
+    record_run,
+)
 from .tracking.store import check_server, default_uri, open_store, resolve_uri
 
 register()  # the schema and resolvers must be known before Hydra composes
@@ -219,10 +228,13 @@ class StageRunContext:
         self.checkpoints = checkpoint_dir(c, self.data_hash)
         self.run = None
         self.commit = "unknown"
+        self.written_since = len(WRITTEN)  # the outputs this run puts in place: WRITTEN[written_since:]
 
     def open(self) -> None:
         from .tracking.run import StageRun  # lazy, as MLflow: a config mistake must fail before they load
 
+        forget_run(output_dirs(self.c)[1], self.c.stage)
+        self.written_since = len(WRITTEN)
         client, exp_id = open_store(self.uri, self.c.tracking.experiment, Path(self.c.paths.root) / "mlartifacts")
         run_id_file = self.checkpoints / "mlflow_run_id"
         resume = run_id_file.read_text().strip() if self.resumable and run_id_file.exists() else None
@@ -242,6 +254,7 @@ class StageRunContext:
             "host": host,  # with pid: a RUNNING run whose process is gone was killed
             "pid": str(os.getpid()),
             **mlflow_system_tags(self.c.paths.root, commit),
+            **cluster_tags(),
         }
         if self.folder is not None:
             tags["run_folder"] = str(self.folder)  # an ad-hoc run: its outputs are there
@@ -380,6 +393,7 @@ class StageRunContext:
                     experiment=self.c.tracking.experiment,
                     git_commit=self.commit,
                     data_source=self.c.data.source,
+                    written_since=self.written_since,
                 )
         finally:
             if status == "FINISHED" and self.resumable:

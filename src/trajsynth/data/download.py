@@ -14,7 +14,6 @@ written, and again on the bytes actually written.
 
 from __future__ import annotations
 
-import glob
 import hashlib
 import os
 import shutil
@@ -27,7 +26,7 @@ import zipfile
 from pathlib import Path, PurePosixPath
 
 from ..errors import ConfigError, DownloadError
-from ..io import atomic_path
+from ..io import atomic_path, remove_stale_temporaries
 from ..progress import progress_bar
 
 CHUNK_BYTES = 1 << 20
@@ -144,15 +143,8 @@ def _copy_counted(src, out, name: str, budget: _Budget) -> None:
 def _remove_stale(dest: Path) -> None:
     """Remove what a killed extraction, download or copy into ``dest`` left beside it: the
     scratch folders ``.<dest>.<kind>.*`` and ``atomic_path``'s ``.<dest>.*.tmp``. One download
-    stage writes a destination at a time (DVC locks the repository while a stage runs), so none
-    of these is still being written."""
-    name = glob.escape(dest.name)
-    patterns = [f".{name}.{kind}.*" for kind in SCRATCH_KINDS] + [f".{name}.*.tmp"]
-    for stale in {p for pattern in patterns for p in dest.parent.glob(pattern)}:
-        if stale.is_dir() and not stale.is_symlink():
-            shutil.rmtree(stale, ignore_errors=True)
-        else:
-            stale.unlink(missing_ok=True)
+    stage writes a destination at a time (DVC locks the repository while a stage runs)."""
+    remove_stale_temporaries(dest, SCRATCH_KINDS)
 
 
 # --------------------------------------------------------------------------- archives

@@ -17,7 +17,7 @@ from ..config.schema import EvaluateConfig
 from ..evaluation.headline import COMPETITORS, best_of, is_generator, wide
 from ..evaluation.methods import CHOSEN, FAR_M
 from ..evaluation.scoring import HEADLINE_METRIC
-from ..io import read_csv, read_json
+from ..io import read_bytes, read_csv, read_json
 from ..metrics import ACCURACY_THRESHOLD_GENERATED
 from ..metrics.success import SUCCESS_DTW_MT, SUCCESS_ROTATION_DEG, SUCCESS_TRANSLATION_CM
 from ..plots.embedding import plot_curves
@@ -131,7 +131,7 @@ def encoder_sections(reports: Path) -> list[Section]:
         s = Section("t-SNE of the pair embeddings (thesis Figure 5-16)")
         s.figures.append(("t-SNE", tsne / "tsne.png"))
         if (tsne / "clusters.md").exists():
-            s.text.append(demote_headings((tsne / "clusters.md").read_text(), 2))
+            s.text.append(demote_headings(read_bytes(tsne / "clusters.md").decode(), 2))
         out.append(s)
     return out
 

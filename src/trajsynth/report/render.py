@@ -13,6 +13,7 @@ from pathlib import Path
 import pandas as pd
 from markdown_it import MarkdownIt
 
+from ..io import read_bytes
 from .build import Section
 
 _MARKDOWN = MarkdownIt("commonmark", {"html": False}).enable("table")
@@ -66,7 +67,7 @@ def to_markdown(title: str, intro: str, sections: list[Section], base: Path) -> 
 
 
 def _image(path: Path) -> str:
-    data = base64.b64encode(Path(path).read_bytes()).decode()
+    data = base64.b64encode(read_bytes(path)).decode()
     return f'<img src="data:image/png;base64,{data}">'
 
 

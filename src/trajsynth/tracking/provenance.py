@@ -4,7 +4,9 @@
   of the input files' bytes, a hash of every config value, and the tags MLflow's UI shows
   (user, source, version).
 - Which run made the outputs: ``<reports>/runs/<stage>.json``, written by the run itself beside
-  the outputs it wrote (a DVC output of the stage), and read back by the report. The newest run
+  the outputs it wrote (a DVC output of the stage), and read back by the report. It lists the
+  sha256 of every file the run wrote under the reports folder, and is sealed itself: a later
+  stage's read of a metrics file or a table checks it (:func:`trajsynth.io.check_recorded`). The newest run
   of a stage in the tracking store is not necessarily the one behind the outputs: an ad-hoc run
   or a sweep that wrote elsewhere is newer. The record travels with the outputs instead.
 """
@@ -14,6 +16,7 @@ from __future__ import annotations
 import getpass
 import hashlib
 import json
+import os
 import subprocess
 import sys
 from collections.abc import Iterable, Sequence
@@ -21,8 +24,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..config import Config, flatten
-from ..errors import MissingStageOutputError
-from ..io import write_json
+from ..io import RECORD_OUTPUTS, RUNS_FOLDER, read_json, recorded_digests, sealed, write_json
 
 if TYPE_CHECKING:
     import pandas
@@ -31,24 +33,38 @@ RECORD_FIELDS = ("stage", "run_id", "experiment", "git_commit", "data_source")
 
 
 def record_path(reports: str | Path, stage: str) -> Path:
-    return Path(reports) / "runs" / f"{stage}.json"
+    return Path(reports) / RUNS_FOLDER / f"{stage}.json"
 
 
 def record_run(
-    reports: str | Path, *, stage: str, run_id: str, experiment: str, git_commit: str, data_source: str
+    reports: str | Path,
+    *,
+    stage: str,
+    run_id: str,
+    experiment: str,
+    git_commit: str,
+    data_source: str,
+    written_since: int = 0,
 ) -> Path:
+    """Write the run record of ``stage``: the run, and the sha256 of every file it put in place
+    under ``reports`` (since :data:`trajsynth.io.WRITTEN` held ``written_since`` entries)."""
     path = record_path(reports, stage)
-    write_json(
-        path,
-        {
-            "stage": stage,
-            "run_id": run_id,
-            "experiment": experiment,
-            "git_commit": git_commit,
-            "data_source": data_source,
-        },
-    )
+    record = {
+        "stage": stage,
+        "run_id": run_id,
+        "experiment": experiment,
+        "git_commit": git_commit,
+        "data_source": data_source,
+        RECORD_OUTPUTS: recorded_digests(reports, written_since),
+    }
+    write_json(path, sealed(record))
     return path
+
+
+def forget_run(reports: str | Path, stage: str) -> None:
+    """Remove the run record of ``stage`` as a new run of it starts: until that run finishes, no
+    run vouches for the outputs it is rewriting."""
+    record_path(reports, stage).unlink(missing_ok=True)
 
 
 def recorded_runs(folders: Iterable[str | Path], stages: tuple[str, ...]) -> pandas.DataFrame:
@@ -60,11 +76,8 @@ def recorded_runs(folders: Iterable[str | Path], stages: tuple[str, ...]) -> pan
     for path in (record_path(reports, stage) for reports in folders for stage in stages):
         if not path.exists():
             continue
-        try:
-            record = json.loads(path.read_text())
-            rows.append({k: record[k] for k in RECORD_FIELDS})
-        except (ValueError, KeyError, TypeError) as e:
-            raise MissingStageOutputError(f"{path}: not a run record ({e!r}); rerun the {path.stem} stage") from None
+        record = read_json(path, path.stem, keys=RECORD_FIELDS, seal=True)
+        rows.append({k: record[k] for k in RECORD_FIELDS})
     return pd.DataFrame(rows, columns=list(RECORD_FIELDS))
 
 
@@ -117,6 +130,16 @@ def config_hash(c: Config, data_hash: str) -> str:
     values = {k: v for k, v in flatten(c).items() if not k.startswith(("tracking.", "paths."))}
     blob = json.dumps(values, sort_keys=True, default=str) + data_hash
     return hashlib.sha256(blob.encode()).hexdigest()[:12]
+
+
+def cluster_tags(env=os.environ) -> dict[str, str]:
+    """A run SLURM started: its job id as ``squeue`` and ``sacct`` show it (``<array job>_<task>``
+    for a job of a sweep's array) and its node, so a run in the UI leads to the job's log."""
+    if "SLURM_JOB_ID" not in env:
+        return {}
+    array, task = env.get("SLURM_ARRAY_JOB_ID"), env.get("SLURM_ARRAY_TASK_ID")
+    job = f"{array}_{task}" if array and task else env["SLURM_JOB_ID"]
+    return {"slurm_job_id": job, "slurm_node": env.get("SLURMD_NODENAME", "unknown")}
 
 
 def mlflow_system_tags(root: str | Path, commit: str) -> dict[str, str]:

@@ -31,9 +31,9 @@ import pandas as pd
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf
 
-from ..io import atomic_path, write_json
+from ..io import WRITTEN, atomic_path, write_json
 from ..runtime import on_sigterm, restore_sigterm, sigterm_held, terminated
-from .provenance import git_commit, mlflow_system_tags, record_run
+from .provenance import forget_run, git_commit, mlflow_system_tags, record_run
 from .store import open_store, resolve_uri
 
 log = logging.getLogger(__name__)
@@ -140,10 +140,21 @@ def end_open_runs(client, exp_id: str, parent: str, status: str) -> list[str]:
     return ended
 
 
+def output_path(config: DictConfig, sweep_dir: Path, path) -> Path:
+    """Where a sweep writes ``path``: run by DVC, the stage's own sweep writes the stage's outputs;
+    ad hoc, the same place under the sweep's folder (trajsynth.stage.run_folder: an ad-hoc run never
+    overwrites a DVC output). A path outside the project is no DVC output: left as given."""
+    ad_hoc = not os.environ.get("DVC_STAGE") and config.get("outputs") != "pipeline"
+    root = Path(config.paths.root)
+    inside = Path(path).is_relative_to(root)
+    return sweep_dir / Path(path).relative_to(root) if ad_hoc and inside else Path(path)
+
+
 class SweepCallback(Callback):
     def __init__(self) -> None:
         self._open: tuple | None = None  # (client, experiment id, parent id) while the sweep runs
         self._sigterm = None  # the SIGTERM handler before the sweep's
+        self._written_since = 0  # the files the sweep puts in place: WRITTEN[_written_since:]
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         sweep_dir = Path(config.hydra.sweep.dir)
@@ -158,6 +169,10 @@ class SweepCallback(Callback):
             "pid": str(os.getpid()),
             **mlflow_system_tags(root, git_commit(root)),
         }
+        if OmegaConf.select(config, "hydra.runtime.choices.hparams_search"):
+            # the stage's own sweep: until it finishes, no run vouches for the outputs it rewrites
+            forget_run(output_path(config, sweep_dir, config.paths.reports), str(config.stage))
+        self._written_since = len(WRITTEN)
         self._sigterm = on_sigterm()  # from here on: between jobs, and while the launcher waits on them
         with marker:
             try:
@@ -198,18 +213,11 @@ class SweepCallback(Callback):
                 log_best_child(client, parent, best)
                 log.info(f"[sweep] best job by {best['objective']}: {best['value']:.4g} (run {best['run_id']})")
             summary = sweep_dir / "summary.csv"
-            table.to_csv(summary, index=False)
+            with atomic_path(summary) as tmp:
+                table.to_csv(tmp, index=False)
             client.log_artifact(parent, str(summary))
             client.set_tag(parent, "n_jobs", str(len(table)))
-            # run by DVC, the stage's own sweep writes the stage's outputs; ad hoc, the sweep's folder
-            # (trajsynth.stage.run_folder: an ad-hoc run never overwrites a DVC output)
-            ad_hoc = not os.environ.get("DVC_STAGE") and config.get("outputs") != "pipeline"
-            root = Path(config.paths.root)
-
-            def out(path) -> Path:  # a path outside the project is no DVC output: left as given
-                inside = Path(path).is_relative_to(root)
-                return sweep_dir / Path(path).relative_to(root) if ad_hoc and inside else Path(path)
-
+            out = lambda path: output_path(config, sweep_dir, path)  # noqa: E731
             if config.get("sweep_summary"):
                 publish(table, out(config.sweep_summary), out(config.paths.metrics) / f"{config.stage}.json")
             failed = int((table["status"] != "FINISHED").sum()) if len(table) else 0
@@ -227,6 +235,7 @@ class SweepCallback(Callback):
                     experiment=config.tracking.experiment,
                     git_commit=git_commit(config.paths.root),
                     data_source=str(config.data.source),
+                    written_since=self._written_since,
                 )
             log.info(f"[sweep] {len(table)} jobs ({failed} not finished); summary: {summary}")
         finally:  # never leave the parent RUNNING
