@@ -5,6 +5,7 @@ child of the sweep's parent run; and submitit's local executor (hydra/launcher=s
 from __future__ import annotations
 
 import json
+import os
 import re
 import shutil
 import subprocess
@@ -18,7 +19,7 @@ from mlflow.tracking import MlflowClient
 from trajsynth.paths import ROOT
 
 from .helpers.mlflow_server import mlflow_server
-from .helpers.project import run_in
+from .helpers.project import project_env, run_in
 
 pytestmark = pytest.mark.integration
 SCRIPT = ROOT / "scripts" / "slurm_local.sh"
@@ -155,3 +156,85 @@ def test_submitits_local_executor_runs_each_job_in_a_process_of_its_own(prepared
     assert len(parents) == 1 and sorted(float(r.data.params["dropout"]) for r in children) == [0.0, 0.2]
     assert all(r.info.status == "FINISHED" for r in [*parents, *children])
     assert len(pd.read_csv(sweep / "summary.csv")) == 2
+
+
+SWEEP_FLAGS = ("train_decoder.variants=[full]", "hydra/launcher=slurm")
+
+
+def test_a_job_that_fails_ends_the_sweep_failed_naming_it_and_the_others_results_are_kept(prepared, slurm, monkeypatch):
+    """One job's training diverges (lr 1e30): the other job still runs and finishes, the sweep exits
+    1 naming the failed job and its SLURM job, the parent run ends FAILED with it named, and the
+    summary keeps both rows."""
+    monkeypatch.setenv("SLURM_CONF", str(slurm))
+    cmd = ("python", "src/train_decoder.py", "-m", "train_decoder.lr=0.001,1e30", *SWEEP_FLAGS)
+    proc = run_in(prepared, *cmd, timeout=900, check=False)
+    assert proc.returncode == 1, proc.stderr[-2000:]
+    assert "Traceback" not in proc.stderr, proc.stderr[-3000:]
+    assert "Error executing job with overrides: ['train_decoder.lr=1e+30'" in proc.stderr
+    assert "training diverged at epoch 1" in proc.stderr, proc.stderr[-2000:]
+    (sweep,) = (prepared / "logs" / "multirun" / "train_decoder").iterdir()
+    last = proc.stderr.strip().splitlines()[-1]
+    assert last.startswith(f"error: sweep {sweep}: 1 of 2 jobs finished; not finished: train_decoder.lr=1e+30"), last
+    assert "FAILED (SLURM job " in last and "ended FAILED" in last, last
+    parents, children = sweep_runs(f"sqlite:///{prepared}/mlflow.db")
+    jobs = {r.data.params["train_decoder.lr"]: r for r in children if r.data.tags.get("stage") == "train_decoder"}
+    assert [parents[0].info.status, jobs["0.001"].info.status, jobs["1e+30"].info.status] == [
+        "FAILED",
+        "FINISHED",
+        "FAILED",
+    ]
+    named = parents[0].data.tags["unfinished_jobs"]
+    assert (
+        named.startswith("train_decoder.lr=1e+30")
+        and f"FAILED (SLURM job {jobs['1e+30'].data.tags['slurm_job_id']})" in named
+    )
+    assert "val/loss" in jobs["0.001"].data.metrics  # the finished job's results are kept
+    assert sorted(pd.read_csv(sweep / "summary.csv")["status"]) == ["FAILED", "FINISHED"]
+
+
+def test_a_job_cancelled_with_scancel_is_reported_killed_and_the_resubmitted_sweep_resumes_it(
+    prepared, slurm, monkeypatch
+):
+    """scancel of a training job mid-way: its run ends KILLED, the sweep exits 1 naming it, the job
+    that finished is kept. The same sweep submitted again resumes the killed job's run from its last
+    checkpoint (the same MLflow run, now a child of the new sweep's parent) instead of starting over."""
+    monkeypatch.setenv("SLURM_CONF", str(slurm))
+    flags = ("train_decoder.batch_size=1", "train_decoder.patience=0", *SWEEP_FLAGS)  # 60 epochs of ~0.5 s
+    cmd = ("python", "src/train_decoder.py", "-m", "train_decoder.epochs=2,60", *flags)
+    sweep = subprocess.Popen(
+        cmd, cwd=prepared, env=project_env(prepared), stdout=subprocess.PIPE, stderr=subprocess.PIPE
+    )
+    try:
+        # the short job done and the long one past its first checkpoint (the short one's checkpoints are gone)
+        deadline, jobcomp = time.monotonic() + 600, slurm.parent / "log" / "jobcomp.log"
+        done = lambda: jobcomp.exists() and "JobState=COMPLETED" in jobcomp.read_text()  # noqa: E731
+        while not (done() and list((prepared / "logs" / "checkpoints").glob("train_decoder-*/full.pt"))):
+            assert time.monotonic() < deadline and sweep.poll() is None, "the long job never checkpointed"
+            time.sleep(0.5)
+        (folder,) = (prepared / "logs" / "multirun" / "train_decoder").iterdir()
+        (long_job,) = [p.name for p in (folder / ".submitit").iterdir() if p.name.endswith("_1")]
+        subprocess.run(["scancel", long_job], check=True, env={**os.environ, "SLURM_CONF": str(slurm)})
+        _, stderr = sweep.communicate(timeout=300)
+    finally:
+        if sweep.poll() is None:
+            sweep.kill()
+    assert sweep.returncode == 1
+    assert "CANCELLED" in completion(slurm, rf"ArrayJobId={long_job.split('_')[0]} ArrayTaskId=1 ")
+    last = stderr.decode().strip().splitlines()[-1]
+    assert "1 of 2 jobs finished; not finished: " in last and f"KILLED (SLURM job {long_job})" in last, last
+    parents, children = sweep_runs(f"sqlite:///{prepared}/mlflow.db")
+    killed = next(r for r in children if r.data.params.get("train_decoder.epochs") == "60")
+    assert killed.info.status == "KILLED" and parents[0].info.status == "FAILED"
+    assert parents[0].data.tags["unfinished_jobs"].endswith(f"KILLED (SLURM job {long_job})")
+
+    run_in(prepared, *cmd, timeout=900)  # the same sweep, submitted again
+    client = MlflowClient(f"sqlite:///{prepared}/mlflow.db")
+    resumed = client.get_run(killed.info.run_id)
+    (second,) = [p for p in sweep_runs(f"sqlite:///{prepared}/mlflow.db")[0] if p.info.run_id != parents[0].info.run_id]
+    assert resumed.info.status == "FINISHED" and resumed.data.tags["mlflow.parentRunId"] == second.info.run_id
+    assert resumed.data.tags["slurm_job_id"] != long_job  # the job that resumed it
+    (variant,) = client.search_runs(
+        [killed.info.experiment_id], f"tags.mlflow.parentRunId = '{killed.info.run_id}'"
+    )  # the job's variant (full): its training curve goes on where the checkpoint left it
+    epochs = [m.step for m in client.get_metric_history(variant.info.run_id, "train/loss")]
+    assert epochs == list(range(1, 61))  # every epoch once: none twice across the kill, none lost

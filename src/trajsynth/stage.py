@@ -27,6 +27,7 @@ from contextlib import contextmanager
 from datetime import datetime
 from pathlib import Path
 
+from hydra.errors import CompactHydraException
 from omegaconf import DictConfig, OmegaConf
 
 from .config import Config, register, validate
@@ -51,7 +52,18 @@ register()  # the schema and resolvers must be known before Hydra composes
 log = logging.getLogger(__name__)
 
 
+class SweepJobError(TrajsynthError, CompactHydraException):
+    """A sweep job's stage failed. Raised rather than exiting, so the launcher goes on with the
+    other jobs (Hydra's run_job catches an Exception, never a SystemExit) and the sweep ends FAILED
+    naming this job (trajsynth.tracking.sweep); Hydra prints the message without a traceback."""
+
+
 def fail(message: str) -> None:
+    """One ``error:`` line and exit status 2; in a job of a sweep, a :class:`SweepJobError`."""
+    job = hydra_job()
+    if job is not None and job.multirun:
+        log.error(f"error: {message}")  # into the job's own log (a SLURM job's .submitit/<id>/)
+        raise SweepJobError(message)
     print(f"error: {message}", file=sys.stderr, flush=True)
     raise SystemExit(2)
 
@@ -196,6 +208,11 @@ def run_stage(
         fail(str(e))
     except Terminated:
         ctx.close("KILLED")
+        job = hydra_job()
+        if os.environ.get("SUBMITIT_EXECUTOR") and job is not None and job.multirun:
+            # a cluster job's SIGTERM (scancel, its time limit): the job still hands its result back,
+            # so the sweep hears of it instead of waiting on a job that left nothing
+            raise SweepJobError("stopped by SIGTERM (scancel, or the job's time limit): its run ended KILLED") from None
         raise SystemExit(128 + signal.SIGTERM) from None
     except KeyboardInterrupt:
         ctx.close("KILLED")

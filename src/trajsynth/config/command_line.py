@@ -4,12 +4,14 @@ and exit status 2, before any MLflow run or folder is opened.
 Hydra reports its own composition errors (``dropoutt=0.2``, ``data=nonexistent``) in several lines
 with exit status 1, and its ``+`` appends a key the schema does not have (``+foo=1``) that the
 stage would ignore. So each stage script calls :func:`check_command_line` first: it composes the
-config its overrides give (for a sweep, each swept key's first value) and validates it, as the
-stage would.
+config its overrides give and validates it, as the stage would; for a sweep, the first job's and
+each other value of each swept key, so that no job of a sweep fails on its config after the
+others have started.
 """
 
 from __future__ import annotations
 
+import itertools
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -33,19 +35,33 @@ HYDRA_OWN += ("-sc", "--shell-completion", "-cp", "--config-path", "-cn", "--con
 HYDRA_OWN += ("--experimental-rerun",)
 
 
-def _first_of_sweep(parser: OverridesParser, overrides: Sequence[str]) -> list[str]:
-    """The overrides with each sweep (``dropout=0,0.2``, ``range(0,5)``) replaced by its first value."""
-    out = []
+# At most this many values of one swept key are checked before the sweep starts (each is a compose).
+MAX_CHECKED_VALUES = 64
+
+
+def _sweep_jobs(parser: OverridesParser, overrides: Sequence[str]) -> list[tuple[str | None, list[str]]]:
+    """The command lines to check for a sweep: each sweep (``dropout=0,0.2``, ``range(0,5)``) at its
+    first value, then each other value of each swept key with the rest at their first, so a value
+    that only a later job would get (``dropout=0,7``) is refused before any job starts. Each with
+    the override naming that value (None for the first)."""
+    fixed, values = [], {}
     for text, o in zip(overrides, parser.parse_overrides(list(overrides)), strict=True):
         if not o.is_sweep_override():
-            out.append(text)
+            fixed.append((text, None))
             continue
         try:
-            first = next(iter(o.sweep_string_iterator()))
+            swept = list(itertools.islice(o.sweep_string_iterator(), MAX_CHECKED_VALUES))
         except Exception:  # noqa: BLE001 - a glob over a group's options: Hydra checks it as it sweeps
             continue
-        out.append(f"{o.get_key_element()}={first}")
-    return out
+        key = o.get_key_element()
+        fixed.append((f"{key}={swept[0]}", key))
+        values[key] = swept[1:]
+    first = [text for text, _ in fixed]
+    jobs: list[tuple[str | None, list[str]]] = [(None, first)]
+    for key, rest in values.items():
+        for v in rest:
+            jobs.append((f"{key}={v}", [f"{key}={v}" if k == key else text for text, k in fixed]))
+    return jobs
 
 
 OPTIONAL_GROUPS = ("experiment", "ablation", "profile", "hparams_search", "params")
@@ -121,13 +137,14 @@ def check_command_line(config_name: str, argv: Sequence[str] | None = None) -> N
     missing = _missing_option(overrides)
     if missing:
         _fail(missing)
+    job: tuple[str | None, list[str]] = (None, overrides)  # the one being checked
     try:
         parser = OverridesParser.create()
         with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-            cfg = compose(config_name=config_name, overrides=_first_of_sweep(parser, overrides))
-        validate(cfg)
+            for job in _sweep_jobs(parser, overrides):
+                validate(compose(config_name=config_name, overrides=job[1]))
     except TrajsynthError as err:
-        _fail(str(err))
+        _fail(f"the sweep's job with {job[0]}: {err}" if job[0] else str(err))
     except yaml.YAMLError as err:
         _fail(yaml_syntax(err))
     except (HydraException, OmegaConfBaseException, AssertionError, ValueError) as err:

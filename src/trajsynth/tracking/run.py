@@ -22,6 +22,10 @@ def logged_steps(client, run_id: str) -> dict[str, int]:
     return {k: max(m.step for m in client.get_metric_history(run_id, k)) for k in keys}
 
 
+# The tags a resumed run takes from the process that resumes it (the rest stay as the run began).
+RESUMED_TAGS = ("pid", "host", "mlflow.parentRunId", "sweep", "slurm_job_id", "slurm_node")
+
+
 class StageRun:
     """An open MLflow run: metrics with steps, params, tags, artifacts.
 
@@ -45,7 +49,9 @@ class StageRun:
                 run = client.get_run(resume_run_id)
                 logged = logged_steps(client, resume_run_id)
                 client.update_run(resume_run_id, status="RUNNING")
-                client.set_tag(resume_run_id, "pid", tags.get("pid", ""))  # its new process
+                # where it runs now: its new process, and the sweep (and cluster job) that resumed it
+                now = [RunTag(k, str(tags[k])) for k in RESUMED_TAGS if k in tags]
+                client.log_batch(resume_run_id, tags=now)
                 return cls(client, run.info.run_id, run.info.experiment_id, logged)
             except Exception:  # the store was reset: start afresh
                 pass

@@ -128,6 +128,19 @@ def claim(sweep_dir: Path):
         refuse(f"{marker}: another sweep holds this folder (hydra.sweep.dir); give this one its own")
 
 
+def unfinished(runs: pd.DataFrame) -> list[str]:
+    """Each child of ``runs`` that did not finish, as its job (its run name: the job's overrides),
+    its status and, for a SLURM job, its job id: ``dropout=0.2 KILLED (SLURM job 7_1)``."""
+    if runs.empty:
+        return []
+    out = []
+    for _, r in runs[runs["status"] != "FINISHED"].iterrows():
+        job = r.get("tags.slurm_job_id")
+        where = f" (SLURM job {job})" if isinstance(job, str) and job else ""
+        out.append(f"{r.get('tags.mlflow.runName') or r['run_id']} {r['status']}{where}")
+    return sorted(out)
+
+
 def end_open_runs(client, exp_id: str, parent: str, status: str) -> list[str]:
     """End ``parent`` and its children still RUNNING with ``status``; returns the ids ended. A
     parent already ended keeps its status."""
@@ -155,6 +168,7 @@ class SweepCallback(Callback):
         self._open: tuple | None = None  # (client, experiment id, parent id) while the sweep runs
         self._sigterm = None  # the SIGTERM handler before the sweep's
         self._written_since = 0  # the files the sweep puts in place: WRITTEN[_written_since:]
+        self._config: DictConfig | None = None  # the sweep's, for its end at exit
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         sweep_dir = Path(config.hydra.sweep.dir)
@@ -173,6 +187,7 @@ class SweepCallback(Callback):
             # the stage's own sweep: until it finishes, no run vouches for the outputs it rewrites
             forget_run(output_path(config, sweep_dir, config.paths.reports), str(config.stage))
         self._written_since = len(WRITTEN)
+        self._config = config
         self._sigterm = on_sigterm()  # from here on: between jobs, and while the launcher waits on them
         with marker:
             try:
@@ -196,6 +211,29 @@ class SweepCallback(Callback):
         self._open = None
         interrupted = terminated() or isinstance(getattr(sys, "last_value", None), KeyboardInterrupt)
         end_open_runs(client, exp_id, parent, "KILLED" if interrupted else "FAILED")
+        if self._config is None:
+            return
+        # what the jobs that did finish computed is kept: the summary, and the parent names the others
+        sweep_dir = Path(self._config.hydra.sweep.dir)
+        try:
+            runs = child_runs(self._config, parent)
+            with atomic_path(sweep_dir / "summary.csv") as tmp:
+                summarise(runs).to_csv(tmp, index=False)
+        except Exception as e:  # noqa: BLE001 - at exit, after another error: say it, never mask that one
+            print(f"error: sweep {sweep_dir}: its summary could not be written ({e})", file=sys.stderr)
+            return
+        failed = unfinished(runs)
+        if failed:
+            client.set_tag(parent, "unfinished_jobs", "; ".join(failed)[:5000])
+        done = int((runs["status"] == "FINISHED").sum()) if len(runs) else 0
+        named = f"; not finished: {'; '.join(failed)}" if failed else ""
+        status = "KILLED" if interrupted else "FAILED"
+        print(
+            f"error: sweep {sweep_dir}: {done} of {len(runs)} jobs finished{named}; "
+            f"parent run {parent} ended {status}; summary: {sweep_dir / 'summary.csv'}",
+            file=sys.stderr,
+            flush=True,
+        )
 
     def on_multirun_end(self, config: DictConfig, **kwargs: Any) -> None:
         sweep_dir = Path(config.hydra.sweep.dir)
@@ -221,6 +259,8 @@ class SweepCallback(Callback):
             if config.get("sweep_summary"):
                 publish(table, out(config.sweep_summary), out(config.paths.metrics) / f"{config.stage}.json")
             failed = int((table["status"] != "FINISHED").sum()) if len(table) else 0
+            if failed:
+                client.set_tag(parent, "unfinished_jobs", "; ".join(unfinished(runs))[:5000])
             # A sweep none of whose jobs recorded a run did not finish either.
             status = "FINISHED" if len(table) and failed == 0 else "FAILED"
             if status == "FINISHED" and OmegaConf.select(config, "hydra.runtime.choices.hparams_search"):
