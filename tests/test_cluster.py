@@ -205,14 +205,23 @@ def test_a_job_cancelled_with_scancel_is_reported_killed_and_the_resubmitted_swe
         cmd, cwd=prepared, env=project_env(prepared), stdout=subprocess.PIPE, stderr=subprocess.PIPE
     )
     try:
-        # the short job done and the long one past its first checkpoint (the short one's checkpoints are gone)
+        # the short job COMPLETED (its checkpoints removed as it finished) and the long one past its first
+        # checkpoint: its stage is running, so SIGTERM reaches the stage (before it, submitit ignores SIGTERM)
         deadline, jobcomp = time.monotonic() + 600, slurm.parent / "log" / "jobcomp.log"
-        done = lambda: jobcomp.exists() and "JobState=COMPLETED" in jobcomp.read_text()  # noqa: E731
-        while not (done() and list((prepared / "logs" / "checkpoints").glob("train_decoder-*/full.pt"))):
+        folder = prepared / "logs" / "multirun" / "train_decoder"
+
+        def jobs() -> list[str]:
+            return sorted(p.name for s in folder.glob("*/.submitit") for p in s.iterdir() if "_" in p.name)
+
+        def short_done() -> bool:
+            lines = jobcomp.read_text().splitlines() if jobcomp.exists() and jobs() else []
+            first = rf"ArrayJobId={jobs()[0].split('_')[0]} ArrayTaskId=0 " if lines else ""
+            return any(re.search(first, line) and "JobState=COMPLETED" in line for line in lines)
+
+        while not (short_done() and list((prepared / "logs" / "checkpoints").glob("train_decoder-*/full.pt"))):
             assert time.monotonic() < deadline and sweep.poll() is None, "the long job never checkpointed"
             time.sleep(0.5)
-        (folder,) = (prepared / "logs" / "multirun" / "train_decoder").iterdir()
-        (long_job,) = [p.name for p in (folder / ".submitit").iterdir() if p.name.endswith("_1")]
+        (long_job,) = [j for j in jobs() if j.endswith("_1")]
         subprocess.run(["scancel", long_job], check=True, env={**os.environ, "SLURM_CONF": str(slurm)})
         _, stderr = sweep.communicate(timeout=300)
     finally:
