@@ -205,23 +205,23 @@ def test_a_job_cancelled_with_scancel_is_reported_killed_and_the_resubmitted_swe
         cmd, cwd=prepared, env=project_env(prepared), stdout=subprocess.PIPE, stderr=subprocess.PIPE
     )
     try:
-        # the short job COMPLETED (its checkpoints removed as it finished) and the long one past its first
-        # checkpoint: its stage is running, so SIGTERM reaches the stage (before it, submitit ignores SIGTERM)
-        deadline, jobcomp = time.monotonic() + 600, slurm.parent / "log" / "jobcomp.log"
-        folder = prepared / "logs" / "multirun" / "train_decoder"
+        # the long job past its first checkpoint: its stage is running, so SIGTERM reaches the stage
+        # (before the stage starts, submitit ignores SIGTERM)
+        deadline, client = time.monotonic() + 600, MlflowClient(f"sqlite:///{prepared}/mlflow.db")
 
-        def jobs() -> list[str]:
-            return sorted(p.name for s in folder.glob("*/.submitit") for p in s.iterdir() if "_" in p.name)
+        def long_job_checkpointed() -> bool:
+            for d in (prepared / "logs" / "checkpoints").glob("train_decoder-*"):
+                if (d / "full.pt").exists() and (d / "mlflow_run_id").exists():
+                    run = client.get_run((d / "mlflow_run_id").read_text().strip())
+                    if run.data.params.get("train_decoder.epochs") == "60":
+                        return True
+            return False
 
-        def short_done() -> bool:
-            lines = jobcomp.read_text().splitlines() if jobcomp.exists() and jobs() else []
-            first = rf"ArrayJobId={jobs()[0].split('_')[0]} ArrayTaskId=0 " if lines else ""
-            return any(re.search(first, line) and "JobState=COMPLETED" in line for line in lines)
-
-        while not (short_done() and list((prepared / "logs" / "checkpoints").glob("train_decoder-*/full.pt"))):
+        while not long_job_checkpointed():
             assert time.monotonic() < deadline and sweep.poll() is None, "the long job never checkpointed"
-            time.sleep(0.5)
-        (long_job,) = [j for j in jobs() if j.endswith("_1")]
+            time.sleep(0.2)
+        folder = prepared / "logs" / "multirun" / "train_decoder"
+        (long_job,) = [p.name for p in folder.glob("*/.submitit/*") if re.fullmatch(r"\d+_1", p.name)]
         subprocess.run(["scancel", long_job], check=True, env={**os.environ, "SLURM_CONF": str(slurm)})
         _, stderr = sweep.communicate(timeout=300)
     finally:

@@ -47,6 +47,7 @@ def test_conf_deps_are_what_hydra_composed():
         "conf/data/synthetic.yaml",
         "conf/hparams_search/ablations.yaml",
         "conf/hydra/default.yaml",
+        "conf/hydra/launcher/cores.yaml",  # the stage's own sweep: joblib, one job per core
         "conf/paths/default.yaml",
         "conf/tracking/default.yaml",
     ]
