@@ -125,3 +125,22 @@ def test_a_draw_of_the_committed_scores_reproduces_the_headline_with_no_spread()
     t = spread_of(head[head.method.isin(methods)], scores, n_resamples=100, seed=0)
     assert set(t.method) == set(methods) and len(t) >= 3 * 4
     assert (t.draw_0 == t.draw_1).all() and (t.sd == 0).all()
+
+
+def test_the_committed_seed_spread_is_what_its_draws_per_pair_scores_give():
+    """reports/real/seed_spread.csv is recomputed from the committed per-pair scores of draws 1
+    and 2 and the committed headline (draw 0): every mean, sd and tolerance. The means need no
+    bootstrap, so a few resamples do."""
+    from trajsynth.paths import ROOT
+    from trajsynth.workflows.seed_spread import SCORES_FILE, SPREAD_FILE, spread_of
+
+    real = ROOT / "reports" / "real"
+    scores = pd.read_parquet(real / SCORES_FILE)
+    assert sorted(scores["draw"].unique()) == [1, 2]
+    t = spread_of(pd.read_csv(real / "headline.csv"), scores, n_resamples=10, seed=0)
+    committed = pd.read_csv(real / SPREAD_FILE)
+    pd.testing.assert_frame_equal(t, committed, check_exact=False, rtol=1e-12, atol=1e-12)
+    learned = committed[(committed.method == "generator_chosen") & (committed.protocol == "fair")]
+    assert (learned.set_index("metric").loc["dtw_mt_expert", "sd"] > 0) and (learned["n_draws"] == 3).all()
+    model_free = committed[committed.method.isin(["raw_pool_mbr", "hover_far", "oracle_retrieval"])]
+    assert (model_free["range"] == 0).all()  # the folds stay as they are: no training, no move
