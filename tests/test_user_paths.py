@@ -24,6 +24,7 @@ from trajsynth.errors import ConfigError
 from trajsynth.paths import CONF_DIR, ROOT
 from trajsynth.tracking.run import StageRun
 
+from .helpers.mlflow_server import free_port
 from .helpers.project import VENV_BIN, compose_config, make_project_copy, project_env, run_in, seed_store
 
 STAGE_SCRIPTS = sorted(p for p in (ROOT / "src").glob("*.py") if "@hydra.main" in p.read_text())
@@ -270,14 +271,6 @@ def test_readmes_dvc_exp_show_fits_200_columns_with_the_headline_metrics(tiny_pi
 # --------------------------------------------------------------------------- the MLflow UI
 
 
-def _free_port() -> int:
-    import socket
-
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        return s.getsockname()[1]
-
-
 def test_mlflow_ui_opens_the_training_runs_with_a_child_run_per_decoder_variant(tiny_pipeline, tmp_path):
     """README's UI address opens the experiment's training runs (MLflow 3's UI otherwise opens on
     its GenAI pages); train_decoder has one child run per variant; every stage logs its dataset."""
@@ -303,7 +296,7 @@ def test_mlflow_ui_opens_the_training_runs_with_a_child_run_per_decoder_variant(
 
     readme = (ROOT / "README.md").read_text()
     assert "/runs?workflowType=machine_learning" in readme
-    port = _free_port()
+    port = free_port()
     server = subprocess.Popen(
         [str(VENV_BIN / "mlflow"), "server", "--backend-store-uri", f"sqlite:///{tiny_pipeline}/mlflow.db",
          "--host", "127.0.0.1", "--port", str(port), "--workers", "1"],
