@@ -13,7 +13,7 @@ import hydra
 from omegaconf import DictConfig
 
 from trajsynth.config.command_line import check_command_line
-from trajsynth.stage import run_stage
+from trajsynth.stage import run_stage, skips_finished_jobs
 
 log = logging.getLogger(__name__)
 # The sweep objective, minimised: each ablation's decoders on the validation pairs (never a test score).
@@ -21,6 +21,7 @@ OBJECTIVE = "val/dtw_mt_from_nn"
 
 
 @hydra.main(config_path="../conf", config_name="ablations", version_base="1.3")
+@skips_finished_jobs  # a resubmitted sweep runs only the jobs it lacks
 def main(cfg: DictConfig) -> float | None:
     with run_stage(
         cfg, objective=OBJECTIVE, inputs=[cfg.paths.processed, cfg.paths.contexts], resumable=True, use_torch=True

@@ -14,7 +14,7 @@ import hydra
 from omegaconf import DictConfig
 
 from trajsynth.config.command_line import check_command_line
-from trajsynth.stage import run_stage
+from trajsynth.stage import run_stage, skips_finished_jobs
 
 log = logging.getLogger(__name__)
 # The sweep objective, minimised: the fold's chosen generator on its validation pairs (never a test score).
@@ -22,6 +22,7 @@ OBJECTIVE = "val/generator_chosen/dtw_mt_expert"
 
 
 @hydra.main(config_path="../conf", config_name="crossval", version_base="1.3")
+@skips_finished_jobs  # a resubmitted sweep runs only the jobs it lacks
 def main(cfg: DictConfig) -> float | None:
     with run_stage(cfg, objective=OBJECTIVE, inputs=[cfg.paths.processed, cfg.paths.dtw], use_torch=True) as (c, run):
         # lazy: the library loads torch, pandas and MLflow; a config mistake is refused before they load

@@ -11,7 +11,7 @@ import hydra
 from omegaconf import DictConfig
 
 from trajsynth.config.command_line import check_command_line
-from trajsynth.stage import run_stage
+from trajsynth.stage import run_stage, skips_finished_jobs
 
 log = logging.getLogger(__name__)
 # The sweep objective, minimised: the main variant's validation loss at its kept epoch (never a test score).
@@ -19,6 +19,7 @@ OBJECTIVE = "val/loss"
 
 
 @hydra.main(config_path="../conf", config_name="train_decoder", version_base="1.3")
+@skips_finished_jobs  # a resubmitted sweep runs only the jobs it lacks
 def main(cfg: DictConfig) -> float | None:
     with run_stage(
         cfg, objective=OBJECTIVE, inputs=[cfg.paths.processed, cfg.paths.contexts], resumable=True, use_torch=True

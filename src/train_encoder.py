@@ -10,7 +10,7 @@ import hydra
 from omegaconf import DictConfig
 
 from trajsynth.config.command_line import check_command_line
-from trajsynth.stage import run_stage
+from trajsynth.stage import run_stage, skips_finished_jobs
 
 log = logging.getLogger(__name__)
 # The sweep objective: none, as its held-out pairs are the test pairs (crossval's encoders choose on validation pairs).
@@ -18,6 +18,7 @@ OBJECTIVE = None
 
 
 @hydra.main(config_path="../conf", config_name="train_encoder", version_base="1.3")
+@skips_finished_jobs  # a resubmitted sweep runs only the jobs it lacks
 def main(cfg: DictConfig) -> float | None:
     with run_stage(cfg, objective=OBJECTIVE, inputs=[cfg.paths.processed], resumable=True, use_torch=True) as (c, run):
         # lazy: the library loads torch, pandas and MLflow; a config mistake is refused before they load

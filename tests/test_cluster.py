@@ -4,6 +4,7 @@ child of the sweep's parent run; and submitit's local executor (hydra/launcher=s
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 import re
@@ -14,6 +15,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+import yaml
 from mlflow.tracking import MlflowClient
 
 from trajsynth.paths import ROOT
@@ -137,6 +139,35 @@ def test_the_crossval_folds_run_as_sbatch_jobs_and_write_the_stage_s_folds(prepa
     assert record["run_id"] == parents[0].info.run_id  # its parent stands for the folds, as under joblib
 
 
+def test_a_stage_s_own_sweep_run_on_the_cluster_is_taken_into_dvc_by_dvc_commit(prepared, slurm, monkeypatch):
+    """docs/sweeps.md's recipe for DVC with a cluster: run a stage's own sweep with the cluster's
+    launcher into the pipeline's folders, then `dvc commit` the stage: DVC records what the jobs
+    wrote, says the stage is up to date, and `dvc repro` goes on from it without rerunning it.
+    (ablations, one of its ten jobs: the tiny profile's share.)"""
+    monkeypatch.setenv("SLURM_CONF", str(slurm))
+    grid = "ablation=default"  # on the command line, it replaces the sweep config's glob(*): one job of ten
+    assert "ablations" in run_in(prepared, "dvc", "status", "ablations").stdout  # not run yet: outputs missing
+    run_in(prepared, "python", "src/ablations.py", "outputs=pipeline", "hydra/launcher=slurm", grid, timeout=900)
+    (sweep,) = (prepared / "logs" / "multirun" / "ablations").iterdir()
+    job_ids = sorted(p.name for p in (sweep / ".submitit").iterdir() if re.fullmatch(r"\d+", p.name))
+    assert len(job_ids) == 1, job_ids  # a sweep of one job: submitit submits it alone, not as an array
+    assert "Name=ablations JobState=COMPLETED" in completion(slurm, rf"^JobId={job_ids[0]} ")
+    print(f"SLURM job ids: {job_ids}")
+    table = pd.read_csv(prepared / "reports" / "ablations.csv")  # one job: no param varies, none is kept
+    assert list(table["status"]) == ["FINISHED"] and "val/dtw_mt_from_nn" in table
+
+    run_in(prepared, "dvc", "commit", "-f", "ablations")
+    assert "up to date" in run_in(prepared, "dvc", "status", "ablations").stdout
+    lock = yaml.safe_load((prepared / "dvc.lock").read_text())["stages"]["ablations"]
+    recorded = {o["path"]: o["md5"] for o in lock["outs"]}
+    for path in ("reports/ablations.csv", "reports/metrics/ablations.json", "reports/runs/ablations.json"):
+        assert recorded[path] == hashlib.md5((prepared / path).read_bytes()).hexdigest(), path
+    assert "Stage 'ablations' didn't change, skipping" in run_in(prepared, "dvc", "repro", "ablations").stdout
+    parents, _ = sweep_runs(f"sqlite:///{prepared}/mlflow.db")
+    record = json.loads((prepared / "reports" / "runs" / "ablations.json").read_text())
+    assert record["run_id"] == parents[0].info.run_id  # what the report cites for the committed outputs
+
+
 def test_submitits_local_executor_runs_each_job_in_a_process_of_its_own(prepared):
     """hydra/launcher=submitit_local (the plugin's own config): the cluster's code path (pickled
     jobs, a log folder per job) without a cluster."""
@@ -247,3 +278,8 @@ def test_a_job_cancelled_with_scancel_is_reported_killed_and_the_resubmitted_swe
     )  # the job's variant (full): its training curve goes on where the checkpoint left it
     epochs = [m.step for m in client.get_metric_history(variant.info.run_id, "train/loss")]
     assert epochs == list(range(1, 61))  # every epoch once: none twice across the kill, none lost
+    # the job that had finished is not trained again: its run is taken over by the new sweep
+    jobs = [r for r in sweep_runs(f"sqlite:///{prepared}/mlflow.db")[1] if "sweep" in r.data.tags]
+    (short,) = [r for r in jobs if r.data.params.get("train_decoder.epochs") == "2"]
+    assert short.data.tags["mlflow.parentRunId"] == second.info.run_id and short.info.status == "FINISHED"
+    assert short.data.tags["first_sweep"] == parents[0].data.tags["sweep"]

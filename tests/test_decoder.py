@@ -16,6 +16,7 @@ from trajsynth.models.decoder import (
     TrajectoryDecoder,
     build_context,
     context_dim_for,
+    save_decoder,
     split_teacher_forcing,
 )
 from trajsynth.models.mdn import mixture_nll
@@ -262,3 +263,13 @@ def test_greedy_sampling_follows_the_most_probable_mean():
     np.testing.assert_allclose(near["offsets"], greedy["offsets"], atol=0.05)
     unbiased = sample_trajectories(model, n, 25, seed=5, **kw)
     assert np.abs(unbiased["offsets"] - greedy["offsets"]).max() > 0.5
+
+
+def test_the_same_weights_saved_twice_are_the_same_bytes(tmp_path):
+    """A model file's bytes depend on its weights only, not on its name or the temporary it was
+    written under: a rerun that trains the same weights leaves the model's DVC hash as it was."""
+    torch.manual_seed(0)
+    model = tiny()
+    save_decoder(model, tmp_path / "a" / "full.pt")
+    save_decoder(model, tmp_path / "b" / "other.pt")
+    assert (tmp_path / "a" / "full.pt").read_bytes() == (tmp_path / "b" / "other.pt").read_bytes()

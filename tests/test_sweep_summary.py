@@ -266,6 +266,14 @@ def test_publish_keys_by_row_number_when_no_param_varies(tmp_path):
     assert (tmp_path / "s.csv").read_text() == "run_id,test/dtw_mt,status\nid-a,1.0,FINISHED\nid-b,,FAILED\n"
 
 
+def test_publish_keys_by_row_number_when_a_sweep_of_one_job_starts_with_a_metric(tmp_path):
+    """A sweep of one job (``ablation=default``): summarise keeps no param (none varies), so the
+    table starts with a metric; its value is no key, the row number is."""
+    table = pd.DataFrame({"test/dtw_mt": [12.5], "val/loss": [1.0], "run_id": ["a"], "status": ["FINISHED"]})
+    publish(table, tmp_path / "s.csv", tmp_path / "m.json")
+    assert json.loads((tmp_path / "m.json").read_text()) == {"0": {"test/dtw_mt": 12.5, "val/loss": 1.0}}
+
+
 def test_publish_writes_integer_columns_as_floats(tmp_path):
     """Pins the float conversion: with only integer metric columns (a row of them stays int64)
     the JSON still holds 10.0 and 3.0, not 10 and 3."""

@@ -9,6 +9,7 @@ from .helpers.project import run_in
 
 
 def test_decoder_sweep_runs_two_jobs_under_one_parent_with_a_summary(prepared):
+    """Two jobs under one parent, with a summary; submitted again, the sweep runs only what it lacks."""
     status_before = run_in(prepared, "dvc", "status", "--json").stdout
     out = run_in(
         prepared, "python", "src/train_decoder.py", "-m", "dropout=0,0.2", "train_decoder.variants=[full]", timeout=900
@@ -45,6 +46,46 @@ def test_decoder_sweep_runs_two_jobs_under_one_parent_with_a_summary(prepared):
     assert p.params["dropout"] == best.data.params["dropout"] and len(p.params) == len(best.data.params)
     # the sweep left every DVC output as it was
     assert run_in(prepared, "dvc", "status", "--json").stdout == status_before
+    resubmitted_sweep_takes_over_the_finished_jobs(prepared, client, exp.experiment_id, parent[0])
+
+
+def resubmitted_sweep_takes_over_the_finished_jobs(prepared, client, exp: str, first) -> None:
+    """The same sweep submitted again with one more value: the jobs that finished are not trained
+    again (their runs, now children of the new parent, and their files, copied into the new jobs'
+    folders), the new one runs; ``rerun_finished=true`` runs a finished job anyway, as a new run."""
+    flags = ("train_decoder.variants=[full]",)
+    second = run_in(prepared, "python", "src/train_decoder.py", "-m", "dropout=0,0.2,0.4", *flags, timeout=900)
+
+    def jobs() -> list:
+        children = client.search_runs([exp], "tags.stage = 'train_decoder'")
+        return [r for r in children if "sweep" in r.data.tags and "sweep_parent" not in r.data.tags]
+
+    (taken,) = [
+        r for r in client.search_runs([exp], "tags.sweep_parent = 'true'") if r.info.run_id != first.info.run_id
+    ]
+    runs = jobs()
+    assert taken.info.status == "FINISHED"
+    assert sorted(float(r.data.params["dropout"]) for r in runs) == [0.0, 0.2, 0.4]  # 0 and 0.2 trained once
+    folder = prepared / "logs" / "multirun" / "train_decoder"
+    log = (second.stdout + second.stderr).replace("\n", " ")
+    for num, r in enumerate(sorted(runs, key=lambda r: float(r.data.params["dropout"]))):
+        assert r.data.tags["mlflow.parentRunId"] == taken.info.run_id
+        if num == 2:  # the new value: run by this sweep
+            assert r.data.tags["sweep"] == taken.data.tags["sweep"] and "first_sweep" not in r.data.tags
+            continue
+        assert (
+            r.data.tags["first_sweep"] == first.data.tags["sweep"] and r.data.tags["sweep"] == taken.data.tags["sweep"]
+        )
+        assert f"its run {r.info.run_id} and outputs are taken over" in log
+        before, after = folder / first.data.tags["sweep"] / str(num), folder / taken.data.tags["sweep"] / str(num)
+        for rel in ("models/decoder/full.pt", "reports/runs/train_decoder.json"):
+            assert (after / rel).read_bytes() == (before / rel).read_bytes()
+    table = pd.read_csv(folder / taken.data.tags["sweep"] / "summary.csv")
+    assert sorted(table["dropout"]) == [0.0, 0.2, 0.4] and set(table["status"]) == {"FINISHED"}
+    assert client.get_run(taken.info.run_id).data.tags["best_child_run_id"] in {r.info.run_id for r in runs}
+
+    run_in(prepared, "python", "src/train_decoder.py", "-m", "dropout=0.4", "rerun_finished=true", *flags, timeout=900)
+    assert len([r for r in jobs() if r.data.params["dropout"] == "0.4"]) == 2  # trained anew: a run of its own
 
 
 def test_an_ad_hoc_run_writes_its_own_folder_and_leaves_dvc_status_unchanged(prepared):

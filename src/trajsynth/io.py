@@ -13,6 +13,7 @@ checksum of its own, so a digit changed in ``headline.csv`` would otherwise read
 
 from __future__ import annotations
 
+import functools
 import glob
 import hashlib
 import json
@@ -220,13 +221,21 @@ def check_recorded(path: str | Path) -> None:
         return
     rel = path.relative_to(base).as_posix()
     for record in sorted((base / RUNS_FOLDER).glob("*.json")):
-        outputs = read_json(record, record.stem, seal=True).get(RECORD_OUTPUTS)
-        if isinstance(outputs, dict) and rel in outputs:
+        outputs = _recorded_outputs(str(record), record.read_bytes())
+        if rel in outputs:
             if outputs[rel] != sha256_file(path):
                 shown, rerun = describe_output(path, record.stem)
                 reason = f"changed since its stage wrote it: its sha256 is not the one {record.name} records"
                 raise DamagedStageOutputError(f"{shown} is damaged ({reason}): rerun {rerun}", reason)
             return
+
+
+@functools.lru_cache(maxsize=256)
+def _recorded_outputs(record: str, content: bytes) -> dict[str, str]:
+    """The outputs the run record at ``record`` lists, its seal verified once per content (a
+    stage that reads many files checks each against the same few records)."""
+    outputs = read_json(record, Path(record).stem, seal=True).get(RECORD_OUTPUTS)
+    return dict(outputs) if isinstance(outputs, dict) else {}
 
 
 def write_text(target: str | Path, text: str) -> None:
@@ -370,6 +379,16 @@ def check_zip(path: Path) -> None:
         bad = zf.testzip()
     if bad is not None:
         raise zipfile.BadZipFile(f"bad CRC-32 of entry {bad}")
+
+
+def save_torch(obj: Any, target: str | Path) -> None:
+    """``torch.save(obj)`` to ``target``, atomically. Saved through an open file, so the zip's inner
+    folder is torch's fixed ``archive`` rather than the file's name (here :func:`atomic_path`'s random
+    temporary): the same weights give the same bytes, and a rerun leaves a model's DVC hash as it was."""
+    import torch  # lazy: every stage imports this module at start-up, before its config is checked
+
+    with atomic_path(target) as tmp, open(tmp, "wb") as f:
+        torch.save(obj, f)
 
 
 def load_torch(path: str | Path, keys: Sequence[str] = (), stage: str | None = None) -> Any:

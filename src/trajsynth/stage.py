@@ -15,6 +15,7 @@ and exit status 2, before any work where they concern the config or the tracking
 
 from __future__ import annotations
 
+import functools
 import json
 import logging
 import os
@@ -24,6 +25,7 @@ import socket
 import sys
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from contextvars import ContextVar
 from datetime import datetime
 from pathlib import Path
 
@@ -31,12 +33,13 @@ from hydra.errors import CompactHydraException
 from omegaconf import DictConfig, OmegaConf
 
 from .config import Config, register, validate
-from .config.hydra_job import hydra_job
+from .config.hydra_job import hydra_job, sweep_job
 from .config.pipeline import OUTPUT_KEYS, run_folder_paths, run_params, stage_entry
 from .errors import TrajsynthError
 from .io import WRITTEN
 from .numerics import numerics_tags
 from .runtime import Terminated, on_sigterm, restore_sigterm, seed_everything, set_threads, sigterm_held
+from .tracking.finished_jobs import finished_job, record_finished, record_path, take_over
 from .tracking.provenance import (
     cluster_tags,
     config_hash,
@@ -60,8 +63,7 @@ class SweepJobError(TrajsynthError, CompactHydraException):
 
 def fail(message: str) -> None:
     """One ``error:`` line and exit status 2; in a job of a sweep, a :class:`SweepJobError`."""
-    job = hydra_job()
-    if job is not None and job.multirun:
+    if sweep_job() is not None:
         log.error(f"error: {message}")  # into the job's own log (a SLURM job's .submitit/<id>/)
         raise SweepJobError(message)
     print(f"error: {message}", file=sys.stderr, flush=True)
@@ -77,8 +79,8 @@ def checkpoint_dir(c: Config, data_hash: str) -> Path:
 def run_name(stage: str) -> str:
     """The stage's name; for a job of a sweep, the job's overrides (``dropout=0.2``), which tell the
     children of one parent run apart in the UI."""
-    job = hydra_job()
-    if job is not None and job.multirun and job.override_dirname:
+    job = sweep_job()
+    if job is not None and job.override_dirname:
         return job.override_dirname
     return stage
 
@@ -91,8 +93,8 @@ def _task_overrides() -> list[str]:
 
 def _sweep_parent() -> tuple[str | None, str | None]:
     """(parent run id, sweep name) when this job is part of a Hydra multirun."""
-    job = hydra_job()
-    if job is None or not job.multirun:
+    job = sweep_job()
+    if job is None:
         return None, None
     marker = job.sweep_dir / "parent_run_id"
     parent = marker.read_text().strip() if marker.exists() else None
@@ -103,8 +105,8 @@ def output_dirs(c: Config) -> tuple[Path, Path]:
     """(models, reports) folders a stage writes: ``paths.models`` and ``paths.reports`` for a
     single run; for a job of a Hydra multirun, folders in its own job directory, so parallel
     jobs never overwrite each other's (or the pipeline's) files."""
-    job = hydra_job()
-    if job is not None and job.multirun:
+    job = sweep_job()
+    if job is not None:
         return job.output_dir / "models", job.output_dir / "reports"
     return Path(c.paths.models), Path(c.paths.reports)
 
@@ -126,8 +128,8 @@ def run_folder(cfg: DictConfig) -> Path | None:
     (scripts that chain stages without DVC)."""
     if run_by_dvc() or cfg.get("outputs") == "pipeline":
         return None
-    job = hydra_job()
-    if job is not None and job.multirun:
+    job = sweep_job()
+    if job is not None:
         return job.output_dir
     base = Path(cfg.paths.logs) / "runs" / str(cfg.stage) / datetime.now().strftime("%Y-%m-%d_%H-%M-%S")
     folder, n = base, 1
@@ -162,6 +164,43 @@ def redirect_outputs(cfg: DictConfig, overrides: Sequence[str] = ()) -> Path | N
     folder.mkdir(parents=True, exist_ok=True)
     log.info(f"[{cfg.stage}] not run by DVC: outputs in {folder} (the pipeline's are left as DVC made them)")
     return folder
+
+
+# Set while a stage script's main runs under :func:`skips_finished_jobs`: run_stage may then end
+# a sweep job before its body, for the decorator to return the value its earlier run found.
+_TAKES_OVER_FINISHED: ContextVar[bool] = ContextVar("takes_over_finished_jobs", default=False)
+
+
+class FinishedBefore(Exception):
+    """This sweep job finished before (trajsynth.tracking.finished_jobs): its run was taken over."""
+
+    def __init__(self, objective: float | None):
+        super().__init__("finished before")
+        self.objective = objective
+
+
+class skips_finished_jobs:  # noqa: N801 - a decorator, named as one
+    """Decorate a stage script's ``main`` (under ``@hydra.main``) so that a resubmitted sweep runs only
+    the jobs it lacks: a job of a sweep that finished before, at this commit, with this config and
+    these inputs, its outputs intact, is taken over (its outputs copied into the new job's folder,
+    its run made a child of the new sweep) and returns its objective without running again.
+    ``rerun_finished=true`` runs it anyway.
+
+    A class, not a closure: a cluster launcher pickles the task function, and an instance of an
+    importable class travels by reference (a closure would carry this module's globals with it)."""
+
+    def __init__(self, main: Callable[[DictConfig], float | None]):
+        self.main = main
+        functools.update_wrapper(self, main)  # Hydra finds the script's config folder through __wrapped__
+
+    def __call__(self, cfg: DictConfig) -> float | None:
+        token = _TAKES_OVER_FINISHED.set(True)
+        try:
+            return self.main(cfg)
+        except FinishedBefore as done:
+            return done.objective
+        finally:
+            _TAKES_OVER_FINISHED.reset(token)
 
 
 @contextmanager
@@ -199,6 +238,13 @@ def run_stage(
     seed_everything(c.seed, use_torch)
     ctx = StageRunContext(c, cfg, uri, inputs, resumable, objective)
     ctx.folder = folder
+    if _TAKES_OVER_FINISHED.get() and not c.rerun_finished and sweep_job() is not None:
+        try:
+            done = ctx.take_over_finished()
+        except TrajsynthError as e:
+            fail(str(e))
+        if done is not None:
+            raise done
     previous = on_sigterm()
     try:
         ctx.open()
@@ -208,8 +254,7 @@ def run_stage(
         fail(str(e))
     except Terminated:
         ctx.close("KILLED")
-        job = hydra_job()
-        if os.environ.get("SUBMITIT_EXECUTOR") and job is not None and job.multirun:
+        if os.environ.get("SUBMITIT_EXECUTOR") and sweep_job() is not None:
             # a cluster job's SIGTERM (scancel, its time limit): the job still hands its result back,
             # so the sweep hears of it instead of waiting on a job that left nothing
             raise SweepJobError("stopped by SIGTERM (scancel, or the job's time limit): its run ended KILLED") from None
@@ -245,7 +290,31 @@ class StageRunContext:
         self.checkpoints = checkpoint_dir(c, self.data_hash)
         self.run = None
         self.commit = "unknown"
-        self.written_since = len(WRITTEN)  # the outputs this run puts in place: WRITTEN[written_since:]
+        self.written_since = 0  # the outputs this run puts in place: WRITTEN[written_since:] (set by open)
+
+    def take_over_finished(self) -> FinishedBefore | None:
+        """Take over the run of this sweep job that finished before (trajsynth.tracking.finished_jobs)
+        and return it, with its objective, for :func:`run_stage` to raise; None where the job must run."""
+        from mlflow.entities import RunTag  # lazy: see open()
+
+        client, _ = open_store(self.uri, self.c.tracking.experiment, Path(self.c.paths.root) / "mlartifacts")
+        path = record_path(self.c.paths.logs, self.checkpoints.name)
+        job, why = finished_job(path, client=client, tracking_uri=self.uri, git_commit=git_commit(self.c.paths.root))
+        if job is None:
+            if path.exists():
+                log.info(f"[{self.c.stage}] this job ran before and is run again: {why}")
+            return None
+        parent, sweep = _sweep_parent()
+        take_over(path, job, self.folder or Path(self.c.paths.root), sweep)
+        tags = {"sweep": sweep, "first_sweep": client.get_run(job.run_id).data.tags.get("first_sweep", job.sweep)}
+        if parent:
+            tags["mlflow.parentRunId"] = parent
+        client.log_batch(job.run_id, tags=[RunTag(k, v) for k, v in tags.items()])
+        log.info(
+            f"[{self.c.stage}] this job finished before, in sweep {job.sweep} at this commit with this config and "
+            f"these inputs: its run {job.run_id} and outputs are taken over, not rerun (rerun_finished=true reruns it)"
+        )
+        return FinishedBefore(self.objective(client.get_run(job.run_id).data.metrics))
 
     def open(self) -> None:
         from .tracking.run import StageRun  # lazy, as MLflow: a config mistake must fail before they load
@@ -415,3 +484,16 @@ class StageRunContext:
         finally:
             if status == "FINISHED" and self.resumable:
                 shutil.rmtree(self.checkpoints, ignore_errors=True)
+        job = sweep_job()
+        if status == "FINISHED" and job is not None:
+            # after the checkpoints went: what the job leaves, for a resubmitted sweep to take over
+            record_finished(
+                record_path(self.c.paths.logs, self.checkpoints.name),
+                stage=self.c.stage,
+                run_id=self.run.run_id,
+                tracking_uri=self.uri,
+                git_commit=self.commit,
+                sweep=job.sweep_dir.name,
+                base=self.folder or Path(self.c.paths.root),
+                since=self.written_since,
+            )

@@ -31,3 +31,9 @@ def hydra_job() -> HydraJob | None:
         output_dir=Path(hc.runtime.output_dir),
         sweep_dir=Path(hc.sweep.dir) if multirun else None,
     )
+
+
+def sweep_job() -> HydraJob | None:
+    """This process's Hydra job where it is one job of a sweep (``-m``), else None."""
+    job = hydra_job()
+    return job if job is not None and job.multirun else None

@@ -360,6 +360,9 @@ class Config:
     outputs: str = field(default="auto", metadata={"choices": ("auto", "pipeline")})
     ablation: str = "default"  # the name of the ablation a job runs (set by conf/ablation/*.yaml)
     sweep_summary: str | None = None  # where a multirun also writes its summary table
+    # A resubmitted sweep runs only the jobs it lacks: a job that finished before (same commit, config
+    # and inputs, outputs intact) is taken over (trajsynth.tracking.finished_jobs). true: run it again.
+    rerun_finished: bool = False
     # Decoder knobs a sweep varies, top-level so `-m dropout=0,0.2` works as written.
     alpha: float = spec(ge=0.0)  # weight of NLL_trans (Equation 3-15)
     beta: float = spec(ge=0.0)  # weight of NLL_rot

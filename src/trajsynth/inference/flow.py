@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from ..io import MODEL_MISMATCH, atomic_path, load_torch, reading
+from ..io import MODEL_MISMATCH, load_torch, reading, save_torch
 from ..models.flow import FlowConfig, TrajectoryCoding, TrajectoryFlow
 from .selection import mbr_select
 
@@ -90,8 +90,7 @@ def save_flow(gen: FlowGenerator, path: str | Path) -> None:
         "scale": float(gen.scale),
         "sample_steps": int(gen.sample_steps),
     }
-    with atomic_path(path) as tmp:
-        torch.save(blob, tmp)
+    save_torch(blob, path)
 
 
 def load_flow(path: str | Path) -> FlowGenerator:

@@ -35,7 +35,7 @@ from ..data.records import GRIPPER
 from ..data.records import POSITION as TRANS  # offsets keep the waypoint layout: the translation head's columns
 from ..data.records import QUATERNION as ROT  # ... and the rotation head's
 from ..errors import ConfigError
-from ..io import MODEL_MISMATCH, atomic_path, load_torch, reading
+from ..io import MODEL_MISMATCH, load_torch, reading, save_torch
 from .mdn import MixtureParams, mixture_nll, mixture_output_size, parse_mixture
 from .mdn_loss import fused_mixture_nll
 
@@ -259,8 +259,7 @@ class TrajectoryDecoder(nn.Module):
 
 # Saved as plain tensors and the config's fields (loaded with weights_only=True, never pickle).
 def save_decoder(model: TrajectoryDecoder, path: str | Path) -> None:
-    with atomic_path(path) as tmp:
-        torch.save({"config": asdict(model.config), "state_dict": model.state_dict()}, tmp)
+    save_torch({"config": asdict(model.config), "state_dict": model.state_dict()}, path)
 
 
 def load_decoder(path: str | Path) -> TrajectoryDecoder:

@@ -26,7 +26,7 @@ from ..config.schema import EncoderConfig
 from ..data.records import GRIPPER_STATES
 from ..data.records import N_FEATURES as WAYPOINT_FEATURES  # [open, close, hold, tx, ty, tz, qx, qy, qz, qw]
 from ..errors import ConfigError
-from ..io import MODEL_MISMATCH, atomic_path, load_torch, reading
+from ..io import MODEL_MISMATCH, load_torch, reading, save_torch
 
 GRIPPER_FEATURES = len(GRIPPER_STATES)  # the one-hot gripper status comes first in every waypoint
 
@@ -182,8 +182,7 @@ class DMEEncoder(nn.Module):
 
 # Saved as plain tensors and the config's fields (loaded with weights_only=True, never pickle).
 def save_encoder(model: DMEEncoder, path: str | Path) -> None:
-    with atomic_path(path) as tmp:
-        torch.save({"config": model.config.to_dict(), "state_dict": model.state_dict()}, tmp)
+    save_torch({"config": model.config.to_dict(), "state_dict": model.state_dict()}, path)
 
 
 def load_encoder(path: str | Path) -> DMEEncoder:

@@ -126,8 +126,11 @@ def git_commit(root: str | Path) -> str:
 
 
 def config_hash(c: Config, data_hash: str) -> str:
-    """Identifies what a stage computes: every value but tracking and paths, plus the inputs."""
-    values = {k: v for k, v in flatten(c).items() if not k.startswith(("tracking.", "paths."))}
+    """Identifies what a stage computes: every value but tracking, paths and ``rerun_finished``
+    (whether a finished sweep job runs again), plus the inputs."""
+    values = {
+        k: v for k, v in flatten(c).items() if not k.startswith(("tracking.", "paths.")) and k != "rerun_finished"
+    }
     blob = json.dumps(values, sort_keys=True, default=str) + data_hash
     return hashlib.sha256(blob.encode()).hexdigest()[:12]
 

@@ -103,7 +103,11 @@ def publish(table: pd.DataFrame, csv_path: Path, metrics_path: Path) -> None:
     """The sweep's table as a CSV and as DVC metrics keyed by the first swept value."""
     with atomic_path(csv_path) as tmp:
         table.to_csv(tmp, index=False)
-    key = "ablation" if "ablation" in table else (table.columns[0] if table.columns[0] != "run_id" else None)
+    # else the first swept param: a column of strings, as MLflow keeps params (a first column of
+    # numbers is a metric: nothing was swept, and the row's number is the key)
+    first = table.columns[0]
+    swept = first not in ("run_id", "status") and not pd.api.types.is_numeric_dtype(table[first])
+    key = "ablation" if "ablation" in table else (first if swept else None)
     numeric = table.select_dtypes("number")
     metrics = {
         str(row[key] if key else i): {k: float(v) for k, v in numeric.loc[i].items() if pd.notna(v)}
@@ -139,6 +143,15 @@ def unfinished(runs: pd.DataFrame) -> list[str]:
         where = f" (SLURM job {job})" if isinstance(job, str) and job else ""
         out.append(f"{r.get('tags.mlflow.runName') or r['run_id']} {r['status']}{where}")
     return sorted(out)
+
+
+def tag_unfinished(client, parent: str, runs: pd.DataFrame) -> list[str]:
+    """Tag the sweep's ``parent`` run ``unfinished_jobs`` with its children that did not finish
+    (:func:`unfinished`), where there are any; returns them."""
+    failed = unfinished(runs)
+    if failed:
+        client.set_tag(parent, "unfinished_jobs", "; ".join(failed)[:5000])
+    return failed
 
 
 def end_open_runs(client, exp_id: str, parent: str, status: str) -> list[str]:
@@ -222,9 +235,7 @@ class SweepCallback(Callback):
         except Exception as e:  # noqa: BLE001 - at exit, after another error: say it, never mask that one
             print(f"error: sweep {sweep_dir}: its summary could not be written ({e})", file=sys.stderr)
             return
-        failed = unfinished(runs)
-        if failed:
-            client.set_tag(parent, "unfinished_jobs", "; ".join(failed)[:5000])
+        failed = tag_unfinished(client, parent, runs)
         done = int((runs["status"] == "FINISHED").sum()) if len(runs) else 0
         named = f"; not finished: {'; '.join(failed)}" if failed else ""
         status = "KILLED" if interrupted else "FAILED"
@@ -258,16 +269,12 @@ class SweepCallback(Callback):
             out = lambda path: output_path(config, sweep_dir, path)  # noqa: E731
             if config.get("sweep_summary"):
                 publish(table, out(config.sweep_summary), out(config.paths.metrics) / f"{config.stage}.json")
-            failed = int((table["status"] != "FINISHED").sum()) if len(table) else 0
-            if failed:
-                client.set_tag(parent, "unfinished_jobs", "; ".join(unfinished(runs))[:5000])
+            failed = len(tag_unfinished(client, parent, runs))
             # A sweep none of whose jobs recorded a run did not finish either.
             status = "FINISHED" if len(table) and failed == 0 else "FAILED"
             if status == "FINISHED" and OmegaConf.select(config, "hydra.runtime.choices.hparams_search"):
                 # the stage's own sweep (ablations, crossval): its parent run stands for the stage's
                 # outputs; an ad-hoc sweep (-m dropout=0,0.2) wrote nothing of the stage's
-                from .provenance import git_commit
-
                 record_run(
                     out(config.paths.reports),
                     stage=str(config.stage),

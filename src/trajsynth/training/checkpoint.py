@@ -14,7 +14,7 @@ from typing import Any
 import torch
 
 from ..errors import CheckpointError, ConfigError, why
-from ..io import atomic_path
+from ..io import save_torch
 
 FORMAT_VERSION = 1
 START_AFRESH = "delete it to start the run afresh"  # what a user does about a checkpoint that cannot be resumed
@@ -59,8 +59,7 @@ def save_checkpoint(
         "history": list(history or []),
         "extra": dict(extra or {}),
     }
-    with atomic_path(path) as tmp:
-        torch.save(payload, tmp)
+    save_torch(payload, path)
 
 
 def load_checkpoint(

@@ -20,7 +20,7 @@ import pandas as pd
 
 from ..evaluation.headline import headline_table
 from ..evaluation.seed_spread import seed_spread
-from ..io import atomic_path, read_csv
+from ..io import atomic_path, read_csv, write_parquet
 from ..paths import ROOT
 from .crossval import load_folds
 
@@ -80,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
     table = spread_of(headline, scores, n_resamples=c.evaluate.bootstrap_resamples, seed=c.seed)
     out = Path(args.reports) / SPREAD_FILE
     with atomic_path(Path(args.reports) / SCORES_FILE) as tmp:
-        scores.to_parquet(tmp, index=False)
+        write_parquet(scores, tmp)
     with atomic_path(out) as tmp:
         table.to_csv(tmp, index=False)
     varies = table[table["range"] > 0]
