@@ -27,6 +27,7 @@ UNTRACKED = (
     "tracking",
     "stage",
     "outputs",  # where an ad-hoc run writes: no number depends on it
+    "rerun_finished",  # whether a finished sweep job runs again: its numbers are the same either way
     "ablation",
     "sweep_summary",
     "generate",
