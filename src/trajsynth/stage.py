@@ -485,8 +485,9 @@ class StageRunContext:
             if status == "FINISHED" and self.resumable:
                 shutil.rmtree(self.checkpoints, ignore_errors=True)
         job = sweep_job()
-        if status == "FINISHED" and job is not None:
+        if status == "FINISHED" and job is not None and _TAKES_OVER_FINISHED.get():
             # after the checkpoints went: what the job leaves, for a resubmitted sweep to take over
+            # (a stage script under skips_finished_jobs; rerun_finished=true too, for the next one)
             record_finished(
                 record_path(self.c.paths.logs, self.checkpoints.name),
                 stage=self.c.stage,
